@@ -1,0 +1,776 @@
+//! Bed files: a settled bed is saved once and reused by every impact run, so the file
+//! must be self-describing, detect corruption, and round-trip every float bit for bit.
+//!
+//! Layout, format version 1 (all integers little-endian):
+//!
+//! | offset | bytes | field                                            |
+//! |-------:|------:|--------------------------------------------------|
+//! |      0 |     8 | magic [`BED_MAGIC`] = `\x89SPLBED\n`             |
+//! |      8 |     4 | format version, u32 ([`BED_FORMAT_VERSION`])     |
+//! |     12 |     8 | uncompressed payload length, u64                 |
+//! |     20 |     4 | CRC-32 (IEEE) of the *compressed* payload, u32   |
+//! |     24 |     8 | compressed payload length, u64                   |
+//! |     32 |     … | zstd-compressed payload (level 3)                |
+//!
+//! The payload is, in order:
+//! 1. a u32 length and that many bytes of JSON header:
+//!    `{kind, seed, notes, grains, param_floats, params}`;
+//! 2. `param_floats` raw f64: the exact bits of every float in `params`, in the order a
+//!    walk of the JSON value visits them (object keys sorted). JSON keeps the header
+//!    readable, but serde_json's default float parser may miss by one ulp, so these
+//!    bits, not the JSON digits, are what the reader restores;
+//! 3. positions, x y z per grain (`grains * 3` f64);
+//! 4. velocities, x y z per grain (`grains * 3` f64).
+//!
+//! Every f64 is stored as `to_le_bytes`, so a round trip is bit-identical.
+
+use super::{Bed, BedKind};
+use crate::model::{ParamError, Params};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use serde_json::{Number, Value};
+use std::borrow::Cow;
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use thiserror::Error;
+
+/// Version written by [`write_bed`] and the only one [`read_bed`] accepts.
+pub const BED_FORMAT_VERSION: u32 = 1;
+
+/// First 8 bytes of every bed file. As in PNG, the high-bit first byte catches 7-bit
+/// transfers and text files, and the trailing `\n` catches newline conversion.
+pub const BED_MAGIC: [u8; 8] = *b"\x89SPLBED\n";
+
+/// Bytes before the compressed payload: magic, version, lengths and checksum.
+const PREAMBLE_LEN: usize = 32;
+
+/// zstd level: the payload is mostly float mantissas, so higher levels gain little.
+const ZSTD_LEVEL: i32 = 3;
+
+/// Bytes per grain per vector (x, y, z as f64).
+const VEC3_BYTES: usize = 24;
+
+/// Why a bed file could not be written or read. Every variant names the file.
+#[derive(Debug, Error)]
+pub enum BedFileError {
+    #[error("bed file {}: cannot {op}: {source}", .path.display())]
+    Io {
+        path: PathBuf,
+        op: &'static str,
+        source: io::Error,
+    },
+    #[error(
+        "bed file {}: not a bed file (starts with b\"{}\", expected b\"{}\")",
+        .path.display(), .found.escape_ascii(), BED_MAGIC.escape_ascii()
+    )]
+    NotBedFile { path: PathBuf, found: Vec<u8> },
+    #[error("bed file {}: format version {found} not supported (expected {expected})", .path.display())]
+    UnsupportedVersion {
+        path: PathBuf,
+        found: u32,
+        expected: u32,
+    },
+    #[error("bed file {}: truncated (expected {expected} bytes, found {found})", .path.display())]
+    Truncated {
+        path: PathBuf,
+        expected: u64,
+        found: u64,
+    },
+    #[error(
+        "bed file {}: unexpected bytes after the payload (expected {expected} bytes, found {found})",
+        .path.display()
+    )]
+    TrailingBytes {
+        path: PathBuf,
+        expected: u64,
+        found: u64,
+    },
+    #[error(
+        "bed file {}: checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): the file is corrupted",
+        .path.display()
+    )]
+    Checksum {
+        path: PathBuf,
+        stored: u32,
+        computed: u32,
+    },
+    #[error("bed file {}: corrupt payload: {what}", .path.display())]
+    Corrupt { path: PathBuf, what: String },
+    #[error("bed file {}: bad header JSON: {source}", .path.display())]
+    BadHeader {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    #[error("bed file {}: grain-count mismatch: {what}", .path.display())]
+    GrainCount { path: PathBuf, what: String },
+    #[error("bed file {}: grain {grain} has a non-finite {quantity} {value}", .path.display())]
+    NonFinite {
+        path: PathBuf,
+        grain: usize,
+        quantity: &'static str,
+        value: DVec3,
+    },
+    #[error("bed file {}: invalid parameters: {source}", .path.display())]
+    InvalidParams { path: PathBuf, source: ParamError },
+}
+
+/// The JSON header. `notes` borrows when writing; `params` is a JSON value so its
+/// floats can be patched with their exact bits before it becomes a [`Params`].
+#[derive(Serialize, Deserialize)]
+struct Header<'a> {
+    kind: BedKind,
+    seed: u64,
+    notes: Cow<'a, str>,
+    grains: u64,
+    param_floats: u64,
+    params: Value,
+}
+
+/// Writes `bed` to `path` atomically: readers see the old file or the whole new one,
+/// never a partial write, even if this process dies midway.
+pub fn write_bed(path: &Path, bed: &Bed) -> Result<(), BedFileError> {
+    check_bed(path, bed)?;
+    let bytes = encode(bed).map_err(|e| match e {
+        EncodeError::Json(source) => BedFileError::BadHeader {
+            path: path.to_owned(),
+            source,
+        },
+        EncodeError::Io(op, source) => BedFileError::Io {
+            path: path.to_owned(),
+            op,
+            source,
+        },
+    })?;
+    write_atomic(path, |w| w.write_all(&bytes)).map_err(|f| BedFileError::Io {
+        path: path.to_owned(),
+        op: f.op,
+        source: f.source,
+    })
+}
+
+/// Reads a bed written by [`write_bed`], checking magic, version, size, checksum, header,
+/// grain count, finiteness and parameter ranges, so a bad file fails here, not mid-run.
+pub fn read_bed(path: &Path) -> Result<Bed, BedFileError> {
+    let bytes = fs::read(path).map_err(|source| BedFileError::Io {
+        path: path.to_owned(),
+        op: "read",
+        source,
+    })?;
+    decode(path, &bytes)
+}
+
+/// Refuses beds that could not be read back: a file must never hold a bad bed.
+fn check_bed(path: &Path, bed: &Bed) -> Result<(), BedFileError> {
+    bed.params
+        .validate()
+        .map_err(|source| BedFileError::InvalidParams {
+            path: path.to_owned(),
+            source,
+        })?;
+    if bed.positions.len() != bed.velocities.len() {
+        return Err(BedFileError::GrainCount {
+            path: path.to_owned(),
+            what: format!(
+                "{} positions but {} velocities",
+                bed.positions.len(),
+                bed.velocities.len()
+            ),
+        });
+    }
+    check_finite(path, &bed.positions, "position")?;
+    check_finite(path, &bed.velocities, "velocity")
+}
+
+fn check_finite(path: &Path, v: &[DVec3], quantity: &'static str) -> Result<(), BedFileError> {
+    match v.iter().position(|p| !p.is_finite()) {
+        None => Ok(()),
+        Some(grain) => Err(BedFileError::NonFinite {
+            path: path.to_owned(),
+            grain,
+            quantity,
+            value: v[grain],
+        }),
+    }
+}
+
+enum EncodeError {
+    Json(serde_json::Error),
+    /// The step that failed and why.
+    Io(&'static str, io::Error),
+}
+
+/// The whole file image: preamble then compressed payload. No checks (see [`check_bed`]),
+/// so tests can craft bad files with it.
+fn encode(bed: &Bed) -> Result<Vec<u8>, EncodeError> {
+    let mut params = serde_json::to_value(&bed.params).map_err(EncodeError::Json)?;
+    let param_bits: Vec<f64> = float_slots(&mut params)
+        .into_iter()
+        .filter_map(|slot| slot.as_f64())
+        .collect();
+    let grains = bed.positions.len();
+    let header = Header {
+        kind: bed.kind,
+        seed: bed.seed,
+        notes: Cow::Borrowed(&bed.notes),
+        grains: grains as u64,
+        param_floats: param_bits.len() as u64,
+        params,
+    };
+
+    // Length prefix first as a placeholder, patched once the JSON length is known,
+    // so the header is serialised straight into the payload buffer.
+    let floats = param_bits.len() + 6 * grains;
+    let mut payload = Vec::with_capacity(4 + 512 + bed.notes.len() + 8 * floats);
+    payload.extend_from_slice(&[0; 4]);
+    serde_json::to_writer(&mut payload, &header).map_err(EncodeError::Json)?;
+    let json_len = u32::try_from(payload.len() - 4).map_err(|_| {
+        EncodeError::Io(
+            "store the JSON header",
+            io::Error::new(io::ErrorKind::InvalidInput, "longer than 4 GiB"),
+        )
+    })?;
+    payload[..4].copy_from_slice(&json_len.to_le_bytes());
+    for x in &param_bits {
+        payload.extend_from_slice(&x.to_le_bytes());
+    }
+    for v in bed.positions.iter().chain(&bed.velocities) {
+        for c in v.to_array() {
+            payload.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+
+    let compressed = zstd::bulk::compress(&payload, ZSTD_LEVEL)
+        .map_err(|e| EncodeError::Io("compress the payload", e))?;
+    let mut out = Vec::with_capacity(PREAMBLE_LEN + compressed.len());
+    out.extend_from_slice(&BED_MAGIC);
+    out.extend_from_slice(&BED_FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&crc32fast::hash(&compressed).to_le_bytes());
+    out.extend_from_slice(&(compressed.len() as u64).to_le_bytes());
+    out.extend_from_slice(&compressed);
+    Ok(out)
+}
+
+/// Reads a little-endian integer field of the preamble (bounds already checked).
+fn le<const N: usize>(bytes: &[u8], at: usize) -> [u8; N] {
+    bytes[at..at + N]
+        .try_into()
+        .expect("preamble length checked")
+}
+
+fn decode(path: &Path, bytes: &[u8]) -> Result<Bed, BedFileError> {
+    let owned = || path.to_owned();
+    let found = bytes.len() as u64;
+
+    // Magic first: a short file that does not even start like a bed file is foreign,
+    // one that does is a truncated bed file.
+    let magic_len = bytes.len().min(BED_MAGIC.len());
+    if bytes[..magic_len] != BED_MAGIC[..magic_len] {
+        return Err(BedFileError::NotBedFile {
+            path: owned(),
+            found: bytes[..magic_len].to_vec(),
+        });
+    }
+    if bytes.len() < PREAMBLE_LEN {
+        return Err(BedFileError::Truncated {
+            path: owned(),
+            expected: PREAMBLE_LEN as u64,
+            found,
+        });
+    }
+    let version = u32::from_le_bytes(le(bytes, 8));
+    if version != BED_FORMAT_VERSION {
+        return Err(BedFileError::UnsupportedVersion {
+            path: owned(),
+            found: version,
+            expected: BED_FORMAT_VERSION,
+        });
+    }
+    let payload_len = u64::from_le_bytes(le(bytes, 12));
+    let stored_crc = u32::from_le_bytes(le(bytes, 20));
+    let compressed_len = u64::from_le_bytes(le(bytes, 24));
+    let expected = compressed_len.saturating_add(PREAMBLE_LEN as u64);
+    if found < expected {
+        return Err(BedFileError::Truncated {
+            path: owned(),
+            expected,
+            found,
+        });
+    }
+    if found > expected {
+        return Err(BedFileError::TrailingBytes {
+            path: owned(),
+            expected,
+            found,
+        });
+    }
+    let compressed = &bytes[PREAMBLE_LEN..];
+    let computed = crc32fast::hash(compressed);
+    if computed != stored_crc {
+        return Err(BedFileError::Checksum {
+            path: owned(),
+            stored: stored_crc,
+            computed,
+        });
+    }
+
+    // Bounded read: a lying length field can neither over-allocate nor run on.
+    let mut payload = Vec::with_capacity(payload_len.min(64 << 20) as usize);
+    zstd::stream::Decoder::with_buffer(compressed)
+        .and_then(|d| {
+            d.take(payload_len.saturating_add(1))
+                .read_to_end(&mut payload)
+        })
+        .map_err(|source| BedFileError::Corrupt {
+            path: owned(),
+            what: format!("zstd decompression failed: {source}"),
+        })?;
+    if payload.len() as u64 != payload_len {
+        return Err(BedFileError::Corrupt {
+            path: owned(),
+            what: format!(
+                "payload decompresses to {}{} bytes, preamble says {payload_len}",
+                payload.len(),
+                if payload.len() as u64 > payload_len {
+                    "+"
+                } else {
+                    ""
+                },
+            ),
+        });
+    }
+    decode_payload(path, &payload)
+}
+
+fn decode_payload(path: &Path, payload: &[u8]) -> Result<Bed, BedFileError> {
+    let corrupt = |what: String| BedFileError::Corrupt {
+        path: path.to_owned(),
+        what,
+    };
+    let bad_header = |source| BedFileError::BadHeader {
+        path: path.to_owned(),
+        source,
+    };
+
+    let (len, rest) = payload
+        .split_first_chunk::<4>()
+        .ok_or_else(|| corrupt("payload shorter than its JSON length prefix".into()))?;
+    let json_len = u32::from_le_bytes(*len) as usize;
+    if rest.len() < json_len {
+        return Err(corrupt(format!(
+            "JSON header of {json_len} bytes overruns the {}-byte payload",
+            payload.len()
+        )));
+    }
+    let (json, floats) = rest.split_at(json_len);
+    let header: Header = serde_json::from_slice(json).map_err(bad_header)?;
+
+    let expected_bytes = usize::try_from(header.grains)
+        .ok()
+        .and_then(|g| g.checked_mul(6))
+        .zip(usize::try_from(header.param_floats).ok())
+        .and_then(|(a, b)| a.checked_add(b))
+        .and_then(|f| f.checked_mul(8));
+    if expected_bytes != Some(floats.len()) {
+        return Err(BedFileError::GrainCount {
+            path: path.to_owned(),
+            what: format!(
+                "header says {} grains and {} parameter floats, but the payload holds {} bytes \
+                 of floats after the header (a multiple of 48 per grain)",
+                header.grains,
+                header.param_floats,
+                floats.len()
+            ),
+        });
+    }
+    let grains = header.grains as usize;
+    let (param_bytes, state) = floats.split_at(8 * header.param_floats as usize);
+
+    // Patch the JSON floats with their stored bits, then type-check into Params.
+    let mut params_value = header.params;
+    let slots = float_slots(&mut params_value);
+    if slots.len() != param_bytes.len() / 8 {
+        return Err(corrupt(format!(
+            "params hold {} floats but {} exact values are stored",
+            slots.len(),
+            param_bytes.len() / 8
+        )));
+    }
+    for (slot, bits) in slots.into_iter().zip(param_bytes.chunks_exact(8)) {
+        let x = f64::from_le_bytes(bits.try_into().expect("chunks of 8"));
+        *slot = Value::Number(
+            Number::from_f64(x).ok_or_else(|| corrupt(format!("parameter value {x} stored")))?,
+        );
+    }
+    let params: Params = serde_json::from_value(params_value).map_err(bad_header)?;
+    params
+        .validate()
+        .map_err(|source| BedFileError::InvalidParams {
+            path: path.to_owned(),
+            source,
+        })?;
+
+    let (pos_bytes, vel_bytes) = state.split_at(grains * VEC3_BYTES);
+    let positions = vec3s(pos_bytes);
+    let velocities = vec3s(vel_bytes);
+    check_finite(path, &positions, "position")?;
+    check_finite(path, &velocities, "velocity")?;
+    Ok(Bed {
+        kind: header.kind,
+        params,
+        seed: header.seed,
+        positions,
+        velocities,
+        notes: header.notes.into_owned(),
+    })
+}
+
+/// Decodes packed little-endian x y z triples.
+fn vec3s(bytes: &[u8]) -> Vec<DVec3> {
+    let f = |c: &[u8], i: usize| f64::from_le_bytes(c[i..i + 8].try_into().expect("24-byte chunk"));
+    bytes
+        .chunks_exact(VEC3_BYTES)
+        .map(|c| DVec3::new(f(c, 0), f(c, 8), f(c, 16)))
+        .collect()
+}
+
+/// Every float number in a JSON value, in a fixed walk order (arrays in order, object
+/// keys sorted: serde_json's map is a BTreeMap without `preserve_order`). Writer and
+/// reader walk the same structure, so the stored bits line up with the slots.
+fn float_slots(value: &mut Value) -> Vec<&mut Value> {
+    fn walk<'v>(value: &'v mut Value, out: &mut Vec<&'v mut Value>) {
+        if value.as_number().is_some_and(Number::is_f64) {
+            out.push(value);
+            return;
+        }
+        match value {
+            Value::Array(items) => items.iter_mut().for_each(|v| walk(v, out)),
+            Value::Object(map) => map.values_mut().for_each(|v| walk(v, out)),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    walk(value, &mut out);
+    out
+}
+
+/// Which step of an atomic write failed, for the caller's error message.
+#[derive(Debug)]
+pub(super) struct WriteFailure {
+    pub op: &'static str,
+    pub source: io::Error,
+}
+
+/// Writes a file atomically: into a unique temporary file beside `path`, fsynced, then
+/// renamed over `path`, then the directory fsynced so the rename itself is durable.
+/// The temporary file is removed if any step before the rename fails.
+pub(super) fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<&File>) -> io::Result<()>,
+) -> Result<(), WriteFailure> {
+    /// Distinguishes concurrent writes from threads of one process.
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let fail = |op| move |source| WriteFailure { op, source };
+
+    let name = path.file_name().ok_or_else(|| WriteFailure {
+        op: "name a temporary file",
+        source: io::Error::new(io::ErrorKind::InvalidInput, "path has no file name"),
+    })?;
+    let mut tmp_name = name.to_os_string();
+    tmp_name.push(format!(
+        ".tmp-{}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let tmp = path.with_file_name(tmp_name);
+
+    let file = File::create_new(&tmp).map_err(fail("create the temporary file"))?;
+    let written = (|| {
+        let mut w = BufWriter::new(&file);
+        write(&mut w).map_err(fail("write"))?;
+        w.flush().map_err(fail("write"))?;
+        drop(w);
+        file.sync_all().map_err(fail("sync"))?;
+        drop(file);
+        fs::rename(&tmp, path).map_err(fail("rename the temporary file onto"))
+    })();
+    if written.is_err() {
+        // Best effort: the original error is the one worth reporting.
+        let _ = fs::remove_file(&tmp);
+    }
+    written?;
+    sync_parent_dir(path).map_err(fail("sync the directory of"))
+}
+
+#[cfg(unix)]
+fn sync_parent_dir(path: &Path) -> io::Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    File::open(dir)?.sync_all()
+}
+
+/// Directories cannot be opened for fsync on other platforms; the rename is still atomic.
+#[cfg(not(unix))]
+fn sync_parent_dir(_path: &Path) -> io::Result<()> {
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fresh, empty folder under the system temp dir, unique to this test and process.
+    fn scratch(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("splash-bedfile-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// Knuth's MMIX LCG: full-mantissa pseudo-random floats without the rand crate.
+    struct Lcg(u64);
+    impl Lcg {
+        fn unit(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn sample_bed(grains: usize) -> Bed {
+        let mut rng = Lcg(12345);
+        let params = Params {
+            // Floats whose shortest decimal forms defeat serde_json's fast float parser.
+            k_n: 1.0e9 * (1.0 + 3.0 * f64::EPSILON),
+            box_side: 0.1 + 0.2 + 0.05,
+            ..Params::default()
+        };
+        let side = params.box_side;
+        let mut positions: Vec<DVec3> = (0..grains)
+            .map(|_| DVec3::new(rng.unit() * side, rng.unit() * side, rng.unit() * 0.1))
+            .collect();
+        let mut velocities: Vec<DVec3> = (0..grains)
+            .map(|_| {
+                DVec3::new(
+                    rng.unit() - 0.5,
+                    rng.unit() - 0.5,
+                    (rng.unit() - 0.5) * 1e-7,
+                )
+            })
+            .collect();
+        // Edge values that a lossy round trip would change.
+        velocities[0] = DVec3::new(-0.0, f64::MIN_POSITIVE / 8.0, f64::MAX);
+        positions[1] = DVec3::new(0.0, 1.0e-300, 0.3 - 0.1);
+        Bed {
+            kind: BedKind::Rp,
+            params,
+            seed: u64::MAX - 7,
+            positions,
+            velocities,
+            notes: "poured, settled until KE < 1e-9 J\n\"quoted\" ünïcode".into(),
+        }
+    }
+
+    fn bits(v: &[DVec3]) -> Vec<[u64; 3]> {
+        v.iter().map(|p| p.to_array().map(f64::to_bits)).collect()
+    }
+
+    #[test]
+    fn round_trip_is_bit_identical() {
+        let dir = scratch("roundtrip");
+        let path = dir.join("bed.bed");
+        let bed = sample_bed(300);
+        write_bed(&path, &bed).unwrap();
+        let back = read_bed(&path).unwrap();
+        assert_eq!(bits(&back.positions), bits(&bed.positions));
+        assert_eq!(bits(&back.velocities), bits(&bed.velocities));
+        assert_eq!(back.params.k_n.to_bits(), bed.params.k_n.to_bits());
+        assert_eq!(back, bed);
+        // No temporary file is left behind.
+        assert_eq!(fs::read_dir(&dir).unwrap().count(), 1);
+        // Overwriting an existing file works (rename onto it).
+        write_bed(&path, &sample_bed(3)).unwrap();
+        assert_eq!(read_bed(&path).unwrap().positions.len(), 3);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn empty_bed_round_trips() {
+        let dir = scratch("empty");
+        let path = dir.join("empty.bed");
+        let bed = Bed {
+            kind: BedKind::Fcc,
+            params: Params::default(),
+            seed: 0,
+            positions: vec![],
+            velocities: vec![],
+            notes: String::new(),
+        };
+        write_bed(&path, &bed).unwrap();
+        assert_eq!(read_bed(&path).unwrap(), bed);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Writes a good bed, lets `damage` alter the bytes, and returns the read error.
+    fn damaged(name: &str, damage: impl FnOnce(&mut Vec<u8>)) -> (PathBuf, BedFileError) {
+        let dir = scratch(name);
+        let path = dir.join("bed.bed");
+        write_bed(&path, &sample_bed(200)).unwrap();
+        let mut bytes = fs::read(&path).unwrap();
+        damage(&mut bytes);
+        fs::write(&path, &bytes).unwrap();
+        let err = read_bed(&path).unwrap_err();
+        fs::remove_dir_all(&dir).unwrap();
+        (path, err)
+    }
+
+    #[test]
+    fn flipped_payload_byte_is_a_checksum_error() {
+        let (path, err) = damaged("flip", |b| {
+            let i = b.len() / 2;
+            b[i] ^= 0x10;
+        });
+        assert!(matches!(err, BedFileError::Checksum { .. }), "{err:?}");
+        let msg = err.to_string();
+        assert!(msg.contains("checksum mismatch"), "{msg}");
+        assert!(msg.contains("corrupted"), "{msg}");
+        assert!(msg.contains(&path.display().to_string()), "{msg}");
+    }
+
+    #[test]
+    fn truncated_file_is_reported_with_sizes() {
+        let mut full = 0;
+        let (_, err) = damaged("truncated", |b| {
+            full = b.len();
+            b.truncate(b.len() - 100);
+        });
+        match &err {
+            BedFileError::Truncated {
+                expected, found, ..
+            } => {
+                assert_eq!(*expected, full as u64);
+                assert_eq!(*found, full as u64 - 100);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(err.to_string().contains("truncated (expected"), "{err}");
+
+        let (_, err) = damaged("truncated-preamble", |b| b.truncate(12));
+        assert!(matches!(
+            err,
+            BedFileError::Truncated {
+                expected: 32,
+                found: 12,
+                ..
+            }
+        ));
+        let (_, err) = damaged("trailing", |b| b.push(0));
+        assert!(matches!(err, BedFileError::TrailingBytes { .. }), "{err:?}");
+    }
+
+    #[test]
+    fn other_version_is_refused_naming_both() {
+        let (_, err) = damaged("version", |b| b[8..12].copy_from_slice(&7u32.to_le_bytes()));
+        assert!(
+            matches!(
+                err,
+                BedFileError::UnsupportedVersion {
+                    found: 7,
+                    expected: 1,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        let msg = err.to_string();
+        assert!(
+            msg.contains("version 7 not supported (expected 1)"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn bad_magic_is_not_a_bed_file() {
+        let (_, err) = damaged("magic", |b| b[1] = b'X');
+        assert!(matches!(err, BedFileError::NotBedFile { .. }), "{err:?}");
+        assert!(err.to_string().contains("not a bed file"), "{err}");
+
+        let dir = scratch("text");
+        let path = dir.join("notes.txt");
+        fs::write(&path, "LAMMPS data file via write_data\n").unwrap();
+        let err = read_bed(&path).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("not a bed file (starts with b\"LAMMPS d\""),
+            "{err}"
+        );
+        fs::write(&path, "").unwrap();
+        assert!(matches!(
+            read_bed(&path).unwrap_err(),
+            BedFileError::Truncated { .. }
+        ));
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn missing_file_names_it() {
+        let path = std::env::temp_dir().join("splash-no-such-dir/none.bed");
+        let err = read_bed(&path).unwrap_err();
+        assert!(matches!(err, BedFileError::Io { op: "read", .. }));
+        assert!(err.to_string().contains("none.bed: cannot read"), "{err}");
+    }
+
+    /// Bad content with a valid envelope (crafted with the unchecked encoder).
+    fn crafted(name: &str, bed: &Bed) -> BedFileError {
+        let dir = scratch(name);
+        let path = dir.join("bed.bed");
+        fs::write(&path, encode(bed).ok().unwrap()).unwrap();
+        let err = read_bed(&path).unwrap_err();
+        fs::remove_dir_all(&dir).unwrap();
+        err
+    }
+
+    #[test]
+    fn bad_content_is_refused() {
+        let mut bed = sample_bed(10);
+        bed.params.restitution = 1.5;
+        let err = crafted("params", &bed);
+        assert!(matches!(err, BedFileError::InvalidParams { .. }), "{err:?}");
+        assert!(err.to_string().contains("restitution"), "{err}");
+        assert!(matches!(
+            write_bed(&std::env::temp_dir().join("never.bed"), &bed),
+            Err(BedFileError::InvalidParams { .. })
+        ));
+
+        let mut bed = sample_bed(10);
+        bed.positions[4].y = f64::NAN;
+        let err = crafted("nan", &bed);
+        assert!(
+            matches!(
+                err,
+                BedFileError::NonFinite {
+                    grain: 4,
+                    quantity: "position",
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+
+        let mut bed = sample_bed(10);
+        bed.velocities.pop();
+        let err = crafted("count", &bed);
+        assert!(matches!(err, BedFileError::GrainCount { .. }), "{err:?}");
+        assert!(matches!(
+            write_bed(&std::env::temp_dir().join("never.bed"), &bed),
+            Err(BedFileError::GrainCount { .. })
+        ));
+    }
+}

@@ -1,0 +1,599 @@
+//! Beds: RP pour and FCC lattice builders, settling, surface height, bed files.
+
+pub mod file;
+pub mod lammps;
+
+use crate::model::Params;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// How a bed was built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BedKind {
+    /// Random packing: poured from random non-overlapping positions and settled.
+    Rp,
+    /// Close-packed (FCC) layers relaxed under gravity.
+    Fcc,
+    /// Read from another code's file (for example a LAMMPS data file).
+    Imported,
+}
+
+/// A prepared bed: the model it was settled with and every grain's state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bed {
+    pub kind: BedKind,
+    /// The parameters the bed was settled with (box size, radius, mass, stiffness).
+    pub params: Params,
+    /// Seed of the random pour (0 for lattices and imports).
+    pub seed: u64,
+    pub positions: Vec<DVec3>,
+    pub velocities: Vec<DVec3>,
+    /// Free-form provenance: how it was built, how settling stopped.
+    pub notes: String,
+}
+
+use crate::world::World;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::fmt;
+
+/// How preparing a bed went: the settling criterion and the state it ended in.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SettleReport {
+    /// Stages run, with their stiffness, step, steps taken and why each stopped.
+    pub stages: Vec<StageReport>,
+    /// The kinetic-energy criterion the last stage stopped on: rms speed [m/s].
+    pub rms_speed_stop: f64,
+    /// Largest grain speed of the saved state [m/s].
+    pub max_speed: f64,
+    /// Rms grain speed of the saved state [m/s].
+    pub rms_speed: f64,
+    /// Largest speed after `hold_time` s of the real model with no preparation drag:
+    /// how far the bed creeps once left alone.
+    pub max_speed_after_hold: f64,
+    pub hold_time: f64,
+    pub simulated_time: f64,
+    pub wall_seconds: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageReport {
+    pub k_n: f64,
+    pub restitution: f64,
+    pub dt: f64,
+    pub drag: f64,
+    pub steps: u64,
+    /// "criterion" when the rms-speed criterion was met, "cap" at the step cap.
+    pub stopped_by: String,
+    pub rms_speed: f64,
+}
+
+/// A bed that settling failed to bring to rest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SettleError {
+    pub stage: usize,
+    pub rms_speed: f64,
+    pub target: f64,
+}
+
+impl fmt::Display for SettleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "bed did not settle: stage {} ended at rms speed {:.3e} m/s, above the target {:.3e} m/s",
+            self.stage, self.rms_speed, self.target
+        )
+    }
+}
+
+impl std::error::Error for SettleError {}
+
+/// A bed and the report of its preparation.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    pub bed: Bed,
+    pub report: SettleReport,
+}
+
+/// Drag rate [1/s] of the last settling stage.
+const FINAL_DRAG: f64 = 300.0;
+
+/// Default settling criterion: rms grain speed [m/s] under the final drag.
+pub const RMS_SPEED_STOP: f64 = 5e-4;
+
+/// Options of the random-packed pour.
+#[derive(Clone, Debug)]
+pub struct PourOptions {
+    pub grains: usize,
+    pub box_side: f64,
+    pub seed: u64,
+    /// Packing fraction of the random non-overlapping start (random sequential
+    /// addition jams near 0.38; 0.30 fills quickly).
+    pub start_fraction: f64,
+    /// Settled when the rms grain speed is below this [m/s].
+    pub rms_speed_stop: f64,
+    /// Seconds of undamped real-model motion after settling, to report the creep.
+    pub hold_time: f64,
+}
+
+impl Default for PourOptions {
+    fn default() -> Self {
+        PourOptions {
+            grains: 32_768,
+            box_side: 0.35,
+            seed: 1,
+            start_fraction: 0.30,
+            rms_speed_stop: RMS_SPEED_STOP,
+            hold_time: 2e-3,
+        }
+    }
+}
+
+/// Options of the FCC lattice bed.
+#[derive(Clone, Debug)]
+pub struct FccOptions {
+    pub layers: usize,
+    pub box_side: f64,
+    pub rms_speed_stop: f64,
+    pub hold_time: f64,
+}
+
+impl Default for FccOptions {
+    fn default() -> Self {
+        FccOptions {
+            layers: 24,
+            box_side: 0.35,
+            rms_speed_stop: RMS_SPEED_STOP,
+            hold_time: 2e-3,
+        }
+    }
+}
+
+/// Random non-overlapping positions in the box at packing fraction `fraction`
+/// (random sequential addition on a cell grid).
+pub fn random_positions(n: usize, side: f64, r: f64, fraction: f64, seed: u64) -> Vec<DVec3> {
+    let volume = n as f64 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let height = volume / (fraction * side * side) + 2.0 * r;
+    let d = 2.0 * r;
+    let nc = (side / d).floor() as usize;
+    let nz = (height / d).ceil() as usize + 1;
+    let edge = side / nc as f64;
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); nc * nc * nz];
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out: Vec<DVec3> = Vec::with_capacity(n);
+    let cell = |p: DVec3| {
+        let cx = ((p.x / edge) as usize).min(nc - 1);
+        let cy = ((p.y / edge) as usize).min(nc - 1);
+        let cz = (((p.z - r) / edge) as usize).min(nz - 1);
+        (cx, cy, cz)
+    };
+    while out.len() < n {
+        let p = DVec3::new(
+            rng.gen_range(r..side - r),
+            rng.gen_range(r..side - r),
+            rng.gen_range(r..height),
+        );
+        let (cx, cy, cz) = cell(p);
+        let mut free = true;
+        'search: for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
+            for y in cy.saturating_sub(1)..=(cy + 1).min(nc - 1) {
+                for x in cx.saturating_sub(1)..=(cx + 1).min(nc - 1) {
+                    for &j in &cells[(z * nc + y) * nc + x] {
+                        if (out[j as usize] - p).length_squared() < d * d {
+                            free = false;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        if free {
+            cells[(cz * nc + cy) * nc + cx].push(out.len() as u32);
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// One settling stage: run until the rms speed falls below `stop` (checked every
+/// `every` steps, after at least `min_steps`) or `max_steps` pass.
+fn settle_stage(
+    world: &mut World,
+    stop: f64,
+    min_steps: u64,
+    max_steps: u64,
+    every: u64,
+) -> (u64, bool, f64) {
+    let n = world.len().max(1) as f64;
+    let m = world.params().mass;
+    let mut steps = 0;
+    loop {
+        world.run(every);
+        steps += every;
+        let rms = (2.0 * world.kinetic_energy() / (m * n)).sqrt();
+        if steps >= min_steps && rms < stop {
+            return (steps, true, rms);
+        }
+        if steps >= max_steps {
+            return (steps, false, rms);
+        }
+    }
+}
+
+/// The stage plan shared by both beds, run on `world` (already holding the grains
+/// with the stiffness of the first stage). Returns the stage reports.
+fn run_stages(
+    world: &mut World,
+    plan: &[(f64, f64, f64, f64, f64, u64, u64)],
+    final_stop: f64,
+) -> Result<Vec<StageReport>, SettleError> {
+    let mut reports = Vec::new();
+    for (i, &(k_n, e, dt, drag, stop, min_steps, max_steps)) in plan.iter().enumerate() {
+        let params = Params {
+            k_n,
+            restitution: e,
+            dt,
+            ..world.params().clone()
+        };
+        world
+            .set_params(params)
+            .expect("stage parameters are valid");
+        world.set_drag(drag);
+        let (steps, met, rms) = settle_stage(world, stop, min_steps, max_steps, 500);
+        if std::env::var_os("SPLASH_DEBUG").is_some() {
+            eprintln!("stage {i}: k {k_n:.2e} dt {dt:.2e} steps {steps} met {met} rms {rms:.3e} vmax {:.3e} ke {:.3e}", world.max_speed(), world.kinetic_energy());
+        }
+        reports.push(StageReport {
+            k_n,
+            restitution: e,
+            dt,
+            drag,
+            steps,
+            stopped_by: if met { "criterion" } else { "cap" }.into(),
+            rms_speed: rms,
+        });
+        if i + 1 == plan.len() && !met && rms > final_stop {
+            return Err(SettleError {
+                stage: i,
+                rms_speed: rms,
+                target: final_stop,
+            });
+        }
+    }
+    Ok(reports)
+}
+
+/// The stiffness ramp: soft pour at k_n = 1e6 up to the real k_n in x10^{1/4} stages
+/// (switching straight to 1e9 would release the stored elastic energy a thousandfold),
+/// each stage's step following the contact time, dt ~ k_n^{-2/5}.
+fn ramp_plan(real: &Params, rms_stop: f64, pour: bool) -> Vec<(f64, f64, f64, f64, f64, u64, u64)> {
+    let mut plan = Vec::new();
+    let k0 = 1.0e6_f64;
+    let dt0 = 2.0e-5;
+    if pour {
+        // Pour: soft and lossy (e = 0.5), light drag (terminal speed g / 5 = 2 m/s).
+        plan.push((k0, 0.5, dt0, 5.0, 1e-2, 20_000, 200_000));
+    }
+    let stages = ((real.k_n / k0).log10() * 4.0).round() as i32;
+    for s in 1..=stages {
+        let k = k0 * 10f64.powf(s as f64 / 4.0);
+        let dt = (dt0 * (k / k0).powf(-0.4)).max(real.dt);
+        plan.push((
+            k.min(real.k_n),
+            real.restitution,
+            dt,
+            100.0,
+            1e-3,
+            2_000,
+            50_000,
+        ));
+    }
+    // Real model, strong drag, until the criterion. A frictionless packing creeps
+    // (measured: rms speed ~1 mm/s persists for 0.2 s at drag 10-100 /s, 1.5e-4 m/s at
+    // 300 /s, with energy conserved to 1e-13 undamped), so the drag is hard.
+    let dt_final = (dt0 * (real.k_n / k0).powf(-0.4)).max(real.dt);
+    plan.push((
+        real.k_n,
+        real.restitution,
+        dt_final,
+        FINAL_DRAG,
+        rms_stop,
+        2_000,
+        400_000,
+    ));
+    plan
+}
+
+/// Finishes a prepared world: hold without drag to measure creep, build the report.
+fn finish(
+    mut world: World,
+    kind: BedKind,
+    seed: u64,
+    real: &Params,
+    stages: Vec<StageReport>,
+    rms_stop: f64,
+    hold_time: f64,
+    started: std::time::Instant,
+    notes: String,
+) -> Prepared {
+    world.set_params(real.clone()).expect("valid");
+    world.set_drag(0.0);
+    let n = world.len().max(1) as f64;
+    let rms = (2.0 * world.kinetic_energy() / (real.mass * n)).sqrt();
+    let max_speed = world.max_speed();
+    let bed = Bed {
+        kind,
+        params: real.clone(),
+        seed,
+        positions: world.positions(),
+        velocities: world.velocities(),
+        notes,
+    };
+    let t_settled = world.time();
+    world.run((hold_time / real.dt) as u64);
+    let report = SettleReport {
+        stages,
+        rms_speed_stop: rms_stop,
+        max_speed,
+        rms_speed: rms,
+        max_speed_after_hold: world.max_speed(),
+        hold_time,
+        simulated_time: t_settled,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    };
+    Prepared { bed, report }
+}
+
+/// RP bed: grains at random non-overlapping positions fall under gravity and settle
+/// (paper, Sect. 2.3).
+pub fn pour_rp(opts: &PourOptions) -> Result<Prepared, SettleError> {
+    let started = std::time::Instant::now();
+    let real = Params {
+        box_side: opts.box_side,
+        ..Params::default()
+    };
+    let pos = random_positions(
+        opts.grains,
+        opts.box_side,
+        real.radius,
+        opts.start_fraction,
+        opts.seed,
+    );
+    let plan = ramp_plan(&real, opts.rms_speed_stop, true);
+    let first = Params {
+        k_n: plan[0].0,
+        restitution: plan[0].1,
+        dt: plan[0].2,
+        ..real.clone()
+    };
+    let n = pos.len();
+    let mut world = World::new(first, pos, vec![DVec3::ZERO; n]).expect("valid");
+    let stages = run_stages(&mut world, &plan, opts.rms_speed_stop)?;
+    let notes = format!(
+        "RP pour of {} grains, seed {}, start fraction {}",
+        opts.grains, opts.seed, opts.start_fraction
+    );
+    Ok(finish(
+        world,
+        BedKind::Rp,
+        opts.seed,
+        &real,
+        stages,
+        opts.rms_speed_stop,
+        opts.hold_time,
+        started,
+        notes,
+    ))
+}
+
+/// Close-packed layers (ABC stacking, (111) planes horizontal) filling the box floor:
+/// rows along x at spacing d, rows d sqrt(3)/2 apart, layers d sqrt(2/3) apart.
+pub fn fcc_positions(layers: usize, side: f64, r: f64) -> Vec<DVec3> {
+    let d = 2.0 * r;
+    let row = d * 3f64.sqrt() / 2.0;
+    // Rounding slack so a grain exactly touching the far wall is kept.
+    let last = side - r + 1e-9 * d;
+    let layer = d * (2.0f64 / 3.0).sqrt();
+    let mut out = Vec::new();
+    for l in 0..layers {
+        // A, B, C layers shift by (d/2, row/3) each.
+        let shift = (l % 3) as f64;
+        let (sx, sy) = (shift * d / 2.0, shift * row / 3.0);
+        let z = r + l as f64 * layer;
+        let mut j = 0;
+        loop {
+            let y = r + sy + j as f64 * row;
+            if y > last {
+                break;
+            }
+            let x0 = r + (sx + if j % 2 == 1 { d / 2.0 } else { 0.0 }) % d;
+            let mut i = 0;
+            loop {
+                let x = x0 + i as f64 * d;
+                if x > last {
+                    break;
+                }
+                out.push(DVec3::new(x, y, z));
+                i += 1;
+            }
+            j += 1;
+        }
+    }
+    out
+}
+
+/// FCC bed: lattice positions relaxed under gravity with the real model (paper,
+/// Sect. 2.3). The lattice starts at contact, so no stiffness ramp is needed.
+pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
+    let started = std::time::Instant::now();
+    let real = Params {
+        box_side: opts.box_side,
+        ..Params::default()
+    };
+    let pos = fcc_positions(opts.layers, opts.box_side, real.radius);
+    let n = pos.len();
+    let dt = 1.0e-6_f64.max(real.dt);
+    let plan = vec![(
+        real.k_n,
+        real.restitution,
+        dt,
+        FINAL_DRAG,
+        opts.rms_speed_stop,
+        2_000,
+        400_000,
+    )];
+    let mut world =
+        World::new(Params { dt, ..real.clone() }, pos, vec![DVec3::ZERO; n]).expect("valid");
+    let stages = run_stages(&mut world, &plan, opts.rms_speed_stop)?;
+    let notes = format!("FCC, {} close-packed layers, ABC stacking", opts.layers);
+    Ok(finish(
+        world,
+        BedKind::Fcc,
+        0,
+        &real,
+        stages,
+        opts.rms_speed_stop,
+        opts.hold_time,
+        started,
+        notes,
+    ))
+}
+
+/// Mean surface height [m]: the mean, over square columns of side d whose centres
+/// satisfy `inside(x, y)`, of the top (z + r) of each column's highest grain; empty
+/// columns are skipped. Columns are aligned on the box origin. This is the one
+/// definition of "surface height" the project uses (impact threshold z_th included).
+pub fn surface_height(
+    positions: &[DVec3],
+    r: f64,
+    side: f64,
+    inside: impl Fn(f64, f64) -> bool,
+) -> f64 {
+    let d = 2.0 * r;
+    let nc = (side / d).ceil() as usize;
+    let mut top = vec![f64::NEG_INFINITY; nc * nc];
+    for p in positions {
+        if p.x < 0.0 || p.y < 0.0 || p.x >= side || p.y >= side {
+            continue;
+        }
+        let (cx, cy) = ((p.x / d) as usize, (p.y / d) as usize);
+        let t = &mut top[cy * nc + cx];
+        *t = t.max(p.z + r);
+    }
+    let (mut sum, mut count) = (0.0, 0usize);
+    for cy in 0..nc {
+        for cx in 0..nc {
+            let (x, y) = ((cx as f64 + 0.5) * d, (cy as f64 + 0.5) * d);
+            let t = top[cy * nc + cx];
+            if inside(x, y) && t.is_finite() {
+                sum += t;
+                count += 1;
+            }
+        }
+    }
+    if count == 0 {
+        0.0
+    } else {
+        sum / count as f64
+    }
+}
+
+/// Figures of a bed for the `bed` command.
+#[derive(Clone, Debug, Serialize)]
+pub struct BedStats {
+    pub grains: usize,
+    /// Volume fraction in the interior: 2 d from the walls and floor, 2 d below the
+    /// mean surface, by counting grain centres.
+    pub volume_fraction: f64,
+    /// Mean surface height over the floor, 2 d from the walls, in grain diameters.
+    pub surface_height_d: f64,
+    pub max_speed: f64,
+}
+
+impl Bed {
+    pub fn stats(&self) -> BedStats {
+        let p = &self.params;
+        let (r, d, side) = (p.radius, p.diameter(), p.box_side);
+        let margin = 2.0 * d;
+        let surface = surface_height(&self.positions, r, side, |x, y| {
+            x > margin && x < side - margin && y > margin && y < side - margin
+        });
+        let (z0, z1) = (margin, surface - margin);
+        let inside = |q: &DVec3| {
+            q.x > margin
+                && q.x < side - margin
+                && q.y > margin
+                && q.y < side - margin
+                && q.z > z0
+                && q.z < z1
+        };
+        let count = self.positions.iter().filter(|q| inside(q)).count();
+        let region = (side - 2.0 * margin).powi(2) * (z1 - z0);
+        let grain_volume = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        BedStats {
+            grains: self.positions.len(),
+            volume_fraction: if region > 0.0 {
+                count as f64 * grain_volume / region
+            } else {
+                f64::NAN
+            },
+            surface_height_d: surface / d,
+            max_speed: self
+                .velocities
+                .iter()
+                .map(|v| v.length())
+                .fold(0.0, f64::max),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn random_positions_do_not_overlap() {
+        let r = 0.005;
+        let pos = random_positions(500, 0.06, r, 0.3, 3);
+        for i in 0..pos.len() {
+            for j in 0..i {
+                assert!((pos[i] - pos[j]).length() >= 2.0 * r);
+            }
+        }
+    }
+
+    #[test]
+    fn fcc_lattice_counts_and_spacing() {
+        let pos = fcc_positions(3, 0.05, 0.005);
+        // A: rows of 5,4,5,4,5; B (shifted d/2, row/3): 4,5,4,5,4; C: 5,4,5,4.
+        assert_eq!(pos.len(), 23 + 22 + 18);
+        assert!(pos
+            .iter()
+            .all(|p| p.x >= 0.005 && p.x <= 0.045 && p.y <= 0.045));
+        let min = (0..pos.len())
+            .flat_map(|i| (0..i).map(move |j| (i, j)))
+            .map(|(i, j)| (pos[i] - pos[j]).length())
+            .fold(f64::INFINITY, f64::min);
+        // Touching: nearest neighbours at d up to rounding (1e-12 relative).
+        assert!((min - 0.01).abs() < 1e-14, "{min}");
+    }
+
+    #[test]
+    fn small_rp_bed_settles_to_a_random_packing() {
+        let prepared = pour_rp(&PourOptions {
+            grains: 400,
+            box_side: 0.07,
+            seed: 11,
+            ..PourOptions::default()
+        })
+        .unwrap();
+        let s = prepared.bed.stats();
+        // A small box has strong wall ordering; the interior fraction of frictionless
+        // random packings is 0.60-0.66.
+        assert!(
+            s.volume_fraction > 0.55 && s.volume_fraction < 0.70,
+            "{s:?}"
+        );
+        assert!(prepared.report.rms_speed < RMS_SPEED_STOP);
+    }
+}

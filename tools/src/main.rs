@@ -1,0 +1,3 @@
+fn main() {
+    println!("splash-tools: replay and report arrive with the tools issue");
+}
