@@ -6,6 +6,7 @@
 //! (hard-case physics checks) and [`bench`] (throughput).
 
 pub mod bed;
+pub mod bench;
 pub mod model;
 pub mod validate;
 pub mod world;

@@ -1,10 +1,11 @@
 //! The `splash` command line: a thin shell over the library (see `splash --help`).
+//! Exit codes: 0 success, 1 a run or check failed, 2 bad input.
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Parser, Subcommand};
 use splash::bed::{self, FccOptions, PourOptions};
 use splash::validate::{self, Size};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -18,10 +19,57 @@ struct Cli {
     command: Command,
 }
 
-#[derive(Copy, Clone, ValueEnum)]
-enum BedChoice {
-    Rp,
-    Fcc,
+#[derive(Subcommand)]
+enum BedCommand {
+    /// Random packing: pour grains from random non-overlapping positions and settle.
+    Rp {
+        #[arg(long)]
+        out: PathBuf,
+        /// Grains to pour.
+        #[arg(long, default_value_t = 32_768)]
+        grains: usize,
+        /// Box side in cm.
+        #[arg(long = "box", default_value_t = 35.0)]
+        box_cm: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Close-packed (FCC) layers relaxed under gravity.
+    Fcc {
+        #[arg(long)]
+        out: PathBuf,
+        /// Close-packed layers.
+        #[arg(long, default_value_t = 24)]
+        layers: usize,
+        /// Box side in cm.
+        #[arg(long = "box", default_value_t = 35.0)]
+        box_cm: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Read a LAMMPS data file (atom_style sphere) of this model's grains.
+    ImportLammps {
+        file: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Box side in cm of the container the bed sits in.
+        #[arg(long = "box", default_value_t = 35.0)]
+        box_cm: f64,
+    },
+    /// Write a bed as a LAMMPS data file (atom_style sphere).
+    ExportLammps {
+        bed: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print a bed file's figures.
+    Info {
+        bed: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -34,39 +82,27 @@ enum Command {
         #[arg(long)]
         quick: bool,
     },
-    /// Prepare a bed and write it to a bed file.
-    Bed {
-        kind: BedChoice,
-        #[arg(long)]
-        out: PathBuf,
-        /// Grains to pour (RP only; default 32768).
-        #[arg(long)]
-        grains: Option<usize>,
-        /// Close-packed layers (FCC only; default 24).
-        #[arg(long)]
-        layers: Option<usize>,
-        /// Box side in cm (default 35).
-        #[arg(long = "box")]
-        box_cm: Option<f64>,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        #[arg(long)]
-        json: bool,
-    },
+    /// Prepare, import, export or inspect a bed file.
+    #[command(subcommand)]
+    Bed(BedCommand),
     /// Throughput of the impact phase: grain-steps per second.
     Bench {
         #[arg(long)]
         json: bool,
-        /// Run only the bed of this many grains (default: both).
+        /// Bed files to run on (default: Splash's RP beds of 8000 and 32768 grains
+        /// under --beds, prepared once if missing).
         #[arg(long)]
-        grains: Option<usize>,
+        bed: Vec<PathBuf>,
         /// Steps to time per row.
         #[arg(long, default_value_t = 2000)]
         steps: u64,
-        /// Thread counts to measure (default 1,2).
-        #[arg(long, value_delimiter = ',')]
-        threads: Option<Vec<usize>>,
-        /// Directory holding cached bed files (made with `splash bed` or imported).
+        /// Timings per row; the median is reported.
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Thread counts to measure.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Directory of cached bed files.
         #[arg(long, default_value = "target/splash-beds")]
         beds: PathBuf,
     },
@@ -80,6 +116,82 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+fn box_side(box_cm: f64) -> Result<f64> {
+    if !(box_cm.is_finite() && box_cm > 2.0) {
+        anyhow::bail!("--box {box_cm} cm is outside the allowed range (2, inf) cm");
+    }
+    Ok(box_cm / 100.0)
+}
+
+fn print_bed(
+    out: &Path,
+    bed: &bed::Bed,
+    report: Option<&bed::SettleReport>,
+    json: bool,
+) -> Result<()> {
+    let stats = bed.stats();
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "file": out, "stats": stats, "settling": report, "notes": bed.notes
+            }))?
+        );
+        return Ok(());
+    }
+    println!("bed file        {}", out.display());
+    println!("grains          {}", stats.grains);
+    println!(
+        "volume fraction {:.4} (interior: 2 d from walls, floor and surface)",
+        stats.volume_fraction
+    );
+    println!(
+        "surface height  {:.2} d (mean column top, 2 d from the walls)",
+        stats.surface_height_d
+    );
+    println!("max speed       {:.3e} m/s (saved state)", stats.max_speed);
+    if let Some(r) = report {
+        let last = r
+            .stages
+            .last()
+            .map(|s| s.stopped_by.as_str())
+            .unwrap_or("-");
+        println!(
+            "settling        {} stages; last stopped by {} (rms speed < {:.1e} m/s); {:.3} s simulated, {:.1} s wall",
+            r.stages.len(),
+            last,
+            r.rms_speed_stop,
+            r.simulated_time,
+            r.wall_seconds
+        );
+        println!(
+            "creep           max speed {:.3e} m/s after {:.1} ms of the real model without drag",
+            r.max_speed_after_hold,
+            r.hold_time * 1e3
+        );
+    }
+    Ok(())
+}
+
+/// A cached RP bed of `grains` grains under `dir`, prepared (and saved) if missing.
+fn cached_rp_bed(dir: &Path, grains: usize) -> Result<(PathBuf, bed::Bed)> {
+    let path = dir.join(format!("rp-{grains}.bed"));
+    if path.exists() {
+        return Ok((path.clone(), bed::file::read_bed(&path)?));
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    eprintln!(
+        "splash: preparing {} (once; minutes for 32768 grains)",
+        path.display()
+    );
+    let prepared = bed::pour_rp(&PourOptions {
+        grains,
+        ..PourOptions::default()
+    })?;
+    bed::file::write_bed(&path, &prepared.bed)?;
+    Ok((path, prepared.bed))
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
@@ -105,87 +217,103 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 ExitCode::from(1)
             })
         }
-        Command::Bed {
-            kind,
-            out,
-            grains,
-            layers,
-            box_cm,
-            seed,
-            json,
-        } => {
-            let side = box_cm.map(|c| c / 100.0).unwrap_or(0.35);
-            if !(side.is_finite() && side > 0.02) {
-                anyhow::bail!(
-                    "--box {} cm is outside the allowed range (2, inf) cm",
-                    side * 100.0
-                );
+        Command::Bed(cmd) => match cmd {
+            BedCommand::Rp {
+                out,
+                grains,
+                box_cm,
+                seed,
+                json,
+            } => {
+                if grains == 0 {
+                    anyhow::bail!("--grains 0 is outside the allowed range [1, inf)");
+                }
+                let box_side = box_side(box_cm)?;
+                let p = bed::pour_rp(&PourOptions {
+                    grains,
+                    box_side,
+                    seed,
+                    ..PourOptions::default()
+                })?;
+                bed::file::write_bed(&out, &p.bed)?;
+                print_bed(&out, &p.bed, Some(&p.report), json)?;
+                Ok(ExitCode::SUCCESS)
             }
-            let prepared = match kind {
-                BedChoice::Rp => {
-                    let grains = grains.unwrap_or(32_768);
-                    if grains == 0 {
-                        anyhow::bail!("--grains 0 is outside the allowed range [1, inf)");
-                    }
-                    bed::pour_rp(&PourOptions {
-                        grains,
-                        box_side: side,
-                        seed,
-                        ..PourOptions::default()
-                    })?
+            BedCommand::Fcc {
+                out,
+                layers,
+                box_cm,
+                json,
+            } => {
+                if layers == 0 {
+                    anyhow::bail!("--layers 0 is outside the allowed range [1, inf)");
                 }
-                BedChoice::Fcc => {
-                    let layers = layers.unwrap_or(24);
-                    if layers == 0 {
-                        anyhow::bail!("--layers 0 is outside the allowed range [1, inf)");
-                    }
-                    bed::build_fcc(&FccOptions {
-                        layers,
-                        box_side: side,
-                        ..FccOptions::default()
-                    })?
-                }
+                let box_side = box_side(box_cm)?;
+                let p = bed::build_fcc(&FccOptions {
+                    layers,
+                    box_side,
+                    ..FccOptions::default()
+                })?;
+                bed::file::write_bed(&out, &p.bed)?;
+                print_bed(&out, &p.bed, Some(&p.report), json)?;
+                Ok(ExitCode::SUCCESS)
+            }
+            BedCommand::ImportLammps { file, out, box_cm } => {
+                let params = splash::model::Params {
+                    box_side: box_side(box_cm)?,
+                    ..Default::default()
+                };
+                let b = bed::lammps::read_lammps_data(&file, &params)?;
+                bed::file::write_bed(&out, &b)?;
+                print_bed(&out, &b, None, false)?;
+                Ok(ExitCode::SUCCESS)
+            }
+            BedCommand::ExportLammps { bed: path, out } => {
+                let b = bed::file::read_bed(&path)?;
+                bed::lammps::write_lammps_data(&out, &b)?;
+                println!("wrote {} ({} grains)", out.display(), b.positions.len());
+                Ok(ExitCode::SUCCESS)
+            }
+            BedCommand::Info { bed: path, json } => {
+                let b = bed::file::read_bed(&path)?;
+                print_bed(&path, &b, None, json)?;
+                Ok(ExitCode::SUCCESS)
+            }
+        },
+        Command::Bench {
+            json,
+            bed: beds,
+            steps,
+            repeats,
+            threads,
+            beds: dir,
+        } => {
+            if let Some(t) = threads.iter().find(|&&t| t == 0) {
+                anyhow::bail!("--threads {t} is outside the allowed range [1, inf)");
+            }
+            let inputs: Vec<(PathBuf, bed::Bed)> = if beds.is_empty() {
+                vec![cached_rp_bed(&dir, 8000)?, cached_rp_bed(&dir, 32_768)?]
+            } else {
+                beds.iter()
+                    .map(|p| Ok((p.clone(), bed::file::read_bed(p)?)))
+                    .collect::<Result<_>>()?
             };
-            bed::file::write_bed(&out, &prepared.bed)
-                .with_context(|| format!("writing {}", out.display()))?;
-            let stats = prepared.bed.stats();
+            let mut rows = Vec::new();
+            for (path, b) in &inputs {
+                for &t in &threads {
+                    eprintln!("splash: bench {} on {t} thread(s)", path.display());
+                    rows.push(splash::bench::bench_impact(b, t, steps, 200, repeats));
+                }
+            }
             if json {
                 println!(
                     "{}",
-                    serde_json::to_string_pretty(&serde_json::json!({
-                        "file": out, "stats": stats, "settling": prepared.report
-                    }))?
+                    serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))?
                 );
             } else {
-                println!("bed file        {}", out.display());
-                println!("grains          {}", stats.grains);
-                println!("volume fraction {:.4} (interior)", stats.volume_fraction);
-                println!(
-                    "surface height  {:.2} d (mean over the floor)",
-                    stats.surface_height_d
-                );
-                println!(
-                    "max speed       {:.3e} m/s (settled state)",
-                    stats.max_speed
-                );
-                let r = &prepared.report;
-                println!(
-                    "settling        stopped when rms speed < {:.1e} m/s after {} stages, {:.3} s simulated, {:.1} s wall",
-                    r.rms_speed_stop,
-                    r.stages.len(),
-                    r.simulated_time,
-                    r.wall_seconds
-                );
-                println!(
-                    "creep           max speed {:.3e} m/s after {:.1} ms without preparation drag",
-                    r.max_speed_after_hold,
-                    r.hold_time * 1e3
-                );
+                print!("{}", splash::bench::table(&rows));
             }
             Ok(ExitCode::SUCCESS)
-        }
-        Command::Bench { .. } => {
-            anyhow::bail!("bench: not built yet")
         }
     }
 }

@@ -586,6 +586,12 @@ impl World {
         }
     }
 
+    /// Rebuilds the neighbour list now (for benchmarks; the step rebuilds on its own
+    /// when a grain has moved half the skin).
+    pub fn rebuild_neighbour_list(&mut self) {
+        self.rebuild();
+    }
+
     /// Sorts grains by cell and rebuilds every grain's neighbour list.
     fn rebuild(&mut self) {
         let n = self.len();

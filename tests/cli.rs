@@ -1,0 +1,98 @@
+//! The `splash` binary's face: validate's JSON document, bad input, bed files.
+
+use std::process::Command;
+
+fn splash() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_splash"))
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("splash-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn validate_json_lists_cases() {
+    let out = splash()
+        .args(["validate", "--quick", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cases = doc["cases"].as_array().unwrap();
+    assert!(cases.len() >= 40);
+    for c in cases {
+        for key in ["name", "measured", "expected", "tolerance", "pass"] {
+            assert!(c.get(key).is_some(), "case lacks {key}: {c}");
+        }
+    }
+    assert!(cases
+        .iter()
+        .any(|c| c["name"].as_str().unwrap().contains("restitution")));
+}
+
+#[test]
+fn small_bed_round_trips_through_a_bed_file_and_lammps() {
+    let dir = temp_dir("bed");
+    let bed = dir.join("small.bed");
+    let out = splash()
+        .args([
+            "bed", "fcc", "--layers", "4", "--box", "6", "--json", "--out",
+        ])
+        .arg(&bed)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(doc["stats"]["grains"].as_u64().unwrap() > 100);
+    let data = dir.join("small.data");
+    assert!(splash()
+        .args(["bed", "export-lammps"])
+        .arg(&bed)
+        .arg("--out")
+        .arg(&data)
+        .status()
+        .unwrap()
+        .success());
+    let back = dir.join("back.bed");
+    let st = splash()
+        .args(["bed", "import-lammps"])
+        .arg(&data)
+        .args(["--box", "6", "--out"])
+        .arg(&back)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let a = splash::bed::file::read_bed(&bed).unwrap();
+    let b = splash::bed::file::read_bed(&back).unwrap();
+    assert_eq!(a.positions, b.positions);
+    assert_eq!(a.velocities, b.velocities);
+}
+
+#[test]
+fn bad_input_is_named_and_exits_2() {
+    let dir = temp_dir("bad");
+    let out = splash()
+        .args(["bed", "rp", "--grains", "0", "--out"])
+        .arg(dir.join("x.bed"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--grains 0"));
+    assert!(!dir.join("x.bed").exists());
+    // A corrupted bed file is refused, naming the file.
+    let junk = dir.join("junk.bed");
+    std::fs::write(&junk, b"not a bed").unwrap();
+    let out = splash().args(["bed", "info"]).arg(&junk).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("junk.bed"));
+}
