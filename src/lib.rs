@@ -7,6 +7,7 @@
 
 pub mod bed;
 pub mod bench;
+pub mod impact;
 pub mod model;
 pub mod validate;
 pub mod world;

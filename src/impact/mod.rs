@@ -1,0 +1,3 @@
+//! One impact: launch, ejection and rebound detection, trajectory recording, stop rule.
+
+pub mod record;

@@ -1,0 +1,96 @@
+//! What one impact produces: the record the detector fills in, and the trajectory
+//! frames the recorder samples. These are the types the log writes and the tools read;
+//! they hold only values that depend on the job (no wall-clock times, no host names),
+//! except `ImpactCost`, which the log keeps out of message payloads.
+
+use serde::{Deserialize, Serialize};
+
+/// Which rule ended an impact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopRule {
+    /// No grain can still reach z_th ballistically and the disturbed region's kinetic
+    /// energy fell below the stated fraction of E_I.
+    Settled,
+    /// The hard time cap was reached first.
+    TimeCap,
+}
+
+/// A grain's centre rising through a threshold height, interpolated inside the step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Crossing {
+    /// Grain id (index in the bed; the incident grain is the last id).
+    pub grain: u32,
+    /// Simulated time since launch [s].
+    pub time: f64,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+}
+
+/// The identity and set-up of one impact: everything needed to re-run it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImpactSetup {
+    /// Name of the bed spec in the job (for example "rp").
+    pub bed: String,
+    /// Incident speed V_I [m/s].
+    pub speed: f64,
+    /// Incident angle theta_I [deg] above the horizontal.
+    pub angle_deg: f64,
+    /// Index of the impact inside its ensemble.
+    pub impact_index: u32,
+    /// Seed of the impact's random stream.
+    pub seed: u64,
+    /// Collision point (x_c, y_c) [m].
+    pub collision_point: [f64; 2],
+    /// Highest grain top inside the incident circle [m].
+    pub z_b: f64,
+    /// Ejection threshold height [m] (mean surface around the contact point + 2r).
+    pub z_th: f64,
+    /// Mean surface height around the contact point [m].
+    pub surface: f64,
+    /// Height above which grains are logged [m].
+    pub capture_height: f64,
+    /// Flight time t_c from the start position to the collision point [s].
+    pub t_c: f64,
+    pub start_position: [f64; 3],
+    pub start_velocity: [f64; 3],
+    /// Id of the incident grain.
+    pub incident_grain: u32,
+}
+
+/// Result of one impact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImpactRecord {
+    pub setup: ImpactSetup,
+    /// First contact of the incident grain [s since launch]; None if it never touched.
+    pub impact_time: Option<f64>,
+    /// The incident grain's crossing of z_th on the way up; None if it stayed trapped.
+    pub rebound: Option<Crossing>,
+    /// Bed grains whose centres first rose through z_th, in time order.
+    pub ejections: Vec<Crossing>,
+    pub stop_rule: StopRule,
+    /// Simulated time at the end [s since launch].
+    pub end_time: f64,
+    pub steps: u64,
+    /// Mean number of grains integrated per step.
+    pub mean_active_grains: f64,
+    /// Grains that left the container over a wall's top (removed from the scene).
+    pub grains_left: u32,
+}
+
+/// States of the logged grains at one sampling time.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryFrame {
+    /// Simulated time since launch [s].
+    pub time: f64,
+    pub grains: Vec<u32>,
+    pub positions: Vec<[f64; 3]>,
+    pub velocities: Vec<[f64; 3]>,
+}
+
+/// Machine-dependent cost of an impact (goes to the manifest, never into MCAP
+/// message payloads).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ImpactCost {
+    pub wall_seconds: f64,
+}
