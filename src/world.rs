@@ -1,8 +1,16 @@
 //! Grain state, container, neighbour search and the time step.
 //!
-//! State is kept as structure-of-arrays in "slots"; slots are re-ordered by grid cell at
-//! every neighbour-list rebuild for cache locality, so callers address grains by their
-//! stable id (`0..len()`, the order they were given in), never by slot.
+//! State is kept as structure-of-arrays in "slots"; slots are re-ordered at every
+//! neighbour-list rebuild (active grains first, each group sorted by grid cell for cache
+//! locality), so callers address grains by their stable id (`0..len()`, the order they
+//! were given in), never by slot.
+//!
+//! # Active set
+//! A grain is [`Status::Active`] (integrated), [`Status::Asleep`] (held fixed at rest: it
+//! acts on its neighbours like an obstacle and costs nothing), or [`Status::Gone`] (left
+//! the scene). Only the active prefix of the slots is stepped, so a step costs what the
+//! disturbed region costs, not what the bed costs. Who sleeps and wakes is the caller's
+//! policy (see `impact`); the world supplies the state it needs.
 //!
 //! # The step
 //! Velocity Verlet with the damping force evaluated at a *predicted* velocity
@@ -42,18 +50,21 @@ pub const MIN_STEPS_PER_CONTACT: f64 = 30.0;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Energy {
     pub kinetic: f64,
-    /// m g z of every grain (z of its centre).
+    /// m g z of every grain in the scene (z of its centre).
     pub potential: f64,
     /// Elastic energy stored in grain-grain and grain-wall contacts, (2/5) K delta^{5/2}.
     pub elastic: f64,
-    /// Energy removed by the damping of Eq. (4)/(5) and any preparation drag since
-    /// tracking was switched on.
+    /// Work done against the damping of Eqs. (4)/(5) and any preparation drag since
+    /// tracking was switched on, taken exactly as the integrator's kicks apply it.
     pub dissipated: f64,
+    /// Energy taken out of the scene: kinetic + potential energy of grains that left,
+    /// and kinetic energy of grains put to sleep.
+    pub removed: f64,
 }
 
 impl Energy {
     pub fn total(&self) -> f64 {
-        self.kinetic + self.potential + self.elastic + self.dissipated
+        self.kinetic + self.potential + self.elastic + self.dissipated + self.removed
     }
 }
 
@@ -83,6 +94,17 @@ impl fmt::Display for StepTooLarge {
 
 impl std::error::Error for StepTooLarge {}
 
+/// What a grain is doing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Status {
+    /// Integrated every step.
+    Active = 0,
+    /// Held fixed at rest; a fixed obstacle to its neighbours.
+    Asleep = 1,
+    /// Left the scene; takes part in nothing.
+    Gone = 2,
+}
+
 /// One contact, for diagnostics (not used by the kernel).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Contact {
@@ -97,22 +119,78 @@ pub struct Contact {
 pub struct Counters {
     pub steps: u64,
     pub list_builds: u64,
-    /// Sum over steps of the number of integrated (non-frozen) grains.
+    /// Sum over steps of the number of integrated (active) grains.
     pub grain_steps: u64,
 }
 
-/// Cell grid plus full Verlet list in fixed slots per grain.
+/// Uniform cell grid over the box (edge >= the list cutoff), with grains outside the
+/// box clamped into the edge cells. Clamping is monotonic and never separates
+/// neighbouring cells, so a search of the 27 surrounding cells stays complete.
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    ncx: usize,
+    ncz: usize,
+    edge: f64,
+    zmin: f64,
+}
+
+impl Grid {
+    fn new(side: f64, cutoff: f64, zmin: f64, zmax: f64) -> Grid {
+        let ncx = ((side / cutoff).floor() as usize).max(1);
+        let edge = side / ncx as f64;
+        let ncz = ((((zmax - zmin) / edge).floor() as usize) + 1).max(1);
+        Grid {
+            ncx,
+            ncz,
+            edge,
+            zmin,
+        }
+    }
+    fn cells(&self) -> usize {
+        self.ncx * self.ncx * self.ncz
+    }
+    #[inline]
+    fn coords(&self, p: DVec3) -> (usize, usize, usize) {
+        let cx = ((p.x / self.edge).floor().max(0.0) as usize).min(self.ncx - 1);
+        let cy = ((p.y / self.edge).floor().max(0.0) as usize).min(self.ncx - 1);
+        let cz = (((p.z - self.zmin) / self.edge).floor().max(0.0) as usize).min(self.ncz - 1);
+        (cx, cy, cz)
+    }
+    #[inline]
+    fn index(&self, p: DVec3) -> usize {
+        let (cx, cy, cz) = self.coords(p);
+        (cz * self.ncx + cy) * self.ncx + cx
+    }
+    /// Calls `f(start, end)` for the ranges of `cell_start` covering the 27 cells
+    /// around `p` (the x-neighbours of one row are contiguous).
+    #[inline]
+    fn for_each_near(&self, p: DVec3, cell_start: &[u32], mut f: impl FnMut(usize, usize)) {
+        let (cx, cy, cz) = self.coords(p);
+        let n = self.ncx;
+        for z in cz.saturating_sub(1)..=(cz + 1).min(self.ncz - 1) {
+            for y in cy.saturating_sub(1)..=(cy + 1).min(n - 1) {
+                let base = (z * n + y) * n;
+                let lo = base + cx.saturating_sub(1);
+                let hi = base + (cx + 1).min(n - 1);
+                f(cell_start[lo] as usize, cell_start[hi + 1] as usize);
+            }
+        }
+    }
+}
+
+/// Cell grid plus full Verlet lists (fixed slots per grain) for the active grains.
 #[derive(Clone, Debug, Default)]
 struct NeighbourList {
     stride: usize,
     count: Vec<u32>,
     list: Vec<u32>,
-    /// Positions at the last build (slot order), for the skin criterion.
+    /// Positions of the active grains at the last build, for the skin criterion.
     anchor: Vec<DVec3>,
-    // Scratch for the counting sort by cell.
-    cell_of: Vec<u32>,
+    // Scratch: sort keys, bucket starts, the permutation, and the grid's members.
+    key: Vec<u32>,
     cell_start: Vec<u32>,
     order: Vec<u32>,
+    members: Vec<u32>,
 }
 
 /// The simulated world: grains in a roofless box with floor z = 0 and walls at
@@ -132,8 +210,9 @@ pub struct World {
     /// Dissipative force (Eq. 4/5 damping plus preparation drag) on each grain at the
     /// last force evaluation; kept only while energy is tracked.
     fdiss: Vec<DVec3>,
-    frozen: Vec<bool>,
-    n_frozen: usize,
+    status: Vec<Status>,
+    /// Slots `0..n_active` are the active grains.
+    n_active: usize,
     ids: Vec<u32>,
     slot_of: Vec<u32>,
     nl: NeighbourList,
@@ -141,17 +220,19 @@ pub struct World {
     time: f64,
     counters: Counters,
     dissipated: f64,
+    removed: f64,
     chunk_scratch: Vec<f64>,
     chunk_work: Vec<f64>,
     // Permutation scratch, kept to stay allocation-free in the step.
     scratch_v3: Vec<DVec3>,
-    scratch_bool: Vec<bool>,
+    scratch_status: Vec<Status>,
     scratch_u32: Vec<u32>,
 }
 
 impl World {
     /// A world holding grains at `positions` with `velocities` (same length), ids in
-    /// the given order. Forces are evaluated at once, so the state is ready to step.
+    /// the given order, all active. Forces are evaluated at once, so the state is ready
+    /// to step.
     pub fn new(
         params: Params,
         positions: Vec<DVec3>,
@@ -171,8 +252,8 @@ impl World {
             fdiss: vec![DVec3::ZERO; n],
             pos: positions,
             vel: velocities,
-            frozen: vec![false; n],
-            n_frozen: 0,
+            status: vec![Status::Active; n],
+            n_active: n,
             ids: (0..n as u32).collect(),
             slot_of: (0..n as u32).collect(),
             nl: NeighbourList {
@@ -183,10 +264,11 @@ impl World {
             time: 0.0,
             counters: Counters::default(),
             dissipated: 0.0,
+            removed: 0.0,
             chunk_scratch: Vec::new(),
             chunk_work: Vec::new(),
             scratch_v3: Vec::new(),
-            scratch_bool: Vec::new(),
+            scratch_status: Vec::new(),
             scratch_u32: Vec::new(),
         };
         w.refresh_forces();
@@ -196,11 +278,16 @@ impl World {
     pub fn params(&self) -> &Params {
         &self.params
     }
+    /// Number of grains (every status).
     pub fn len(&self) -> usize {
         self.pos.len()
     }
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
+    }
+    /// Number of active (integrated) grains.
+    pub fn active_len(&self) -> usize {
+        self.n_active
     }
     pub fn time(&self) -> f64 {
         self.time
@@ -215,7 +302,7 @@ impl World {
         self.gw
     }
 
-    /// Adds a grain; returns its id. The neighbour list is rebuilt before the next force.
+    /// Adds an active grain; returns its id.
     pub fn add_grain(&mut self, position: DVec3, velocity: DVec3) -> usize {
         let id = self.pos.len();
         self.pos.push(position);
@@ -223,7 +310,7 @@ impl World {
         self.vpred.push(velocity);
         self.acc.push(DVec3::ZERO);
         self.fdiss.push(DVec3::ZERO);
-        self.frozen.push(false);
+        self.status.push(Status::Active);
         self.ids.push(id as u32);
         self.slot_of.push(id as u32);
         self.refresh_forces();
@@ -239,30 +326,81 @@ impl World {
     pub fn velocity(&self, id: usize) -> DVec3 {
         self.vel[self.slot(id)]
     }
+    /// Acceleration at the current state (zero for grains not active).
+    pub fn acceleration(&self, id: usize) -> DVec3 {
+        self.acc[self.slot(id)]
+    }
+    pub fn status(&self, id: usize) -> Status {
+        self.status[self.slot(id)]
+    }
     pub fn set_velocity(&mut self, id: usize, v: DVec3) {
         let s = self.slot(id);
         self.vel[s] = v;
-        self.vpred[s] = v + self.params.dt * 0.5 * self.acc[s];
         self.refresh_forces();
     }
-    /// A frozen grain is not integrated: it stays where it is, at rest, and acts on
-    /// its neighbours like a fixed obstacle.
+    /// Holds a grain fixed at rest (an obstacle), or releases it.
     pub fn set_frozen(&mut self, id: usize, frozen: bool) {
-        let s = self.slot(id);
-        if self.frozen[s] != frozen {
-            self.n_frozen = if frozen {
-                self.n_frozen + 1
-            } else {
-                self.n_frozen - 1
-            };
-        }
-        self.frozen[s] = frozen;
-        if frozen {
-            self.vel[s] = DVec3::ZERO;
-            self.vpred[s] = DVec3::ZERO;
-        }
-        self.refresh_forces();
+        let to = if frozen {
+            Status::Asleep
+        } else {
+            Status::Active
+        };
+        self.set_statuses(&[(id, to)]);
     }
+
+    /// Changes the status of several grains at once (one list rebuild). A grain put to
+    /// sleep stops at rest (its kinetic energy goes to `Energy::removed`); a woken grain
+    /// starts at rest with its acceleration evaluated at once; a gone grain's kinetic
+    /// and potential energy go to `Energy::removed`.
+    pub fn set_statuses(&mut self, changes: &[(usize, Status)]) {
+        if changes.is_empty() {
+            return;
+        }
+        let m = self.params.mass;
+        let g = self.params.gravity;
+        let mut woke = false;
+        for &(id, to) in changes {
+            let s = self.slot(id);
+            let from = self.status[s];
+            if from == to || from == Status::Gone {
+                continue;
+            }
+            match to {
+                Status::Asleep => {
+                    self.removed += 0.5 * m * self.vel[s].length_squared();
+                    self.vel[s] = DVec3::ZERO;
+                }
+                Status::Gone => {
+                    self.removed += 0.5 * m * self.vel[s].length_squared() + m * g * self.pos[s].z;
+                }
+                Status::Active => woke = true,
+            }
+            self.acc[s] = DVec3::ZERO;
+            self.vpred[s] = self.vel[s];
+            self.fdiss[s] = DVec3::ZERO;
+            self.status[s] = to;
+        }
+        self.rebuild();
+        if woke {
+            // Woken grains need their acceleration before the next half kick; the
+            // others keep theirs, so the trajectory is not disturbed.
+            let ctx = self.force_ctx();
+            let updates: Vec<(usize, DVec3, DVec3)> = changes
+                .iter()
+                .filter(|&&(_, to)| to == Status::Active)
+                .map(|&(id, _)| {
+                    let s = self.slot_of[id] as usize;
+                    let (a, fd) = ctx.acceleration::<true>(s);
+                    (s, a, fd)
+                })
+                .collect();
+            for (s, a, fd) in updates {
+                self.acc[s] = a;
+                self.fdiss[s] = fd;
+            }
+        }
+    }
+
     /// Positions indexed by grain id.
     pub fn positions(&self) -> Vec<DVec3> {
         (0..self.len()).map(|id| self.position(id)).collect()
@@ -270,6 +408,29 @@ impl World {
     /// Velocities indexed by grain id.
     pub fn velocities(&self) -> Vec<DVec3> {
         (0..self.len()).map(|id| self.velocity(id)).collect()
+    }
+    /// Calls `f(id, position, velocity)` for every active grain, in slot order.
+    pub fn for_each_active(&self, mut f: impl FnMut(usize, DVec3, DVec3)) {
+        for s in 0..self.n_active {
+            f(self.ids[s] as usize, self.pos[s], self.vel[s]);
+        }
+    }
+    /// Calls `f(active id, asleep neighbour id, overlap)` for every contact between an
+    /// active and a sleeping grain (for wake-up policies).
+    pub fn for_each_contact_with_sleeper(&self, mut f: impl FnMut(usize, usize, f64)) {
+        let two_r = 2.0 * self.params.radius;
+        for s in 0..self.n_active {
+            let cnt = self.nl.count[s] as usize;
+            for &t in &self.nl.list[s * self.nl.stride..s * self.nl.stride + cnt] {
+                let t = t as usize;
+                if self.status[t] == Status::Asleep {
+                    let d = (self.pos[s] - self.pos[t]).length();
+                    if d < two_r {
+                        f(self.ids[s] as usize, self.ids[t] as usize, two_r - d);
+                    }
+                }
+            }
+        }
     }
 
     /// Switches the dissipative force of Eq. (4)/(5) off (undamped Hertz) or back on.
@@ -290,15 +451,18 @@ impl World {
     /// Replaces the parameters (stiffness ramp during bed preparation, another step).
     pub fn set_params(&mut self, params: Params) -> Result<(), ParamError> {
         params.validate()?;
-        let skin_changed = params.skin != self.params.skin;
         self.gg = params.grain_grain();
         self.gw = params.grain_wall();
         self.params = params;
-        if skin_changed {
-            self.list_valid = false;
-        }
         self.refresh_forces();
         Ok(())
+    }
+
+    /// Changes only the time step, between steps, without re-evaluating forces (the
+    /// stored accelerations stay valid): for adaptive stepping.
+    pub fn set_dt(&mut self, dt: f64) {
+        assert!(dt.is_finite() && dt > 0.0, "dt must be positive");
+        self.params.dt = dt;
     }
 
     /// Artificial drag -gamma m v on every grain (bed preparation only; 0 = off).
@@ -311,6 +475,7 @@ impl World {
     pub fn track_energy(&mut self, on: bool) {
         self.track_energy = on;
         self.dissipated = 0.0;
+        self.removed = 0.0;
         self.refresh_forces();
     }
 
@@ -324,47 +489,101 @@ impl World {
         0.5 * self.params.mass * self.chunked_sum(|w, s| w.vel[s].length_squared())
     }
 
-    /// Full energy bookkeeping at the current state.
+    /// Full energy bookkeeping at the current state (a diagnostic: it searches every
+    /// contact, sleeping grains' included, on a fresh grid).
     pub fn energy(&self) -> Energy {
         let m = self.params.mass;
         let g = self.params.gravity;
-        let elastic = self.chunked_sum(|w, s| {
-            let mut e = 0.0;
-            w.for_each_overlap(s, |partner, delta| {
-                e += match partner {
-                    // each grain-grain pair appears twice in the full list
-                    Some(_) => 0.5 * w.gg.elastic_energy(delta),
-                    None => w.gw.elastic_energy(delta),
-                };
-            });
-            e
+        let mut elastic = 0.0;
+        self.for_each_contact_slots(|_, partner, delta| {
+            elastic += match partner {
+                Some(_) => self.gg.elastic_energy(delta),
+                None => self.gw.elastic_energy(delta),
+            };
         });
+        let potential = (0..self.len())
+            .filter(|&s| self.status[s] != Status::Gone)
+            .map(|s| self.pos[s].z)
+            .sum::<f64>();
         Energy {
             kinetic: self.kinetic_energy(),
-            potential: m * g * self.chunked_sum(|w, s| w.pos[s].z),
+            potential: m * g * potential,
             elastic,
             dissipated: self.dissipated,
+            removed: self.removed,
         }
     }
 
     /// Every current contact (grain-grain pairs once, lower id first).
     pub fn contacts(&self) -> Vec<Contact> {
         let mut out = Vec::new();
-        for s in 0..self.len() {
-            let id = self.ids[s] as usize;
-            self.for_each_overlap(s, |partner, overlap| {
-                let partner = partner.map(|ps| self.ids[ps] as usize);
-                if partner.is_none_or(|p| p > id) {
-                    out.push(Contact {
-                        grain: id,
-                        partner,
-                        overlap,
-                    });
-                }
+        self.for_each_contact_slots(|s, partner, overlap| {
+            let (a, b) = (self.ids[s] as usize, partner.map(|t| self.ids[t] as usize));
+            let (grain, partner) = match b {
+                Some(b) if b < a => (b, Some(a)),
+                _ => (a, b),
+            };
+            out.push(Contact {
+                grain,
+                partner,
+                overlap,
             });
-        }
+        });
         out.sort_by_key(|c| (c.grain, c.partner));
         out
+    }
+
+    /// Calls `f(slot, partner slot or None for a wall, overlap)` once per contact of
+    /// the grains in the scene, on a fresh grid (diagnostics only: allocates).
+    fn for_each_contact_slots(&self, mut f: impl FnMut(usize, Option<usize>, f64)) {
+        let live: Vec<usize> = (0..self.len())
+            .filter(|&s| self.status[s] != Status::Gone)
+            .collect();
+        if live.is_empty() {
+            return;
+        }
+        let (zmin, zmax) = live
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &s| {
+                (a.min(self.pos[s].z), b.max(self.pos[s].z))
+            });
+        let two_r = 2.0 * self.params.radius;
+        let grid = Grid::new(self.params.box_side, two_r, zmin, zmax);
+        let mut start = vec![0u32; grid.cells() + 1];
+        for &s in &live {
+            start[grid.index(self.pos[s]) + 1] += 1;
+        }
+        for c in 0..grid.cells() {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut members = vec![0u32; live.len()];
+        for &s in &live {
+            let c = grid.index(self.pos[s]);
+            members[fill[c] as usize] = s as u32;
+            fill[c] += 1;
+        }
+        for &s in &live {
+            let p = self.pos[s];
+            grid.for_each_near(p, &start, |a, b| {
+                for &t in &members[a..b] {
+                    let t = t as usize;
+                    if t > s {
+                        let d = (p - self.pos[t]).length();
+                        if d < two_r {
+                            f(s, Some(t), two_r - d);
+                        }
+                    }
+                }
+            });
+            for_each_wall(
+                p,
+                self.params.radius,
+                self.params.box_side,
+                self.params.wall_height,
+                |_, delta| f(s, None, delta),
+            );
+        }
     }
 
     /// Upper bound on the approach speed of any contact the scene can produce now:
@@ -373,7 +592,7 @@ impl World {
     pub fn approach_speed_bound(&self) -> f64 {
         let (mut s1, mut s2) = (0.0_f64, 0.0_f64);
         let mut zmax = 0.0_f64;
-        for s in 0..self.len() {
+        for s in 0..self.n_active {
             let v = self.vel[s].length();
             if v > s1 {
                 s2 = s1;
@@ -431,12 +650,34 @@ impl World {
         self.force_kick(self.params.dt, false);
     }
 
-    /// Pass 1: half kick, drift, velocity prediction. Returns the largest squared
-    /// displacement since the last list build.
+    /// The read-only view the force kernel needs.
+    fn force_ctx(&self) -> ForceCtx<'_> {
+        ForceCtx {
+            pos: &self.pos,
+            vpred: &self.vpred,
+            nl_count: &self.nl.count,
+            nl_list: &self.nl.list,
+            stride: self.nl.stride,
+            gg: self.gg,
+            gw: self.gw,
+            two_r: 2.0 * self.params.radius,
+            radius: self.params.radius,
+            side: self.params.box_side,
+            wall_height: self.params.wall_height,
+            inv_mass: 1.0 / self.params.mass,
+            mass: self.params.mass,
+            gravity: self.params.gravity,
+            drag: self.drag,
+        }
+    }
+
+    /// Pass 1 over the active grains: half kick, drift, velocity prediction. Returns
+    /// the largest squared displacement since the last list build.
     fn kick_drift(&mut self, dt: f64) -> f64 {
-        let n = self.len();
-        self.chunk_scratch.resize(n.div_ceil(CHUNK), 0.0);
-        self.chunk_work.resize(n.div_ceil(CHUNK), 0.0);
+        let na = self.n_active;
+        let nchunks = na.div_ceil(CHUNK);
+        self.chunk_scratch.resize(nchunks, 0.0);
+        self.chunk_work.resize(nchunks, 0.0);
         let half = 0.5 * dt;
         let anchor = &self.nl.anchor;
         let fdiss = &self.fdiss;
@@ -446,17 +687,14 @@ impl World {
                     pos: &mut [DVec3],
                     vel: &mut [DVec3],
                     vpred: &mut [DVec3],
-                    acc: &[DVec3],
-                    frozen: &[bool]|
+                    acc: &[DVec3]|
          -> (f64, f64) {
             let mut m = 0.0_f64;
             let mut work = 0.0;
             for k in 0..pos.len() {
-                if frozen[k] {
-                    continue;
-                }
                 let v = vel[k] + half * acc[k];
                 if track {
+                    // This half kick's share of the dissipative work (see force_kick).
                     work += 0.5 * half * fdiss[c * CHUNK + k].dot(vel[k] + v);
                 }
                 let x = pos[k] + dt * v;
@@ -469,32 +707,34 @@ impl World {
             }
             (m, work)
         };
-        if n <= SERIAL_BELOW {
-            for (c, ((((((pos, vel), vpred), acc), frozen), out), wk)) in self
-                .pos
+        let (pos, vel, vpred, acc) = (
+            &mut self.pos[..na],
+            &mut self.vel[..na],
+            &mut self.vpred[..na],
+            &self.acc[..na],
+        );
+        if na <= SERIAL_BELOW {
+            for (c, (((((pos, vel), vpred), acc), out), wk)) in pos
                 .chunks_mut(CHUNK)
-                .zip(self.vel.chunks_mut(CHUNK))
-                .zip(self.vpred.chunks_mut(CHUNK))
-                .zip(self.acc.chunks(CHUNK))
-                .zip(self.frozen.chunks(CHUNK))
+                .zip(vel.chunks_mut(CHUNK))
+                .zip(vpred.chunks_mut(CHUNK))
+                .zip(acc.chunks(CHUNK))
                 .zip(self.chunk_scratch.iter_mut())
                 .zip(self.chunk_work.iter_mut())
                 .enumerate()
             {
-                (*out, *wk) = body(c, pos, vel, vpred, acc, frozen);
+                (*out, *wk) = body(c, pos, vel, vpred, acc);
             }
         } else {
-            self.pos
-                .par_chunks_mut(CHUNK)
-                .zip(self.vel.par_chunks_mut(CHUNK))
-                .zip(self.vpred.par_chunks_mut(CHUNK))
-                .zip(self.acc.par_chunks(CHUNK))
-                .zip(self.frozen.par_chunks(CHUNK))
+            pos.par_chunks_mut(CHUNK)
+                .zip(vel.par_chunks_mut(CHUNK))
+                .zip(vpred.par_chunks_mut(CHUNK))
+                .zip(acc.par_chunks(CHUNK))
                 .zip(self.chunk_scratch.par_iter_mut())
                 .zip(self.chunk_work.par_iter_mut())
                 .enumerate()
-                .for_each(|(c, ((((((pos, vel), vpred), acc), frozen), out), wk))| {
-                    (*out, *wk) = body(c, pos, vel, vpred, acc, frozen);
+                .for_each(|(c, (((((pos, vel), vpred), acc), out), wk))| {
+                    (*out, *wk) = body(c, pos, vel, vpred, acc);
                 });
         }
         if track {
@@ -503,14 +743,14 @@ impl World {
         self.chunk_scratch.iter().fold(0.0, |a, &b| a.max(b))
     }
 
-    /// Pass 2: forces at (x, v_pred), accelerations, and (if `kick`) the second half kick.
+    /// Pass 2 over the active grains: forces at (x, v_pred), accelerations, and (if
+    /// `kick`) the second half kick.
     fn force_kick(&mut self, dt: f64, kick: bool) {
-        let n = self.len();
-        self.chunk_scratch.resize(n.div_ceil(CHUNK), 0.0);
+        let na = self.n_active;
+        self.chunk_scratch.resize(na.div_ceil(CHUNK), 0.0);
         let ctx = ForceCtx {
             pos: &self.pos,
             vpred: &self.vpred,
-            frozen: &self.frozen,
             nl_count: &self.nl.count,
             nl_list: &self.nl.list,
             stride: self.nl.stride,
@@ -534,10 +774,6 @@ impl World {
             let mut work = 0.0;
             for k in 0..acc.len() {
                 let s = c * CHUNK + k;
-                if ctx.frozen[s] {
-                    acc[k] = DVec3::ZERO;
-                    continue;
-                }
                 if track {
                     let (a, fd) = ctx.acceleration::<true>(s);
                     if kick {
@@ -557,22 +793,25 @@ impl World {
             }
             work
         };
-        if n <= SERIAL_BELOW {
-            for (c, (((acc, vel), fdiss), out)) in self
-                .acc
+        let (acc, vel, fdiss) = (
+            &mut self.acc[..na],
+            &mut self.vel[..na],
+            &mut self.fdiss[..na],
+        );
+        if na <= SERIAL_BELOW {
+            for (c, (((acc, vel), fdiss), out)) in acc
                 .chunks_mut(CHUNK)
-                .zip(self.vel.chunks_mut(CHUNK))
-                .zip(self.fdiss.chunks_mut(CHUNK))
+                .zip(vel.chunks_mut(CHUNK))
+                .zip(fdiss.chunks_mut(CHUNK))
                 .zip(self.chunk_scratch.iter_mut())
                 .enumerate()
             {
                 *out = body(c, acc, vel, fdiss);
             }
         } else {
-            self.acc
-                .par_chunks_mut(CHUNK)
-                .zip(self.vel.par_chunks_mut(CHUNK))
-                .zip(self.fdiss.par_chunks_mut(CHUNK))
+            acc.par_chunks_mut(CHUNK)
+                .zip(vel.par_chunks_mut(CHUNK))
+                .zip(fdiss.par_chunks_mut(CHUNK))
                 .zip(self.chunk_scratch.par_iter_mut())
                 .enumerate()
                 .for_each(|(c, (((acc, vel), fdiss), out))| *out = body(c, acc, vel, fdiss));
@@ -582,7 +821,7 @@ impl World {
             self.dissipated -= self.chunk_scratch.iter().sum::<f64>();
         }
         if kick {
-            self.counters.grain_steps += (n - self.n_frozen) as u64;
+            self.counters.grain_steps += na as u64;
         }
     }
 
@@ -592,107 +831,117 @@ impl World {
         self.rebuild();
     }
 
-    /// Sorts grains by cell and rebuilds every grain's neighbour list.
+    /// Re-orders the slots (active first, then asleep, then gone; each group by cell)
+    /// and rebuilds the active grains' neighbour lists.
     fn rebuild(&mut self) {
         let n = self.len();
         self.counters.list_builds += 1;
         let cutoff = 2.0 * self.params.radius + self.params.skin;
-        let inv_cell = 1.0 / cutoff;
-        let side = self.params.box_side;
-        let ncx = ((side / cutoff).floor() as usize).max(1);
         let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
-        for p in &self.pos {
-            zmin = zmin.min(p.z);
-            zmax = zmax.max(p.z);
-        }
-        if n == 0 {
-            zmin = 0.0;
-            zmax = 0.0;
-        }
-        let ncz = (((zmax - zmin) * inv_cell).floor() as usize + 1).max(1);
-        // Cell edge side/ncx >= cutoff, so a contact partner is in one of the 27
-        // surrounding cells; grains outside the box clamp into the edge cells, which
-        // keeps the search complete (clamping never separates neighbouring cells).
-        let edge = side / ncx as f64;
-        let cell_of = |p: DVec3| -> (usize, usize, usize) {
-            let cx = ((p.x / edge).floor().max(0.0) as usize).min(ncx - 1);
-            let cy = ((p.y / edge).floor().max(0.0) as usize).min(ncx - 1);
-            let cz = ((((p.z - zmin) / edge).floor()).max(0.0) as usize).min(ncz - 1);
-            (cx, cy, cz)
-        };
-        let ncells = ncx * ncx * ncz;
-        // Counting sort by cell (z-major so layers stay contiguous).
-        let nl = &mut self.nl;
-        nl.cell_of.resize(n, 0);
-        nl.cell_start.clear();
-        nl.cell_start.resize(ncells + 1, 0);
         for s in 0..n {
-            let (cx, cy, cz) = cell_of(self.pos[s]);
-            let c = (cz * ncx + cy) * ncx + cx;
-            nl.cell_of[s] = c as u32;
-            nl.cell_start[c + 1] += 1;
+            if self.status[s] != Status::Gone {
+                zmin = zmin.min(self.pos[s].z);
+                zmax = zmax.max(self.pos[s].z);
+            }
         }
-        for c in 0..ncells {
-            nl.cell_start[c + 1] += nl.cell_start[c];
+        if zmin > zmax {
+            (zmin, zmax) = (0.0, 0.0);
+        }
+        let grid = Grid::new(self.params.box_side, cutoff, zmin, zmax);
+        let nc = grid.cells();
+        // Counting sort by (status, cell); gone grains share one last bucket.
+        let nl = &mut self.nl;
+        nl.key.resize(n, 0);
+        nl.cell_start.clear();
+        nl.cell_start.resize(2 * nc + 2, 0);
+        for s in 0..n {
+            let k = match self.status[s] {
+                Status::Active => grid.index(self.pos[s]),
+                Status::Asleep => nc + grid.index(self.pos[s]),
+                Status::Gone => 2 * nc,
+            };
+            nl.key[s] = k as u32;
+            nl.cell_start[k + 1] += 1;
+        }
+        for k in 0..2 * nc + 1 {
+            nl.cell_start[k + 1] += nl.cell_start[k];
         }
         nl.order.resize(n, 0);
         {
             let mut fill = std::mem::take(&mut self.scratch_u32);
             fill.clear();
-            fill.extend_from_slice(&nl.cell_start[..ncells]);
+            fill.extend_from_slice(&nl.cell_start[..2 * nc + 1]);
             for s in 0..n {
-                let c = nl.cell_of[s] as usize;
-                nl.order[fill[c] as usize] = s as u32;
+                let k = nl.key[s] as usize;
+                nl.order[fill[k] as usize] = s as u32;
+                fill[k] += 1;
+            }
+            self.scratch_u32 = fill;
+        }
+        let n_active = nl.cell_start[nc] as usize;
+        let n_live = nl.cell_start[2 * nc] as usize;
+        self.apply_order();
+        self.n_active = n_active;
+        // The grid's members: live slots by cell (active before asleep within a cell).
+        let nl = &mut self.nl;
+        nl.cell_start.clear();
+        nl.cell_start.resize(nc + 1, 0);
+        for s in 0..n_live {
+            let c = grid.index(self.pos[s]);
+            nl.key[s] = c as u32;
+            nl.cell_start[c + 1] += 1;
+        }
+        for c in 0..nc {
+            nl.cell_start[c + 1] += nl.cell_start[c];
+        }
+        nl.members.resize(n_live, 0);
+        {
+            let mut fill = std::mem::take(&mut self.scratch_u32);
+            fill.clear();
+            fill.extend_from_slice(&nl.cell_start[..nc]);
+            for s in 0..n_live {
+                let c = nl.key[s] as usize;
+                nl.members[fill[c] as usize] = s as u32;
                 fill[c] += 1;
             }
             self.scratch_u32 = fill;
         }
-        self.apply_order();
-        // Neighbour lists, one grain at a time in parallel (each writes only its row).
-        let nl = &mut self.nl;
+        // Neighbour lists of the active grains, in parallel (each writes only its row).
         loop {
             let stride = nl.stride;
-            nl.count.resize(n, 0);
-            nl.list.resize(n * stride, 0);
+            nl.count.resize(n_active, 0);
+            nl.list.resize(n_active * stride, 0);
             let pos = &self.pos;
-            let cell_start = &nl.cell_start;
+            let (cell_start, members) = (&nl.cell_start, &nl.members);
             let cut2 = cutoff * cutoff;
+            let build = |c: usize, rows: &mut [u32], counts: &mut [u32]| -> usize {
+                let mut worst = 0usize;
+                for k in 0..counts.len() {
+                    let s = c * CHUNK + k;
+                    let p = pos[s];
+                    let row = &mut rows[k * stride..(k + 1) * stride];
+                    let mut cnt = 0usize;
+                    grid.for_each_near(p, cell_start, |a, b| {
+                        for &t in &members[a..b] {
+                            if t as usize != s && (pos[t as usize] - p).length_squared() < cut2 {
+                                if cnt < stride {
+                                    row[cnt] = t;
+                                }
+                                cnt += 1;
+                            }
+                        }
+                    });
+                    counts[k] = cnt.min(stride) as u32;
+                    worst = worst.max(cnt);
+                }
+                worst
+            };
             let overflow = nl
                 .list
                 .par_chunks_mut(stride * CHUNK)
                 .zip(nl.count.par_chunks_mut(CHUNK))
                 .enumerate()
-                .map(|(c, (rows, counts))| {
-                    let mut worst = 0usize;
-                    for k in 0..counts.len() {
-                        let s = c * CHUNK + k;
-                        let p = pos[s];
-                        let (cx, cy, cz) = cell_of(p);
-                        let row = &mut rows[k * stride..(k + 1) * stride];
-                        let mut cnt = 0usize;
-                        for z in cz.saturating_sub(1)..=(cz + 1).min(ncz - 1) {
-                            for y in cy.saturating_sub(1)..=(cy + 1).min(ncx - 1) {
-                                let base = (z * ncx + y) * ncx;
-                                let lo = base + cx.saturating_sub(1);
-                                let hi = base + (cx + 1).min(ncx - 1);
-                                // Cells lo..=hi are contiguous in the sorted order.
-                                let start = cell_start[lo] as usize;
-                                let end = cell_start[hi + 1] as usize;
-                                for t in start..end {
-                                    if t != s && (pos[t] - p).length_squared() < cut2 {
-                                        if cnt < stride {
-                                            row[cnt] = t as u32;
-                                        }
-                                        cnt += 1;
-                                    }
-                                }
-                            }
-                        }
-                        counts[k] = cnt.min(stride) as u32;
-                        worst = worst.max(cnt);
-                    }
-                    worst
-                })
+                .map(|(c, (rows, counts))| build(c, rows, counts))
                 .max()
                 .unwrap_or(0);
             if overflow <= stride {
@@ -701,7 +950,7 @@ impl World {
             nl.stride = overflow.next_multiple_of(4);
         }
         nl.anchor.clear();
-        nl.anchor.extend_from_slice(&self.pos);
+        nl.anchor.extend_from_slice(&self.pos[..n_active]);
         self.list_valid = true;
     }
 
@@ -721,10 +970,10 @@ impl World {
                 .extend(order.iter().map(|&o| arr[o as usize]));
             std::mem::swap(arr, &mut self.scratch_v3);
         }
-        self.scratch_bool.clear();
-        self.scratch_bool
-            .extend(order.iter().map(|&o| self.frozen[o as usize]));
-        std::mem::swap(&mut self.frozen, &mut self.scratch_bool);
+        self.scratch_status.clear();
+        self.scratch_status
+            .extend(order.iter().map(|&o| self.status[o as usize]));
+        std::mem::swap(&mut self.status, &mut self.scratch_status);
         self.scratch_u32.clear();
         self.scratch_u32
             .extend(order.iter().map(|&o| self.ids[o as usize]));
@@ -734,28 +983,8 @@ impl World {
         }
     }
 
-    /// Calls `f(partner_slot or None for a wall, overlap)` for each contact of slot s.
-    fn for_each_overlap(&self, s: usize, mut f: impl FnMut(Option<usize>, f64)) {
-        let p = self.pos[s];
-        let two_r = 2.0 * self.params.radius;
-        let cnt = self.nl.count[s] as usize;
-        for &t in &self.nl.list[s * self.nl.stride..s * self.nl.stride + cnt] {
-            let d = (p - self.pos[t as usize]).length();
-            if d < two_r {
-                f(Some(t as usize), two_r - d);
-            }
-        }
-        for_each_wall(
-            p,
-            self.params.radius,
-            self.params.box_side,
-            self.params.wall_height,
-            |_, delta| f(None, delta),
-        );
-    }
-
     fn chunked_sum(&self, f: impl Fn(&World, usize) -> f64 + Sync) -> f64 {
-        let n = self.len();
+        let n = self.n_active;
         let parts: Vec<f64> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -768,7 +997,7 @@ impl World {
     }
 
     fn chunked_max(&self, f: impl Fn(&World, usize) -> f64 + Sync) -> f64 {
-        let n = self.len();
+        let n = self.n_active;
         (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -810,7 +1039,6 @@ fn for_each_wall(p: DVec3, r: f64, side: f64, wall_height: f64, mut f: impl FnMu
 struct ForceCtx<'a> {
     pos: &'a [DVec3],
     vpred: &'a [DVec3],
-    frozen: &'a [bool],
     nl_count: &'a [u32],
     nl_list: &'a [u32],
     stride: usize,
