@@ -85,6 +85,28 @@ enum Command {
     /// Prepare, import, export or inspect a bed file.
     #[command(subcommand)]
     Bed(BedCommand),
+    /// Run one impact on a bed and print its observables.
+    Impact {
+        #[arg(long)]
+        bed: PathBuf,
+        /// Incident speed V_I [m/s], in (0, 100].
+        #[arg(long)]
+        speed: f64,
+        /// Incident angle theta_I [deg] above the horizontal, in (0, 90].
+        #[arg(long)]
+        angle: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Reference mode: every grain integrated, fixed step t_c/100 of a 40 m/s
+        /// contact, no early stop.
+        #[arg(long)]
+        reference: bool,
+        /// Hard time cap [s].
+        #[arg(long, default_value_t = 0.2)]
+        max_time: f64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Throughput of the impact phase: grain-steps per second.
     Bench {
         #[arg(long)]
@@ -280,6 +302,73 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 Ok(ExitCode::SUCCESS)
             }
         },
+        Command::Impact {
+            bed: path,
+            speed,
+            angle,
+            seed,
+            reference,
+            max_time,
+            json,
+        } => {
+            if !(speed > 0.0 && speed <= 100.0) {
+                anyhow::bail!("--speed {speed} m/s is outside the allowed range (0, 100] m/s");
+            }
+            if !(angle > 0.0 && angle <= 90.0) {
+                anyhow::bail!("--angle {angle} deg is outside the allowed range (0, 90] deg");
+            }
+            if !(max_time > 0.0 && max_time.is_finite()) {
+                anyhow::bail!("--max-time {max_time} s is outside the allowed range (0, inf) s");
+            }
+            let b = bed::file::read_bed(&path)?;
+            let mut opts = splash::impact::ImpactOptions::new(speed, angle, seed);
+            opts.max_time = max_time;
+            opts.bed_name = path.display().to_string();
+            if reference {
+                opts.acceleration = splash::impact::Acceleration::reference();
+            }
+            let (record, _frames, cost) = splash::impact::run_impact(&b, &opts);
+            let s = splash::impact::summarize(&record, &cost, b.params.mass);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&s)?);
+            } else {
+                let opt =
+                    |x: Option<f64>| x.map(|v| format!("{v:.4}")).unwrap_or_else(|| "-".into());
+                println!(
+                    "e_R                {} (rebound {})",
+                    opt(s.e_r),
+                    if record.rebound.is_some() {
+                        "crossed z_th"
+                    } else {
+                        "trapped: never crossed z_th"
+                    }
+                );
+                println!("ejected            {}", s.n_ejected);
+                println!("mean theta_E       {} deg", opt(s.theta_e_mean_deg));
+                println!("E_E (exact sum)    {:.4e} J", s.e_e);
+                println!(
+                    "E_b                {} J",
+                    s.e_b
+                        .map(|v| format!("{v:.4e}"))
+                        .unwrap_or_else(|| "-".into())
+                );
+                println!("G1/G2/G3 counts    {:?}", s.group_counts);
+                println!(
+                    "G1/G2/G3 E shares  {:.3} / {:.3} / {:.3}",
+                    s.group_energy_shares[0], s.group_energy_shares[1], s.group_energy_shares[2]
+                );
+                println!("z_th               {:.4} m", s.z_th);
+                println!(
+                    "simulated time     {:.4} s ({:?})",
+                    s.simulated_time, s.stop_rule
+                );
+                println!("steps              {}", s.steps);
+                println!("wall time          {:.2} s", s.wall_seconds);
+                println!("mean active grains {:.0}", s.mean_active_grains);
+                println!("grains left scene  {}", s.grains_left);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Bench {
             json,
             bed: beds,

@@ -1,3 +1,534 @@
-//! One impact: launch, ejection and rebound detection, trajectory recording, stop rule.
+//! One impact (paper, Sect. 2.4): launch the incident grain, detect ejection and
+//! rebound, record trajectories, and stop on the stop rule.
+//!
+//! The world steps; the observers here (detector, recorder, stop rule, and in the
+//! accelerated modes the active-set policy and the adaptive step) look at it between
+//! steps.
 
 pub mod record;
+
+use crate::bed::{surface_height, Bed};
+use crate::model::Params;
+use crate::world::{Status, World};
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use record::{Crossing, ImpactCost, ImpactRecord, ImpactSetup, StopRule, TrajectoryFrame};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Radius of the incident circle in grain diameters (paper: 3 d).
+pub const INCIDENT_CIRCLE_D: f64 = 3.0;
+
+/// How the scene is modelled.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Acceleration {
+    /// Sleeping grains (not integrated until a contact wakes them).
+    pub active_set: bool,
+    /// A grain sleeps when its speed stays below this [m/s] (and its acceleration below
+    /// `sleep_accel`) at two checks in a row; an active grain faster than this wakes
+    /// the sleepers it touches.
+    pub sleep_speed: f64,
+    /// [m/s^2]
+    pub sleep_accel: f64,
+    /// Time step following the fastest live contact (else the fixed `dt` of Params).
+    pub adaptive_dt: bool,
+    /// Steps per contact of the fastest possible approach when adaptive.
+    pub steps_per_contact: f64,
+    /// Largest adaptive step [s].
+    pub dt_max: f64,
+    /// Stop early by the stop rule (else run to the time cap).
+    pub early_stop: bool,
+}
+
+impl Acceleration {
+    /// The default accelerated setting.
+    pub fn default_mode() -> Acceleration {
+        Acceleration {
+            active_set: true,
+            sleep_speed: 0.02,
+            sleep_accel: 2.0,
+            adaptive_dt: true,
+            steps_per_contact: 50.0,
+            dt_max: 2e-6,
+            early_stop: true,
+        }
+    }
+    /// The reference: every grain integrated, fixed step t_c/100 of a 40 m/s
+    /// grain-grain contact, run to the time cap.
+    pub fn reference() -> Acceleration {
+        Acceleration {
+            active_set: false,
+            sleep_speed: 0.0,
+            sleep_accel: 0.0,
+            adaptive_dt: false,
+            steps_per_contact: 100.0,
+            dt_max: 0.0,
+            early_stop: false,
+        }
+    }
+}
+
+/// What to simulate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImpactOptions {
+    pub bed_name: String,
+    /// V_I [m/s].
+    pub speed: f64,
+    /// theta_I [deg] above the horizontal.
+    pub angle_deg: f64,
+    pub impact_index: u32,
+    /// Seed of this impact's random stream (derived by the job plan from the job seed
+    /// and the impact's identity).
+    pub seed: u64,
+    /// Grains are logged once their centre rises this far above the surface [m].
+    pub capture_height_above_surface: f64,
+    /// Trajectory sampling interval [s].
+    pub sample_interval: f64,
+    /// Hard time cap [s].
+    pub max_time: f64,
+    /// The impact may end once the kinetic energy of the moving grains is below this
+    /// fraction of E_I (and no grain can still reach z_th).
+    pub ke_stop_fraction: f64,
+    /// Check the stop rule and the active set this often [s].
+    pub check_interval: f64,
+    pub acceleration: Acceleration,
+}
+
+impl ImpactOptions {
+    pub fn new(speed: f64, angle_deg: f64, seed: u64) -> ImpactOptions {
+        ImpactOptions {
+            bed_name: "bed".into(),
+            speed,
+            angle_deg,
+            impact_index: 0,
+            seed,
+            capture_height_above_surface: 0.005,
+            sample_interval: 5e-4,
+            max_time: 0.2,
+            ke_stop_fraction: 1e-3,
+            check_interval: 5e-5,
+            acceleration: Acceleration::default_mode(),
+        }
+    }
+}
+
+/// The paper's launch (Sect. 2.4) on a bed: collision point uniform in the incident
+/// circle, z_b, t_c and the start position by the paper's formulas; z_th from
+/// [`ejection_threshold`].
+pub fn launch(bed: &Bed, opts: &ImpactOptions, incident_grain: u32) -> ImpactSetup {
+    let p = &bed.params;
+    let (r, d, g) = (p.radius, p.diameter(), p.gravity);
+    let centre = 0.5 * p.box_side;
+    let radius = INCIDENT_CIRCLE_D * d;
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    // Uniform in the disc: radius sqrt(u) R, angle uniform.
+    let (u, phi): (f64, f64) = (rng.gen(), rng.gen_range(0.0..std::f64::consts::TAU));
+    let (xc, yc) = (
+        centre + radius * u.sqrt() * phi.cos(),
+        centre + radius * u.sqrt() * phi.sin(),
+    );
+    // z_b: the top of the highest grain inside the incident circle (box centre).
+    let z_b = bed
+        .positions
+        .iter()
+        .filter(|q| (q.x - centre).hypot(q.y - centre) <= radius)
+        .map(|q| q.z + r)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let (surface, z_th) = ejection_threshold(bed, xc, yc);
+    let th = opts.angle_deg.to_radians();
+    let (v, s, c) = (opts.speed, th.sin(), th.cos());
+    // t_c: flight time over which gravity drops the grain 2r (paper, Sect. 2.4).
+    let t_c = (-v * s + (v * v * s * s + 4.0 * g * r).sqrt()) / g;
+    ImpactSetup {
+        bed: opts.bed_name.clone(),
+        speed: v,
+        angle_deg: opts.angle_deg,
+        impact_index: opts.impact_index,
+        seed: opts.seed,
+        collision_point: [xc, yc],
+        z_b,
+        z_th,
+        surface,
+        capture_height: surface + opts.capture_height_above_surface,
+        t_c,
+        start_position: [xc - t_c * v * c, yc, z_b + 2.0 * r],
+        start_velocity: [v * c, 0.0, -v * s],
+        incident_grain,
+    }
+}
+
+/// The ejection threshold at collision point (x_c, y_c): z_th = s + 2r, where s is the
+/// mean surface height around the contact point, [`surface_height`] over the columns
+/// whose centres lie within the incident-circle radius (3 d) of (x_c, y_c).
+/// Returns (s, z_th).
+pub fn ejection_threshold(bed: &Bed, xc: f64, yc: f64) -> (f64, f64) {
+    let p = &bed.params;
+    let radius = INCIDENT_CIRCLE_D * p.diameter();
+    let s = surface_height(&bed.positions, p.radius, p.box_side, |x, y| {
+        (x - xc).hypot(y - yc) <= radius
+    });
+    (s, s + 2.0 * p.radius)
+}
+
+/// Upward crossing of height h inside a step, from the state (x, v, a) at the start of
+/// the step: the exact time for constant acceleration (free flight is exact).
+fn crossing(x0: DVec3, v0: DVec3, a0: DVec3, dt: f64, h: f64) -> (f64, DVec3, DVec3) {
+    // Solve x0.z + v0.z t + a0.z t^2 / 2 = h for the first root in [0, dt].
+    let (c, b, a) = (x0.z - h, v0.z, 0.5 * a0.z);
+    let t = if a.abs() < 1e-300 {
+        -c / b
+    } else {
+        let disc = (b * b - 4.0 * a * c).max(0.0);
+        // The numerically stable root nearer zero.
+        let q = -0.5 * (b + b.signum() * disc.sqrt());
+        let (r1, r2) = (q / a, c / q);
+        let ok = |t: f64| t.is_finite() && t >= -1e-12 * dt && t <= dt * (1.0 + 1e-9);
+        match (ok(r1), ok(r2)) {
+            (true, true) => r1.min(r2),
+            (true, false) => r1,
+            (false, true) => r2,
+            _ => -c / b,
+        }
+    }
+    .clamp(0.0, dt);
+    (t, x0 + v0 * t + 0.5 * a0 * t * t, v0 + a0 * t)
+}
+
+/// Per-grain state the observers keep between steps, indexed by grain id.
+struct Observers {
+    prev_pos: Vec<DVec3>,
+    prev_vel: Vec<DVec3>,
+    prev_acc: Vec<DVec3>,
+    ejected: Vec<bool>,
+    captured: Vec<bool>,
+    quiet_checks: Vec<u8>,
+}
+
+/// Runs one impact on `bed`. Returns the record, the trajectory frames of the logged
+/// grains (every grain whose centre rose above the capture height, and the incident
+/// grain), and the machine-dependent cost.
+pub fn run_impact(
+    bed: &Bed,
+    opts: &ImpactOptions,
+) -> (ImpactRecord, Vec<TrajectoryFrame>, ImpactCost) {
+    let started = Instant::now();
+    let acc_opts = &opts.acceleration;
+    let n_bed = bed.positions.len();
+    let incident = n_bed;
+    let setup = launch(bed, opts, incident as u32);
+    let p = &bed.params;
+    let reference_dt = p.grain_grain().hertz_contact_time(40.0) / 100.0;
+    let params = Params {
+        dt: if acc_opts.adaptive_dt {
+            p.dt
+        } else {
+            reference_dt
+        },
+        ..p.clone()
+    };
+    let mut world = World::new(
+        params.clone(),
+        bed.positions.clone(),
+        bed.velocities.clone(),
+    )
+    .expect("bed parameters are valid");
+    if acc_opts.active_set {
+        // A settled bed starts asleep; contacts wake what the splash reaches.
+        let all: Vec<(usize, Status)> = (0..n_bed).map(|i| (i, Status::Asleep)).collect();
+        world.set_statuses(&all);
+    }
+    world.add_grain(
+        DVec3::from(setup.start_position),
+        DVec3::from(setup.start_velocity),
+    );
+    let (g, m) = (params.gravity, params.mass);
+    let e_i = 0.5 * m * opts.speed * opts.speed;
+    let n = world.len();
+    let mut obs = Observers {
+        prev_pos: world.positions(),
+        prev_vel: world.velocities(),
+        prev_acc: vec![DVec3::new(0.0, 0.0, -g); n],
+        ejected: vec![false; n],
+        captured: vec![false; n],
+        quiet_checks: vec![0; n],
+    };
+    obs.captured[incident] = true;
+    let z_th = setup.z_th;
+    let mut impact_time = None;
+    let mut rebound = None;
+    let mut ejections = Vec::new();
+    let mut frames = Vec::new();
+    let mut next_sample = 0.0;
+    let mut next_check = opts.check_interval;
+    let mut grains_left = 0u32;
+    let mut active_sum = 0.0;
+    let mut steps = 0u64;
+    let gravity_only = DVec3::new(0.0, 0.0, -g);
+    let debug = std::env::var_os("SPLASH_DEBUG").is_some();
+    let stop_rule = loop {
+        if world.time() >= next_sample - 1e-15 {
+            frames.push(frame(&world, &obs.captured));
+            next_sample += opts.sample_interval;
+        }
+        if acc_opts.adaptive_dt {
+            let v = world.approach_speed_bound().max(1e-3);
+            let dt = (world.grain_grain_law().hertz_contact_time(v) / acc_opts.steps_per_contact)
+                .min(acc_opts.dt_max);
+            world.set_dt(dt);
+        }
+        let dt = world.params().dt;
+        world.step();
+        steps += 1;
+        active_sum += world.active_len() as f64;
+        let t0 = world.time() - dt;
+        // Detector: first contact, rebound, ejections; capture for the log.
+        world.for_each_active(|id, x, v, a| {
+            let (x0, v0, a0) = (obs.prev_pos[id], obs.prev_vel[id], obs.prev_acc[id]);
+            if id == incident {
+                if impact_time.is_none() && (a - gravity_only).length() > 1e-9 {
+                    impact_time = Some(world.time());
+                }
+                if impact_time.is_some() && rebound.is_none() && x0.z < z_th && x.z >= z_th {
+                    let (t, xc, vc) = crossing(x0, v0, a0, dt, z_th);
+                    rebound = Some(cross(id, t0 + t, xc, vc));
+                }
+            } else if !obs.ejected[id] && x0.z < z_th && x.z >= z_th {
+                obs.ejected[id] = true;
+                let (t, xc, vc) = crossing(x0, v0, a0, dt, z_th);
+                ejections.push(cross(id, t0 + t, xc, vc));
+            }
+            if x.z > setup.capture_height {
+                obs.captured[id] = true;
+            }
+            obs.prev_pos[id] = x;
+            obs.prev_vel[id] = v;
+            obs.prev_acc[id] = a;
+        });
+        if acc_opts.active_set {
+            wake_sleepers(&mut world, &mut obs, acc_opts);
+        }
+        if world.time() < next_check {
+            continue;
+        }
+        next_check += opts.check_interval;
+        // Grains out over a wall's top leave the scene.
+        let side = params.box_side;
+        let mut changes = Vec::new();
+        let mut ke = 0.0;
+        let mut can_reach = false;
+        world.for_each_active(|id, x, v, a| {
+            if x.x < 0.0 || x.x > side || x.y < 0.0 || x.y > side {
+                changes.push((id, Status::Gone));
+                return;
+            }
+            ke += 0.5 * m * v.length_squared();
+            if x.z + v.z.max(0.0).powi(2) / (2.0 * g) >= z_th {
+                can_reach = true;
+            }
+            // The incident grain may sleep only after it has hit.
+            if acc_opts.active_set && (id != incident || impact_time.is_some()) {
+                let quiet = v.length() < acc_opts.sleep_speed && a.length() < acc_opts.sleep_accel;
+                obs.quiet_checks[id] = if quiet {
+                    obs.quiet_checks[id].saturating_add(1)
+                } else {
+                    0
+                };
+                if obs.quiet_checks[id] >= 2 {
+                    changes.push((id, Status::Asleep));
+                }
+            }
+        });
+        grains_left += changes.iter().filter(|c| c.1 == Status::Gone).count() as u32;
+        for &(id, st) in &changes {
+            if st == Status::Asleep {
+                obs.quiet_checks[id] = 0;
+            }
+        }
+        world.set_statuses(&changes);
+        if debug {
+            eprintln!(
+                "t {:.4} active {} ke/E_I {:.2e} can_reach {} dt {:.2e}",
+                world.time(),
+                world.active_len(),
+                ke / e_i,
+                can_reach,
+                world.params().dt
+            );
+        }
+        if acc_opts.early_stop
+            && impact_time.is_some()
+            && !can_reach
+            && ke < opts.ke_stop_fraction * e_i
+        {
+            break StopRule::Settled;
+        }
+        if world.time() >= opts.max_time {
+            break StopRule::TimeCap;
+        }
+    };
+    frames.push(frame(&world, &obs.captured));
+    let record = ImpactRecord {
+        setup,
+        impact_time,
+        rebound,
+        ejections,
+        stop_rule,
+        end_time: world.time(),
+        steps,
+        mean_active_grains: active_sum / steps.max(1) as f64,
+        grains_left,
+    };
+    let cost = ImpactCost {
+        wall_seconds: started.elapsed().as_secs_f64(),
+    };
+    (record, frames, cost)
+}
+
+fn cross(id: usize, time: f64, x: DVec3, v: DVec3) -> Crossing {
+    Crossing {
+        grain: id as u32,
+        time,
+        position: x.to_array(),
+        velocity: v.to_array(),
+    }
+}
+
+/// The logged grains' states now.
+fn frame(world: &World, captured: &[bool]) -> TrajectoryFrame {
+    let mut f = TrajectoryFrame {
+        time: world.time(),
+        ..Default::default()
+    };
+    for (id, &c) in captured.iter().enumerate() {
+        if c && world.status(id) != Status::Gone {
+            f.grains.push(id as u32);
+            f.positions.push(world.position(id).to_array());
+            f.velocities.push(world.velocity(id).to_array());
+        }
+    }
+    f
+}
+
+/// Wakes every sleeper that an active grain moving faster than the sleep speed touches
+/// or could touch by the next step (gap below two steps' travel). Slow grains resting
+/// on sleepers leave them asleep, as a slow contact with a fixed obstacle.
+fn wake_sleepers(world: &mut World, obs: &mut Observers, acc: &Acceleration) {
+    let dt = world.params().dt;
+    let mut wake = Vec::new();
+    world.for_each_sleeping_neighbour(|a, s, gap| {
+        let v = obs.prev_vel[a].length();
+        if v > acc.sleep_speed && gap < 2.0 * v * dt {
+            wake.push((s, Status::Active));
+        }
+    });
+    if wake.is_empty() {
+        return;
+    }
+    wake.sort_unstable_by_key(|w| w.0);
+    wake.dedup_by_key(|w| w.0);
+    world.set_statuses(&wake);
+    for &(id, _) in &wake {
+        obs.prev_pos[id] = world.position(id);
+        obs.prev_vel[id] = DVec3::ZERO;
+        obs.prev_acc[id] = world.acceleration(id);
+        obs.quiet_checks[id] = 0;
+    }
+}
+
+/// Summary figures of one record (what `splash impact` prints).
+#[derive(Clone, Debug, Serialize)]
+pub struct ImpactSummary {
+    pub e_r: Option<f64>,
+    pub n_ejected: usize,
+    pub theta_e_mean_deg: Option<f64>,
+    /// Kinetic energy of the ejected grains at ejection [J] (exact sum).
+    pub e_e: f64,
+    /// E_b = E_I (1 - e_R^2) [J].
+    pub e_b: Option<f64>,
+    pub group_counts: [usize; 3],
+    /// Share of the ejected kinetic energy (exact sums) in G1, G2, G3.
+    pub group_energy_shares: [f64; 3],
+    pub impact_time: Option<f64>,
+    pub simulated_time: f64,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub mean_active_grains: f64,
+    pub stop_rule: StopRule,
+    pub grains_left: u32,
+    pub z_th: f64,
+}
+
+/// Timing group (0, 1, 2 for G1, G2, G3) of each ejection: thirds of the ejection
+/// period, from the impact to the last ejection (paper, Sect. 3).
+pub fn timing_groups(record: &ImpactRecord) -> Vec<usize> {
+    let t0 = record.impact_time.unwrap_or(0.0);
+    let t1 = record.ejections.iter().map(|e| e.time).fold(t0, f64::max);
+    let span = (t1 - t0).max(f64::MIN_POSITIVE);
+    record
+        .ejections
+        .iter()
+        .map(|e| (((e.time - t0) / span * 3.0).floor() as usize).min(2))
+        .collect()
+}
+
+pub fn summarize(record: &ImpactRecord, cost: &ImpactCost, mass: f64) -> ImpactSummary {
+    let v_i = record.setup.speed;
+    let e_i = 0.5 * mass * v_i * v_i;
+    let e_r = record
+        .rebound
+        .map(|r| DVec3::from(r.velocity).length() / v_i);
+    let angle = |v: DVec3| (v.truncate().length() / v.length()).acos().to_degrees();
+    let n = record.ejections.len();
+    let theta = (n > 0).then(|| {
+        record
+            .ejections
+            .iter()
+            .map(|e| angle(DVec3::from(e.velocity)))
+            .sum::<f64>()
+            / n as f64
+    });
+    let groups = timing_groups(record);
+    let mut counts = [0usize; 3];
+    let mut energy = [0.0f64; 3];
+    for (e, &gi) in record.ejections.iter().zip(&groups) {
+        counts[gi] += 1;
+        energy[gi] += 0.5 * mass * DVec3::from(e.velocity).length_squared();
+    }
+    let e_e: f64 = energy.iter().sum();
+    ImpactSummary {
+        e_r,
+        n_ejected: n,
+        theta_e_mean_deg: theta,
+        e_e,
+        e_b: e_r.map(|e| e_i * (1.0 - e * e)),
+        group_counts: counts,
+        group_energy_shares: energy.map(|x| if e_e > 0.0 { x / e_e } else { 0.0 }),
+        impact_time: record.impact_time,
+        simulated_time: record.end_time,
+        steps: record.steps,
+        wall_seconds: cost.wall_seconds,
+        mean_active_grains: record.mean_active_grains,
+        stop_rule: record.stop_rule,
+        grains_left: record.grains_left,
+        z_th: record.setup.z_th,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_is_exact_in_free_flight() {
+        let g = DVec3::new(0.0, 0.0, -10.0);
+        let (x0, v0) = (DVec3::new(0.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 2.0));
+        let dt = 1e-3;
+        let h = 1.5e-3;
+        let (t, x, v) = crossing(x0, v0, g, dt, h);
+        // Analytic: 2t - 5t^2 = h.
+        let exact = (2.0 - (4.0 - 20.0 * h).sqrt()) / 10.0;
+        assert!((t - exact).abs() < 1e-15);
+        assert!((x.z - h).abs() < 1e-15 && (v.z - (2.0 - 10.0 * exact)).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,81 @@
+//! One impact on a small bed: launch geometry, detection and the record's invariants.
+
+use glam::DVec3;
+use splash::bed::{self, PourOptions};
+use splash::impact::{self, Acceleration, ImpactOptions};
+
+fn small_bed() -> splash::bed::Bed {
+    // 300 grains poured into a 6 cm box (about 7 d deep): seconds to prepare.
+    bed::pour_rp(&PourOptions {
+        grains: 300,
+        box_side: 0.06,
+        seed: 5,
+        ..PourOptions::default()
+    })
+    .unwrap()
+    .bed
+}
+
+#[test]
+fn launch_follows_the_paper() {
+    let b = small_bed();
+    let opts = ImpactOptions::new(25.0, 40.0, 9);
+    let s = impact::launch(&b, &opts, b.positions.len() as u32);
+    let r = b.params.radius;
+    let c = 0.5 * b.params.box_side;
+    // Collision point inside the incident circle (3 d).
+    assert!((s.collision_point[0] - c).hypot(s.collision_point[1] - c) <= 6.0 * r);
+    // A ballistic flight from the start drops 2r over t_c (paper's formula), to z_b at x_c.
+    let g = b.params.gravity;
+    let v0 = DVec3::from(s.start_velocity);
+    let x0 = DVec3::from(s.start_position);
+    let x = x0 + v0 * s.t_c + 0.5 * DVec3::new(0.0, 0.0, -g) * s.t_c * s.t_c;
+    assert!((x.x - s.collision_point[0]).abs() < 1e-12);
+    assert!((x.z - s.z_b).abs() < 1e-12, "{} vs {}", x.z, s.z_b);
+    assert!((s.z_th - s.surface - 2.0 * r).abs() < 1e-15);
+    // The same seed gives the same launch; another seed another point.
+    assert_eq!(impact::launch(&b, &opts, 0), impact::launch(&b, &opts, 0));
+    let other = ImpactOptions::new(25.0, 40.0, 10);
+    assert_ne!(
+        impact::launch(&b, &other, 0).collision_point,
+        s.collision_point
+    );
+}
+
+#[test]
+fn a_head_on_impact_ejects_and_records_consistently() {
+    let b = small_bed();
+    let mut opts = ImpactOptions::new(25.0, 90.0, 2);
+    opts.max_time = 0.02;
+    for acceleration in [Acceleration::default_mode(), Acceleration::reference()] {
+        opts.acceleration = acceleration;
+        let (rec, frames, _) = impact::run_impact(&b, &opts);
+        assert!(
+            rec.impact_time.is_some(),
+            "the incident grain must hit the bed"
+        );
+        assert!(!rec.ejections.is_empty(), "a 25 m/s impact ejects grains");
+        // Every ejection crosses z_th upward at its recorded time.
+        for e in &rec.ejections {
+            assert!((e.position[2] - rec.setup.z_th).abs() < 1e-9);
+            assert!(e.velocity[2] > 0.0);
+            assert!(e.time >= rec.impact_time.unwrap());
+        }
+        // Ejected grains are ejected once and are bed grains.
+        let mut ids: Vec<u32> = rec.ejections.iter().map(|e| e.grain).collect();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), rec.ejections.len());
+        assert!(ids.iter().all(|&i| i != rec.setup.incident_grain));
+        // Frames every sample interval (0.5 ms over 20 ms), from launch, holding the
+        // incident grain until it leaves the small box over a wall.
+        assert!(frames.len() >= 40);
+        assert!(frames[0].grains.contains(&rec.setup.incident_grain));
+        let last_with = frames
+            .iter()
+            .rposition(|f| f.grains.contains(&rec.setup.incident_grain));
+        assert!(frames[..=last_with.unwrap()]
+            .iter()
+            .all(|f| f.grains.contains(&rec.setup.incident_grain)));
+    }
+}
