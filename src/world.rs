@@ -409,30 +409,28 @@ impl World {
     pub fn velocities(&self) -> Vec<DVec3> {
         (0..self.len()).map(|id| self.velocity(id)).collect()
     }
-    /// Calls `f(id, position, velocity)` for every active grain, in slot order.
-    pub fn for_each_active(&self, mut f: impl FnMut(usize, DVec3, DVec3)) {
+    /// Calls `f(id, position, velocity, acceleration)` for every active grain, in slot
+    /// order.
+    pub fn for_each_active(&self, mut f: impl FnMut(usize, DVec3, DVec3, DVec3)) {
         for s in 0..self.n_active {
-            f(self.ids[s] as usize, self.pos[s], self.vel[s]);
+            f(self.ids[s] as usize, self.pos[s], self.vel[s], self.acc[s]);
         }
     }
-    /// Calls `f(active id, asleep neighbour id, overlap)` for every contact between an
-    /// active and a sleeping grain (for wake-up policies).
-    pub fn for_each_contact_with_sleeper(&self, mut f: impl FnMut(usize, usize, f64)) {
+    /// Calls `f(active id, asleep neighbour id, gap)` for every sleeping grain in an
+    /// active grain's neighbour list, with gap = distance - 2r (negative in contact).
+    pub fn for_each_sleeping_neighbour(&self, mut f: impl FnMut(usize, usize, f64)) {
         let two_r = 2.0 * self.params.radius;
         for s in 0..self.n_active {
             let cnt = self.nl.count[s] as usize;
             for &t in &self.nl.list[s * self.nl.stride..s * self.nl.stride + cnt] {
                 let t = t as usize;
                 if self.status[t] == Status::Asleep {
-                    let d = (self.pos[s] - self.pos[t]).length();
-                    if d < two_r {
-                        f(self.ids[s] as usize, self.ids[t] as usize, two_r - d);
-                    }
+                    let gap = (self.pos[s] - self.pos[t]).length() - two_r;
+                    f(self.ids[s] as usize, self.ids[t] as usize, gap);
                 }
             }
         }
     }
-
     /// Switches the dissipative force of Eq. (4)/(5) off (undamped Hertz) or back on.
     pub fn set_damping(&mut self, on: bool) {
         self.gg = if on {

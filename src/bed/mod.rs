@@ -278,14 +278,17 @@ fn ramp_plan(real: &Params, rms_stop: f64, pour: bool) -> Vec<(f64, f64, f64, f6
     for s in 1..=stages {
         let k = k0 * 10f64.powf(s as f64 / 4.0);
         let dt = (dt0 * (k / k0).powf(-0.4)).max(real.dt);
+        // Each stage only has to absorb the elastic energy the stiffening releases;
+        // the creep of a frictionless packing keeps rms speeds near 1 mm/s at this
+        // drag, so the stage criterion sits above it.
         plan.push((
             k.min(real.k_n),
             real.restitution,
             dt,
             100.0,
-            1e-3,
+            3e-3,
             2_000,
-            50_000,
+            20_000,
         ));
     }
     // Real model, strong drag, until the criterion. A frictionless packing creeps
