@@ -2,12 +2,16 @@
 //!
 //! Modules follow the data flow (see README, "Architecture"):
 //! [`model`] (the contact law and parameters) -> [`world`] (state, neighbour search,
-//! the time step) -> [`bed`] (bed preparation and bed files) -> [`validate`]
-//! (hard-case physics checks) and [`bench`] (throughput).
+//! the time step) -> [`mod@bed`] (bed preparation and bed files) -> [`impact`] (one
+//! splash: launch, detection, stop rule) -> [`log`] (MCAP shard logs). [`job`] holds the
+//! job files and the sweep plan; [`validate`] the hard-case physics checks and
+//! [`mod@bench`] the throughput scene.
 
 pub mod bed;
 pub mod bench;
 pub mod impact;
+pub mod job;
+pub mod log;
 pub mod model;
 pub mod validate;
 pub mod world;

@@ -89,10 +89,10 @@ enum Command {
     Impact {
         #[arg(long)]
         bed: PathBuf,
-        /// Incident speed V_I [m/s], in (0, 100].
+        /// Incident speed V_I (m/s), in (0, 100].
         #[arg(long)]
         speed: f64,
-        /// Incident angle theta_I [deg] above the horizontal, in (0, 90].
+        /// Incident angle theta_I (deg) above the horizontal, in (0, 90].
         #[arg(long)]
         angle: f64,
         #[arg(long, default_value_t = 1)]
@@ -101,9 +101,16 @@ enum Command {
         /// contact, no early stop.
         #[arg(long)]
         reference: bool,
-        /// Hard time cap [s].
+        /// Hard time cap (s).
         #[arg(long, default_value_t = 0.2)]
         max_time: f64,
+        /// Hold grains farther than this (cm) from the collision point fixed (domain
+        /// truncation; default: the whole bed is live).
+        #[arg(long)]
+        freeze_radius_cm: Option<f64>,
+        /// Sleep speed (m/s) of the active set.
+        #[arg(long)]
+        sleep_speed: Option<f64>,
         #[arg(long)]
         json: bool,
     },
@@ -309,6 +316,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
             seed,
             reference,
             max_time,
+            freeze_radius_cm,
+            sleep_speed,
             json,
         } => {
             if !(speed > 0.0 && speed <= 100.0) {
@@ -326,6 +335,20 @@ fn run(cli: Cli) -> Result<ExitCode> {
             opts.bed_name = path.display().to_string();
             if reference {
                 opts.acceleration = splash::impact::Acceleration::reference();
+            }
+            if let Some(rf) = freeze_radius_cm {
+                if !(rf > 0.0 && rf.is_finite()) {
+                    anyhow::bail!(
+                        "--freeze-radius-cm {rf} is outside the allowed range (0, inf) cm"
+                    );
+                }
+                opts.acceleration.freeze_radius = Some(rf / 100.0);
+            }
+            if let Some(v) = sleep_speed {
+                if !(v > 0.0 && v.is_finite()) {
+                    anyhow::bail!("--sleep-speed {v} is outside the allowed range (0, inf) m/s");
+                }
+                opts.acceleration.sleep_speed = v;
             }
             let (record, _frames, cost) = splash::impact::run_impact(&b, &opts);
             let s = splash::impact::summarize(&record, &cost, b.params.mass);

@@ -13,25 +13,25 @@ use std::fmt;
 /// restitution coefficient of Sect. 2.2 and the integration settings we use.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Params {
-    /// Grain radius r [m] (Table 1: 0.5 cm).
+    /// Grain radius r (m) (Table 1: 0.5 cm).
     pub radius: f64,
-    /// Grain mass m [kg] (Table 1: 0.1 g).
+    /// Grain mass m (kg) (Table 1: 0.1 g).
     pub mass: f64,
-    /// Stiffness k_n of Eq. (2) [kg/(m s^2)] (Table 1 calls it Young's modulus: 1e9).
+    /// Stiffness k_n of Eq. (2) (kg/(m s^2)) (Table 1 calls it Young's modulus: 1e9).
     pub k_n: f64,
     /// Normal restitution coefficient e that fixes alpha of Eq. (4) (Sect. 2.2: 0.9).
     pub restitution: f64,
-    /// Gravity g [m/s^2] along -z (Table 1: 10).
+    /// Gravity g (m/s^2) along -z (Table 1: 10).
     pub gravity: f64,
-    /// Side of the square box floor [m] (Table 1: 35 cm).
+    /// Side of the square box floor (m) (Table 1: 35 cm).
     pub box_side: f64,
-    /// Height of the four side walls [m]: the container is a roofless 35 cm cube.
+    /// Height of the four side walls (m): the container is a roofless 35 cm cube.
     /// A grain whose centre is above this height feels no side wall.
     pub wall_height: f64,
-    /// Integration time step [s]. 5e-7 s resolves a 40 m/s grain-grain contact
+    /// Integration time step (s). 5e-7 s resolves a 40 m/s grain-grain contact
     /// (2.4e-5 s) in ~49 steps, as LAMMPS's reference runs do.
     pub dt: f64,
-    /// Verlet-list skin [m]: the list holds pairs closer than 2r + skin.
+    /// Verlet-list skin (m): the list holds pairs closer than 2r + skin.
     pub skin: f64,
 }
 
@@ -120,9 +120,18 @@ impl Params {
         2.0 * self.radius
     }
 
-    /// alpha of Eq. (4) for this restitution coefficient (see [`alpha_for_restitution`]).
+    /// alpha of Eq. (4) for this restitution coefficient (see [`alpha_for_restitution`]),
+    /// solved once per distinct e and cached (the ODE solve takes milliseconds).
     pub fn alpha(&self) -> f64 {
-        alpha_for_restitution(self.restitution)
+        static CACHE: std::sync::Mutex<Vec<(u64, f64)>> = std::sync::Mutex::new(Vec::new());
+        let key = self.restitution.to_bits();
+        let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(&(_, a)) = cache.iter().find(|(k, _)| *k == key) {
+            return a;
+        }
+        let a = alpha_for_restitution(self.restitution);
+        cache.push((key, a));
+        a
     }
 
     /// The law between two grains of this material.
@@ -144,13 +153,13 @@ impl Params {
 /// K = k_n sqrt(R*) (Eq. 2) and C = alpha sqrt(m* k_n sqrt(R*)) (Eq. 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactLaw {
-    /// Hertz constant K = k_n sqrt(R*) [N/m^1.5].
+    /// Hertz constant K = k_n sqrt(R*) (N/m^1.5).
     pub hertz: f64,
-    /// Damping constant C = alpha sqrt(m* K) [N s/m^1.25].
+    /// Damping constant C = alpha sqrt(m* K) (N s/m^1.25).
     pub damping: f64,
-    /// Reduced radius R* [m].
+    /// Reduced radius R* (m).
     pub reduced_radius: f64,
-    /// Reduced mass m* [kg].
+    /// Reduced mass m* (kg).
     pub reduced_mass: f64,
 }
 

@@ -92,9 +92,9 @@ impl Partner {
 pub struct Collision {
     /// Separation speed / approach speed.
     pub restitution: f64,
-    /// Time between the interpolated contact and separation crossings [s].
+    /// Time between the interpolated contact and separation crossings (s).
     pub contact_time: f64,
-    /// Largest overlap seen at a step [m].
+    /// Largest overlap seen at a step (m).
     pub max_overlap: f64,
     /// Kinetic energy after / before.
     pub energy_ratio: f64,

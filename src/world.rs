@@ -37,6 +37,10 @@ use std::fmt;
 /// chunked reductions are bit-identical whatever the thread count.
 const CHUNK: usize = 512;
 
+/// Contacts filtered per batch in the force kernel (neighbour lists are longer than
+/// this only in pathological packings; longer rows are handled in batches).
+const FILTER_CAP: usize = 32;
+
 /// Worlds this small step serially: rayon's per-pass overhead (~10 us) would dominate.
 /// The serial path runs the same per-chunk code, so the bits are the same.
 const SERIAL_BELOW: usize = 2 * CHUNK;
@@ -73,7 +77,7 @@ impl Energy {
 pub struct StepTooLarge {
     pub dt: f64,
     pub limit: f64,
-    /// Approach speed bound that set the limit [m/s].
+    /// Approach speed bound that set the limit (m/s).
     pub speed: f64,
 }
 
@@ -200,7 +204,7 @@ pub struct World {
     params: Params,
     gg: ContactLaw,
     gw: ContactLaw,
-    /// Artificial drag rate gamma [1/s] (force -gamma m v) used only while preparing beds.
+    /// Artificial drag rate gamma (1/s) (force -gamma m v) used only while preparing beds.
     drag: f64,
     track_energy: bool,
     pos: Vec<DVec3>,
@@ -1064,13 +1068,24 @@ impl ForceCtx<'_> {
         let cnt = self.nl_count[s] as usize;
         let row = &self.nl_list[s * self.stride..s * self.stride + cnt];
         let (k, c) = (self.gg.hertz, self.gg.damping);
-        for &t in row {
-            let t = t as usize;
-            let d = xi - self.pos[t];
-            let d2 = d.length_squared();
-            if d2 < self.two_r * self.two_r {
-                let dist = d2.sqrt();
-                let n = d / dist;
+        let reach2 = self.two_r * self.two_r;
+        // Two phases: a branch-free filter keeps the list entries in contact (about
+        // half of them, in no predictable pattern), then the force loop runs over those
+        // alone. Contacts keep their list order, so the sum is the same as one loop's.
+        let mut hits = [0u32; FILTER_CAP];
+        let mut nhit = 0usize;
+        for chunk in row.chunks(FILTER_CAP) {
+            for &t in chunk {
+                let d2 = (xi - self.pos[t as usize]).length_squared();
+                hits[nhit] = t;
+                nhit += (d2 < reach2) as usize;
+            }
+            for &t in &hits[..nhit] {
+                let t = t as usize;
+                let d = xi - self.pos[t];
+                let dist = d.length();
+                // One division, not three (DVec3 / f64 divides each component).
+                let n = d * (1.0 / dist);
                 let delta = self.two_r - dist;
                 let v_n = (vi - self.vpred[t]).dot(n);
                 let sd = delta.sqrt();
@@ -1081,6 +1096,7 @@ impl ForceCtx<'_> {
                     fd -= n * damp;
                 }
             }
+            nhit = 0;
         }
         // Eq. (5): floor and walls, the r_j -> infinity limit.
         let gw = self.gw;

@@ -42,11 +42,11 @@ use std::fmt;
 pub struct SettleReport {
     /// Stages run, with their stiffness, step, steps taken and why each stopped.
     pub stages: Vec<StageReport>,
-    /// The kinetic-energy criterion the last stage stopped on: rms speed [m/s].
+    /// The kinetic-energy criterion the last stage stopped on: rms speed (m/s).
     pub rms_speed_stop: f64,
-    /// Largest grain speed of the saved state [m/s].
+    /// Largest grain speed of the saved state (m/s).
     pub max_speed: f64,
-    /// Rms grain speed of the saved state [m/s].
+    /// Rms grain speed of the saved state (m/s).
     pub rms_speed: f64,
     /// Largest speed after `hold_time` s of the real model with no preparation drag:
     /// how far the bed creeps once left alone.
@@ -95,10 +95,10 @@ pub struct Prepared {
     pub report: SettleReport,
 }
 
-/// Drag rate [1/s] of the last settling stage.
+/// Drag rate (1/s) of the last settling stage.
 const FINAL_DRAG: f64 = 300.0;
 
-/// Default settling criterion: rms grain speed [m/s] under the final drag.
+/// Default settling criterion: rms grain speed (m/s) under the final drag.
 pub const RMS_SPEED_STOP: f64 = 5e-4;
 
 /// Options of the random-packed pour.
@@ -110,7 +110,7 @@ pub struct PourOptions {
     /// Packing fraction of the random non-overlapping start (random sequential
     /// addition jams near 0.38; 0.30 fills quickly).
     pub start_fraction: f64,
-    /// Settled when the rms grain speed is below this [m/s].
+    /// Settled when the rms grain speed is below this (m/s).
     pub rms_speed_stop: f64,
     /// Seconds of undamped real-model motion after settling, to report the creep.
     pub hold_time: f64,
@@ -462,7 +462,7 @@ pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
     ))
 }
 
-/// Mean surface height [m]: the mean, over square columns of side d whose centres
+/// Mean surface height (m): the mean, over square columns of side d whose centres
 /// satisfy `inside(x, y)`, of the top (z + r) of each column's highest grain; empty
 /// columns are skipped. Columns are aligned on the box origin. This is the one
 /// definition of "surface height" the project uses (impact threshold z_th included).

@@ -25,20 +25,24 @@ pub const INCIDENT_CIRCLE_D: f64 = 3.0;
 pub struct Acceleration {
     /// Sleeping grains (not integrated until a contact wakes them).
     pub active_set: bool,
-    /// A grain sleeps when its speed stays below this [m/s] (and its acceleration below
+    /// A grain sleeps when its speed stays below this (m/s) (and its acceleration below
     /// `sleep_accel`) at two checks in a row; an active grain faster than this wakes
     /// the sleepers it touches.
     pub sleep_speed: f64,
-    /// [m/s^2]
+    /// (m/s^2)
     pub sleep_accel: f64,
     /// Time step following the fastest live contact (else the fixed `dt` of Params).
     pub adaptive_dt: bool,
     /// Steps per contact of the fastest possible approach when adaptive.
     pub steps_per_contact: f64,
-    /// Largest adaptive step [s].
+    /// Largest adaptive step (s).
     pub dt_max: f64,
     /// Stop early by the stop rule (else run to the time cap).
     pub early_stop: bool,
+    /// Grains farther than this (m) (horizontally) from the collision point are held
+    /// fixed for the whole impact, as a wall would be (domain truncation); None keeps
+    /// the whole bed live.
+    pub freeze_radius: Option<f64>,
 }
 
 impl Acceleration {
@@ -47,11 +51,12 @@ impl Acceleration {
         Acceleration {
             active_set: true,
             sleep_speed: 0.02,
-            sleep_accel: 2.0,
+            sleep_accel: 5.0,
             adaptive_dt: true,
             steps_per_contact: 50.0,
             dt_max: 2e-6,
             early_stop: true,
+            freeze_radius: None,
         }
     }
     /// The reference: every grain integrated, fixed step t_c/100 of a 40 m/s
@@ -65,6 +70,7 @@ impl Acceleration {
             steps_per_contact: 100.0,
             dt_max: 0.0,
             early_stop: false,
+            freeze_radius: None,
         }
     }
 }
@@ -73,24 +79,24 @@ impl Acceleration {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ImpactOptions {
     pub bed_name: String,
-    /// V_I [m/s].
+    /// V_I (m/s).
     pub speed: f64,
-    /// theta_I [deg] above the horizontal.
+    /// theta_I (deg) above the horizontal.
     pub angle_deg: f64,
     pub impact_index: u32,
     /// Seed of this impact's random stream (derived by the job plan from the job seed
     /// and the impact's identity).
     pub seed: u64,
-    /// Grains are logged once their centre rises this far above the surface [m].
+    /// Grains are logged once their centre rises this far above the surface (m).
     pub capture_height_above_surface: f64,
-    /// Trajectory sampling interval [s].
+    /// Trajectory sampling interval (s).
     pub sample_interval: f64,
-    /// Hard time cap [s].
+    /// Hard time cap (s).
     pub max_time: f64,
     /// The impact may end once the kinetic energy of the moving grains is below this
     /// fraction of E_I (and no grain can still reach z_th).
     pub ke_stop_fraction: f64,
-    /// Check the stop rule and the active set this often [s].
+    /// Check the stop rule and the active set this often (s).
     pub check_interval: f64,
     pub acceleration: Acceleration,
 }
@@ -242,6 +248,23 @@ pub fn run_impact(
         DVec3::from(setup.start_position),
         DVec3::from(setup.start_velocity),
     );
+    // Held fixed for the whole impact: grains beyond the freeze radius.
+    let frozen_out: Vec<bool> = match acc_opts.freeze_radius {
+        Some(rf) => {
+            let [xc, yc] = setup.collision_point;
+            (0..=n_bed)
+                .map(|i| i < n_bed && (bed.positions[i].x - xc).hypot(bed.positions[i].y - yc) > rf)
+                .collect()
+        }
+        None => vec![false; n_bed + 1],
+    };
+    if acc_opts.freeze_radius.is_some() && !acc_opts.active_set {
+        let out: Vec<(usize, Status)> = (0..n_bed)
+            .filter(|&i| frozen_out[i])
+            .map(|i| (i, Status::Asleep))
+            .collect();
+        world.set_statuses(&out);
+    }
     let (g, m) = (params.gravity, params.mass);
     let e_i = 0.5 * m * opts.speed * opts.speed;
     let n = world.len();
@@ -306,7 +329,7 @@ pub fn run_impact(
             obs.prev_acc[id] = a;
         });
         if acc_opts.active_set {
-            wake_sleepers(&mut world, &mut obs, acc_opts);
+            wake_sleepers(&mut world, &mut obs, acc_opts, &frozen_out);
         }
         if world.time() < next_check {
             continue;
@@ -413,12 +436,12 @@ fn frame(world: &World, captured: &[bool]) -> TrajectoryFrame {
 /// Wakes every sleeper that an active grain moving faster than the sleep speed touches
 /// or could touch by the next step (gap below two steps' travel). Slow grains resting
 /// on sleepers leave them asleep, as a slow contact with a fixed obstacle.
-fn wake_sleepers(world: &mut World, obs: &mut Observers, acc: &Acceleration) {
+fn wake_sleepers(world: &mut World, obs: &mut Observers, acc: &Acceleration, frozen_out: &[bool]) {
     let dt = world.params().dt;
     let mut wake = Vec::new();
     world.for_each_sleeping_neighbour(|a, s, gap| {
         let v = obs.prev_vel[a].length();
-        if v > acc.sleep_speed && gap < 2.0 * v * dt {
+        if v > acc.sleep_speed && gap < 2.0 * v * dt && !frozen_out[s] {
             wake.push((s, Status::Active));
         }
     });
@@ -442,9 +465,9 @@ pub struct ImpactSummary {
     pub e_r: Option<f64>,
     pub n_ejected: usize,
     pub theta_e_mean_deg: Option<f64>,
-    /// Kinetic energy of the ejected grains at ejection [J] (exact sum).
+    /// Kinetic energy of the ejected grains at ejection (J) (exact sum).
     pub e_e: f64,
-    /// E_b = E_I (1 - e_R^2) [J].
+    /// E_b = E_I (1 - e_R^2) (J).
     pub e_b: Option<f64>,
     pub group_counts: [usize; 3],
     /// Share of the ejected kinetic energy (exact sums) in G1, G2, G3.

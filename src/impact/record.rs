@@ -21,7 +21,7 @@ pub enum StopRule {
 pub struct Crossing {
     /// Grain id (index in the bed; the incident grain is the last id).
     pub grain: u32,
-    /// Simulated time since launch [s].
+    /// Simulated time since launch (s).
     pub time: f64,
     pub position: [f64; 3],
     pub velocity: [f64; 3],
@@ -32,25 +32,25 @@ pub struct Crossing {
 pub struct ImpactSetup {
     /// Name of the bed spec in the job (for example "rp").
     pub bed: String,
-    /// Incident speed V_I [m/s].
+    /// Incident speed V_I (m/s).
     pub speed: f64,
-    /// Incident angle theta_I [deg] above the horizontal.
+    /// Incident angle theta_I (deg) above the horizontal.
     pub angle_deg: f64,
     /// Index of the impact inside its ensemble.
     pub impact_index: u32,
     /// Seed of the impact's random stream.
     pub seed: u64,
-    /// Collision point (x_c, y_c) [m].
+    /// Collision point (x_c, y_c) (m).
     pub collision_point: [f64; 2],
-    /// Highest grain top inside the incident circle [m].
+    /// Highest grain top inside the incident circle (m).
     pub z_b: f64,
-    /// Ejection threshold height [m] (mean surface around the contact point + 2r).
+    /// Ejection threshold height (m) (mean surface around the contact point + 2r).
     pub z_th: f64,
-    /// Mean surface height around the contact point [m].
+    /// Mean surface height around the contact point (m).
     pub surface: f64,
-    /// Height above which grains are logged [m].
+    /// Height above which grains are logged (m).
     pub capture_height: f64,
-    /// Flight time t_c from the start position to the collision point [s].
+    /// Flight time t_c from the start position to the collision point (s).
     pub t_c: f64,
     pub start_position: [f64; 3],
     pub start_velocity: [f64; 3],
@@ -81,7 +81,7 @@ pub struct ImpactRecord {
 /// States of the logged grains at one sampling time.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryFrame {
-    /// Simulated time since launch [s].
+    /// Simulated time since launch (s).
     pub time: f64,
     pub grains: Vec<u32>,
     pub positions: Vec<[f64; 3]>,

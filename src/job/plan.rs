@@ -1,0 +1,360 @@
+//! The plan: what a job runs, as a pure function of the job.
+//!
+//! Order (fixed, and the order shards are listed, run and split across array tasks):
+//! ensembles are beds in the job file's order, then speeds in the file's order, then
+//! angles in the file's order (angles vary fastest). Each ensemble holds
+//! `impacts_per_ensemble` impacts, indices 0.., cut into shards of `shard_size`
+//! contiguous indices (the last may be shorter).
+//!
+//! Seeds: every impact's seed is [`impact_seed`] of (job seed, bed name, speed bits,
+//! angle bits, impact index), so it does not depend on the shard size, on the shard an
+//! impact falls in, on the order of the lists, or on which array task runs it.
+
+use serde::Serialize;
+use std::fmt;
+use std::hash::{Hash, Hasher};
+use std::ops::Range;
+
+/// SplitMix64's output function (Steele, Lea and Flood 2014): a bijective 64-bit mixer
+/// with full avalanche. Stable: it is written out here, not taken from a library.
+pub const fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// FNV-1a 64 over the bytes: a stable hash of a name (std's `DefaultHasher` is not
+/// stable across Rust releases, so it must never feed a seed).
+pub const fn name_hash(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut i = 0;
+    while i < bytes.len() {
+        h ^= bytes[i] as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        i += 1;
+    }
+    h
+}
+
+/// Domain tag of the per-impact stream ("SPLASH", stream 1): a later stream derived
+/// from the job seed for another purpose takes another tag, so the two never coincide.
+pub const IMPACT_STREAM: u64 = 0x5350_4C41_5348_0001;
+
+/// The seed of one impact:
+/// `h = splitmix64(job_seed ^ IMPACT_STREAM)`, then `h = splitmix64(h ^ w)` for w in
+/// (FNV-1a 64 of the bed name's UTF-8 bytes, speed.to_bits(), angle_deg.to_bits(),
+/// index), in that order. `25` and `25.0` in a job file are the same f64, so the same
+/// seed. This function is pinned by a test: changing it changes every result.
+pub fn impact_seed(job_seed: u64, bed: &str, speed: f64, angle_deg: f64, index: u32) -> u64 {
+    let mut h = splitmix64(job_seed ^ IMPACT_STREAM);
+    for w in [
+        name_hash(bed.as_bytes()),
+        speed.to_bits(),
+        angle_deg.to_bits(),
+        u64::from(index),
+    ] {
+        h = splitmix64(h ^ w);
+    }
+    h
+}
+
+/// Id of an ensemble: `{bed}_v{speed}_a{angle}`, numbers in Rust's shortest
+/// round-trip decimal form (`rp_v25_a90`, `rp_v2.5_a10`). Distinct (bed, speed, angle)
+/// give distinct ids: numbers hold no `_`, so the id parses from the right.
+pub fn ensemble_id(bed: &str, speed: f64, angle_deg: f64) -> String {
+    format!("{bed}_v{speed}_a{angle_deg}")
+}
+
+/// The identity of one impact. Equality and hashing compare the floats' bits (a
+/// validated job holds no NaN, and its speeds and angles are positive).
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+pub struct ImpactId {
+    /// Name of the bed spec.
+    pub bed: String,
+    /// Incident speed V_I in m/s.
+    pub speed: f64,
+    /// Incident angle theta_I above the horizontal in degrees.
+    pub angle_deg: f64,
+    /// Index of the impact inside its ensemble, 0-based.
+    pub index: u32,
+}
+
+impl ImpactId {
+    /// The id of the ensemble this impact belongs to.
+    pub fn ensemble_id(&self) -> String {
+        ensemble_id(&self.bed, self.speed, self.angle_deg)
+    }
+
+    /// This impact's seed under job seed `job_seed` ([`impact_seed`]).
+    pub fn seed(&self, job_seed: u64) -> u64 {
+        impact_seed(job_seed, &self.bed, self.speed, self.angle_deg, self.index)
+    }
+}
+
+impl PartialEq for ImpactId {
+    fn eq(&self, o: &Self) -> bool {
+        self.bed == o.bed
+            && self.speed.to_bits() == o.speed.to_bits()
+            && self.angle_deg.to_bits() == o.angle_deg.to_bits()
+            && self.index == o.index
+    }
+}
+
+impl Eq for ImpactId {}
+
+impl Hash for ImpactId {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        self.bed.hash(state);
+        self.speed.to_bits().hash(state);
+        self.angle_deg.to_bits().hash(state);
+        self.index.hash(state);
+    }
+}
+
+/// `rp_v25_a90/impact-007` (at least three digits).
+impl fmt::Display for ImpactId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/impact-{:03}", self.ensemble_id(), self.index)
+    }
+}
+
+/// One impact of the plan: its id and its seed.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct PlannedImpact {
+    pub id: ImpactId,
+    pub seed: u64,
+}
+
+/// A shard: contiguous impacts of one ensemble, run together and logged to one file.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Shard {
+    /// `rp_v25_a90/shard-003`: the ensemble's folder and the shard's file stem.
+    pub id: String,
+    /// Index of the ensemble in [`Plan::ensembles`].
+    pub ensemble: usize,
+    /// Index of the shard inside its ensemble.
+    pub index: u32,
+    /// The impacts, in index order.
+    pub impacts: Vec<PlannedImpact>,
+}
+
+impl Shard {
+    /// Impact indices [first, end) of this shard.
+    pub fn range(&self) -> Range<u32> {
+        let first = self.impacts.first().map_or(0, |i| i.id.index);
+        first..first + self.impacts.len() as u32
+    }
+
+    /// The file stem inside the ensemble's folder: `shard-003`.
+    pub fn file_stem(&self) -> &str {
+        self.id.rsplit('/').next().unwrap_or(&self.id)
+    }
+}
+
+/// One (bed, speed, angle) cell of the sweep.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Ensemble {
+    /// `rp_v25_a90` ([`ensemble_id`]): the ensemble's folder name.
+    pub id: String,
+    /// Name of the bed spec, and its index in the job's beds.
+    pub bed: String,
+    pub bed_index: usize,
+    /// Incident speed V_I in m/s and angle theta_I in degrees.
+    pub speed: f64,
+    pub angle_deg: f64,
+    /// Number of impacts in the ensemble.
+    pub impacts: u32,
+    pub shards: Vec<Shard>,
+}
+
+/// A shard's place in the plan: `plan.ensembles[ensemble].shards[shard]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct ShardRef {
+    pub ensemble: usize,
+    pub shard: usize,
+}
+
+/// A bad `--shard-index I --shard-count N` pair.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PlanError {
+    #[error("--shard-count 0 is outside the allowed range [1, inf)")]
+    NoTasks,
+    #[error("--shard-index {index} is outside the allowed range [0, {}] for --shard-count {count} (indices start at 0; SLURM: use $SLURM_ARRAY_TASK_ID with --array=0-{})", count - 1, count - 1)]
+    IndexOutOfRange { index: u32, count: u32 },
+}
+
+/// Everything a job runs, in the fixed order of the module docs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    /// The job's name and fingerprint ([`crate::job::Job::fingerprint`]).
+    pub job: String,
+    pub fingerprint: String,
+    pub ensembles: Vec<Ensemble>,
+}
+
+impl Plan {
+    /// The shard `r` points at.
+    pub fn shard(&self, r: ShardRef) -> &Shard {
+        &self.ensembles[r.ensemble].shards[r.shard]
+    }
+
+    /// Every shard in plan order.
+    pub fn shards(&self) -> impl Iterator<Item = (ShardRef, &Shard)> {
+        self.ensembles.iter().enumerate().flat_map(|(e, ens)| {
+            ens.shards.iter().enumerate().map(move |(s, shard)| {
+                (
+                    ShardRef {
+                        ensemble: e,
+                        shard: s,
+                    },
+                    shard,
+                )
+            })
+        })
+    }
+
+    /// Every impact in plan order.
+    pub fn impacts(&self) -> impl Iterator<Item = &PlannedImpact> {
+        self.shards().flat_map(|(_, s)| s.impacts.iter())
+    }
+
+    pub fn shard_count(&self) -> usize {
+        self.ensembles.iter().map(|e| e.shards.len()).sum()
+    }
+
+    pub fn impact_count(&self) -> usize {
+        self.ensembles.iter().map(|e| e.impacts as usize).sum()
+    }
+
+    /// The shard with this id (`rp_v25_a90/shard-003`).
+    pub fn find_shard(&self, id: &str) -> Option<ShardRef> {
+        self.shards().find(|(_, s)| s.id == id).map(|(r, _)| r)
+    }
+
+    /// The shards array task `index` of `count` runs (SLURM: `$SLURM_ARRAY_TASK_ID`
+    /// of an array `--array=0-(count-1)`): round-robin over the plan order, shard k
+    /// going to task k mod count. Round-robin rather than blocks because ensembles
+    /// differ in cost (40 m/s against 10 m/s, RP against FCC) and an ensemble's shards
+    /// are adjacent in plan order, so blocks would hand one task all the dear shards.
+    /// Over the tasks 0..count the lists are disjoint and cover every shard once; a task
+    /// beyond the shard count gets an empty list.
+    pub fn for_array_task(&self, index: u32, count: u32) -> Result<Vec<ShardRef>, PlanError> {
+        if count == 0 {
+            return Err(PlanError::NoTasks);
+        }
+        if index >= count {
+            return Err(PlanError::IndexOutOfRange { index, count });
+        }
+        Ok(self
+            .shards()
+            .enumerate()
+            .filter(|(k, _)| *k as u64 % u64::from(count) == u64::from(index))
+            .map(|(_, (r, _))| r)
+            .collect())
+    }
+}
+
+/// Builds the plan of ensembles and shards (see the module docs for the order).
+pub(crate) fn build(
+    job_name: &str,
+    fingerprint: String,
+    job_seed: u64,
+    beds: &[&str],
+    speeds: &[f64],
+    angles: &[f64],
+    impacts: u32,
+    shard_size: u32,
+) -> Plan {
+    let size = shard_size.max(1);
+    let mut ensembles = Vec::new();
+    for (bed_index, &bed) in beds.iter().enumerate() {
+        for &speed in speeds {
+            for &angle_deg in angles {
+                let id = ensemble_id(bed, speed, angle_deg);
+                let ensemble = ensembles.len();
+                let shards = (0..impacts.div_ceil(size))
+                    .map(|s| {
+                        let first = s * size;
+                        let end = (first + size).min(impacts);
+                        Shard {
+                            id: format!("{id}/shard-{s:03}"),
+                            ensemble,
+                            index: s,
+                            impacts: (first..end)
+                                .map(|index| {
+                                    let id = ImpactId {
+                                        bed: bed.to_string(),
+                                        speed,
+                                        angle_deg,
+                                        index,
+                                    };
+                                    PlannedImpact {
+                                        seed: id.seed(job_seed),
+                                        id,
+                                    }
+                                })
+                                .collect(),
+                        }
+                    })
+                    .collect();
+                ensembles.push(Ensemble {
+                    id,
+                    bed: bed.to_string(),
+                    bed_index,
+                    speed,
+                    angle_deg,
+                    impacts,
+                    shards,
+                });
+            }
+        }
+    }
+    Plan {
+        job: job_name.to_string(),
+        fingerprint,
+        ensembles,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splitmix64_matches_the_reference_sequence() {
+        // The reference generator's first outputs from state 0 (state += golden;
+        // output = mix(state)): splitmix64(k * golden) for k = 0, 1, 2.
+        assert_eq!(splitmix64(0), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(splitmix64(0x9E37_79B9_7F4A_7C15), 0x6E78_9E6A_A1B9_65F4);
+    }
+
+    #[test]
+    fn fnv1a_matches_published_vectors() {
+        assert_eq!(name_hash(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(name_hash(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(name_hash(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn ids_read_well() {
+        assert_eq!(ensemble_id("rp", 25.0, 90.0), "rp_v25_a90");
+        assert_eq!(ensemble_id("rp", 2.5, 10.0), "rp_v2.5_a10");
+        let id = ImpactId {
+            bed: "fcc".into(),
+            speed: 40.0,
+            angle_deg: 60.0,
+            index: 7,
+        };
+        assert_eq!(id.to_string(), "fcc_v40_a60/impact-007");
+    }
+
+    #[test]
+    fn array_task_arguments_are_checked() {
+        let p = build("j", String::new(), 1, &["rp"], &[10.0], &[90.0], 10, 3);
+        assert_eq!(p.for_array_task(0, 0), Err(PlanError::NoTasks));
+        let e = p.for_array_task(3, 3).unwrap_err();
+        assert!(e.to_string().contains("allowed range [0, 2]"), "{e}");
+        assert!(p.for_array_task(9, 10).unwrap().is_empty());
+    }
+}

@@ -1,0 +1,490 @@
+//! Reading a shard back: a record-by-record scan that knows where every record starts, so
+//! damage is reported at a byte offset and everything before it can be salvaged.
+//!
+//! The scan walks the file linearly (it needs no summary, so it also reads a `.partial`
+//! left by a killed writer), checks every chunk's CRC, the data-section CRC and the
+//! summary CRC, and commits a chunk's messages only when the whole chunk decoded. Impacts
+//! are then assembled from the messages; one is complete when the counts its meta payload
+//! announces have all arrived.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use mcap::read::{parse_record, ChunkReader};
+use mcap::records::{op, Record};
+use serde_json::Value;
+
+use super::json;
+use super::payload::{
+    self, EventKind, EventPayload, MetaPayload, META_FORMAT, TOPIC_EVENTS, TOPIC_META,
+    TOPIC_TRAJECTORIES, TOPIC_VIEWER,
+};
+use super::LogError;
+use crate::impact::record::{ImpactRecord, TrajectoryFrame};
+
+/// One impact as read back from a shard: exactly what was given to
+/// [`ShardWriter::write_impact`](super::ShardWriter::write_impact) (bit-exact floats),
+/// plus the job meta given to the writer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoggedImpact {
+    pub record: ImpactRecord,
+    pub frames: Vec<TrajectoryFrame>,
+    /// Sampling interval of `frames`, in s.
+    pub sample_interval: f64,
+    pub job_meta: Value,
+}
+
+/// One message of a shard, for comparing two runs message by message.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MessageDigest {
+    pub topic: String,
+    pub log_time: u64,
+    pub data: Vec<u8>,
+}
+
+/// Reads every impact of a finished shard. Any damage, a missing footer (an unfinished
+/// file) or an incomplete impact is an error naming the file and the byte offset.
+pub fn read_shard(path: &Path) -> Result<Vec<LoggedImpact>, LogError> {
+    let bytes = std::fs::read(path).map_err(|e| LogError::io(path, "read", e))?;
+    let scan = scan(path, &bytes);
+    if let Some(e) = scan.error {
+        return Err(e);
+    }
+    let (impacts, err) = assemble(path, &scan.messages, true);
+    match err {
+        Some(e) => Err(e),
+        None => Ok(impacts),
+    }
+}
+
+/// Reads every complete impact that precedes the first damage, and the error describing
+/// the damage (`None` for an intact, finished file). Works on the `.partial` file of a
+/// killed writer, whose error is then the missing footer.
+pub fn read_shard_salvage(path: &Path) -> (Vec<LoggedImpact>, Option<LogError>) {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => return (Vec::new(), Some(LogError::io(path, "read", e))),
+    };
+    let scan = scan(path, &bytes);
+    let (impacts, err) = assemble(path, &scan.messages, scan.error.is_none());
+    (impacts, scan.error.or(err))
+}
+
+/// Every message of an intact, finished shard in file order (which is log-time order
+/// within each impact): topic, log time and raw payload bytes.
+pub fn messages(path: &Path) -> Result<Vec<MessageDigest>, LogError> {
+    let bytes = std::fs::read(path).map_err(|e| LogError::io(path, "read", e))?;
+    let scan = scan(path, &bytes);
+    if let Some(e) = scan.error {
+        return Err(e);
+    }
+    Ok(scan
+        .messages
+        .into_iter()
+        .map(|m| MessageDigest {
+            topic: m.topic,
+            log_time: m.log_time,
+            data: m.data,
+        })
+        .collect())
+}
+
+/// A message and the offset of the top-level record (chunk) it came from.
+struct RawMessage {
+    topic: String,
+    log_time: u64,
+    data: Vec<u8>,
+    offset: u64,
+}
+
+struct Scan {
+    /// Messages of every record that decoded whole, in file order.
+    messages: Vec<RawMessage>,
+    /// The first damage met, if any.
+    error: Option<LogError>,
+}
+
+fn op_name(op: u8) -> &'static str {
+    match op {
+        op::HEADER => "header",
+        op::FOOTER => "footer",
+        op::SCHEMA => "schema",
+        op::CHANNEL => "channel",
+        op::MESSAGE => "message",
+        op::CHUNK => "chunk",
+        op::MESSAGE_INDEX => "message index",
+        op::CHUNK_INDEX => "chunk index",
+        op::ATTACHMENT => "attachment",
+        op::ATTACHMENT_INDEX => "attachment index",
+        op::STATISTICS => "statistics",
+        op::METADATA => "metadata",
+        op::METADATA_INDEX => "metadata index",
+        op::SUMMARY_OFFSET => "summary offset",
+        op::DATA_END => "data end",
+        _ => "unknown",
+    }
+}
+
+fn scan(path: &Path, b: &[u8]) -> Scan {
+    let mut messages = Vec::new();
+    let error = scan_into(path, b, &mut messages).err();
+    Scan { messages, error }
+}
+
+fn scan_into(path: &Path, b: &[u8], out: &mut Vec<RawMessage>) -> Result<(), LogError> {
+    let len = b.len();
+    let corrupt = |offset: usize, reason: String| LogError::Corrupt {
+        path: path.to_path_buf(),
+        offset: offset as u64,
+        reason,
+    };
+    let magic = mcap::MAGIC;
+    if len < magic.len() || &b[..magic.len()] != magic {
+        return Err(corrupt(
+            0,
+            format!("not an MCAP file (no magic; {len} bytes)"),
+        ));
+    }
+    let mut topics: HashMap<u16, String> = HashMap::new();
+    let mut pos = magic.len();
+    let mut data_end: Option<usize> = None;
+    loop {
+        if pos == len {
+            return Err(corrupt(
+                pos,
+                "file ends without a footer: the writer did not finish (killed, or still writing)"
+                    .into(),
+            ));
+        }
+        if len - pos < 9 {
+            return Err(corrupt(
+                pos,
+                format!("record header cut off: the file ends at byte {len}"),
+            ));
+        }
+        let opcode = b[pos];
+        let mut l = [0u8; 8];
+        l.copy_from_slice(&b[pos + 1..pos + 9]);
+        let rlen = u64::from_le_bytes(l);
+        let end = (pos as u64 + 9).saturating_add(rlen);
+        if end > len as u64 {
+            return Err(corrupt(
+                pos,
+                format!(
+                    "{} record of {rlen} bytes runs past the end of the file at byte {len} (truncated)",
+                    op_name(opcode)
+                ),
+            ));
+        }
+        let end = end as usize;
+        let body = &b[pos + 9..end];
+        let record = parse_record(opcode, body)
+            .map_err(|e| corrupt(pos, format!("bad {} record: {e}", op_name(opcode))))?;
+        if pos == magic.len() && !matches!(record, Record::Header(_)) {
+            return Err(corrupt(pos, "the first record is not a header".into()));
+        }
+        match record {
+            Record::Channel(c) => {
+                topics.insert(c.id, c.topic);
+            }
+            Record::Message { header, data } => {
+                let topic = topics.get(&header.channel_id).cloned().ok_or_else(|| {
+                    corrupt(
+                        pos,
+                        format!("message on unknown channel {}", header.channel_id),
+                    )
+                })?;
+                out.push(RawMessage {
+                    topic,
+                    log_time: header.log_time,
+                    data: data.into_owned(),
+                    offset: pos as u64,
+                });
+            }
+            Record::Chunk { header, data } => {
+                let mut batch = Vec::new();
+                let reader = ChunkReader::new(header, &data)
+                    .map_err(|e| corrupt(pos, format!("bad chunk: {e}")))?;
+                for r in reader {
+                    match r.map_err(|e| corrupt(pos, format!("bad chunk: {e}")))? {
+                        Record::Channel(c) => {
+                            topics.insert(c.id, c.topic);
+                        }
+                        Record::Message { header, data } => {
+                            let topic =
+                                topics.get(&header.channel_id).cloned().ok_or_else(|| {
+                                    corrupt(
+                                        pos,
+                                        format!(
+                                            "chunk holds a message on unknown channel {}",
+                                            header.channel_id
+                                        ),
+                                    )
+                                })?;
+                            batch.push(RawMessage {
+                                topic,
+                                log_time: header.log_time,
+                                data: data.into_owned(),
+                                offset: pos as u64,
+                            });
+                        }
+                        _ => {}
+                    }
+                }
+                out.append(&mut batch);
+            }
+            Record::DataEnd(d) => {
+                if d.data_section_crc != 0 {
+                    let crc = crc32fast::hash(&b[..pos]);
+                    if crc != d.data_section_crc {
+                        return Err(corrupt(
+                            pos,
+                            format!(
+                                "data section CRC {crc:08x} does not match the recorded {:08x}",
+                                d.data_section_crc
+                            ),
+                        ));
+                    }
+                }
+                data_end = Some(end);
+            }
+            Record::Footer(f) => {
+                let summary_start = data_end
+                    .ok_or_else(|| corrupt(pos, "footer before the data end record".into()))?;
+                if f.summary_crc != 0 {
+                    // The CRC runs from the end of the data section through the footer's
+                    // summary_offset_start field (opcode, length and two u64s).
+                    let crc = crc32fast::hash(&b[summary_start..pos + 9 + 16]);
+                    if crc != f.summary_crc {
+                        return Err(corrupt(
+                            summary_start,
+                            format!(
+                                "summary section CRC {crc:08x} does not match the recorded {:08x}",
+                                f.summary_crc
+                            ),
+                        ));
+                    }
+                }
+                if b.len() - end != magic.len() || &b[end..] != magic {
+                    return Err(corrupt(
+                        end,
+                        format!(
+                            "expected the closing magic and the end of the file after the footer; file is {len} bytes"
+                        ),
+                    ));
+                }
+                return Ok(());
+            }
+            _ => {}
+        }
+        pos = end;
+    }
+}
+
+/// An impact whose messages are still arriving.
+struct Building {
+    meta: MetaPayload,
+    offset: u64,
+    events: Vec<EventPayload>,
+    frames: Vec<TrajectoryFrame>,
+    scenes: usize,
+}
+
+impl Building {
+    fn expected_events(&self) -> usize {
+        self.meta.ejections as usize + usize::from(self.meta.rebound)
+    }
+
+    fn complete(&self) -> bool {
+        let n = self.meta.frame_times.len();
+        self.events.len() == self.expected_events() && self.frames.len() == n && self.scenes == n
+    }
+
+    fn finish(self, path: &Path) -> Result<LoggedImpact, LogError> {
+        let corrupt = |reason: String| LogError::Corrupt {
+            path: path.to_path_buf(),
+            offset: self.offset,
+            reason,
+        };
+        let slot = self.meta.slot;
+        let mut ejections = vec![None; self.meta.ejections as usize];
+        let mut rebound = None;
+        for e in &self.events {
+            match e.kind {
+                EventKind::Rebound if rebound.is_none() && self.meta.rebound => {
+                    rebound = Some(e.crossing());
+                }
+                EventKind::Ejection => {
+                    let cell = ejections.get_mut(e.index as usize).ok_or_else(|| {
+                        corrupt(format!(
+                            "slot {slot}: ejection index {} out of range",
+                            e.index
+                        ))
+                    })?;
+                    if cell.replace(e.crossing()).is_some() {
+                        return Err(corrupt(format!(
+                            "slot {slot}: ejection index {} appears twice",
+                            e.index
+                        )));
+                    }
+                }
+                EventKind::Rebound => {
+                    return Err(corrupt(format!("slot {slot}: unexpected rebound event")));
+                }
+            }
+        }
+        let ejections = ejections
+            .into_iter()
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| corrupt(format!("slot {slot}: an ejection event is missing")))?;
+        let m = self.meta;
+        Ok(LoggedImpact {
+            record: ImpactRecord {
+                setup: m.setup,
+                impact_time: m.impact_time,
+                rebound,
+                ejections,
+                stop_rule: m.stop_rule,
+                end_time: m.end_time,
+                steps: m.steps,
+                mean_active_grains: m.mean_active_grains,
+                grains_left: m.grains_left,
+            },
+            frames: self.frames,
+            sample_interval: m.sample_interval,
+            job_meta: m.job,
+        })
+    }
+}
+
+/// Builds impacts from messages in file order. Returns the complete impacts and, if the
+/// messages themselves are inconsistent, the error. An impact still incomplete at the end
+/// is an error only when `expect_all` (the scan reached the footer intact); otherwise the
+/// scan's own error already says where the file breaks.
+fn assemble(
+    path: &Path,
+    msgs: &[RawMessage],
+    expect_all: bool,
+) -> (Vec<LoggedImpact>, Option<LogError>) {
+    let mut impacts = Vec::new();
+    let mut current: Option<Building> = None;
+    for m in msgs {
+        if let Err(e) = accept(path, m, &mut current, &mut impacts) {
+            return (impacts, Some(e));
+        }
+    }
+    let err = match current {
+        Some(b) if expect_all => Some(LogError::Corrupt {
+            path: path.to_path_buf(),
+            offset: b.offset,
+            reason: format!(
+                "impact in slot {} is incomplete: {} of {} events, {} of {} frames, {} of {} scenes",
+                b.meta.slot,
+                b.events.len(),
+                b.expected_events(),
+                b.frames.len(),
+                b.meta.frame_times.len(),
+                b.scenes,
+                b.meta.frame_times.len()
+            ),
+        }),
+        _ => None,
+    };
+    (impacts, err)
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(data: &[u8]) -> Result<T, String> {
+    let v = json::parse(data)?;
+    serde_json::from_value(v).map_err(|e| e.to_string())
+}
+
+fn accept(
+    path: &Path,
+    m: &RawMessage,
+    current: &mut Option<Building>,
+    impacts: &mut Vec<LoggedImpact>,
+) -> Result<(), LogError> {
+    let corrupt = |reason: String| LogError::Corrupt {
+        path: PathBuf::from(path),
+        offset: m.offset,
+        reason,
+    };
+    let topic = m.topic.as_str();
+    if topic == TOPIC_META {
+        if let Some(b) = current.as_ref() {
+            return Err(corrupt(format!(
+                "impact in slot {} ended before all its messages arrived",
+                b.meta.slot
+            )));
+        }
+        let meta: MetaPayload =
+            parse_json(&m.data).map_err(|e| corrupt(format!("bad {TOPIC_META} payload: {e}")))?;
+        if meta.format != META_FORMAT {
+            return Err(corrupt(format!(
+                "meta format '{}' is not '{META_FORMAT}'",
+                meta.format
+            )));
+        }
+        if meta.slot as usize != impacts.len() {
+            return Err(corrupt(format!(
+                "meta of slot {} where slot {} was expected",
+                meta.slot,
+                impacts.len()
+            )));
+        }
+        *current = Some(Building {
+            meta,
+            offset: m.offset,
+            events: Vec::new(),
+            frames: Vec::new(),
+            scenes: 0,
+        });
+    } else if [TOPIC_EVENTS, TOPIC_TRAJECTORIES, TOPIC_VIEWER].contains(&topic) {
+        let b = current
+            .as_mut()
+            .ok_or_else(|| corrupt(format!("{topic} message outside any impact")))?;
+        let slot = b.meta.slot;
+        if topic == TOPIC_EVENTS {
+            let e: EventPayload = parse_json(&m.data)
+                .map_err(|e| corrupt(format!("bad {TOPIC_EVENTS} payload: {e}")))?;
+            if e.slot != slot || b.events.len() >= b.expected_events() {
+                return Err(corrupt(format!(
+                    "unexpected event (slot {}) in the impact of slot {slot}",
+                    e.slot
+                )));
+            }
+            b.events.push(e);
+        } else if topic == TOPIC_TRAJECTORIES {
+            let (ts, mut frame) = payload::decode_cloud(&m.data)
+                .map_err(|e| corrupt(format!("bad {TOPIC_TRAJECTORIES} payload: {e}")))?;
+            let i = b.frames.len();
+            let time = *b.meta.frame_times.get(i).ok_or_else(|| {
+                corrupt(format!("slot {slot}: more frames than the meta announces"))
+            })?;
+            let expect = payload::log_time(slot, time);
+            if expect != Some(ts) || ts != m.log_time {
+                return Err(corrupt(format!(
+                    "slot {slot} frame {i}: timestamp {ts} / log time {} do not match frame time {time}",
+                    m.log_time
+                )));
+            }
+            frame.time = time;
+            b.frames.push(frame);
+        } else {
+            payload::check_scene(&m.data)
+                .map_err(|e| corrupt(format!("bad {TOPIC_VIEWER} payload: {e}")))?;
+            if b.scenes >= b.meta.frame_times.len() {
+                return Err(corrupt(format!(
+                    "slot {slot}: more scenes than the meta announces"
+                )));
+            }
+            b.scenes += 1;
+        }
+    }
+    if current.as_ref().is_some_and(Building::complete) {
+        if let Some(b) = current.take() {
+            impacts.push(b.finish(path)?);
+        }
+    }
+    Ok(())
+}
