@@ -260,7 +260,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 let box_side = box_side(box_cm)?;
                 let p = bed::pour_rp(&PourOptions {
                     grains,
-                    box_side,
+                    params: splash::model::Params {
+                        box_side,
+                        ..Default::default()
+                    },
                     seed,
                     ..PourOptions::default()
                 })?;
@@ -280,7 +283,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 let box_side = box_side(box_cm)?;
                 let p = bed::build_fcc(&FccOptions {
                     layers,
-                    box_side,
+                    params: splash::model::Params {
+                        box_side,
+                        ..Default::default()
+                    },
                     ..FccOptions::default()
                 })?;
                 bed::file::write_bed(&out, &p.bed)?;

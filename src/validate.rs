@@ -447,7 +447,10 @@ pub fn energy_budget(size: Size, dt: f64) -> (f64, f64) {
     };
     let opts = PourOptions {
         grains,
-        box_side: side,
+        params: Params {
+            box_side: side,
+            ..Params::default()
+        },
         seed: 7,
         ..PourOptions::default()
     };

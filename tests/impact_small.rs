@@ -8,7 +8,10 @@ fn small_bed() -> splash::bed::Bed {
     // 300 grains poured into a 6 cm box (about 7 d deep): seconds to prepare.
     bed::pour_rp(&PourOptions {
         grains: 300,
-        box_side: 0.06,
+        params: splash::model::Params {
+            box_side: 0.06,
+            ..Default::default()
+        },
         seed: 5,
         ..PourOptions::default()
     })

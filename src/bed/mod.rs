@@ -105,7 +105,8 @@ pub const RMS_SPEED_STOP: f64 = 5e-4;
 #[derive(Clone, Debug)]
 pub struct PourOptions {
     pub grains: usize,
-    pub box_side: f64,
+    /// The model to settle with (its `box_side` is the container's).
+    pub params: Params,
     pub seed: u64,
     /// Packing fraction of the random non-overlapping start (random sequential
     /// addition jams near 0.38; 0.30 fills quickly).
@@ -120,7 +121,7 @@ impl Default for PourOptions {
     fn default() -> Self {
         PourOptions {
             grains: 32_768,
-            box_side: 0.35,
+            params: Params::default(),
             seed: 1,
             start_fraction: 0.30,
             rms_speed_stop: RMS_SPEED_STOP,
@@ -133,7 +134,8 @@ impl Default for PourOptions {
 #[derive(Clone, Debug)]
 pub struct FccOptions {
     pub layers: usize,
-    pub box_side: f64,
+    /// The model to settle with (its `box_side` is the container's).
+    pub params: Params,
     pub rms_speed_stop: f64,
     pub hold_time: f64,
 }
@@ -142,7 +144,7 @@ impl Default for FccOptions {
     fn default() -> Self {
         FccOptions {
             layers: 24,
-            box_side: 0.35,
+            params: Params::default(),
             rms_speed_stop: RMS_SPEED_STOP,
             hold_time: 2e-3,
         }
@@ -351,13 +353,10 @@ fn finish(
 /// (paper, Sect. 2.3).
 pub fn pour_rp(opts: &PourOptions) -> Result<Prepared, SettleError> {
     let started = std::time::Instant::now();
-    let real = Params {
-        box_side: opts.box_side,
-        ..Params::default()
-    };
+    let real = opts.params.clone();
     let pos = random_positions(
         opts.grains,
-        opts.box_side,
+        real.box_side,
         real.radius,
         opts.start_fraction,
         opts.seed,
@@ -429,11 +428,8 @@ pub fn fcc_positions(layers: usize, side: f64, r: f64) -> Vec<DVec3> {
 /// Sect. 2.3). The lattice starts at contact, so no stiffness ramp is needed.
 pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
     let started = std::time::Instant::now();
-    let real = Params {
-        box_side: opts.box_side,
-        ..Params::default()
-    };
-    let pos = fcc_positions(opts.layers, opts.box_side, real.radius);
+    let real = opts.params.clone();
+    let pos = fcc_positions(opts.layers, real.box_side, real.radius);
     let n = pos.len();
     let dt = 1.0e-6_f64.max(real.dt);
     let plan = vec![(
@@ -521,7 +517,9 @@ impl Bed {
         let surface = surface_height(&self.positions, r, side, |x, y| {
             x > margin && x < side - margin && y > margin && y < side - margin
         });
-        let (z0, z1) = (margin, surface - margin);
+        // Shallow beds: shrink the vertical margin so the region stays positive.
+        let margin_z = margin.min(0.25 * surface);
+        let (z0, z1) = (margin_z, surface - margin_z);
         let inside = |q: &DVec3| {
             q.x > margin
                 && q.x < side - margin
@@ -585,7 +583,10 @@ mod tests {
     fn small_rp_bed_settles_to_a_random_packing() {
         let prepared = pour_rp(&PourOptions {
             grains: 400,
-            box_side: 0.07,
+            params: Params {
+                box_side: 0.07,
+                ..Params::default()
+            },
             seed: 11,
             ..PourOptions::default()
         })
