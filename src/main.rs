@@ -204,6 +204,28 @@ fn print_bed(
     Ok(())
 }
 
+/// Writes a prepared bed and prints its figures. A bed that did not meet the settling
+/// criterion by the step cap is still written (it is hours of work to redo), with a
+/// warning, and the command exits 1.
+fn save_prepared(out: &Path, prepared: Result<bed::Prepared, bed::SettleError>, json: bool) -> Result<ExitCode> {
+    let (p, failure) = match prepared {
+        Ok(p) => (p, None),
+        Err(e) => {
+            let msg = e.to_string();
+            (*e.unsettled, Some(msg))
+        }
+    };
+    bed::file::write_bed(out, &p.bed)?;
+    print_bed(out, &p.bed, Some(&p.report), json)?;
+    match failure {
+        None => Ok(ExitCode::SUCCESS),
+        Some(msg) => {
+            eprintln!("splash: warning: {msg}; the bed was written as it ended");
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
 /// A cached RP bed of `grains` grains under `dir`, prepared (and saved) if missing.
 fn cached_rp_bed(dir: &Path, grains: usize) -> Result<(PathBuf, bed::Bed)> {
     let path = dir.join(format!("rp-{grains}.bed"));
@@ -266,10 +288,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     },
                     seed,
                     ..PourOptions::default()
-                })?;
-                bed::file::write_bed(&out, &p.bed)?;
-                print_bed(&out, &p.bed, Some(&p.report), json)?;
-                Ok(ExitCode::SUCCESS)
+                });
+                save_prepared(&out, p, json)
             }
             BedCommand::Fcc {
                 out,
@@ -288,10 +308,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                         ..Default::default()
                     },
                     ..FccOptions::default()
-                })?;
-                bed::file::write_bed(&out, &p.bed)?;
-                print_bed(&out, &p.bed, Some(&p.report), json)?;
-                Ok(ExitCode::SUCCESS)
+                });
+                save_prepared(&out, p, json)
             }
             BedCommand::ImportLammps { file, out, box_cm } => {
                 let params = splash::model::Params {

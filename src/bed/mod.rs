@@ -68,12 +68,14 @@ pub struct StageReport {
     pub rms_speed: f64,
 }
 
-/// A bed that settling failed to bring to rest.
-#[derive(Clone, Debug, PartialEq)]
+/// A bed that settling failed to bring to rest by the last stage's step cap. It
+/// carries the bed as it ended, so a caller may still save and inspect it.
+#[derive(Clone, Debug)]
 pub struct SettleError {
     pub stage: usize,
     pub rms_speed: f64,
     pub target: f64,
+    pub unsettled: Box<Prepared>,
 }
 
 impl fmt::Display for SettleError {
@@ -99,7 +101,10 @@ pub struct Prepared {
 const FINAL_DRAG: f64 = 300.0;
 
 /// Default settling criterion: rms grain speed (m/s) under the final drag.
-pub const RMS_SPEED_STOP: f64 = 5e-4;
+/// Measured floor of the creep under that drag: 5.3e-4 m/s on the 32,768-grain RP bed
+/// after 0.5 s (400,000 steps), 5e-4 reached on 2,000 grains; the criterion sits
+/// above the floor so settling ends on it.
+pub const RMS_SPEED_STOP: f64 = 1e-3;
 
 /// Options of the random-packed pour.
 #[derive(Clone, Debug)]
@@ -227,8 +232,7 @@ fn settle_stage(
 fn run_stages(
     world: &mut World,
     plan: &[(f64, f64, f64, f64, f64, u64, u64)],
-    final_stop: f64,
-) -> Result<Vec<StageReport>, SettleError> {
+) -> Vec<StageReport> {
     let mut reports = Vec::new();
     for (i, &(k_n, e, dt, drag, stop, min_steps, max_steps)) in plan.iter().enumerate() {
         let params = Params {
@@ -254,15 +258,21 @@ fn run_stages(
             stopped_by: if met { "criterion" } else { "cap" }.into(),
             rms_speed: rms,
         });
-        if i + 1 == plan.len() && !met && rms > final_stop {
-            return Err(SettleError {
-                stage: i,
-                rms_speed: rms,
-                target: final_stop,
-            });
-        }
     }
-    Ok(reports)
+    reports
+}
+
+/// Ok if the last stage stopped on its criterion; otherwise the error carrying the bed.
+fn settled_or_error(prepared: Prepared) -> Result<Prepared, SettleError> {
+    match prepared.report.stages.last() {
+        Some(last) if last.stopped_by != "criterion" => Err(SettleError {
+            stage: prepared.report.stages.len() - 1,
+            rms_speed: last.rms_speed,
+            target: prepared.report.rms_speed_stop,
+            unsettled: Box::new(prepared),
+        }),
+        _ => Ok(prepared),
+    }
 }
 
 /// The stiffness ramp: soft pour at k_n = 1e6 up to the real k_n in x10^{1/4} stages
@@ -370,12 +380,12 @@ pub fn pour_rp(opts: &PourOptions) -> Result<Prepared, SettleError> {
     };
     let n = pos.len();
     let mut world = World::new(first, pos, vec![DVec3::ZERO; n]).expect("valid");
-    let stages = run_stages(&mut world, &plan, opts.rms_speed_stop)?;
+    let stages = run_stages(&mut world, &plan);
     let notes = format!(
         "RP pour of {} grains, seed {}, start fraction {}",
         opts.grains, opts.seed, opts.start_fraction
     );
-    Ok(finish(
+    settled_or_error(finish(
         world,
         BedKind::Rp,
         opts.seed,
@@ -443,9 +453,9 @@ pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
     )];
     let mut world =
         World::new(Params { dt, ..real.clone() }, pos, vec![DVec3::ZERO; n]).expect("valid");
-    let stages = run_stages(&mut world, &plan, opts.rms_speed_stop)?;
+    let stages = run_stages(&mut world, &plan);
     let notes = format!("FCC, {} close-packed layers, ABC stacking", opts.layers);
-    Ok(finish(
+    settled_or_error(finish(
         world,
         BedKind::Fcc,
         0,
