@@ -527,8 +527,9 @@ impl Bed {
         let surface = surface_height(&self.positions, r, side, |x, y| {
             x > margin && x < side - margin && y > margin && y < side - margin
         });
-        // Shallow beds: shrink the vertical margin so the region stays positive.
-        let margin_z = margin.min(0.25 * surface);
+        // Beds shallower than 6 d: shrink the vertical margin so the region stays
+        // positive (the figure is then rough: few centres, layered by the floor).
+        let margin_z = if surface > 6.0 * d { margin } else { 0.25 * surface };
         let (z0, z1) = (margin_z, surface - margin_z);
         let inside = |q: &DVec3| {
             q.x > margin
