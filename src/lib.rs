@@ -13,5 +13,6 @@ pub mod impact;
 pub mod job;
 pub mod log;
 pub mod model;
+pub mod speed_vs_error;
 pub mod validate;
 pub mod world;

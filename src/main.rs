@@ -114,6 +114,27 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Accelerated settings against the reference on one ensemble (resumable).
+    SpeedVsError {
+        #[arg(long)]
+        bed: PathBuf,
+        /// Results folder (results.jsonl is appended; a re-run resumes).
+        #[arg(long, default_value = "runs/speed-vs-error")]
+        dir: PathBuf,
+        #[arg(long, default_value_t = 25.0)]
+        speed: f64,
+        #[arg(long, value_delimiter = ',', default_value = "10,90")]
+        angles: Vec<f64>,
+        /// Impacts per angle.
+        #[arg(long, default_value_t = 30)]
+        impacts: u32,
+        #[arg(long, default_value_t = 0.2)]
+        max_time: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Throughput of the impact phase: grain-steps per second.
     Bench {
         #[arg(long)]
@@ -207,7 +228,11 @@ fn print_bed(
 /// Writes a prepared bed and prints its figures. A bed that did not meet the settling
 /// criterion by the step cap is still written (it is hours of work to redo), with a
 /// warning, and the command exits 1.
-fn save_prepared(out: &Path, prepared: Result<bed::Prepared, bed::SettleError>, json: bool) -> Result<ExitCode> {
+fn save_prepared(
+    out: &Path,
+    prepared: Result<bed::Prepared, bed::SettleError>,
+    json: bool,
+) -> Result<ExitCode> {
     let (p, failure) = match prepared {
         Ok(p) => (p, None),
         Err(e) => {
@@ -413,6 +438,37 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 println!("wall time          {:.2} s", s.wall_seconds);
                 println!("mean active grains {:.0}", s.mean_active_grains);
                 println!("grains left scene  {}", s.grains_left);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::SpeedVsError {
+            bed: path,
+            dir,
+            speed,
+            angles,
+            impacts,
+            max_time,
+            seed,
+            json,
+        } => {
+            if !(speed > 0.0 && speed <= 100.0) {
+                anyhow::bail!("--speed {speed} m/s is outside the allowed range (0, 100] m/s");
+            }
+            if let Some(a) = angles.iter().find(|a| !(**a > 0.0 && **a <= 90.0)) {
+                anyhow::bail!("--angles {a} deg is outside the allowed range (0, 90] deg");
+            }
+            let b = bed::file::read_bed(&path)?;
+            let rows =
+                splash::speed_vs_error::run(&b, &dir, speed, &angles, impacts, max_time, seed)
+                    .with_context(|| format!("writing {}", dir.display()))?;
+            let lines = splash::speed_vs_error::table(&rows);
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&serde_json::json!({ "rows": lines }))?
+                );
+            } else {
+                print!("{}", splash::speed_vs_error::format(&lines));
             }
             Ok(ExitCode::SUCCESS)
         }
