@@ -156,6 +156,13 @@ enum Command {
         #[arg(long, default_value = "target/splash-beds")]
         beds: PathBuf,
     },
+    /// Run (or resume) a sweep: every shard of a job, or an array task's share.
+    /// Exits 0 complete, 1 a shard failed, 2 bad input, 3 stopped by a signal.
+    Run(splash::runner::cli::RunArgs),
+    /// What a run directory holds: done, partial and left, per ensemble.
+    Status(splash::runner::cli::StatusArgs),
+    /// Print an sbatch script running a job as a SLURM job array.
+    Slurm(splash::runner::cli::SlurmArgs),
 }
 
 fn main() -> ExitCode {
@@ -272,6 +279,9 @@ fn cached_rp_bed(dir: &Path, grains: usize) -> Result<(PathBuf, bed::Bed)> {
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
+        Command::Run(args) => splash::runner::cli::run(args),
+        Command::Status(args) => splash::runner::cli::status(args),
+        Command::Slurm(args) => splash::runner::cli::slurm(args),
         Command::Validate { json, quick } => {
             let cases = validate::run_all(if quick { Size::Quick } else { Size::Full });
             let ok = cases.iter().all(|c| c.pass);
@@ -379,6 +389,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 anyhow::bail!("--max-time {max_time} s is outside the allowed range (0, inf) s");
             }
             let b = bed::file::read_bed(&path)?;
+            splash::impact::check_launch_fits(&b, speed, angle).map_err(anyhow::Error::msg)?;
             let mut opts = splash::impact::ImpactOptions::new(speed, angle, seed);
             opts.max_time = max_time;
             opts.bed_name = path.display().to_string();

@@ -164,6 +164,28 @@ pub fn launch(bed: &Bed, opts: &ImpactOptions, incident_grain: u32) -> ImpactSet
     }
 }
 
+/// Refuses an impact whose start position can fall outside the box: the horizontal
+/// run-up t_c V_I cos(theta_I) plus the incident circle must fit in half the box.
+pub fn check_launch_fits(bed: &Bed, speed: f64, angle_deg: f64) -> Result<(), String> {
+    let p = &bed.params;
+    let th = angle_deg.to_radians();
+    let (v, s) = (speed, th.sin());
+    let t_c = (-v * s + (v * v * s * s + 4.0 * p.gravity * p.radius).sqrt()) / p.gravity;
+    let reach = t_c * v * th.cos() + INCIDENT_CIRCLE_D * p.diameter();
+    let room = 0.5 * p.box_side - p.radius;
+    if reach > room {
+        Err(format!(
+            "V_I = {speed} m/s at theta_I = {angle_deg} deg starts up to {:.1} cm from the box centre, \
+             outside a {:.1} cm box (room {:.1} cm): use a larger box or a steeper angle",
+            reach * 100.0,
+            p.box_side * 100.0,
+            room * 100.0
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 /// The ejection threshold at collision point (x_c, y_c): z_th = s + 2r, where s is the
 /// mean surface height around the contact point, [`surface_height`] over the columns
 /// whose centres lie within the incident-circle radius (3 d) of (x_c, y_c).
