@@ -1,0 +1,564 @@
+//! The sweep runner: runs a job's shards in parallel, logs each shard to one MCAP file,
+//! checkpoints after every impact, resumes, and stops cleanly on a signal.
+//!
+//! [`run`] does, in order: open (or create) the run directory, refusing one that holds
+//! another job ([`rundir`]); check every checkpoint of the shards to run, refusing a
+//! damaged one ([`checkpoint`]); prepare each bed once per bed spec, cached under
+//! `beds/` by [`Job::bed_key`]; run the shards in a rayon pool of `threads` threads,
+//! impacts one after another inside a shard; write the manifest.
+//!
+//! # Granularity of resuming
+//! The unit of resumable work is one impact. After each impact the shard's `.partial`
+//! log holds it in a chunk of its own, the log is fsynced, and the shard's checkpoint
+//! is replaced atomically. A kill loses at most the impacts in flight (one per running
+//! shard), however long they are: the job's `checkpoint_every_s` is met whenever an
+//! impact is shorter than it, and cannot be met inside a longer impact because the
+//! engine has no mid-impact state file yet. Bed preparation is not checkpointed either:
+//! a kill during it redoes it. A shard resumes with [`ShardWriter::resume`] from the
+//! complete impacts of its `.partial` log, so nothing is lost or logged twice; payloads
+//! depend only on the job, so a resumed shard is message for message the shard an
+//! uninterrupted run writes.
+//!
+//! # Example
+//! ```no_run
+//! use splash::runner::{run, RunOptions};
+//! let job = splash::job::Job::load(std::path::Path::new("jobs/smoke.toml")).unwrap();
+//! let report = run(&job, &RunOptions::new("runs/smoke")).unwrap();
+//! assert!(report.interrupted.is_none());
+//! ```
+
+pub mod checkpoint;
+pub mod cli;
+mod fsutil;
+pub mod progress;
+pub mod rundir;
+pub mod signals;
+pub mod slurm;
+pub mod status;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::bed::{self, Bed, FccOptions, PourOptions};
+use crate::impact::{self, record::ImpactCost, Acceleration};
+use crate::job::{BedSource, ImpactMode, Job, Plan, PlannedImpact, ShardRef};
+use crate::log::{Container, ShardOptions, ShardWriter};
+use checkpoint::{Checkpoint, ImpactDone};
+use progress::Progress;
+use rundir::{Invocation, Layout, Manifest, RunDir};
+use signals::Stop;
+
+/// How to run a job.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// The run directory.
+    pub dir: PathBuf,
+    /// Threads of the pool the shards (and the worlds inside them) run on.
+    pub threads: usize,
+    /// Run only array task `(index, count)`'s share of the shards.
+    pub array_task: Option<(u32, u32)>,
+    /// Set by signal handlers; checked before every impact.
+    pub stop: Stop,
+}
+
+impl RunOptions {
+    /// Every shard, on all cores, no signal handling.
+    pub fn new(dir: impl Into<PathBuf>) -> RunOptions {
+        RunOptions {
+            dir: dir.into(),
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            array_task: None,
+            stop: Stop::never(),
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Debug)]
+pub struct RunReport {
+    pub dir: PathBuf,
+    /// Shards of this invocation's share, and how many were already finished.
+    pub shards: usize,
+    pub shards_skipped: usize,
+    /// Impacts this invocation ran.
+    pub impacts_run: usize,
+    /// Shards that failed, with their errors (the others ran on).
+    pub failures: Vec<(String, String)>,
+    /// The signal that stopped the run, if one did.
+    pub interrupted: Option<i32>,
+    pub wall_seconds: f64,
+}
+
+/// The job metadata every shard log carries: the normalised job, its fingerprint, the
+/// code version. Nothing machine-dependent.
+pub fn job_meta(job: &Job) -> Value {
+    json!({
+        "job": job.to_json(),
+        "fingerprint": job.fingerprint(),
+        "splash_version": env!("CARGO_PKG_VERSION"),
+    })
+}
+
+/// The engine options of one planned impact of `job` on bed spec `bed_name`.
+pub fn impact_options(job: &Job, planned: &PlannedImpact) -> impact::ImpactOptions {
+    let id = &planned.id;
+    let mut o = impact::ImpactOptions::new(id.speed, id.angle_deg, planned.seed);
+    o.bed_name = id.bed.clone();
+    o.impact_index = id.index;
+    o.capture_height_above_surface = job.capture_height_above_surface_m;
+    o.sample_interval = job.sample_interval_s;
+    o.max_time = job.impact.max_time_s;
+    o.ke_stop_fraction = job.impact.ke_stop_fraction;
+    o.acceleration = match job.impact.mode {
+        ImpactMode::Accelerated => Acceleration::default_mode(),
+        ImpactMode::Reference => Acceleration::reference(),
+    };
+    o
+}
+
+/// Errors that mean "bad input" (exit 2) rather than "the run failed" (exit 1).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Runs `job` (its share, with `opts.array_task`) in `opts.dir`. Errors before any
+/// impact runs (a changed job, a damaged checkpoint, an unwritable directory) are
+/// returned; failures of single shards are reported in [`RunReport::failures`].
+pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
+    let started = Instant::now();
+    let started_utc = rundir::utc_now();
+    let plan = job.plan();
+    let share: Vec<ShardRef> = match opts.array_task {
+        Some((i, n)) => plan
+            .for_array_task(i, n)
+            .map_err(|e| BadInput(e.to_string()))?,
+        None => plan.shards().map(|(r, _)| r).collect(),
+    };
+    if opts.threads == 0 {
+        return Err(BadInput("--threads 0 is outside the allowed range [1, inf)".into()).into());
+    }
+    let dir = RunDir::open_for(&opts.dir, job).map_err(|e| BadInput(format!("{e:#}")))?;
+    let keys: Vec<(String, String)> = job
+        .beds
+        .iter()
+        .map(|b| (b.name.clone(), job.bed_key(b)))
+        .collect();
+    let mut manifest = Manifest {
+        format: rundir::MANIFEST_FORMAT.into(),
+        version: rundir::MANIFEST_VERSION,
+        job: job.name.clone(),
+        fingerprint: job.fingerprint(),
+        splash_version: env!("CARGO_PKG_VERSION").into(),
+        beds: keys.clone(),
+        layout: Layout::of(&plan),
+        last_invocation: Invocation {
+            host: rundir::host_name(),
+            pid: std::process::id(),
+            threads: opts.threads,
+            array_task: opts.array_task,
+            started_utc: started_utc.clone(),
+            updated_utc: started_utc,
+            state: "running".into(),
+            impacts_done: 0,
+            impacts_total: plan.impact_count(),
+            impact_wall_seconds: 0.0,
+        },
+    };
+    manifest
+        .write(&dir)
+        .map_err(|e| BadInput(format!("{e:#}")))?;
+
+    // Every checkpoint of the share must be readable and of this job before anything
+    // runs: a damaged one is reported, never replaced by a fresh start.
+    let mut checkpoints = BTreeMap::new();
+    for &r in &share {
+        let shard = plan.shard(r);
+        let path = dir.shard_checkpoint(&shard.id);
+        let c = Checkpoint::read(&path).map_err(|e| {
+            BadInput(format!(
+                "{e}\nThe shard's log is untouched. Move the checkpoint away to rebuild it from the log ({}.partial or .mcap), then re-run.",
+                dir.shard_log(&shard.id).display()
+            ))
+        })?;
+        if let Some(c) = &c {
+            if c.job_fingerprint != plan.fingerprint || c.shard != shard.id {
+                return Err(BadInput(format!(
+                    "{}: checkpoint of shard {} of job {}, not of shard {} of this job ({})",
+                    path.display(),
+                    c.shard,
+                    c.job_fingerprint,
+                    shard.id,
+                    plan.fingerprint
+                ))
+                .into());
+            }
+        }
+        checkpoints.insert(r, c);
+    }
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .thread_name(|i| format!("splash-{i}"))
+        .build()
+        .context("cannot start the thread pool")?;
+
+    let todo: Vec<ShardRef> = share
+        .iter()
+        .copied()
+        .filter(|r| !dir.shard_log(&plan.shard(*r).id).exists())
+        .collect();
+    let skipped = share.len() - todo.len();
+    // Finished shards whose checkpoint missed the last word (killed after the rename).
+    for r in share.iter().filter(|r| !todo.contains(r)) {
+        let c = checkpoints.get(r).cloned().flatten();
+        if !c.as_ref().is_some_and(|c| c.finished) {
+            finished_checkpoint(&dir, job, &plan, *r)?;
+        }
+    }
+    let impacts_total: usize = share.iter().map(|&r| plan.shard(r).impacts.len()).sum();
+    let impacts_done: usize = share
+        .iter()
+        .map(|r| {
+            if todo.contains(r) {
+                checkpoints
+                    .get(r)
+                    .and_then(|c| c.as_ref())
+                    .map_or(0, |c| c.done.len())
+            } else {
+                plan.shard(*r).impacts.len()
+            }
+        })
+        .sum();
+    let progress = Progress::new(impacts_total, impacts_done);
+    progress.line(&format!(
+        "job {} in {}: {} of {} shards to run ({} finished), {} of {} impacts left, {} threads",
+        job.name,
+        dir.root.display(),
+        todo.len(),
+        share.len(),
+        skipped,
+        impacts_total - impacts_done,
+        impacts_total,
+        opts.threads
+    ));
+
+    let ctx = Ctx {
+        job,
+        plan: &plan,
+        dir: &dir,
+        meta: job_meta(job),
+        stop: &opts.stop,
+        progress: &progress,
+        wall: Mutex::new((0, 0.0)),
+    };
+    let results: Vec<(ShardRef, Result<ShardEnd>)> = pool.install(|| {
+        let beds = prepare_beds(&ctx, &todo)?;
+        Ok::<_, anyhow::Error>(
+            todo.par_iter()
+                .map(|&r| {
+                    let shard = plan.shard(r);
+                    let bed = &beds[&plan.ensembles[shard.ensemble].bed_index];
+                    (r, run_shard(&ctx, r, bed))
+                })
+                .collect(),
+        )
+    })?;
+    progress.finish();
+
+    let mut failures = Vec::new();
+    for (r, res) in &results {
+        if let Err(e) = res {
+            let id = plan.shard(*r).id.clone();
+            failures.push((id, format!("{e:#}")));
+        }
+    }
+    let interrupted = opts.stop.requested();
+    let (impacts_run, wall) = *ctx.wall.lock().expect("wall lock");
+    let statuses = status::collect(&dir, &manifest);
+    manifest.last_invocation.updated_utc = rundir::utc_now();
+    manifest.last_invocation.impacts_done = statuses.iter().map(|e| e.impacts_done as usize).sum();
+    manifest.last_invocation.impact_wall_seconds = wall;
+    manifest.last_invocation.state = match (interrupted, failures.is_empty()) {
+        (Some(sig), _) => format!("interrupted by {}", signals::signal_name(sig)),
+        (None, true) => "complete".into(),
+        (None, false) => "failed".into(),
+    };
+    if let Err(e) = manifest.write(&dir) {
+        failures.push(("manifest".into(), format!("{e:#}")));
+    }
+    Ok(RunReport {
+        dir: dir.root.clone(),
+        shards: share.len(),
+        shards_skipped: skipped,
+        impacts_run,
+        failures,
+        interrupted,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+struct Ctx<'a> {
+    job: &'a Job,
+    plan: &'a Plan,
+    dir: &'a RunDir,
+    meta: Value,
+    stop: &'a Stop,
+    progress: &'a Progress,
+    /// Impacts run by this invocation and their summed wall seconds.
+    wall: Mutex<(usize, f64)>,
+}
+
+/// How a shard's turn ended.
+enum ShardEnd {
+    Finished,
+    Stopped,
+}
+
+/// Loads or prepares (and caches) the beds the shards `todo` need, keyed by bed index.
+fn prepare_beds(ctx: &Ctx, todo: &[ShardRef]) -> Result<BTreeMap<usize, Bed>> {
+    let mut needed: Vec<usize> = todo
+        .iter()
+        .map(|&r| ctx.plan.ensembles[ctx.plan.shard(r).ensemble].bed_index)
+        .collect();
+    needed.sort_unstable();
+    needed.dedup();
+    needed
+        .par_iter()
+        .map(|&i| Ok((i, prepare_bed(ctx, i)?)))
+        .collect()
+}
+
+fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Bed> {
+    let job = ctx.job;
+    let spec = &job.beds[index];
+    let key = job.bed_key(spec);
+    let path = ctx.dir.bed_file(&key);
+    if path.exists() {
+        return bed::file::read_bed(&path).with_context(|| {
+            format!(
+                "cached bed {} of bed `{}` cannot be read; move it away to prepare it again",
+                path.display(),
+                spec.name
+            )
+        });
+    }
+    if let Some(sig) = ctx.stop.requested() {
+        bail!(
+            "stopped by {} before preparing bed `{}`",
+            signals::signal_name(sig),
+            spec.name
+        );
+    }
+    let started = Instant::now();
+    let (b, report) = match &spec.source {
+        BedSource::Rp { grains, seed, .. } => {
+            ctx.progress.line(&format!(
+                "preparing bed `{}`: RP pour of {grains} grains (not checkpointed: a kill redoes it)",
+                spec.name
+            ));
+            let p = bed::pour_rp(&PourOptions {
+                grains: *grains as usize,
+                params: job.bed_params(spec).expect("built beds have params"),
+                seed: *seed,
+                ..PourOptions::default()
+            })
+            .with_context(|| format!("preparing bed `{}`", spec.name))?;
+            (p.bed, Some(p.report))
+        }
+        BedSource::Fcc { layers, .. } => {
+            ctx.progress.line(&format!(
+                "preparing bed `{}`: {layers} FCC layers (not checkpointed: a kill redoes it)",
+                spec.name
+            ));
+            let p = bed::build_fcc(&FccOptions {
+                layers: *layers as usize,
+                params: job.bed_params(spec).expect("built beds have params"),
+                ..FccOptions::default()
+            })
+            .with_context(|| format!("preparing bed `{}`", spec.name))?;
+            (p.bed, Some(p.report))
+        }
+        BedSource::File { .. } => {
+            let src = job.bed_file_path(spec).expect("file beds have a path");
+            let b = bed::file::read_bed(&src)
+                .with_context(|| format!("reading bed `{}`", spec.name))?;
+            (b, None)
+        }
+    };
+    let beds_dir = path.parent().expect("bed files live in beds/");
+    std::fs::create_dir_all(beds_dir)
+        .with_context(|| format!("cannot create {}", beds_dir.display()))?;
+    if let Some(r) = &report {
+        let text = serde_json::to_string_pretty(&json!({
+            "bed": spec.name, "key": key, "stats": b.stats(), "settling": r
+        }))?;
+        fsutil::write_atomic(&path.with_extension("json"), text.as_bytes())
+            .with_context(|| format!("cannot write the report of bed `{}`", spec.name))?;
+    }
+    // A temporary unique to this process, then a rename: array tasks preparing the same
+    // bed at once each write a whole file.
+    let tmp = fsutil::temp_path(&path);
+    bed::file::write_bed(&tmp, &b).with_context(|| format!("cannot cache bed `{}`", spec.name))?;
+    std::fs::rename(&tmp, &path)
+        .and_then(|()| fsutil::sync_dir(&path))
+        .with_context(|| format!("cannot cache bed `{}` at {}", spec.name, path.display()))?;
+    ctx.progress.line(&format!(
+        "bed `{}` ready ({} grains, {:.1} s): {}",
+        spec.name,
+        b.positions.len(),
+        started.elapsed().as_secs_f64(),
+        path.display()
+    ));
+    Ok(b)
+}
+
+fn shard_options(bed: &Bed) -> ShardOptions {
+    ShardOptions {
+        container: Some(Container {
+            side: bed.params.box_side,
+            wall_height: bed.params.wall_height,
+        }),
+    }
+}
+
+fn done_of(planned: &PlannedImpact, s: &impact::ImpactSummary) -> ImpactDone {
+    ImpactDone {
+        index: planned.id.index,
+        seed: planned.seed,
+        e_r: s.e_r,
+        n_ejected: s.n_ejected,
+        theta_e_mean_deg: s.theta_e_mean_deg,
+    }
+}
+
+/// Writes the finished checkpoint of a shard whose log is already under its final name.
+fn finished_checkpoint(dir: &RunDir, job: &Job, plan: &Plan, r: ShardRef) -> Result<()> {
+    let shard = plan.shard(r);
+    let log = dir.shard_log(&shard.id);
+    let impacts = crate::log::read_shard(&log)?;
+    let mass = job
+        .bed_params(&job.beds[plan.ensembles[shard.ensemble].bed_index])
+        .map_or(job.params.mass, |p| p.mass);
+    let done = shard
+        .impacts
+        .iter()
+        .zip(&impacts)
+        .map(|(p, i)| {
+            done_of(
+                p,
+                &impact::summarize(&i.record, &ImpactCost::default(), mass),
+            )
+        })
+        .collect();
+    Checkpoint {
+        job_fingerprint: plan.fingerprint.clone(),
+        shard: shard.id.clone(),
+        impacts_total: shard.impacts.len() as u32,
+        done,
+        finished: true,
+    }
+    .write(&dir.shard_checkpoint(&shard.id))?;
+    Ok(())
+}
+
+/// Fsyncs a file by path (the shard's `.partial` log after an impact), so that a
+/// checkpoint written after it never claims more than the disk holds.
+fn fsync_path(path: &Path) -> Result<()> {
+    std::fs::File::open(path)
+        .and_then(|f| f.sync_all())
+        .with_context(|| format!("{}: fsync", path.display()))
+}
+
+fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd> {
+    let shard = ctx.plan.shard(r);
+    let log = ctx.dir.shard_log(&shard.id);
+    let ckpt_path = ctx.dir.shard_checkpoint(&shard.id);
+    if ctx.stop.requested().is_some() {
+        return Ok(ShardEnd::Stopped);
+    }
+    let folder = log.parent().expect("shard logs live in ensemble folders");
+    std::fs::create_dir_all(folder)
+        .with_context(|| format!("cannot create {}", folder.display()))?;
+    let previous = Checkpoint::read(&ckpt_path)?;
+    let (mut writer, recovered) = ShardWriter::resume(&log, &ctx.meta, &shard_options(bed))?;
+    if recovered.len() > shard.impacts.len() {
+        bail!(
+            "{}: holds {} impacts, the shard has {}",
+            writer.partial_path().display(),
+            recovered.len(),
+            shard.impacts.len()
+        );
+    }
+    let mass = bed.params.mass;
+    let mut done = Vec::with_capacity(shard.impacts.len());
+    for (planned, got) in shard.impacts.iter().zip(&recovered) {
+        let s = &got.record.setup;
+        if s.impact_index != planned.id.index || s.seed != planned.seed {
+            bail!(
+                "{}: slot {} holds impact {} (seed {}), the plan says impact {} (seed {})",
+                writer.partial_path().display(),
+                done.len(),
+                s.impact_index,
+                s.seed,
+                planned.id.index,
+                planned.seed
+            );
+        }
+        done.push(done_of(
+            planned,
+            &impact::summarize(&got.record, &ImpactCost::default(), mass),
+        ));
+    }
+    if let Some(p) = &previous {
+        if p.done.len() > recovered.len() {
+            ctx.progress.line(&format!(
+                "{}: checkpoint lists {} impacts, the partial log holds {} complete; redoing the rest",
+                shard.id,
+                p.done.len(),
+                recovered.len()
+            ));
+        }
+    }
+    let mut ckpt = Checkpoint {
+        job_fingerprint: ctx.plan.fingerprint.clone(),
+        shard: shard.id.clone(),
+        impacts_total: shard.impacts.len() as u32,
+        done,
+        finished: false,
+    };
+    fsync_path(writer.partial_path())?;
+    ckpt.write(&ckpt_path)?;
+    let n = shard.impacts.len();
+    let bar = ctx.progress.shard(&shard.id, n, ckpt.done.len());
+    for planned in &shard.impacts[recovered.len()..] {
+        if ctx.stop.requested().is_some() {
+            ctx.progress.shard_finished(bar);
+            return Ok(ShardEnd::Stopped);
+        }
+        let opts = impact_options(ctx.job, planned);
+        let (record, frames, cost) = impact::run_impact(bed, &opts);
+        writer.write_impact(&record, &frames, ctx.job.sample_interval_s)?;
+        fsync_path(writer.partial_path())?;
+        ckpt.done
+            .push(done_of(planned, &impact::summarize(&record, &cost, mass)));
+        ckpt.write(&ckpt_path)?;
+        {
+            let mut w = ctx.wall.lock().expect("wall lock");
+            w.0 += 1;
+            w.1 += cost.wall_seconds;
+        }
+        ctx.progress
+            .impact_done(&bar, &shard.id, ckpt.done.len(), n, cost.wall_seconds);
+    }
+    writer.finish()?;
+    ckpt.finished = true;
+    ckpt.write(&ckpt_path)?;
+    ctx.progress.shard_finished(bar);
+    Ok(ShardEnd::Finished)
+}

@@ -1,0 +1,265 @@
+//! The run directory: the job as run, its fingerprint, the manifest, cached beds, and
+//! one folder per ensemble with its shard logs and checkpoints.
+//!
+//! ```text
+//! RUN_DIR/
+//!   job.toml              the job as run (normalised: every default written out)
+//!   job.fingerprint       Job::fingerprint of it
+//!   manifest.json         the plan's layout, the beds, and the last invocation
+//!   beds/KEY.bed          one prepared bed per bed spec (Job::bed_key), KEY.json its report
+//!   ENSEMBLE/shard-NNN.mcap           a finished shard log
+//!   ENSEMBLE/shard-NNN.mcap.partial   a shard log being written (or interrupted)
+//!   ENSEMBLE/shard-NNN.ckpt           the shard's checkpoint
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+
+use super::fsutil::write_atomic;
+use crate::job::{Job, Plan, Shard};
+
+pub const JOB_FILE: &str = "job.toml";
+pub const FINGERPRINT_FILE: &str = "job.fingerprint";
+pub const MANIFEST_FILE: &str = "manifest.json";
+pub const MANIFEST_FORMAT: &str = "splash.manifest";
+pub const MANIFEST_VERSION: u32 = 1;
+
+/// Paths inside one run directory.
+#[derive(Clone, Debug)]
+pub struct RunDir {
+    pub root: PathBuf,
+}
+
+impl RunDir {
+    pub fn new(root: impl Into<PathBuf>) -> RunDir {
+        RunDir { root: root.into() }
+    }
+
+    pub fn job_file(&self) -> PathBuf {
+        self.root.join(JOB_FILE)
+    }
+
+    pub fn manifest_file(&self) -> PathBuf {
+        self.root.join(MANIFEST_FILE)
+    }
+
+    pub fn bed_file(&self, key: &str) -> PathBuf {
+        self.root.join("beds").join(format!("{key}.bed"))
+    }
+
+    /// The final name of a shard's log: `RUN_DIR/rp_v25_a90/shard-003.mcap`.
+    pub fn shard_log(&self, shard_id: &str) -> PathBuf {
+        self.root.join(format!("{shard_id}.mcap"))
+    }
+
+    /// The shard's checkpoint: `RUN_DIR/rp_v25_a90/shard-003.ckpt`.
+    pub fn shard_checkpoint(&self, shard_id: &str) -> PathBuf {
+        self.root.join(format!("{shard_id}.ckpt"))
+    }
+
+    /// Creates the directory for `job` or opens the one that holds it. A directory
+    /// that holds another job (any field changed) is refused, naming the fields.
+    pub fn open_for(root: &Path, job: &Job) -> Result<RunDir> {
+        let dir = RunDir::new(root);
+        let fingerprint = job.fingerprint();
+        let job_file = dir.job_file();
+        if job_file.exists() {
+            let text = std::fs::read_to_string(&job_file)
+                .with_context(|| format!("{}: cannot read the job as run", job_file.display()))?;
+            let recorded = std::fs::read_to_string(root.join(FINGERPRINT_FILE))
+                .unwrap_or_default()
+                .trim()
+                .to_string();
+            if recorded != fingerprint {
+                // Read the job as run against the new job's file, so that relative bed
+                // paths resolve the same way.
+                let old = Job::parse(&text, &job.source).with_context(|| {
+                    format!(
+                        "{} holds a job that cannot be read back",
+                        job_file.display()
+                    )
+                })?;
+                let changes = old.diff(job);
+                if !changes.is_empty() || old.fingerprint() != fingerprint {
+                    bail!(
+                        "{} was run with another job ({}); the job file {} differs in:\n  {}\n\
+                         Run the changed job in a new directory (--dir), or restore the job file.",
+                        root.display(),
+                        job_file.display(),
+                        job.source.display(),
+                        changes.join("\n  ")
+                    );
+                }
+            }
+        } else {
+            std::fs::create_dir_all(root)
+                .with_context(|| format!("cannot create the run directory {}", root.display()))?;
+            write_atomic(&job_file, job.to_toml().as_bytes())
+                .with_context(|| format!("cannot write {}", job_file.display()))?;
+        }
+        write_atomic(
+            &root.join(FINGERPRINT_FILE),
+            format!("{fingerprint}\n").as_bytes(),
+        )
+        .with_context(|| format!("cannot write in the run directory {}", root.display()))?;
+        Ok(dir)
+    }
+}
+
+/// The plan's layout as the manifest records it, so `splash status` needs only the
+/// run directory.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Layout {
+    pub ensembles: Vec<EnsembleLayout>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnsembleLayout {
+    pub id: String,
+    pub bed: String,
+    pub speed: f64,
+    pub angle_deg: f64,
+    pub impacts: u32,
+    pub shards: Vec<ShardLayout>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardLayout {
+    /// `rp_v25_a90/shard-003`.
+    pub id: String,
+    /// Impact indices [first, end).
+    pub first: u32,
+    pub end: u32,
+}
+
+impl Layout {
+    pub fn of(plan: &Plan) -> Layout {
+        Layout {
+            ensembles: plan
+                .ensembles
+                .iter()
+                .map(|e| EnsembleLayout {
+                    id: e.id.clone(),
+                    bed: e.bed.clone(),
+                    speed: e.speed,
+                    angle_deg: e.angle_deg,
+                    impacts: e.impacts,
+                    shards: e.shards.iter().map(ShardLayout::of).collect(),
+                })
+                .collect(),
+        }
+    }
+}
+
+impl ShardLayout {
+    fn of(s: &Shard) -> ShardLayout {
+        let r = s.range();
+        ShardLayout {
+            id: s.id.clone(),
+            first: r.start,
+            end: r.end,
+        }
+    }
+}
+
+/// `manifest.json`: what the run is and what its last invocation did. Machine facts
+/// (host, times, threads) live here and never in the logs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub version: u32,
+    pub job: String,
+    pub fingerprint: String,
+    pub splash_version: String,
+    /// Bed name -> cache key (file `beds/KEY.bed`).
+    pub beds: Vec<(String, String)>,
+    pub layout: Layout,
+    /// The invocation that wrote this manifest last.
+    pub last_invocation: Invocation,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Invocation {
+    pub host: String,
+    pub pid: u32,
+    pub threads: usize,
+    /// `--shard-index`, `--shard-count`.
+    pub array_task: Option<(u32, u32)>,
+    pub started_utc: String,
+    pub updated_utc: String,
+    /// `running`, `complete`, `interrupted by SIGTERM`, `failed`.
+    pub state: String,
+    /// Impacts done in the whole run directory when this was written.
+    pub impacts_done: usize,
+    pub impacts_total: usize,
+    /// Wall seconds of the impacts this invocation ran, summed over shards.
+    pub impact_wall_seconds: f64,
+}
+
+impl Manifest {
+    pub fn write(&self, dir: &RunDir) -> Result<()> {
+        let path = dir.manifest_file();
+        let mut text = serde_json::to_string_pretty(self).expect("a manifest serialises");
+        text.push('\n');
+        write_atomic(&path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    pub fn read(dir: &RunDir) -> Result<Manifest> {
+        let path = dir.manifest_file();
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "{}: not a run directory (no readable {MANIFEST_FILE})",
+                dir.root.display()
+            )
+        })?;
+        let m: Manifest = serde_json::from_str(&text)
+            .with_context(|| format!("{}: damaged manifest", path.display()))?;
+        if m.format != MANIFEST_FORMAT || m.version != MANIFEST_VERSION {
+            bail!(
+                "{}: manifest format {} version {}, this splash reads {MANIFEST_FORMAT} version {MANIFEST_VERSION}",
+                path.display(),
+                m.format,
+                m.version
+            );
+        }
+        Ok(m)
+    }
+}
+
+/// The host name, for the manifest only.
+pub fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Now as `2024-05-01T12:34:56Z` (UTC), without a date crate.
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}

@@ -1,0 +1,208 @@
+//! Nothing lost, nothing twice: a smoke sweep killed with SIGKILL at random moments and
+//! resumed each time ends with exactly the logs of an uninterrupted run, message for
+//! message; SIGTERM stops it within 5 s with exit 3, and it resumes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("splash-runner-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The smoke job with 8 impacts per ensemble in shards of 3 (an uneven last shard):
+/// 16 impacts in 6 shards.
+fn job_file(dir: &Path) -> PathBuf {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/smoke.toml"))
+            .unwrap()
+            .replace("impacts_per_ensemble = 4", "impacts_per_ensemble = 8")
+            .replace("shard_size = 2", "shard_size = 3");
+    let p = dir.join("kill.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn spawn(job: &Path, dir: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_splash"))
+        .arg("run")
+        .arg(job)
+        .arg("--dir")
+        .arg(dir)
+        .args(["--threads", "2"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Every final-named shard log under `dir`, sorted.
+fn final_logs(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            for f in std::fs::read_dir(&p).unwrap() {
+                let f = f.unwrap().path();
+                if f.extension().is_some_and(|x| x == "mcap") {
+                    out.push(f);
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The uninterrupted run, once for the tests of this file.
+fn baseline() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let t = temp_dir("baseline");
+        let job = job_file(&t);
+        let dir = t.join("run");
+        let out = spawn(&job, &dir).wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(final_logs(&dir).len(), 6);
+        dir
+    })
+}
+
+/// The logs of `dir` equal the baseline's: same files, every message (topic, log time,
+/// payload bytes) and every impact record.
+fn assert_same_as_baseline(dir: &Path) {
+    let base = baseline();
+    let (a, b) = (final_logs(base), final_logs(dir));
+    let names = |v: &[PathBuf]| -> Vec<PathBuf> {
+        v.iter()
+            .map(|p| {
+                p.strip_prefix(p.parent().unwrap().parent().unwrap())
+                    .unwrap()
+                    .to_path_buf()
+            })
+            .collect()
+    };
+    assert_eq!(names(&a), names(&b));
+    for (x, y) in a.iter().zip(&b) {
+        let (mx, my) = (
+            splash::log::messages(x).unwrap(),
+            splash::log::messages(y).unwrap(),
+        );
+        assert_eq!(mx.len(), my.len(), "{}", y.display());
+        for (k, (p, q)) in mx.iter().zip(&my).enumerate() {
+            assert_eq!(p, q, "{} message {k} differs", y.display());
+        }
+        let rx: Vec<_> = splash::log::read_shard(x).unwrap();
+        let ry: Vec<_> = splash::log::read_shard(y).unwrap();
+        assert_eq!(rx, ry, "{}", y.display());
+    }
+    for p in &b {
+        assert!(
+            !splash::log::partial_path(p).exists(),
+            "{} left behind",
+            splash::log::partial_path(p).display()
+        );
+    }
+}
+
+#[test]
+fn sigkill_at_random_moments_loses_nothing_and_logs_nothing_twice() {
+    baseline();
+    let t = temp_dir("kill");
+    let job = job_file(&t);
+    let dir = t.join("run");
+    let seed: u64 = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    eprintln!("kill moments drawn with seed {seed}");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (mut kills, mut attempts) = (0, 0);
+    while kills < 10 && attempts < 40 {
+        attempts += 1;
+        let bed_ready = dir.join("beds").exists()
+            && std::fs::read_dir(dir.join("beds"))
+                .unwrap()
+                .any(|e| e.unwrap().path().extension().is_some_and(|x| x == "bed"));
+        // Before the bed is cached, moments span its preparation; after, the impacts.
+        let delay = if bed_ready {
+            rng.gen_range(0.02..0.8)
+        } else {
+            rng.gen_range(0.2..4.0)
+        };
+        let mut child = spawn(&job, &dir);
+        std::thread::sleep(Duration::from_secs_f64(delay));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        let status = child.wait().unwrap();
+        // Never an incomplete file under a final name; checkpoints always readable.
+        for p in final_logs(&dir) {
+            splash::log::read_shard(&p)
+                .unwrap_or_else(|e| panic!("after a kill at {delay:.2} s: {e}"));
+        }
+        let done = std::fs::read_dir(&dir)
+            .map(|_| final_logs(&dir).len())
+            .unwrap_or(0);
+        eprintln!("attempt {attempts}: kill at {delay:.2} s, {status}, {done} shards finished");
+        if status.success() {
+            break;
+        }
+    }
+    eprintln!("{kills} kills in {attempts} attempts");
+    assert!(kills >= 5, "only {kills} kills landed while the runner ran");
+    let out = spawn(&job, &dir).wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_as_baseline(&dir);
+}
+
+#[test]
+fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
+    baseline();
+    let t = temp_dir("term");
+    let job = job_file(&t);
+    let dir = t.join("run");
+    // Copy the cached bed so the signal lands among impacts.
+    let beds = baseline().join("beds");
+    std::fs::create_dir_all(dir.join("beds")).unwrap();
+    for e in std::fs::read_dir(&beds).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.join("beds").join(p.file_name().unwrap())).unwrap();
+    }
+    let child = spawn(&job, &dir);
+    std::thread::sleep(Duration::from_millis(1200));
+    let sent = Instant::now();
+    let ok = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let out = child.wait_with_output().unwrap();
+    let took = sent.elapsed();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(took < Duration::from_secs(5), "exit took {took:?}");
+    assert!(err.contains("SIGTERM") && err.contains("resume"), "{err}");
+    let out = spawn(&job, &dir).wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_as_baseline(&dir);
+}

@@ -1,0 +1,247 @@
+//! `splash run` on small copies of `jobs/smoke.toml`: shard-size invariance, refusals,
+//! damaged checkpoints, `status` and `slurm`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn splash() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_splash"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("splash-runner-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `jobs/smoke.toml` with text replacements, written to `dir/NAME.toml`.
+fn job_file(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let mut text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/smoke.toml"))
+            .unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "smoke.toml lacks {from:?}");
+        text = text.replace(from, to);
+    }
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(job: &Path, dir: &Path, extra: &[&str]) -> Output {
+    splash()
+        .arg("run")
+        .arg(job)
+        .arg("--dir")
+        .arg(dir)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Every impact record of ensemble folder `ens` in `dir`, in shard order.
+fn records(dir: &Path, ens: &str) -> Vec<splash::impact::record::ImpactRecord> {
+    let mut logs: Vec<PathBuf> = std::fs::read_dir(dir.join(ens))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    logs.sort();
+    logs.iter()
+        .flat_map(|p| splash::log::read_shard(p).unwrap())
+        .map(|i| i.record)
+        .collect()
+}
+
+#[test]
+fn one_shard_and_four_shards_give_the_same_impact_records() {
+    let t = temp_dir("shards");
+    let one = job_file(
+        &t,
+        "one",
+        &[
+            ("shard_size = 2", "shard_size = 4"),
+            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+        ],
+    );
+    let four = job_file(
+        &t,
+        "four",
+        &[
+            ("shard_size = 2", "shard_size = 1"),
+            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+        ],
+    );
+    let a = run(&one, &t.join("one"), &["--threads", "1"]);
+    assert!(a.status.success(), "{}", stderr(&a));
+    let b = run(&four, &t.join("four"), &["--threads", "2"]);
+    assert!(b.status.success(), "{}", stderr(&b));
+    assert_eq!(
+        std::fs::read_dir(t.join("four/rp_v25_a90"))
+            .unwrap()
+            .count(),
+        8
+    );
+    let (ra, rb) = (
+        records(&t.join("one"), "rp_v25_a90"),
+        records(&t.join("four"), "rp_v25_a90"),
+    );
+    assert_eq!(ra.len(), 4);
+    assert_eq!(ra, rb);
+    // The summary table and the pointer to the report tool.
+    let out = String::from_utf8_lossy(&a.stdout);
+    assert!(out.contains("rp_v25_a90") && out.contains("4/4"), "{out}");
+    assert!(out.contains("splash-tools report"), "{out}");
+
+    // status reads the directory; slurm prints a job array over the shards.
+    let s = splash()
+        .arg("status")
+        .arg(t.join("four"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", stderr(&s));
+    let doc: serde_json::Value = serde_json::from_slice(&s.stdout).unwrap();
+    assert_eq!(doc["impacts_done"], 4);
+    assert_eq!(doc["complete"], true);
+    assert_eq!(doc["ensembles"][0]["shards_finished"], 4);
+    let s = splash().arg("slurm").arg(&four).output().unwrap();
+    assert!(s.status.success(), "{}", stderr(&s));
+    let script = String::from_utf8_lossy(&s.stdout);
+    for want in [
+        "#SBATCH --array=0-3",
+        "#SBATCH --requeue",
+        "#SBATCH --signal=B:USR1@120",
+        "exec ",
+        "--shard-index \"$SLURM_ARRAY_TASK_ID\" --shard-count 4",
+    ] {
+        assert!(script.contains(want), "script lacks {want:?}:\n{script}");
+    }
+}
+
+#[test]
+fn array_tasks_split_the_shards_and_refuse_a_bad_index() {
+    let t = temp_dir("array");
+    let job = job_file(
+        &t,
+        "job",
+        &[("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]")],
+    );
+    let dir = t.join("run");
+    let o = run(&job, &dir, &["--shard-index", "2", "--shard-count", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--shard-index 2"), "{}", stderr(&o));
+    assert!(!dir.exists());
+    let o = run(&job, &dir, &["--shard-index", "1", "--shard-count", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!dir.join("rp_v25_a90/shard-000.mcap").exists());
+    assert!(dir.join("rp_v25_a90/shard-001.mcap").exists());
+    let o = run(&job, &dir, &["--shard-index", "0", "--shard-count", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("rp_v25_a90/shard-000.mcap").exists());
+}
+
+#[test]
+fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reported() {
+    let t = temp_dir("changed");
+    let job = job_file(
+        &t,
+        "job",
+        &[
+            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
+            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+        ],
+    );
+    let dir = t.join("run");
+    let o = run(&job, &dir, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let changed = job_file(
+        &t,
+        "job",
+        &[
+            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
+            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+            ("seed = 42", "seed = 43"),
+        ],
+    );
+    let o = run(&changed, &dir, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("`seed`: 42 -> 43"), "{}", stderr(&o));
+
+    // Restore the job; damage the checkpoint: reported, exit 2, file left as it was.
+    let job = job_file(
+        &t,
+        "job",
+        &[
+            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
+            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+        ],
+    );
+    let ckpt = dir.join("rp_v25_a90/shard-000.ckpt");
+    let good = std::fs::read(&ckpt).unwrap();
+    for damaged in [
+        {
+            let mut b = good.clone();
+            let n = b.len();
+            b[n - 5] ^= 0x20;
+            b
+        },
+        good[..good.len() - 7].to_vec(),
+    ] {
+        std::fs::write(&ckpt, &damaged).unwrap();
+        let o = run(&job, &dir, &[]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("damaged checkpoint") && e.contains("shard-000.ckpt"),
+            "{e}"
+        );
+        assert_eq!(
+            std::fs::read(&ckpt).unwrap(),
+            damaged,
+            "the checkpoint was replaced"
+        );
+        let s = splash().arg("status").arg(&dir).output().unwrap();
+        assert_eq!(s.status.code(), Some(1));
+    }
+    std::fs::write(&ckpt, &good).unwrap();
+    let o = run(&job, &dir, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn a_bad_job_exits_2_and_creates_nothing() {
+    let t = temp_dir("bad");
+    for (name, edit, want) in [
+        (
+            "range",
+            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 0"),
+            "impacts_per_ensemble",
+        ),
+        ("unknown", ("seed = 42", "seed = 42\nsead = 1"), "sead"),
+        ("type", ("seed = 42", "seed = \"x\""), "seed"),
+    ] {
+        let job = job_file(&t, name, &[edit]);
+        let dir = t.join(format!("run-{name}"));
+        let o = run(&job, &dir, &[]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{name}: {}", stderr(&o));
+        assert!(!dir.exists(), "{name}: the run dir was created");
+    }
+    // A run directory that cannot be created: a clear error, exit 2.
+    let job = job_file(&t, "ok", &[]);
+    std::fs::write(t.join("file"), b"x").unwrap();
+    let o = run(&job, &t.join("file/run"), &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot create the run directory"),
+        "{}",
+        stderr(&o)
+    );
+}
