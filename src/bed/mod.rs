@@ -229,10 +229,7 @@ fn settle_stage(
 
 /// The stage plan shared by both beds, run on `world` (already holding the grains
 /// with the stiffness of the first stage). Returns the stage reports.
-fn run_stages(
-    world: &mut World,
-    plan: &[(f64, f64, f64, f64, f64, u64, u64)],
-) -> Vec<StageReport> {
+fn run_stages(world: &mut World, plan: &[(f64, f64, f64, f64, f64, u64, u64)]) -> Vec<StageReport> {
     let mut reports = Vec::new();
     for (i, &(k_n, e, dt, drag, stop, min_steps, max_steps)) in plan.iter().enumerate() {
         let params = Params {
@@ -529,7 +526,11 @@ impl Bed {
         });
         // Beds shallower than 6 d: shrink the vertical margin so the region stays
         // positive (the figure is then rough: few centres, layered by the floor).
-        let margin_z = if surface > 6.0 * d { margin } else { 0.25 * surface };
+        let margin_z = if surface > 6.0 * d {
+            margin
+        } else {
+            0.25 * surface
+        };
         let (z0, z1) = (margin_z, surface - margin_z);
         let inside = |q: &DVec3| {
             q.x > margin
