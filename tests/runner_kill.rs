@@ -60,22 +60,28 @@ fn final_logs(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// The uninterrupted run, once for the tests of this file.
-fn baseline() -> &'static PathBuf {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
+/// The uninterrupted run, once for the tests of this file, and its wall time.
+fn baseline_timed() -> &'static (PathBuf, f64) {
+    static DIR: OnceLock<(PathBuf, f64)> = OnceLock::new();
     DIR.get_or_init(|| {
         let t = temp_dir("baseline");
         let job = job_file(&t);
         let dir = t.join("run");
+        let started = Instant::now();
         let out = spawn(&job, &dir).wait_with_output().unwrap();
+        let wall = started.elapsed().as_secs_f64();
         assert!(
             out.status.success(),
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
         assert_eq!(final_logs(&dir).len(), 6);
-        dir
+        (dir, wall)
     })
+}
+
+fn baseline() -> &'static PathBuf {
+    &baseline_timed().0
 }
 
 /// The logs of `dir` equal the baseline's: same files, every message (topic, log time,
@@ -117,29 +123,23 @@ fn assert_same_as_baseline(dir: &Path) {
 
 #[test]
 fn sigkill_at_random_moments_loses_nothing_and_logs_nothing_twice() {
-    baseline();
+    let full = baseline_timed().1;
     let t = temp_dir("kill");
     let job = job_file(&t);
     let dir = t.join("run");
-    let seed: u64 = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos() as u64;
-    eprintln!("kill moments drawn with seed {seed}");
+    // A fixed seed, so a failure can be replayed (override with SPLASH_KILL_SEED).
+    let seed: u64 = std::env::var("SPLASH_KILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20261213);
+    eprintln!("kill moments drawn with seed {seed}; an uninterrupted run takes {full:.2} s");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let (mut kills, mut attempts) = (0, 0);
-    while kills < 10 && attempts < 40 {
+    let (mut kills, mut attempts, mut completions) = (0, 0, 0);
+    while kills < 10 && attempts < 80 {
         attempts += 1;
-        let bed_ready = dir.join("beds").exists()
-            && std::fs::read_dir(dir.join("beds"))
-                .unwrap()
-                .any(|e| e.unwrap().path().extension().is_some_and(|x| x == "bed"));
-        // Before the bed is cached, moments span its preparation; after, the impacts.
-        let delay = if bed_ready {
-            rng.gen_range(0.02..0.8)
-        } else {
-            rng.gen_range(0.2..4.0)
-        };
+        // Moments spread over an uninterrupted run's length (bed preparation included
+        // while the bed is not cached yet).
+        let delay = rng.gen_range(0.03..0.9) * full;
         let mut child = spawn(&job, &dir);
         std::thread::sleep(Duration::from_secs_f64(delay));
         if child.try_wait().unwrap().is_none() {
@@ -157,11 +157,18 @@ fn sigkill_at_random_moments_loses_nothing_and_logs_nothing_twice() {
             .unwrap_or(0);
         eprintln!("attempt {attempts}: kill at {delay:.2} s, {status}, {done} shards finished");
         if status.success() {
-            break;
+            // The run finished between kills: check it, then start a fresh one so
+            // every kill lands on a live runner.
+            assert_same_as_baseline(&dir);
+            completions += 1;
+            std::fs::remove_dir_all(&dir).unwrap();
         }
     }
-    eprintln!("{kills} kills in {attempts} attempts");
-    assert!(kills >= 5, "only {kills} kills landed while the runner ran");
+    eprintln!("{kills} kills in {attempts} attempts, {completions} runs completed between kills");
+    assert!(
+        kills >= 10,
+        "only {kills} kills landed while the runner ran"
+    );
     let out = spawn(&job, &dir).wait_with_output().unwrap();
     assert!(
         out.status.success(),
