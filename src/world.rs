@@ -654,23 +654,15 @@ impl World {
 
     /// The read-only view the force kernel needs.
     fn force_ctx(&self) -> ForceCtx<'_> {
-        ForceCtx {
-            pos: &self.pos,
-            vpred: &self.vpred,
-            nl_count: &self.nl.count,
-            nl_list: &self.nl.list,
-            stride: self.nl.stride,
-            gg: self.gg,
-            gw: self.gw,
-            two_r: 2.0 * self.params.radius,
-            radius: self.params.radius,
-            side: self.params.box_side,
-            wall_height: self.params.wall_height,
-            inv_mass: 1.0 / self.params.mass,
-            mass: self.params.mass,
-            gravity: self.params.gravity,
-            drag: self.drag,
-        }
+        ForceCtx::new(
+            &self.pos,
+            &self.vpred,
+            &self.nl,
+            &self.params,
+            self.gg,
+            self.gw,
+            self.drag,
+        )
     }
 
     /// Pass 1 over the active grains: half kick, drift, velocity prediction. Returns
@@ -750,23 +742,17 @@ impl World {
     fn force_kick(&mut self, dt: f64, kick: bool) {
         let na = self.n_active;
         self.chunk_scratch.resize(na.div_ceil(CHUNK), 0.0);
-        let ctx = ForceCtx {
-            pos: &self.pos,
-            vpred: &self.vpred,
-            nl_count: &self.nl.count,
-            nl_list: &self.nl.list,
-            stride: self.nl.stride,
-            gg: self.gg,
-            gw: self.gw,
-            two_r: 2.0 * self.params.radius,
-            radius: self.params.radius,
-            side: self.params.box_side,
-            wall_height: self.params.wall_height,
-            inv_mass: 1.0 / self.params.mass,
-            mass: self.params.mass,
-            gravity: self.params.gravity,
-            drag: self.drag,
-        };
+        // Built from the fields (not `force_ctx`) so the arrays written below stay
+        // borrowable.
+        let ctx = ForceCtx::new(
+            &self.pos,
+            &self.vpred,
+            &self.nl,
+            &self.params,
+            self.gg,
+            self.gw,
+            self.drag,
+        );
         let half = 0.5 * dt;
         let track = self.track_energy;
         // With tracking, the work of the dissipative force in each half kick is taken
@@ -1056,7 +1042,35 @@ struct ForceCtx<'a> {
     drag: f64,
 }
 
-impl ForceCtx<'_> {
+impl<'a> ForceCtx<'a> {
+    fn new(
+        pos: &'a [DVec3],
+        vpred: &'a [DVec3],
+        nl: &'a NeighbourList,
+        params: &Params,
+        gg: ContactLaw,
+        gw: ContactLaw,
+        drag: f64,
+    ) -> ForceCtx<'a> {
+        ForceCtx {
+            pos,
+            vpred,
+            nl_count: &nl.count,
+            nl_list: &nl.list,
+            stride: nl.stride,
+            gg,
+            gw,
+            two_r: 2.0 * params.radius,
+            radius: params.radius,
+            side: params.box_side,
+            wall_height: params.wall_height,
+            inv_mass: 1.0 / params.mass,
+            mass: params.mass,
+            gravity: params.gravity,
+            drag,
+        }
+    }
+
     /// Acceleration of slot s: Eq. (1) with the contact forces of Eqs. (2), (4), (5).
     /// With TRACK, also returns the dissipative part of the force (damping and drag).
     #[inline(always)]
