@@ -389,7 +389,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 anyhow::bail!("--max-time {max_time} s is outside the allowed range (0, inf) s");
             }
             let b = bed::file::read_bed(&path)?;
-            splash::impact::check_launch_fits(&b, speed, angle).map_err(anyhow::Error::msg)?;
+            splash::impact::check_launch_fits(&b.params, speed, angle)
+                .map_err(anyhow::Error::msg)?;
             let mut opts = splash::impact::ImpactOptions::new(speed, angle, seed);
             opts.max_time = max_time;
             opts.bed_name = path.display().to_string();

@@ -320,7 +320,7 @@ fn shards_are_contiguous_and_cover_each_ensemble() {
         }
         assert_eq!(next, 100);
     }
-    let r = plan.find_shard("fcc_v2.5_a0.5/shard-014").unwrap();
+    let r = plan.find_shard("fcc_v2.5_a45/shard-014").unwrap();
     assert_eq!(plan.shard(r).range(), 98..100);
 }
 
@@ -340,7 +340,7 @@ fn ensembles_run_beds_then_speeds_then_angles_in_file_order() {
     // File order, not sorted order.
     let full = load("tests/jobs/good/full.toml").plan();
     let first: Vec<&str> = full.ensembles[..3].iter().map(|e| e.id.as_str()).collect();
-    assert_eq!(first, ["rp_v40_a90", "rp_v40_a10", "rp_v40_a0.5"]);
+    assert_eq!(first, ["rp_v40_a90", "rp_v40_a10", "rp_v40_a45"]);
     assert_eq!(full.ensembles[3].id, "rp_v2.5_a90");
     assert_eq!(full.ensembles[9].bed_index, 1);
 }

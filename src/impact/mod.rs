@@ -166,8 +166,7 @@ pub fn launch(bed: &Bed, opts: &ImpactOptions, incident_grain: u32) -> ImpactSet
 
 /// Refuses an impact whose start position can fall outside the box: the horizontal
 /// run-up t_c V_I cos(theta_I) plus the incident circle must fit in half the box.
-pub fn check_launch_fits(bed: &Bed, speed: f64, angle_deg: f64) -> Result<(), String> {
-    let p = &bed.params;
+pub fn check_launch_fits(p: &Params, speed: f64, angle_deg: f64) -> Result<(), String> {
     let th = angle_deg.to_radians();
     let (v, s) = (speed, th.sin());
     let t_c = (-v * s + (v * v * s * s + 4.0 * p.gravity * p.radius).sqrt()) / p.gravity;

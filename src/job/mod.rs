@@ -870,7 +870,7 @@ impl Job {
                 }
             }
         }
-        Ok(())
+        self.check_launches(&c)
     }
 
     /// A built bed's box must hold the incident circle (radius 3 grain diameters,
@@ -893,6 +893,24 @@ impl Job {
             value: num(e.value),
             allowed: e.allowed.to_string(),
         })
+    }
+
+    /// Every launch of the sweep must start inside its bed's box (checked last, so
+    /// the other errors of a job come first).
+    fn check_launches(&self, c: &Check) -> Result<(), JobError> {
+        for (i, bed) in self.beds.iter().enumerate() {
+            let Some(side) = bed.box_side_m() else {
+                continue;
+            };
+            let bp = self.bed_params_for(side);
+            for &v in &self.speeds_m_s {
+                for &a in &self.angles_deg {
+                    crate::impact::check_launch_fits(&bp, v, a)
+                        .map_err(|m| c.invalid(format!("bed[{i}].box_cm"), m))?;
+                }
+            }
+        }
+        Ok(())
     }
 
     fn bed_params_for(&self, box_side: f64) -> Params {
