@@ -50,7 +50,7 @@
 //! name = "rp"
 //! kind = "rp"
 //! grains = 300
-//! box_cm = 8
+//! box_cm = 10
 //! "#;
 //! let job = splash::job::Job::parse(text, std::path::Path::new("tiny.toml")).unwrap();
 //! let plan = job.plan();
