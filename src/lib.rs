@@ -14,6 +14,7 @@ pub mod job;
 pub mod log;
 pub mod model;
 pub mod runner;
+pub mod snapshot;
 pub mod speed_vs_error;
 pub mod validate;
 pub mod world;

@@ -1023,6 +1023,210 @@ fn for_each_wall(p: DVec3, r: f64, side: f64, wall_height: f64, mut f: impl FnMu
     }
 }
 
+/// The whole dynamical state of a [`World`], taken between steps: restoring it with
+/// [`World::restore`] continues the run bit for bit (same slot order, same neighbour
+/// lists, same accelerations), so a killed run resumed from a snapshot equals one that
+/// never stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldSnapshot {
+    pub params: Params,
+    /// The contact laws (damping may have been switched off).
+    damped: bool,
+    drag: f64,
+    track_energy: bool,
+    time: f64,
+    counters: Counters,
+    dissipated: f64,
+    removed: f64,
+    list_valid: bool,
+    n_active: usize,
+    /// Per slot, in slot order.
+    ids: Vec<u32>,
+    status: Vec<u8>,
+    pos: Vec<DVec3>,
+    vel: Vec<DVec3>,
+    acc: Vec<DVec3>,
+    vpred: Vec<DVec3>,
+    fdiss: Vec<DVec3>,
+    /// Positions of the active slots at the last list build.
+    anchor: Vec<DVec3>,
+}
+
+impl WorldSnapshot {
+    pub fn encode(&self, e: &mut crate::snapshot::Encoder) {
+        e.params(&self.params);
+        e.bool(self.damped);
+        e.f64(self.drag);
+        e.bool(self.track_energy);
+        e.f64(self.time);
+        e.u64(self.counters.steps);
+        e.u64(self.counters.list_builds);
+        e.u64(self.counters.grain_steps);
+        e.f64(self.dissipated);
+        e.f64(self.removed);
+        e.bool(self.list_valid);
+        e.len(self.n_active);
+        e.u32s(&self.ids);
+        e.bytes(&self.status);
+        for v in [
+            &self.pos,
+            &self.vel,
+            &self.acc,
+            &self.vpred,
+            &self.fdiss,
+            &self.anchor,
+        ] {
+            e.vec3s(v);
+        }
+    }
+
+    pub fn decode(d: &mut crate::snapshot::Decoder) -> Result<WorldSnapshot, String> {
+        let s = WorldSnapshot {
+            params: d.params()?,
+            damped: d.bool()?,
+            drag: d.f64()?,
+            track_energy: d.bool()?,
+            time: d.f64()?,
+            counters: Counters {
+                steps: d.u64()?,
+                list_builds: d.u64()?,
+                grain_steps: d.u64()?,
+            },
+            dissipated: d.f64()?,
+            removed: d.f64()?,
+            list_valid: d.bool()?,
+            n_active: d.u64()? as usize,
+            ids: d.u32s()?,
+            status: d.bytes()?,
+            pos: d.vec3s()?,
+            vel: d.vec3s()?,
+            acc: d.vec3s()?,
+            vpred: d.vec3s()?,
+            fdiss: d.vec3s()?,
+            anchor: d.vec3s()?,
+        };
+        let n = s.ids.len();
+        let lens = [
+            s.status.len(),
+            s.pos.len(),
+            s.vel.len(),
+            s.acc.len(),
+            s.vpred.len(),
+            s.fdiss.len(),
+        ];
+        if lens.iter().any(|&l| l != n) || s.n_active > n || s.anchor.len() > n {
+            return Err(format!(
+                "world snapshot of {n} grains has arrays of lengths {lens:?}"
+            ));
+        }
+        let mut seen = vec![false; n];
+        for &id in &s.ids {
+            if id as usize >= n || std::mem::replace(&mut seen[id as usize], true) {
+                return Err(format!(
+                    "world snapshot: grain id {id} repeated or out of range"
+                ));
+            }
+        }
+        if s.status.iter().any(|&b| b > 2) {
+            return Err("world snapshot: unknown grain status".into());
+        }
+        Ok(s)
+    }
+}
+
+impl World {
+    /// The state now (see [`WorldSnapshot`]).
+    pub fn snapshot(&self) -> WorldSnapshot {
+        WorldSnapshot {
+            params: self.params.clone(),
+            damped: self.gg == self.params.grain_grain(),
+            drag: self.drag,
+            track_energy: self.track_energy,
+            time: self.time,
+            counters: self.counters,
+            dissipated: self.dissipated,
+            removed: self.removed,
+            list_valid: self.list_valid,
+            n_active: self.n_active,
+            ids: self.ids.clone(),
+            status: self.status.iter().map(|&s| s as u8).collect(),
+            pos: self.pos.clone(),
+            vel: self.vel.clone(),
+            acc: self.acc.clone(),
+            vpred: self.vpred.clone(),
+            fdiss: self.fdiss.clone(),
+            anchor: self.nl.anchor.clone(),
+        }
+    }
+
+    /// The world a snapshot was taken of. The neighbour lists are rebuilt from the
+    /// positions of their last build (the anchors; sleeping and gone grains do not
+    /// move), which re-creates the same slot order and the same lists: the counting
+    /// sort is stable, so sorting an order it produced changes nothing.
+    pub fn restore(s: WorldSnapshot) -> Result<World, String> {
+        s.params.validate().map_err(|e| e.to_string())?;
+        let n = s.ids.len();
+        let status = |b: u8| match b {
+            0 => Status::Active,
+            1 => Status::Asleep,
+            _ => Status::Gone,
+        };
+        let mut slot_of = vec![0u32; n];
+        for (slot, &id) in s.ids.iter().enumerate() {
+            slot_of[id as usize] = slot as u32;
+        }
+        let mut gg = s.params.grain_grain();
+        let mut gw = s.params.grain_wall();
+        if !s.damped {
+            gg = gg.undamped();
+            gw = gw.undamped();
+        }
+        let mut w = World {
+            gg,
+            gw,
+            params: s.params,
+            drag: s.drag,
+            track_energy: s.track_energy,
+            pos: s.pos,
+            vel: s.vel,
+            acc: s.acc,
+            vpred: s.vpred,
+            fdiss: s.fdiss,
+            status: s.status.iter().map(|&b| status(b)).collect(),
+            n_active: s.n_active,
+            ids: s.ids.clone(),
+            slot_of,
+            nl: NeighbourList {
+                stride: 16,
+                ..Default::default()
+            },
+            list_valid: false,
+            time: s.time,
+            counters: s.counters,
+            dissipated: s.dissipated,
+            removed: s.removed,
+            chunk_scratch: Vec::new(),
+            chunk_work: Vec::new(),
+            scratch_v3: Vec::new(),
+            scratch_status: Vec::new(),
+            scratch_u32: Vec::new(),
+        };
+        // Rebuild at the anchors (the active slots' positions at the last build).
+        let now: Vec<DVec3> = w.pos[..s.anchor.len()].to_vec();
+        w.pos[..s.anchor.len()].copy_from_slice(&s.anchor);
+        w.rebuild();
+        if w.ids != s.ids || w.n_active != s.n_active {
+            return Err(
+                "world snapshot: slots are not in the order a list build leaves them".into(),
+            );
+        }
+        w.pos[..now.len()].copy_from_slice(&now);
+        w.list_valid = s.list_valid;
+        w.counters = s.counters;
+        Ok(w)
+    }
+}
+
 /// Read-only view the force kernel needs.
 struct ForceCtx<'a> {
     pos: &'a [DVec3],
@@ -1180,5 +1384,76 @@ mod tests {
         let msg = e.to_string();
         assert!(msg.contains("5.000e-6") && msg.contains("m/s"), "{msg}");
         assert!(e.limit < 1e-6 && e.speed >= 40.0);
+    }
+
+    /// A crowded box of grains flying at a few m/s in every direction, some asleep,
+    /// energy tracked: every code path a snapshot must carry.
+    fn busy_world() -> World {
+        let p = Params {
+            box_side: 0.06,
+            ..Params::default()
+        };
+        let pos = crate::bed::random_positions(300, p.box_side, p.radius, 0.35, 7);
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut unit = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let vel = pos
+            .iter()
+            .map(|_| DVec3::new(unit(), unit(), unit()) * 6.0)
+            .collect();
+        let mut w = World::new(p, pos, vel).unwrap();
+        w.track_energy(true);
+        w.set_statuses(&[
+            (3, Status::Asleep),
+            (50, Status::Asleep),
+            (200, Status::Gone),
+        ]);
+        w
+    }
+
+    fn bits(w: &World) -> Vec<u64> {
+        let mut out: Vec<u64> = (0..w.len())
+            .flat_map(|id| {
+                let (x, v, a) = (w.position(id), w.velocity(id), w.acceleration(id));
+                [x, v, a]
+                    .into_iter()
+                    .flat_map(|q| q.to_array().map(f64::to_bits))
+            })
+            .collect();
+        let e = w.energy();
+        out.extend([
+            w.time().to_bits(),
+            e.dissipated.to_bits(),
+            e.removed.to_bits(),
+        ]);
+        out
+    }
+
+    #[test]
+    fn a_restored_snapshot_continues_bit_for_bit() {
+        let total = 3000;
+        let mut straight = busy_world();
+        straight.run(total);
+        let builds = straight.counters().list_builds;
+        assert!(builds > 5, "the scene must rebuild its lists ({builds})");
+        // Cut at the start, mid-way between list builds, and late.
+        for cut in [0, 777, 2001] {
+            let mut w = busy_world();
+            w.run(cut);
+            let mut e = crate::snapshot::Encoder::default();
+            w.snapshot().encode(&mut e);
+            drop(w);
+            let mut d = crate::snapshot::Decoder::new(&e.buf);
+            let snap = WorldSnapshot::decode(&mut d).unwrap();
+            d.finish().unwrap();
+            let mut resumed = World::restore(snap).unwrap();
+            resumed.run(total - cut);
+            assert_eq!(bits(&resumed), bits(&straight), "cut at step {cut}");
+            assert_eq!(resumed.counters(), straight.counters(), "cut at step {cut}");
+        }
     }
 }

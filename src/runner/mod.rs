@@ -29,7 +29,7 @@
 
 pub mod checkpoint;
 pub mod cli;
-mod fsutil;
+pub(crate) mod fsutil;
 pub mod progress;
 pub mod rundir;
 pub mod signals;
