@@ -82,3 +82,56 @@ fn a_head_on_impact_ejects_and_records_consistently() {
             .all(|f| f.grains.contains(&rec.setup.incident_grain)));
     }
 }
+
+/// An impact saved at any step (through a state file) and resumed, once or many
+/// times, gives exactly the record and frames of an uninterrupted run.
+#[test]
+fn an_impact_saved_and_resumed_anywhere_is_bit_identical() {
+    use splash::impact::{ImpactRun, IMPACT_STATE};
+    use splash::snapshot::{read_state, write_state};
+    let b = small_bed();
+    let mut opts = ImpactOptions::new(25.0, 40.0, 3);
+    opts.max_time = 0.02;
+    let (want, want_frames, _) = impact::run_impact(&b, &opts);
+    assert!(
+        want.ejections.len() > 2 && want.steps > 2000,
+        "a busy impact: {want:?}"
+    );
+    let dir = std::env::temp_dir().join(format!("splash-impact-state-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("impact.state");
+    // Cut early (before the hit), mid-splash, and every 997 steps in one run.
+    for cuts in [
+        vec![40],
+        vec![want.steps / 2],
+        (1..want.steps / 997).map(|k| k * 997).collect(),
+    ] {
+        let mut run = ImpactRun::new(&b, &opts);
+        let mut rule = None;
+        for &cut in &cuts {
+            while run.steps() < cut && rule.is_none() {
+                rule = run.advance();
+            }
+            if rule.is_some() {
+                break;
+            }
+            write_state(&path, IMPACT_STATE, &run.save()).unwrap();
+            drop(run);
+            let payload = read_state(&path, IMPACT_STATE).unwrap().unwrap();
+            run = ImpactRun::resume(&b, &opts, &payload).unwrap();
+        }
+        let rule = loop {
+            if let Some(r) = rule.or_else(|| run.advance()) {
+                break r;
+            }
+        };
+        let (got, got_frames, _) = run.finish(rule);
+        assert_eq!(got, want, "cuts {cuts:?}");
+        assert!(got_frames == want_frames, "frames differ, cuts {cuts:?}");
+    }
+    // A state saved for other options is refused, naming the options.
+    let run = ImpactRun::new(&b, &opts);
+    let other = ImpactOptions::new(25.0, 40.0, 4);
+    let err = ImpactRun::resume(&b, &other, &run.save()).err().unwrap();
+    assert!(err.contains("other options"), "{err}");
+}

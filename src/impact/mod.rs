@@ -232,6 +232,38 @@ struct Observers {
     quiet_checks: Vec<u8>,
 }
 
+/// Kind of the state file an impact in progress is saved to.
+pub const IMPACT_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
+    name: "impact",
+    magic: *b"\x89SPLIMP\n",
+    version: 1,
+};
+
+/// One impact in progress: [`ImpactRun::advance`] takes one step; [`ImpactRun::save`]
+/// captures everything (world, detector, frames so far) so that
+/// [`ImpactRun::resume`] continues bit for bit, however often it is interrupted.
+pub struct ImpactRun<'b> {
+    bed: &'b Bed,
+    opts: ImpactOptions,
+    setup: ImpactSetup,
+    world: World,
+    frozen_out: Vec<bool>,
+    obs: Observers,
+    impact_time: Option<f64>,
+    rebound: Option<Crossing>,
+    ejections: Vec<Crossing>,
+    frames: Vec<TrajectoryFrame>,
+    next_sample: f64,
+    next_check: f64,
+    grains_left: u32,
+    active_sum: f64,
+    steps: u64,
+    /// Wall seconds spent in earlier sessions of this impact (before a resume).
+    wall_before: f64,
+    started: Instant,
+    debug: bool,
+}
+
 /// Runs one impact on `bed`. Returns the record, the trajectory frames of the logged
 /// grains (every grain whose centre rose above the capture height, and the incident
 /// grain), and the machine-dependent cost.
@@ -239,81 +271,121 @@ pub fn run_impact(
     bed: &Bed,
     opts: &ImpactOptions,
 ) -> (ImpactRecord, Vec<TrajectoryFrame>, ImpactCost) {
-    let started = Instant::now();
-    let acc_opts = &opts.acceleration;
-    let n_bed = bed.positions.len();
-    let incident = n_bed;
-    let setup = launch(bed, opts, incident as u32);
-    let p = &bed.params;
-    let reference_dt = p.grain_grain().hertz_contact_time(40.0) / 100.0;
-    let params = Params {
-        dt: if acc_opts.adaptive_dt {
-            p.dt
-        } else {
-            reference_dt
-        },
-        ..p.clone()
-    };
-    let mut world = World::new(
-        params.clone(),
-        bed.positions.clone(),
-        bed.velocities.clone(),
-    )
-    .expect("bed parameters are valid");
-    if acc_opts.active_set {
-        // A settled bed starts asleep; contacts wake what the splash reaches.
-        let all: Vec<(usize, Status)> = (0..n_bed).map(|i| (i, Status::Asleep)).collect();
-        world.set_statuses(&all);
+    let mut run = ImpactRun::new(bed, opts);
+    loop {
+        if let Some(rule) = run.advance() {
+            return run.finish(rule);
+        }
     }
-    world.add_grain(
-        DVec3::from(setup.start_position),
-        DVec3::from(setup.start_velocity),
-    );
-    // Held fixed for the whole impact: grains beyond the freeze radius.
-    let frozen_out: Vec<bool> = match acc_opts.freeze_radius {
+}
+
+/// Grains held fixed for the whole impact: those beyond the freeze radius.
+fn frozen_out(bed: &Bed, acc: &Acceleration, collision_point: [f64; 2]) -> Vec<bool> {
+    let n_bed = bed.positions.len();
+    match acc.freeze_radius {
         Some(rf) => {
-            let [xc, yc] = setup.collision_point;
+            let [xc, yc] = collision_point;
             (0..=n_bed)
                 .map(|i| i < n_bed && (bed.positions[i].x - xc).hypot(bed.positions[i].y - yc) > rf)
                 .collect()
         }
         None => vec![false; n_bed + 1],
-    };
-    if acc_opts.freeze_radius.is_some() && !acc_opts.active_set {
-        let out: Vec<(usize, Status)> = (0..n_bed)
-            .filter(|&i| frozen_out[i])
-            .map(|i| (i, Status::Asleep))
-            .collect();
-        world.set_statuses(&out);
     }
-    let (g, m) = (params.gravity, params.mass);
-    let e_i = 0.5 * m * opts.speed * opts.speed;
-    let n = world.len();
-    let mut obs = Observers {
-        prev_pos: world.positions(),
-        prev_vel: world.velocities(),
-        prev_acc: vec![DVec3::new(0.0, 0.0, -g); n],
-        ejected: vec![false; n],
-        captured: vec![false; n],
-        quiet_checks: vec![0; n],
-    };
-    obs.captured[incident] = true;
-    let z_th = setup.z_th;
-    let mut impact_time = None;
-    let mut rebound = None;
-    let mut ejections = Vec::new();
-    let mut frames = Vec::new();
-    let mut next_sample = 0.0;
-    let mut next_check = opts.check_interval;
-    let mut grains_left = 0u32;
-    let mut active_sum = 0.0;
-    let mut steps = 0u64;
-    let gravity_only = DVec3::new(0.0, 0.0, -g);
-    let debug = std::env::var_os("SPLASH_DEBUG").is_some();
-    let stop_rule = loop {
-        if world.time() >= next_sample - 1e-15 {
-            frames.push(frame(&world, &obs.captured));
-            next_sample += opts.sample_interval;
+}
+
+impl<'b> ImpactRun<'b> {
+    /// The impact at its start: bed at rest, incident grain at its start position.
+    pub fn new(bed: &'b Bed, opts: &ImpactOptions) -> ImpactRun<'b> {
+        let started = Instant::now();
+        let acc_opts = &opts.acceleration;
+        let n_bed = bed.positions.len();
+        let incident = n_bed;
+        let setup = launch(bed, opts, incident as u32);
+        let params = Self::params(bed, acc_opts);
+        let mut world = World::new(params, bed.positions.clone(), bed.velocities.clone())
+            .expect("bed parameters are valid");
+        if acc_opts.active_set {
+            // A settled bed starts asleep; contacts wake what the splash reaches.
+            let all: Vec<(usize, Status)> = (0..n_bed).map(|i| (i, Status::Asleep)).collect();
+            world.set_statuses(&all);
+        }
+        world.add_grain(
+            DVec3::from(setup.start_position),
+            DVec3::from(setup.start_velocity),
+        );
+        let frozen_out = frozen_out(bed, acc_opts, setup.collision_point);
+        if acc_opts.freeze_radius.is_some() && !acc_opts.active_set {
+            let out: Vec<(usize, Status)> = (0..n_bed)
+                .filter(|&i| frozen_out[i])
+                .map(|i| (i, Status::Asleep))
+                .collect();
+            world.set_statuses(&out);
+        }
+        let g = world.params().gravity;
+        let n = world.len();
+        let mut obs = Observers {
+            prev_pos: world.positions(),
+            prev_vel: world.velocities(),
+            prev_acc: vec![DVec3::new(0.0, 0.0, -g); n],
+            ejected: vec![false; n],
+            captured: vec![false; n],
+            quiet_checks: vec![0; n],
+        };
+        obs.captured[incident] = true;
+        ImpactRun {
+            bed,
+            opts: opts.clone(),
+            setup,
+            world,
+            frozen_out,
+            obs,
+            impact_time: None,
+            rebound: None,
+            ejections: Vec::new(),
+            frames: Vec::new(),
+            next_sample: 0.0,
+            next_check: opts.check_interval,
+            grains_left: 0,
+            active_sum: 0.0,
+            steps: 0,
+            wall_before: 0.0,
+            started,
+            debug: std::env::var_os("SPLASH_DEBUG").is_some(),
+        }
+    }
+
+    /// The world's parameters for this mode: the bed's, with the reference step when
+    /// the step is fixed.
+    fn params(bed: &Bed, acc: &Acceleration) -> Params {
+        let p = &bed.params;
+        let reference_dt = p.grain_grain().hertz_contact_time(40.0) / 100.0;
+        Params {
+            dt: if acc.adaptive_dt { p.dt } else { reference_dt },
+            ..p.clone()
+        }
+    }
+
+    /// Simulated time so far (s).
+    pub fn time(&self) -> f64 {
+        self.world.time()
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Takes one step and runs the observers; `Some(rule)` when the impact is over.
+    pub fn advance(&mut self) -> Option<StopRule> {
+        let acc_opts = &self.opts.acceleration;
+        let incident = self.bed.positions.len();
+        let world = &mut self.world;
+        let obs = &mut self.obs;
+        let (g, m) = (world.params().gravity, world.params().mass);
+        let e_i = 0.5 * m * self.opts.speed * self.opts.speed;
+        if world.time() >= self.next_sample - 1e-15 {
+            self.frames.push(frame(world, &obs.captured));
+            self.next_sample += self.opts.sample_interval;
         }
         if acc_opts.adaptive_dt {
             let v = world.approach_speed_bound().max(1e-3);
@@ -323,26 +395,35 @@ pub fn run_impact(
         }
         let dt = world.params().dt;
         world.step();
-        steps += 1;
-        active_sum += world.active_len() as f64;
-        let t0 = world.time() - dt;
+        self.steps += 1;
+        self.active_sum += world.active_len() as f64;
+        let now = world.time();
+        let t0 = now - dt;
+        let z_th = self.setup.z_th;
+        let capture_height = self.setup.capture_height;
+        let gravity_only = DVec3::new(0.0, 0.0, -g);
+        let (impact_time, rebound, ejections) = (
+            &mut self.impact_time,
+            &mut self.rebound,
+            &mut self.ejections,
+        );
         // Detector: first contact, rebound, ejections; capture for the log.
         world.for_each_active(|id, x, v, a| {
             let (x0, v0, a0) = (obs.prev_pos[id], obs.prev_vel[id], obs.prev_acc[id]);
             if id == incident {
                 if impact_time.is_none() && (a - gravity_only).length() > 1e-9 {
-                    impact_time = Some(world.time());
+                    *impact_time = Some(now);
                 }
                 if impact_time.is_some() && rebound.is_none() && x0.z < z_th && x.z >= z_th {
                     let (t, xc, vc) = crossing(x0, v0, a0, dt, z_th);
-                    rebound = Some(cross(id, t0 + t, xc, vc));
+                    *rebound = Some(cross(id, t0 + t, xc, vc));
                 }
             } else if !obs.ejected[id] && x0.z < z_th && x.z >= z_th {
                 obs.ejected[id] = true;
                 let (t, xc, vc) = crossing(x0, v0, a0, dt, z_th);
                 ejections.push(cross(id, t0 + t, xc, vc));
             }
-            if x.z > setup.capture_height {
+            if x.z > capture_height {
                 obs.captured[id] = true;
             }
             obs.prev_pos[id] = x;
@@ -350,17 +431,18 @@ pub fn run_impact(
             obs.prev_acc[id] = a;
         });
         if acc_opts.active_set {
-            wake_sleepers(&mut world, &mut obs, acc_opts, &frozen_out);
+            wake_sleepers(world, obs, acc_opts, &self.frozen_out);
         }
-        if world.time() < next_check {
-            continue;
+        if world.time() < self.next_check {
+            return None;
         }
-        next_check += opts.check_interval;
+        self.next_check += self.opts.check_interval;
         // Grains out over a wall's top leave the scene.
-        let side = params.box_side;
+        let side = world.params().box_side;
         let mut changes = Vec::new();
         let mut ke = 0.0;
         let mut can_reach = false;
+        let hit = self.impact_time.is_some();
         world.for_each_active(|id, x, v, a| {
             if x.x < 0.0 || x.x > side || x.y < 0.0 || x.y > side {
                 changes.push((id, Status::Gone));
@@ -371,7 +453,7 @@ pub fn run_impact(
                 can_reach = true;
             }
             // The incident grain may sleep only after it has hit.
-            if acc_opts.active_set && (id != incident || impact_time.is_some()) {
+            if acc_opts.active_set && (id != incident || hit) {
                 let quiet = v.length() < acc_opts.sleep_speed && a.length() < acc_opts.sleep_accel;
                 obs.quiet_checks[id] = if quiet {
                     obs.quiet_checks[id].saturating_add(1)
@@ -383,14 +465,14 @@ pub fn run_impact(
                 }
             }
         });
-        grains_left += changes.iter().filter(|c| c.1 == Status::Gone).count() as u32;
+        self.grains_left += changes.iter().filter(|c| c.1 == Status::Gone).count() as u32;
         for &(id, st) in &changes {
             if st == Status::Asleep {
                 obs.quiet_checks[id] = 0;
             }
         }
         world.set_statuses(&changes);
-        if debug {
+        if self.debug {
             eprintln!(
                 "t {:.4} active {} ke/E_I {:.2e} can_reach {} dt {:.2e}",
                 world.time(),
@@ -400,33 +482,209 @@ pub fn run_impact(
                 world.params().dt
             );
         }
-        if acc_opts.early_stop
-            && impact_time.is_some()
-            && !can_reach
-            && ke < opts.ke_stop_fraction * e_i
+        if acc_opts.early_stop && hit && !can_reach && ke < self.opts.ke_stop_fraction * e_i {
+            return Some(StopRule::Settled);
+        }
+        if world.time() >= self.opts.max_time {
+            return Some(StopRule::TimeCap);
+        }
+        None
+    }
+
+    /// The record, frames and cost of a finished impact.
+    pub fn finish(
+        mut self,
+        stop_rule: StopRule,
+    ) -> (ImpactRecord, Vec<TrajectoryFrame>, ImpactCost) {
+        self.frames.push(frame(&self.world, &self.obs.captured));
+        let record = ImpactRecord {
+            setup: self.setup,
+            impact_time: self.impact_time,
+            rebound: self.rebound,
+            ejections: self.ejections,
+            stop_rule,
+            end_time: self.world.time(),
+            steps: self.steps,
+            mean_active_grains: self.active_sum / self.steps.max(1) as f64,
+            grains_left: self.grains_left,
+        };
+        let cost = ImpactCost {
+            wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
+        };
+        (record, self.frames, cost)
+    }
+
+    /// Everything needed to continue this impact exactly (see [`ImpactRun::resume`]):
+    /// the payload of an [`IMPACT_STATE`] file.
+    pub fn save(&self) -> Vec<u8> {
+        let mut e = crate::snapshot::Encoder::default();
+        e.str(&serde_json::to_string(&self.opts).expect("options serialize"));
+        self.world.snapshot().encode(&mut e);
+        let o = &self.obs;
+        for v in [&o.prev_pos, &o.prev_vel, &o.prev_acc] {
+            e.vec3s(v);
+        }
+        e.bools(&o.ejected);
+        e.bools(&o.captured);
+        e.bytes(&o.quiet_checks);
+        e.opt_f64(self.impact_time);
+        e.bool(self.rebound.is_some());
+        if let Some(c) = &self.rebound {
+            encode_crossing(&mut e, c);
+        }
+        e.len(self.ejections.len());
+        for c in &self.ejections {
+            encode_crossing(&mut e, c);
+        }
+        e.len(self.frames.len());
+        for f in &self.frames {
+            e.f64(f.time);
+            e.u32s(&f.grains);
+            for q in [&f.positions, &f.velocities] {
+                e.len(q.len());
+                for p in q.iter() {
+                    e.vec3(DVec3::from(*p));
+                }
+            }
+        }
+        e.f64(self.next_sample);
+        e.f64(self.next_check);
+        e.u32(self.grains_left);
+        e.f64(self.active_sum);
+        e.u64(self.steps);
+        e.f64(self.wall_before + self.started.elapsed().as_secs_f64());
+        e.buf
+    }
+
+    /// Continues an impact saved by [`ImpactRun::save`] on the same bed with the same
+    /// options; a state of other options or a damaged payload is an error.
+    pub fn resume(
+        bed: &'b Bed,
+        opts: &ImpactOptions,
+        payload: &[u8],
+    ) -> Result<ImpactRun<'b>, String> {
+        let started = Instant::now();
+        let mut d = crate::snapshot::Decoder::new(payload);
+        let saved_opts = d.str()?;
+        let ours = serde_json::to_string(opts).expect("options serialize");
+        if saved_opts != ours {
+            return Err(format!(
+                "the saved impact has other options ({saved_opts}), this one has {ours}"
+            ));
+        }
+        let snap = crate::world::WorldSnapshot::decode(&mut d)?;
+        let expect = Self::params(bed, &opts.acceleration);
+        let p = &snap.params;
+        if (Params {
+            dt: expect.dt,
+            ..p.clone()
+        }) != expect
         {
-            break StopRule::Settled;
+            return Err("the saved impact's world has other parameters than its bed".into());
         }
-        if world.time() >= opts.max_time {
-            break StopRule::TimeCap;
+        let world = World::restore(snap)?;
+        let n = bed.positions.len() + 1;
+        if world.len() != n {
+            return Err(format!(
+                "the saved impact has {} grains, bed and incident grain {n}",
+                world.len()
+            ));
         }
-    };
-    frames.push(frame(&world, &obs.captured));
-    let record = ImpactRecord {
-        setup,
-        impact_time,
-        rebound,
-        ejections,
-        stop_rule,
-        end_time: world.time(),
-        steps,
-        mean_active_grains: active_sum / steps.max(1) as f64,
-        grains_left,
-    };
-    let cost = ImpactCost {
-        wall_seconds: started.elapsed().as_secs_f64(),
-    };
-    (record, frames, cost)
+        let obs = Observers {
+            prev_pos: d.vec3s()?,
+            prev_vel: d.vec3s()?,
+            prev_acc: d.vec3s()?,
+            ejected: d.bools()?,
+            captured: d.bools()?,
+            quiet_checks: d.bytes()?,
+        };
+        let lens = [
+            obs.prev_pos.len(),
+            obs.prev_vel.len(),
+            obs.prev_acc.len(),
+            obs.ejected.len(),
+            obs.captured.len(),
+            obs.quiet_checks.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err(format!("observer arrays of lengths {lens:?}, expected {n}"));
+        }
+        let impact_time = d.opt_f64()?;
+        let rebound = if d.bool()? {
+            Some(decode_crossing(&mut d)?)
+        } else {
+            None
+        };
+        let ne = d.len(8)?;
+        let ejections = (0..ne)
+            .map(|_| decode_crossing(&mut d))
+            .collect::<Result<Vec<_>, _>>()?;
+        let nf = d.len(8)?;
+        let mut frames = Vec::with_capacity(nf);
+        for _ in 0..nf {
+            let time = d.f64()?;
+            let grains = d.u32s()?;
+            let mut q = [Vec::new(), Vec::new()];
+            for v in q.iter_mut() {
+                let k = d.len(24)?;
+                *v = (0..k)
+                    .map(|_| d.vec3().map(|x| x.to_array()))
+                    .collect::<Result<_, _>>()?;
+            }
+            let [positions, velocities] = q;
+            if positions.len() != grains.len() || velocities.len() != grains.len() {
+                return Err("a saved frame's arrays differ in length".into());
+            }
+            frames.push(TrajectoryFrame {
+                time,
+                grains,
+                positions,
+                velocities,
+            });
+        }
+        let run = ImpactRun {
+            bed,
+            opts: opts.clone(),
+            setup: launch(bed, opts, (n - 1) as u32),
+            frozen_out: frozen_out(
+                bed,
+                &opts.acceleration,
+                launch(bed, opts, (n - 1) as u32).collision_point,
+            ),
+            world,
+            obs,
+            impact_time,
+            rebound,
+            ejections,
+            frames,
+            next_sample: d.f64()?,
+            next_check: d.f64()?,
+            grains_left: d.u32()?,
+            active_sum: d.f64()?,
+            steps: d.u64()?,
+            wall_before: d.f64()?,
+            started,
+            debug: std::env::var_os("SPLASH_DEBUG").is_some(),
+        };
+        d.finish()?;
+        Ok(run)
+    }
+}
+
+fn encode_crossing(e: &mut crate::snapshot::Encoder, c: &Crossing) {
+    e.u32(c.grain);
+    e.f64(c.time);
+    e.vec3(DVec3::from(c.position));
+    e.vec3(DVec3::from(c.velocity));
+}
+
+fn decode_crossing(d: &mut crate::snapshot::Decoder) -> Result<Crossing, String> {
+    Ok(Crossing {
+        grain: d.u32()?,
+        time: d.f64()?,
+        position: d.vec3()?.to_array(),
+        velocity: d.vec3()?.to_array(),
+    })
 }
 
 fn cross(id: usize, time: f64, x: DVec3, v: DVec3) -> Crossing {
