@@ -9,6 +9,7 @@
 
 pub mod bed;
 pub mod bench;
+pub mod crosscheck;
 pub mod impact;
 pub mod job;
 pub mod log;

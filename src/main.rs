@@ -163,6 +163,10 @@ enum Command {
     Status(splash::runner::cli::StatusArgs),
     /// Print an sbatch script running a job as a SLURM job array.
     Slurm(splash::runner::cli::SlurmArgs),
+    /// Cross-check against LAMMPS: prepare, run and compare one impact's traces
+    /// (tools/crosscheck-lammps.sh drives it).
+    #[command(subcommand)]
+    Crosscheck(splash::crosscheck::CrossCommand),
 }
 
 fn main() -> ExitCode {
@@ -282,6 +286,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Run(args) => splash::runner::cli::run(args),
         Command::Status(args) => splash::runner::cli::status(args),
         Command::Slurm(args) => splash::runner::cli::slurm(args),
+        Command::Crosscheck(cmd) => splash::crosscheck::cli(cmd),
         Command::Validate { json, quick } => {
             let cases = validate::run_all(if quick { Size::Quick } else { Size::Full });
             let ok = cases.iter().all(|c| c.pass);
