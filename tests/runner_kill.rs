@@ -9,12 +9,8 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("splash-runner-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod common;
+use common::{final_logs, temp_dir};
 
 /// The smoke job with 8 impacts per ensemble in shards of 3 (an uneven last shard):
 /// 16 impacts in 6 shards.
@@ -40,24 +36,6 @@ fn spawn(job: &Path, dir: &Path) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
-}
-
-/// Every final-named shard log under `dir`, sorted.
-fn final_logs(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            for f in std::fs::read_dir(&p).unwrap() {
-                let f = f.unwrap().path();
-                if f.extension().is_some_and(|x| x == "mcap") {
-                    out.push(f);
-                }
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 /// The uninterrupted run, once for the tests of this file, and its wall time.
@@ -87,38 +65,7 @@ fn baseline() -> &'static PathBuf {
 /// The logs of `dir` equal the baseline's: same files, every message (topic, log time,
 /// payload bytes) and every impact record.
 fn assert_same_as_baseline(dir: &Path) {
-    let base = baseline();
-    let (a, b) = (final_logs(base), final_logs(dir));
-    let names = |v: &[PathBuf]| -> Vec<PathBuf> {
-        v.iter()
-            .map(|p| {
-                p.strip_prefix(p.parent().unwrap().parent().unwrap())
-                    .unwrap()
-                    .to_path_buf()
-            })
-            .collect()
-    };
-    assert_eq!(names(&a), names(&b));
-    for (x, y) in a.iter().zip(&b) {
-        let (mx, my) = (
-            splash::log::messages(x).unwrap(),
-            splash::log::messages(y).unwrap(),
-        );
-        assert_eq!(mx.len(), my.len(), "{}", y.display());
-        for (k, (p, q)) in mx.iter().zip(&my).enumerate() {
-            assert_eq!(p, q, "{} message {k} differs", y.display());
-        }
-        let rx: Vec<_> = splash::log::read_shard(x).unwrap();
-        let ry: Vec<_> = splash::log::read_shard(y).unwrap();
-        assert_eq!(rx, ry, "{}", y.display());
-    }
-    for p in &b {
-        assert!(
-            !splash::log::partial_path(p).exists(),
-            "{} left behind",
-            splash::log::partial_path(p).display()
-        );
-    }
+    common::assert_same_logs(baseline(), dir);
 }
 
 #[test]

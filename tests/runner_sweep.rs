@@ -117,7 +117,7 @@ fn one_shard_and_four_shards_give_the_same_impact_records() {
         "#SBATCH --array=0-3",
         "#SBATCH --requeue",
         "#SBATCH --signal=B:USR1@120",
-        "exec ",
+        "scontrol requeue \"$SLURM_JOB_ID\"",
         "--shard-index \"$SLURM_ARRAY_TASK_ID\" --shard-count 4",
     ] {
         assert!(script.contains(want), "script lacks {want:?}:\n{script}");

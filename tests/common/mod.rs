@@ -1,0 +1,67 @@
+//! Helpers shared by the runner's integration tests (`mod common;` in each).
+//! Each test crate uses only some of them.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+/// A fresh directory `$TMPDIR/splash-runner-PID-NAME`.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("splash-runner-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Every final-named shard log under `dir` (`ENSEMBLE/shard-NNN.mcap`), sorted.
+pub fn final_logs(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            for f in std::fs::read_dir(&p).unwrap() {
+                let f = f.unwrap().path();
+                if f.extension().is_some_and(|x| x == "mcap") {
+                    out.push(f);
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The logs of `dir` equal those of `base`: the same files, every message (topic, log
+/// time, payload bytes) and every impact record; no `.partial` log left in `dir`.
+pub fn assert_same_logs(base: &Path, dir: &Path) {
+    let (a, b) = (final_logs(base), final_logs(dir));
+    let names = |v: &[PathBuf]| -> Vec<PathBuf> {
+        v.iter()
+            .map(|p| {
+                p.strip_prefix(p.parent().unwrap().parent().unwrap())
+                    .unwrap()
+                    .to_path_buf()
+            })
+            .collect()
+    };
+    assert_eq!(names(&a), names(&b));
+    for (x, y) in a.iter().zip(&b) {
+        let (mx, my) = (
+            splash::log::messages(x).unwrap(),
+            splash::log::messages(y).unwrap(),
+        );
+        assert_eq!(mx.len(), my.len(), "{}", y.display());
+        for (k, (p, q)) in mx.iter().zip(&my).enumerate() {
+            assert_eq!(p, q, "{} message {k} differs", y.display());
+        }
+        let rx: Vec<_> = splash::log::read_shard(x).unwrap();
+        let ry: Vec<_> = splash::log::read_shard(y).unwrap();
+        assert_eq!(rx, ry, "{}", y.display());
+    }
+    for p in &b {
+        assert!(
+            !splash::log::partial_path(p).exists(),
+            "{} left behind",
+            splash::log::partial_path(p).display()
+        );
+    }
+}
