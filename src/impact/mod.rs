@@ -556,6 +556,18 @@ impl<'b> ImpactRun<'b> {
         e.buf
     }
 
+    /// The impact index a saved state belongs to (to tell a spent state from the
+    /// next impact's).
+    pub fn saved_impact_index(payload: &[u8]) -> Result<u32, String> {
+        let opts = crate::snapshot::Decoder::new(payload).str()?;
+        let v: serde_json::Value =
+            serde_json::from_str(&opts).map_err(|e| format!("saved options: {e}"))?;
+        v.get("impact_index")
+            .and_then(|i| i.as_u64())
+            .and_then(|i| u32::try_from(i).ok())
+            .ok_or_else(|| "saved options carry no impact_index".to_string())
+    }
+
     /// Continues an impact saved by [`ImpactRun::save`] on the same bed with the same
     /// options; a state of other options or a damaged payload is an error.
     pub fn resume(

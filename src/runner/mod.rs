@@ -8,15 +8,18 @@
 //! impacts one after another inside a shard; write the manifest.
 //!
 //! # Granularity of resuming
-//! The unit of resumable work is one impact. After each impact the shard's `.partial`
-//! log holds it in a chunk of its own, the log is fsynced, and the shard's checkpoint
-//! is replaced atomically. A kill loses at most the impacts in flight (one per running
-//! shard), however long they are: the job's `checkpoint_every_s` is met whenever an
-//! impact is shorter than it, and cannot be met inside a longer impact because the
-//! engine has no mid-impact state file yet. Bed preparation is not checkpointed either:
-//! a kill during it redoes it. A shard resumes with [`ShardWriter::resume`] from the
-//! complete impacts of its `.partial` log, so nothing is lost or logged twice; payloads
-//! depend only on the job, so a resumed shard is message for message the shard an
+//! An impact in flight saves its whole state ([`impact::ImpactRun::save`]: world,
+//! detector, frames so far) to `SHARD.impact-state` every `checkpoint_every_s` wall
+//! seconds and when a signal comes, so a kill loses at most that much of it; a resume
+//! continues it bit for bit. After each impact the shard's `.partial` log holds it in
+//! a chunk of its own, the log is fsynced, the shard's checkpoint is replaced
+//! atomically, and only then is the impact's state file removed (a state left behind
+//! by a kill between those steps belongs to an earlier impact and is discarded). A
+//! damaged state file stops the shard with an error naming it; it is never silently
+//! replaced by a fresh start. Bed preparation is not checkpointed yet: a kill during
+//! it redoes it. A shard resumes with [`ShardWriter::resume`] from the complete
+//! impacts of its `.partial` log, so nothing is lost or logged twice; payloads depend
+//! only on the job, so a resumed shard is message for message the shard an
 //! uninterrupted run writes.
 //!
 //! # Example
@@ -437,6 +440,102 @@ fn done_of(planned: &PlannedImpact, s: &impact::ImpactSummary) -> ImpactDone {
     }
 }
 
+/// Steps between looks at the signal flag and the checkpoint clock inside an impact:
+/// small enough that a 32,768-grain impact answers a signal well inside the grace
+/// period (256 steps of it take about 0.5 s on 2 cores), large enough to cost nothing.
+const STEPS_PER_LOOK: u64 = 256;
+
+/// Runs (or resumes from its state file) one impact of a shard, saving its state every
+/// `checkpoint_every_s` wall seconds. `None` when a signal stopped it, after saving.
+fn run_one_impact(
+    ctx: &Ctx,
+    shard_id: &str,
+    planned: &PlannedImpact,
+    bed: &Bed,
+    opts: &impact::ImpactOptions,
+) -> Result<
+    Option<(
+        impact::record::ImpactRecord,
+        Vec<impact::record::TrajectoryFrame>,
+        ImpactCost,
+    )>,
+> {
+    use crate::snapshot::{read_state, write_state};
+    use impact::{ImpactRun, IMPACT_STATE};
+    let state_path = ctx.dir.impact_state(shard_id);
+    let moved = |e: &dyn std::fmt::Display| {
+        anyhow::anyhow!(
+            "{e}\nNothing was changed. Move {} away to redo impact {} of shard {shard_id} from its start, then re-run.",
+            state_path.display(),
+            planned.id.index
+        )
+    };
+    let mut run = None;
+    if let Some(payload) = read_state(&state_path, IMPACT_STATE).map_err(|e| moved(&e))? {
+        let saved = ImpactRun::saved_impact_index(&payload).map_err(|e| moved(&e))?;
+        if saved < planned.id.index {
+            // Left by an impact that finished after its last save.
+            remove_spent(&state_path)?;
+        } else if saved > planned.id.index {
+            return Err(moved(&format!(
+                "{}: holds impact {saved}, but the shard's next impact is {}",
+                state_path.display(),
+                planned.id.index
+            )));
+        } else {
+            let r = ImpactRun::resume(bed, opts, &payload)
+                .map_err(|e| moved(&format!("{}: {e}", state_path.display())))?;
+            ctx.progress.line(&format!(
+                "{shard_id}: resuming impact {} at t = {:.4} s ({} steps done)",
+                planned.id.index,
+                r.time(),
+                r.steps()
+            ));
+            run = Some(r);
+        }
+    }
+    let mut run = run.unwrap_or_else(|| ImpactRun::new(bed, opts));
+    let every = std::time::Duration::from_secs_f64(ctx.job.checkpoint_every_s);
+    let mut last_save = Instant::now();
+    let rule = loop {
+        if let Some(rule) = run.advance() {
+            break rule;
+        }
+        if run.steps() % STEPS_PER_LOOK != 0 {
+            continue;
+        }
+        let stopping = ctx.stop.requested().is_some();
+        if stopping || last_save.elapsed() >= every {
+            write_state(&state_path, IMPACT_STATE, &run.save()).with_context(|| {
+                format!("saving impact {} of shard {shard_id}", planned.id.index)
+            })?;
+            last_save = Instant::now();
+        }
+        if stopping {
+            ctx.progress.line(&format!(
+                "{shard_id}: impact {} saved at t = {:.4} s",
+                planned.id.index,
+                run.time()
+            ));
+            return Ok(None);
+        }
+    };
+    Ok(Some(run.finish(rule)))
+}
+
+/// Removes a state file whose work is safely elsewhere (absent is fine).
+fn remove_spent(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Ok(()) => fsync_dir_of(path),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e).with_context(|| format!("cannot remove {}", path.display())),
+    }
+}
+
+fn fsync_dir_of(path: &Path) -> Result<()> {
+    fsutil::sync_dir(path).with_context(|| format!("cannot fsync the folder of {}", path.display()))
+}
+
 /// Writes the finished checkpoint of a shard whose log is already under its final name.
 fn finished_checkpoint(dir: &RunDir, job: &Job, plan: &Plan, r: ShardRef) -> Result<()> {
     let shard = plan.shard(r);
@@ -542,12 +641,18 @@ fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd> {
             return Ok(ShardEnd::Stopped);
         }
         let opts = impact_options(ctx.job, planned);
-        let (record, frames, cost) = impact::run_impact(bed, &opts);
+        let Some((record, frames, cost)) = run_one_impact(ctx, &shard.id, planned, bed, &opts)?
+        else {
+            ctx.progress.shard_finished(bar);
+            return Ok(ShardEnd::Stopped);
+        };
         writer.write_impact(&record, &frames, ctx.job.sample_interval_s)?;
         fsync_path(writer.partial_path())?;
         ckpt.done
             .push(done_of(planned, &impact::summarize(&record, &cost, mass)));
         ckpt.write(&ckpt_path)?;
+        // The impact is in the log and the checkpoint: its state file is spent.
+        remove_spent(&ctx.dir.impact_state(&shard.id))?;
         {
             let mut w = ctx.wall.lock().expect("wall lock");
             w.0 += 1;

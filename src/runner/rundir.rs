@@ -59,6 +59,17 @@ impl RunDir {
         self.root.join(format!("{shard_id}.ckpt"))
     }
 
+    /// The state of the shard's impact in progress, saved every `checkpoint_every_s`
+    /// and on a signal: `RUN_DIR/rp_v25_a90/shard-003.impact-state`.
+    pub fn impact_state(&self, shard_id: &str) -> PathBuf {
+        self.root.join(format!("{shard_id}.impact-state"))
+    }
+
+    /// The state of a bed preparation in progress: `RUN_DIR/beds/KEY.prep-state`.
+    pub fn bed_prep_state(&self, key: &str) -> PathBuf {
+        self.root.join("beds").join(format!("{key}.prep-state"))
+    }
+
     /// Creates the directory for `job` or opens the one that holds it. A directory
     /// that holds another job (any field changed) is refused, naming the fields.
     pub fn open_for(root: &Path, job: &Job) -> Result<RunDir> {

@@ -1,12 +1,11 @@
-//! SIGTERM, SIGINT and SIGUSR1: stop after the impacts in flight, checkpoint, exit.
+//! SIGTERM, SIGINT and SIGUSR1: save the impacts in flight, checkpoint, exit.
 //!
-//! The handlers only record the signal. Shards look at [`Stop::requested`] before each
-//! impact and stop there; every finished impact is already in its shard's log and
-//! checkpoint. An impact cannot be interrupted midway (the engine has no cancellation
-//! point and no mid-impact state file), so a watchdog thread gives the impacts in
-//! flight [`GRACE`] to finish and then exits the process itself: what those impacts had
-//! done is lost and redone on resume, exactly as after SIGKILL, and the exit still
-//! comes within 5 s of the signal. A second signal exits at once.
+//! The handlers only record the signal. A running impact looks at [`Stop::requested`]
+//! every few hundred steps, saves its state and stops; a shard looks before each
+//! impact. A watchdog thread gives the run [`GRACE`] to stop by itself and then exits
+//! the process (the backstop for bed preparation, which has no state file yet: what it
+//! had done is redone on resume, exactly as after SIGKILL), so the exit comes within
+//! 5 s of the signal. A second signal exits at once.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
