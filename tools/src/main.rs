@@ -1,3 +1,218 @@
-fn main() {
-    println!("splash-tools: replay and report arrive with the tools issue");
+//! `splash-tools`: replay Splash's MCAP logs, compute the paper's observables, draw its
+//! figures and write the splash function. Exit codes: 0 success, 1 failed (an output
+//! could not be written), 2 bad input (a missing or damaged file, a bad argument).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use splash_tools::data::Source;
+use splash_tools::replay::{replay, ReplayOptions};
+use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
+
+#[derive(Parser)]
+#[command(
+    name = "splash-tools",
+    version,
+    about = "Replays Splash's MCAP logs and computes the paper's observables"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// List the impacts of one shard log: parameters, rebound, ejected grains, stop rule.
+    Replay {
+        file: PathBuf,
+        /// Only the impact with this index in its ensemble (as listed).
+        #[arg(long)]
+        impact: Option<u32>,
+        /// One JSON document on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Read every complete impact before damage instead of refusing the file.
+        #[arg(long)]
+        salvage: bool,
+        /// With --json: include the trajectory frames.
+        #[arg(long)]
+        frames: bool,
+    },
+    /// Observables, fits and the paper's values for a run directory (or MCAP files).
+    Report {
+        /// A run directory, or one or more MCAP shard logs.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Write the figures (PNG, SVG), report.md and report.json here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the JSON document instead of the Markdown report.
+        #[arg(long)]
+        json: bool,
+        /// Recompute ejection from the trajectories at this height above the surface (m).
+        #[arg(long, value_name = "H")]
+        z_th_above_surface: Option<f64>,
+        /// Read damaged logs up to the damage instead of refusing them.
+        #[arg(long)]
+        salvage: bool,
+    },
+    /// Write the fitted splash function as JSON (schema in the README).
+    SplashFunction {
+        /// A run directory, or one or more MCAP shard logs.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_name = "H")]
+        z_th_above_surface: Option<f64>,
+        #[arg(long)]
+        salvage: bool,
+    },
+}
+
+const EXIT_FAILED: u8 = 1;
+const EXIT_BAD_INPUT: u8 = 2;
+
+fn bad(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("splash-tools: error: {msg}");
+    ExitCode::from(EXIT_BAD_INPUT)
+}
+
+fn check_height(h: Option<f64>) -> Result<(), String> {
+    match h {
+        Some(h) if !(h.is_finite() && h > 0.0) => Err(format!(
+            "--z-th-above-surface {h} is outside the allowed range (0, inf) m"
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_BAD_INPUT } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match cli.cmd {
+        Cmd::Replay {
+            file,
+            impact,
+            json,
+            salvage,
+            frames,
+        } => {
+            match replay(
+                &file,
+                &ReplayOptions {
+                    impact,
+                    json,
+                    salvage,
+                    frames,
+                },
+            ) {
+                Ok(out) => {
+                    if let Some(w) = &out.warning {
+                        eprintln!("splash-tools: warning: {w}");
+                    }
+                    let _ = std::io::stdout().write_all(out.stdout.as_bytes());
+                    let mb = out.bytes as f64 / 1e6;
+                    eprintln!(
+                        "splash-tools: read {} impacts ({mb:.2} MB) in {:.3} s: {:.0} impacts/s, {:.1} MB/s",
+                        out.impacts,
+                        out.read_seconds,
+                        out.impacts as f64 / out.read_seconds.max(1e-9),
+                        mb / out.read_seconds.max(1e-9)
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => bad(e),
+            }
+        }
+        Cmd::Report {
+            inputs,
+            out,
+            json,
+            z_th_above_surface,
+            salvage,
+        } => {
+            if let Err(e) = check_height(z_th_above_surface) {
+                return bad(e);
+            }
+            let source = match Source::from_args(&inputs) {
+                Ok(s) => s,
+                Err(e) => return bad(e),
+            };
+            let opts = ReportOptions {
+                load: LoadOptions {
+                    salvage,
+                    z_th_above_surface,
+                },
+                out,
+                json,
+            };
+            match report(&source, &opts) {
+                Ok(r) => {
+                    let _ = std::io::stdout().write_all(r.stdout.as_bytes());
+                    for f in &r.files {
+                        eprintln!("splash-tools: wrote {}", f.display());
+                    }
+                    eprintln!(
+                        "splash-tools: {} impacts ({:.2} MB) read and analysed in {:.2} s",
+                        r.loaded.impacts(),
+                        r.loaded.bytes() as f64 / 1e6,
+                        r.loaded.read_seconds
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(ReportError::Input(e)) => bad(e),
+                Err(ReportError::Output(e)) => {
+                    eprintln!("splash-tools: error: {e}");
+                    ExitCode::from(EXIT_FAILED)
+                }
+            }
+        }
+        Cmd::SplashFunction {
+            inputs,
+            out,
+            z_th_above_surface,
+            salvage,
+        } => {
+            if let Err(e) = check_height(z_th_above_surface) {
+                return bad(e);
+            }
+            let source = match Source::from_args(&inputs) {
+                Ok(s) => s,
+                Err(e) => return bad(e),
+            };
+            let (loaded, o) = match splash_tools::report::observables_of(
+                &source,
+                &LoadOptions {
+                    salvage,
+                    z_th_above_surface,
+                },
+            ) {
+                Ok(x) => x,
+                Err(e) => return bad(e),
+            };
+            let doc = splash_tools::splash_function::document(&loaded, &o);
+            let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
+            text.push('\n');
+            if let Err(e) = std::fs::write(&out, text) {
+                eprintln!("splash-tools: error: {}: cannot write: {e}", out.display());
+                return ExitCode::from(EXIT_FAILED);
+            }
+            eprintln!(
+                "splash-tools: wrote {} ({} impacts, {} beds)",
+                out.display(),
+                loaded.impacts(),
+                o.beds.len()
+            );
+            ExitCode::SUCCESS
+        }
+    }
 }

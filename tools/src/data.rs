@@ -1,0 +1,246 @@
+//! Finding and reading the logs: a run directory (through its manifest) or MCAP files
+//! named on the command line, one shard at a time so that trajectories never all sit in
+//! memory at once.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use serde_json::Value;
+use splash::log::{read_shard, read_shard_salvage, LogError, LoggedImpact};
+use splash::runner::rundir::{Manifest, RunDir};
+
+use crate::BadInput;
+
+/// Grain and gravity constants, read from the job meta every shard carries.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Physics {
+    pub mass_kg: f64,
+    pub radius_m: f64,
+    pub gravity_m_s2: f64,
+}
+
+impl Physics {
+    pub fn diameter_m(&self) -> f64 {
+        2.0 * self.radius_m
+    }
+
+    /// From a shard's job meta (`job.params`); `None` when a field is missing.
+    pub fn from_job_meta(meta: &Value) -> Option<Physics> {
+        let p = meta.get("job")?.get("params")?;
+        Some(Physics {
+            mass_kg: p.get("mass")?.as_f64()?,
+            radius_m: p.get("radius")?.as_f64()?,
+            gravity_m_s2: p.get("gravity")?.as_f64()?,
+        })
+    }
+}
+
+/// What a bed is, for telling RP from FCC in tables and figures.
+pub fn bed_kind(meta: &Value, bed: &str) -> String {
+    let kind = meta
+        .get("job")
+        .and_then(|j| j.get("bed"))
+        .and_then(Value::as_array)
+        .and_then(|beds| {
+            beds.iter()
+                .find(|b| b.get("name").and_then(Value::as_str) == Some(bed))
+        })
+        .and_then(|b| b.get("kind"))
+        .and_then(Value::as_str)
+        .unwrap_or("file")
+        .to_string();
+    if kind == "rp" || kind == "fcc" {
+        return kind;
+    }
+    // A bed from a file: its name is the only hint.
+    let lower = bed.to_ascii_lowercase();
+    if lower.contains("fcc") {
+        "fcc".into()
+    } else if lower.contains("rp") || lower.contains("random") {
+        "rp".into()
+    } else {
+        kind
+    }
+}
+
+/// How a shard was read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShardState {
+    /// A finished log, read whole.
+    Complete,
+    /// A `.partial` log (a run in progress or interrupted): its complete impacts.
+    Partial,
+    /// A damaged finished log read with salvage: the impacts before the damage.
+    Salvaged,
+    /// Neither the log nor its `.partial` exists yet.
+    Missing,
+}
+
+/// One shard file as read.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShardInfo {
+    pub path: PathBuf,
+    pub state: ShardState,
+    pub bytes: u64,
+    pub impacts: usize,
+    /// Impacts the plan expects in this shard (run directories only).
+    pub planned: Option<u32>,
+    /// The damage met (partial and salvaged logs).
+    pub damage: Option<String>,
+}
+
+/// Where the logs come from.
+#[derive(Clone, Debug)]
+pub enum Source {
+    RunDir(PathBuf),
+    Files(Vec<PathBuf>),
+}
+
+impl Source {
+    /// A single directory argument is a run directory; otherwise every argument must be
+    /// an MCAP file.
+    pub fn from_args(paths: &[PathBuf]) -> Result<Source, BadInput> {
+        match paths {
+            [] => Err(BadInput("no run directory or MCAP file given".into())),
+            [one] if one.is_dir() => Ok(Source::RunDir(one.clone())),
+            many => {
+                for p in many {
+                    if p.is_dir() {
+                        return Err(BadInput(format!(
+                            "{}: a directory among several inputs; give one run directory, or MCAP files",
+                            p.display()
+                        )));
+                    }
+                    if !p.exists() {
+                        return Err(BadInput(format!("{}: no such file", p.display())));
+                    }
+                }
+                Ok(Source::Files(many.to_vec()))
+            }
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            Source::RunDir(d) => d.display().to_string(),
+            Source::Files(f) => f
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+        }
+    }
+}
+
+/// A shard to read: its final path, and what the plan expects of it.
+struct Planned {
+    path: PathBuf,
+    impacts: Option<u32>,
+}
+
+fn planned_shards(source: &Source) -> Result<(Vec<Planned>, Option<Manifest>), BadInput> {
+    match source {
+        Source::Files(files) => Ok((
+            files
+                .iter()
+                .map(|p| Planned {
+                    path: p.clone(),
+                    impacts: None,
+                })
+                .collect(),
+            None,
+        )),
+        Source::RunDir(dir) => {
+            let rd = RunDir::new(dir);
+            let manifest = Manifest::read(&rd).map_err(|e| BadInput(format!("{e:#}")))?;
+            let shards = manifest
+                .layout
+                .ensembles
+                .iter()
+                .flat_map(|e| &e.shards)
+                .map(|s| Planned {
+                    path: rd.shard_log(&s.id),
+                    impacts: Some(s.end - s.first),
+                })
+                .collect();
+            Ok((shards, Some(manifest)))
+        }
+    }
+}
+
+/// Reads every shard of `source` in turn and hands each impact to `visit`. A finished
+/// log that is damaged is an error (bad input, naming the file and the byte offset)
+/// unless `salvage`, which reads its impacts before the damage. A run directory's
+/// `.partial` logs are always read for their complete impacts (that is their normal
+/// state while a run is going or was interrupted); a named `.partial` file is read the
+/// same way. An error from `visit` stops the reading and is returned.
+pub fn for_each_impact<F>(
+    source: &Source,
+    salvage: bool,
+    mut visit: F,
+) -> Result<(Vec<ShardInfo>, Option<Manifest>), BadInput>
+where
+    F: FnMut(&Path, LoggedImpact) -> Result<(), BadInput>,
+{
+    let (planned, manifest) = planned_shards(source)?;
+    let mut infos = Vec::new();
+    for p in planned {
+        let partial = splash::log::partial_path(&p.path);
+        let (path, is_partial) = if p.path.exists() {
+            let named_partial = p.path.extension().is_some_and(|e| e == "partial");
+            (p.path.clone(), named_partial)
+        } else if partial.exists() {
+            (partial, true)
+        } else if matches!(source, Source::Files(_)) {
+            return Err(BadInput(format!("{}: no such file", p.path.display())));
+        } else {
+            infos.push(ShardInfo {
+                path: p.path.clone(),
+                state: ShardState::Missing,
+                bytes: 0,
+                impacts: 0,
+                planned: p.impacts,
+                damage: None,
+            });
+            continue;
+        };
+        let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        let (impacts, state, damage) = if is_partial || salvage {
+            let (impacts, err) = read_shard_salvage(&path);
+            if let Some(LogError::Io { .. }) = err {
+                return Err(BadInput(err.map(|e| e.to_string()).unwrap_or_default()));
+            }
+            let state = if is_partial {
+                ShardState::Partial
+            } else if err.is_some() {
+                ShardState::Salvaged
+            } else {
+                ShardState::Complete
+            };
+            (impacts, state, err.map(|e| e.to_string()))
+        } else {
+            let impacts = read_shard(&path).map_err(|e| {
+                BadInput(match e.offset() {
+                    Some(_) => {
+                        format!("{e} (run with --salvage to read the impacts before the damage)")
+                    }
+                    None => e.to_string(),
+                })
+            })?;
+            (impacts, ShardState::Complete, None)
+        };
+        infos.push(ShardInfo {
+            path: path.clone(),
+            state,
+            bytes,
+            impacts: impacts.len(),
+            planned: p.impacts,
+            damage,
+        });
+        for imp in impacts {
+            visit(&path, imp)?;
+        }
+    }
+    Ok((infos, manifest))
+}

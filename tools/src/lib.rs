@@ -1,0 +1,41 @@
+//! `splash-tools`: replays Splash's MCAP shard logs and computes everything the paper
+//! reports from the logs alone (DESIGN.md: the tools read logs, never the simulator's
+//! memory).
+//!
+//! | module | owns |
+//! |---|---|
+//! | [`data`] | finding shards (run directory manifest or named files), reading them one at a time, job constants |
+//! | [`impact`] | one impact: ejecta, timing groups G1-G3, energies (paper's and exact) |
+//! | [`rethreshold`] | ejection recomputed from the trajectories at another height, with error estimates |
+//! | [`stats`] | moments, least squares, maximum-likelihood distribution fits, power-law tails, bootstrap |
+//! | [`observables`] | per-ensemble observables and the fits across ensembles |
+//! | [`paper`] | the paper's values (MODEL.md) |
+//! | [`figures`] | Figs. 2-10 as PNG and SVG |
+//! | [`report`] | `splash-tools report`: Markdown and JSON |
+//! | [`splash_function`] | `splash-tools splash-function`: the fitted splash function as JSON |
+//! | [`replay`] | `splash-tools replay`: one file's impacts |
+
+pub mod data;
+pub mod figures;
+pub mod impact;
+pub mod observables;
+pub mod paper;
+pub mod plot;
+pub mod replay;
+pub mod report;
+pub mod rethreshold;
+pub mod splash_function;
+pub mod stats;
+
+/// An error of the input (a missing or damaged file, a bad argument): exit code 2.
+/// Every message names the file it is about.
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}

@@ -1,0 +1,382 @@
+//! A small declarative layer over plotters: a figure is panels of series (markers with
+//! error bars, lines, dashed reference lines), drawn the same way to PNG and SVG. Text is
+//! rasterised by plotters' pure-Rust ab_glyph path with DejaVu Sans embedded, so no
+//! system font library is needed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::ranged1d::{Ranged, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+
+/// How a series marks its points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    None,
+    Circle,
+    Square,
+    Triangle,
+}
+
+/// How a series joins its points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Line {
+    None,
+    Solid,
+    Dashed,
+}
+
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub color: RGBColor,
+    pub marker: Marker,
+    /// Filled markers (RP) or open ones (FCC), as the paper draws them.
+    pub filled: bool,
+    pub line: Line,
+    pub points: Vec<(f64, f64)>,
+    /// Symmetric vertical error bars, one per point.
+    pub y_err: Option<Vec<f64>>,
+}
+
+impl Series {
+    pub fn markers(
+        label: impl Into<String>,
+        color: RGBColor,
+        marker: Marker,
+        filled: bool,
+    ) -> Self {
+        Series {
+            label: label.into(),
+            color,
+            marker,
+            filled,
+            line: Line::None,
+            points: Vec::new(),
+            y_err: None,
+        }
+    }
+    pub fn line(label: impl Into<String>, color: RGBColor, line: Line) -> Self {
+        Series {
+            label: label.into(),
+            color,
+            marker: Marker::None,
+            filled: true,
+            line,
+            points: Vec::new(),
+            y_err: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Panel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x_log: bool,
+    pub y_log: bool,
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+    pub series: Vec<Series>,
+    /// A line of text drawn under the title (for "no data" and similar notes).
+    pub note: Option<String>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File stem, e.g. `fig02_restitution`.
+    pub name: String,
+    pub title: String,
+    pub panels: Vec<Panel>,
+    pub columns: usize,
+}
+
+/// Colours of successive series (matplotlib's tab10, readable on white).
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+/// Colour of the paper's reference values.
+pub const PAPER: RGBColor = RGBColor(90, 90, 90);
+
+const PANEL_W: u32 = 640;
+const PANEL_H: u32 = 480;
+const TITLE_H: u32 = 40;
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+            .map_err(|_| ())
+            .expect("the embedded DejaVu Sans is a valid font");
+    });
+}
+
+fn data_range(p: &Panel, y: bool) -> (f64, f64) {
+    let log = if y { p.y_log } else { p.x_log };
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for s in &p.series {
+        for (i, &(px, py)) in s.points.iter().enumerate() {
+            let (v, e) = if y {
+                (py, s.y_err.as_ref().map_or(0.0, |e| e[i]))
+            } else {
+                (px, 0.0)
+            };
+            for w in [v - e, v + e] {
+                if w.is_finite() && (!log || w > 0.0) {
+                    lo = lo.min(w);
+                    hi = hi.max(w);
+                }
+            }
+        }
+    }
+    if !lo.is_finite() {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        if hi <= lo {
+            return (lo / 2.0, hi * 2.0);
+        }
+        let f = (hi / lo).powf(0.05);
+        (lo / f, hi * f)
+    } else {
+        if hi <= lo {
+            let w = lo.abs().max(1.0) * 0.1;
+            return (lo - w, hi + w);
+        }
+        let pad = 0.06 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+}
+
+type DrawErr = String;
+
+fn draw_series<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    p: &Panel,
+    (xlo, xhi): (f64, f64),
+    (ylo, yhi): (f64, f64),
+) -> Result<(), DrawErr>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
+    chart
+        .configure_mesh()
+        .x_desc(p.x_label.as_str())
+        .y_desc(p.y_label.as_str())
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()
+        .map_err(e)?;
+    let inside = |&(x, y): &(f64, f64)| {
+        x.is_finite()
+            && y.is_finite()
+            && x >= xlo
+            && x <= xhi
+            && y >= ylo
+            && y <= yhi
+            && (!p.x_log || x > 0.0)
+            && (!p.y_log || y > 0.0)
+    };
+    let mut labelled = false;
+    for s in &p.series {
+        let color = s.color;
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(inside).collect();
+        // Error bars first, so markers sit on top.
+        if let Some(errs) = &s.y_err {
+            for (&(x, y), &err) in s.points.iter().zip(errs) {
+                if !(inside(&(x, y)) && err.is_finite() && err > 0.0) {
+                    continue;
+                }
+                let lo = (y - err).max(if p.y_log { y * 1e-3 } else { ylo });
+                let hi = (y + err).min(yhi);
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(x, lo), (x, hi)],
+                        color.stroke_width(1),
+                    )))
+                    .map_err(e)?;
+            }
+        }
+        let label = !s.label.is_empty();
+        labelled |= label;
+        match s.line {
+            Line::None => {}
+            Line::Solid => {
+                let a = chart
+                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                    .map_err(e)?;
+                if label && s.marker == Marker::None {
+                    a.label(s.label.as_str()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+                }
+            }
+            Line::Dashed => {
+                let a = chart
+                    .draw_series(DashedLineSeries::new(
+                        pts.clone(),
+                        8,
+                        5,
+                        color.stroke_width(2),
+                    ))
+                    .map_err(e)?;
+                if label && s.marker == Marker::None {
+                    a.label(s.label.as_str()).legend(move |(x, y)| {
+                        plotters::element::DashedPathElement::new(
+                            vec![(x, y), (x + 20, y)],
+                            5,
+                            3,
+                            color.stroke_width(2),
+                        )
+                    });
+                }
+            }
+        }
+        if s.marker == Marker::None {
+            continue;
+        }
+        let filled = s.filled;
+        let st = move || {
+            if filled {
+                color.filled()
+            } else {
+                color.stroke_width(2)
+            }
+        };
+        let text = s.label.as_str();
+        // One arm per marker shape: each draws concrete element types.
+        macro_rules! markers {
+            ($at:expr, $legend:expr) => {{
+                let a = chart.draw_series(pts.iter().map($at)).map_err(e)?;
+                if label {
+                    a.label(text).legend($legend);
+                }
+            }};
+        }
+        match s.marker {
+            Marker::Square => markers!(
+                |&c| EmptyElement::at(c) + Rectangle::new([(-4, -4), (4, 4)], st()),
+                move |(x, y)| Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], st())
+            ),
+            Marker::Triangle => markers!(
+                |&c| EmptyElement::at(c) + TriangleMarker::new((0, 0), 6, st()),
+                move |(x, y)| TriangleMarker::new((x + 10, y), 6, st())
+            ),
+            _ => markers!(
+                |&c| EmptyElement::at(c) + Circle::new((0, 0), 4, st()),
+                move |(x, y)| Circle::new((x + 10, y), 4, st())
+            ),
+        }
+    }
+    if labelled {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font(("sans-serif", 13))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &Panel,
+) -> Result<(), DrawErr> {
+    let (xlo, xhi) = p.x_range.unwrap_or_else(|| data_range(p, false));
+    let (ylo, yhi) = p.y_range.unwrap_or_else(|| data_range(p, true));
+    let caption = match &p.note {
+        Some(n) => format!("{} ({n})", p.title),
+        None => p.title.clone(),
+    };
+    let mut b = ChartBuilder::on(area);
+    b.caption(caption, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(68);
+    let xr = xlo..xhi;
+    let yr = ylo..yhi;
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
+    match (p.x_log, p.y_log) {
+        (false, false) => {
+            let mut c = b
+                .build_cartesian_2d::<RangedCoordf64, RangedCoordf64>(xr.into(), yr.into())
+                .map_err(e)?;
+            draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
+        }
+        (false, true) => {
+            let mut c = b.build_cartesian_2d(xr, yr.log_scale()).map_err(e)?;
+            draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
+        }
+        (true, false) => {
+            let mut c = b.build_cartesian_2d(xr.log_scale(), yr).map_err(e)?;
+            draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
+        }
+        (true, true) => {
+            let mut c = b
+                .build_cartesian_2d(xr.log_scale(), yr.log_scale())
+                .map_err(e)?;
+            draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
+        }
+    }
+}
+
+fn draw_figure<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    f: &Figure,
+) -> Result<(), DrawErr> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
+    root.fill(&WHITE).map_err(e)?;
+    let (top, body) = root.split_vertically(TITLE_H);
+    top.draw(&Text::new(
+        f.title.clone(),
+        (12, 10),
+        ("sans-serif", 20).into_font().color(&BLACK),
+    ))
+    .map_err(e)?;
+    let cols = f.columns.max(1);
+    let rows = f.panels.len().div_ceil(cols);
+    let areas = body.split_evenly((rows, cols));
+    for (p, a) in f.panels.iter().zip(areas.iter()) {
+        draw_panel(a, p)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Size in pixels of a figure.
+pub fn size(f: &Figure) -> (u32, u32) {
+    let cols = f.columns.max(1) as u32;
+    let rows = f.panels.len().div_ceil(f.columns.max(1)) as u32;
+    (PANEL_W * cols, PANEL_H * rows.max(1) + TITLE_H)
+}
+
+/// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
+pub fn write(f: &Figure, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    register_font();
+    let png = dir.join(format!("{}.png", f.name));
+    let svg = dir.join(format!("{}.svg", f.name));
+    let dims = size(f);
+    draw_figure(BitMapBackend::new(&png, dims).into_drawing_area(), f)
+        .map_err(|e| format!("{}: {e}", png.display()))?;
+    draw_figure(SVGBackend::new(&svg, dims).into_drawing_area(), f)
+        .map_err(|e| format!("{}: {e}", svg.display()))?;
+    Ok(vec![png, svg])
+}

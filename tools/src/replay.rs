@@ -1,0 +1,253 @@
+//! `splash-tools replay FILE.mcap`: the impacts of one shard log, with their parameters,
+//! rebound, ejected grains (with timing groups) and stop rule.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use serde_json::{json, Value};
+use splash::log::{read_shard, read_shard_salvage, LoggedImpact};
+
+use crate::data::Physics;
+use crate::impact::{analyze, ImpactAnalysis};
+use crate::BadInput;
+
+/// What `replay` was asked for.
+#[derive(Clone, Debug, Default)]
+pub struct ReplayOptions {
+    /// Only the impact with this index in its ensemble.
+    pub impact: Option<u32>,
+    pub json: bool,
+    /// Read the complete impacts before damage instead of refusing the file.
+    pub salvage: bool,
+    /// Include the trajectory frames in the JSON dump.
+    pub frames: bool,
+}
+
+/// What `replay` produced: the text for stdout, a warning for stderr, and how fast the
+/// file was read.
+#[derive(Clone, Debug)]
+pub struct ReplayOutput {
+    pub stdout: String,
+    pub warning: Option<String>,
+    pub impacts: usize,
+    pub bytes: u64,
+    pub read_seconds: f64,
+}
+
+/// Reads `path` and renders the listing or the JSON dump.
+pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplayOutput, BadInput> {
+    let bytes = std::fs::metadata(path)
+        .map_err(|e| BadInput(format!("{}: {e}", path.display())))?
+        .len();
+    let started = Instant::now();
+    let (impacts, warning) = if opts.salvage {
+        let (impacts, err) = read_shard_salvage(path);
+        if impacts.is_empty() {
+            if let Some(e) = err {
+                return Err(BadInput(format!("{e}; no complete impact precedes it")));
+            }
+        }
+        (
+            impacts,
+            err.map(|e| format!("{e}; read the impacts before the damage (--salvage)")),
+        )
+    } else {
+        let impacts = read_shard(path).map_err(|e| {
+            BadInput(match e.offset() {
+                Some(_) => format!("{e} (--salvage reads every complete impact before the damage)"),
+                None => e.to_string(),
+            })
+        })?;
+        (impacts, None)
+    };
+    let physics = impacts
+        .first()
+        .map(|i| {
+            Physics::from_job_meta(&i.job_meta).ok_or_else(|| {
+                BadInput(format!(
+                    "{}: the job meta lacks params.mass/radius/gravity",
+                    path.display()
+                ))
+            })
+        })
+        .transpose()?;
+    let analyses: Vec<ImpactAnalysis> = match physics {
+        Some(p) => impacts
+            .iter()
+            .map(|i| analyze(&i.record, p.mass_kg))
+            .collect(),
+        None => Vec::new(),
+    };
+    let read_seconds = started.elapsed().as_secs_f64();
+    let selected: Vec<usize> = match opts.impact {
+        None => (0..impacts.len()).collect(),
+        Some(k) => {
+            let i = impacts
+                .iter()
+                .position(|i| i.record.setup.impact_index == k)
+                .ok_or_else(|| {
+                    let have: Vec<String> = impacts
+                        .iter()
+                        .map(|i| i.record.setup.impact_index.to_string())
+                        .collect();
+                    BadInput(format!(
+                        "{}: no impact {k}; the file holds impacts [{}]",
+                        path.display(),
+                        have.join(", ")
+                    ))
+                })?;
+            vec![i]
+        }
+    };
+    let stdout = if opts.json {
+        let docs: Vec<Value> = selected
+            .iter()
+            .map(|&i| impact_json(i, &impacts[i], &analyses[i], opts.frames))
+            .collect();
+        let doc = if opts.impact.is_some() {
+            docs.into_iter().next().unwrap_or(Value::Null)
+        } else {
+            json!({
+                "file": path,
+                "bytes": bytes,
+                "impacts": docs,
+                "damage": warning,
+                "job": impacts.first().map(|i| i.job_meta.clone()),
+            })
+        };
+        let mut s = serde_json::to_string_pretty(&doc).expect("JSON serialises");
+        s.push('\n');
+        s
+    } else {
+        let mut s = String::new();
+        let job = impacts.first().map(|i| &i.job_meta);
+        let _ = writeln!(
+            s,
+            "{}: {} impacts, {bytes} bytes; job {} ({}), splash {}",
+            path.display(),
+            impacts.len(),
+            job.and_then(|j| j["job"]["name"].as_str()).unwrap_or("?"),
+            job.and_then(|j| j["fingerprint"].as_str()).unwrap_or("?"),
+            job.and_then(|j| j["splash_version"].as_str())
+                .unwrap_or("?"),
+        );
+        for &i in &selected {
+            listing(&mut s, i, &impacts[i], &analyses[i]);
+        }
+        s
+    };
+    Ok(ReplayOutput {
+        stdout,
+        warning,
+        impacts: impacts.len(),
+        bytes,
+        read_seconds,
+    })
+}
+
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map_or_else(|| "-".into(), |v| format!("{v:.digits$}"))
+}
+
+fn listing(s: &mut String, slot: usize, li: &LoggedImpact, a: &ImpactAnalysis) {
+    let r = &li.record;
+    let st = &r.setup;
+    let _ = writeln!(
+        s,
+        "\nimpact {} (slot {slot}): bed {}, V_I {} m/s, theta_I {} deg, seed {}",
+        st.impact_index, st.bed, st.speed, st.angle_deg, st.seed
+    );
+    let _ = writeln!(
+        s,
+        "  collision point ({:.3}, {:.3}) cm; z_b {:.3} cm, surface {:.3} cm, z_th {:.3} cm; first contact {}",
+        st.collision_point[0] * 100.0,
+        st.collision_point[1] * 100.0,
+        st.z_b * 100.0,
+        st.surface * 100.0,
+        st.z_th * 100.0,
+        r.impact_time
+            .map_or_else(|| "never".into(), |t| format!("at {:.4} ms", t * 1e3))
+    );
+    match r.rebound {
+        Some(c) => {
+            let _ = writeln!(
+                s,
+                "  rebound: grain {} at {:.4} ms, V_R = ({:.3}, {:.3}, {:.3}) m/s, e_R = {:.4}",
+                c.grain,
+                c.time * 1e3,
+                c.velocity[0],
+                c.velocity[1],
+                c.velocity[2],
+                a.e_r.unwrap_or(f64::NAN)
+            );
+        }
+        None => {
+            let _ = writeln!(s, "  rebound: none (trapped: never rose back through z_th)");
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  stop rule: {} at {:.3} ms after {} steps (mean {:.0} active grains); {} grains left the box; {} frames every {} ms",
+        match r.stop_rule {
+            splash::impact::record::StopRule::Settled => "settled",
+            splash::impact::record::StopRule::TimeCap => "time cap",
+        },
+        r.end_time * 1e3,
+        r.steps,
+        r.mean_active_grains,
+        r.grains_left,
+        li.frames.len(),
+        li.sample_interval * 1e3
+    );
+    let g = &a.groups;
+    let _ = writeln!(
+        s,
+        "  ejected {}: G1 {}, G2 {}, G3 {}; mean theta_E {} deg; E_E paper {:.3e} J, exact {:.3e} J; E_R^alpha (paper) {} / {} / {}",
+        a.ejecta.len(),
+        g[0].count,
+        g[1].count,
+        g[2].count,
+        opt(a.theta_e_mean_deg, 1),
+        a.energy_paper_j,
+        a.energy_exact_j,
+        opt(g[0].energy_share, 3),
+        opt(g[1].energy_share, 3),
+        opt(g[2].energy_share, 3),
+    );
+    if !a.ejecta.is_empty() {
+        let _ = writeln!(
+            s,
+            "    {:>7} {:>10} {:>8} {:>8} {:>8} {:>9} {:>5}",
+            "grain", "t (ms)", "V_x", "V_y", "V_z (m/s)", "th_E(deg)", "group"
+        );
+        for e in &a.ejecta {
+            let _ = writeln!(
+                s,
+                "    {:>7} {:>10.4} {:>8.3} {:>8.3} {:>8.3} {:>9.1} {:>5}",
+                e.grain,
+                e.time_s * 1e3,
+                e.velocity_m_s[0],
+                e.velocity_m_s[1],
+                e.velocity_m_s[2],
+                e.theta_e_deg,
+                format!("G{}", e.group)
+            );
+        }
+    }
+}
+
+fn impact_json(slot: usize, li: &LoggedImpact, a: &ImpactAnalysis, frames: bool) -> Value {
+    let mut v = json!({
+        "slot": slot,
+        "setup": li.record.setup,
+        "analysis": a,
+        "mean_active_grains": li.record.mean_active_grains,
+        "sample_interval_s": li.sample_interval,
+        "frames": li.frames.len(),
+    });
+    if frames {
+        v["trajectories"] = serde_json::to_value(&li.frames).expect("frames serialise");
+    }
+    v
+}
