@@ -14,6 +14,7 @@
 //!   `scontrol requeue` (SLURM stops it with SIGTERM and requeues it). Needs root and
 //!   `slurm-wlm` (`.ci/run` installs it).
 
+use std::io::Write;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -380,9 +381,12 @@ fn assert_completed(jid: &str, n: u32) -> Vec<u32> {
 #[test]
 fn real_slurm_array_matches_one_process_and_survives_preemption() {
     if std::env::var("SPLASH_SLURM_TEST").as_deref() != Ok("1") {
-        eprintln!(
-            "skipped: set SPLASH_SLURM_TEST=1 to run the sbatch test on a single-node SLURM \
-             (root, apt-get install slurm-wlm; tools/slurm-local.sh brings it up)"
+        // Straight to stderr, past the test harness's capture: seen in a plain `cargo test`.
+        let _ = writeln!(
+            std::io::stderr(),
+            "real_slurm_array_matches_one_process_and_survives_preemption: skipped; set \
+             SPLASH_SLURM_TEST=1 to run the sbatch test on a single-node SLURM (root, \
+             apt-get install slurm-wlm; tools/slurm-local.sh brings it up)"
         );
         return;
     }
@@ -418,14 +422,35 @@ fn real_slurm_array_matches_one_process_and_survives_preemption() {
         "task {jid}_0 at {done} impacts ({:.1} s): scancel --batch --signal=USR1",
         submitted.elapsed().as_secs_f64()
     );
-    // SLURM 22.05 delivers the signal at once but answers "Job can not be altered now"
-    // and retries for up to about 20 s: not waited for here.
+    // SLURM 22.05 delivers the signal at once but answers "Job can not be altered now",
+    // and scancel retries every 5 s for about 20 s (reaching the task again once it runs
+    // again): stopped here as soon as the script says it requeues the task.
+    let out0 = t.join(format!("splash-preempt-{jid}_0.out"));
     let mut scancel = Command::new("scancel")
         .args(["--batch", "--signal=USR1", &format!("{jid}_0")])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    let t0 = Instant::now();
+    while !read(&out0).contains("requeueing task") {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "task {jid}_0 did not stop on SIGUSR1 within 30 s:\n{}",
+            read(&out0)
+        );
+        std::thread::sleep(Duration::from_millis(25));
+    }
+    if scancel.try_wait().unwrap().is_none() {
+        scancel.kill().unwrap();
+    }
+    let o = scancel.wait_with_output().unwrap();
+    eprintln!(
+        "task {jid}_0 stopped and requeued itself {:.1} s after the scancel ({}): {}",
+        t0.elapsed().as_secs_f64(),
+        o.status,
+        stderr(&o).trim()
+    );
     let done = wait_mid_run(&job, &dir, 1, 4, Duration::from_secs(60));
     eprintln!(
         "task {jid}_1 at {done} impacts ({:.1} s): scontrol requeue",
@@ -439,7 +464,7 @@ fn real_slurm_array_matches_one_process_and_survives_preemption() {
     );
     let restarts = assert_completed(&jid, 4);
     eprintln!("restarts per task: {restarts:?}");
-    assert!(restarts[0] >= 1 && restarts[1] >= 1, "{restarts:?}");
+    assert_eq!(restarts, [1, 1, 0, 0]);
     for task in 0..2u32 {
         let log = read(&t.join(format!("splash-preempt-{jid}_{task}.out")));
         let (sig, how) = if task == 0 {
@@ -460,16 +485,6 @@ fn real_slurm_array_matches_one_process_and_survives_preemption() {
         );
     }
     assert_same_logs(base, &dir);
-
-    // The retrying scancel ends by itself; it must not outlive the test.
-    let t0 = Instant::now();
-    while scancel.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(30) {
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    if scancel.try_wait().unwrap().is_none() {
-        scancel.kill().unwrap();
-    }
-    let _ = scancel.wait();
     eprintln!(
         "SLURM test done in {:.1} s",
         test_started.elapsed().as_secs_f64()

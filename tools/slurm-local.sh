@@ -10,7 +10,8 @@
 # No systemd: the daemons are started directly (munged forks itself, slurmctld and
 # slurmd run as daemons and write pid files). The node is this machine with the cores
 # and memory `slurmd -C` reports, in one partition `local`. Authentication is munge with
-# Debian's generated key; if munged cannot start, the auth/none plugins instead (said so).
+# Debian's generated key; if munged cannot start (or SPLASH_SLURM_AUTH=none), the
+# auth/none and cred/none plugins instead (said so).
 # State, spool, logs and pid files live in $SPLASH_SLURM_STATE (default
 # /var/tmp/splash-slurm); the configuration is written to /etc/slurm/slurm.conf (where
 # sbatch, squeue and scontrol look without SLURM_CONF) and is never written over unless
@@ -160,8 +161,8 @@ up() {
     return 0
   fi
   mkdir -p "$STATE/ctld" "$STATE/spool" "$STATE/log"
-  local auth=munge
-  if ! start_munge; then
+  local auth=${SPLASH_SLURM_AUTH:-munge}
+  if [[ $auth == munge ]] && ! start_munge; then
     say "munged would not start (see /var/log/munge/munged.log); using auth/none instead"
     auth=none
   fi
