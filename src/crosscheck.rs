@@ -103,16 +103,15 @@ pub fn lammps_tsuji_alpha(e: f64) -> f64 {
 /// The Tsuji input for which LAMMPS's fit gives `alpha` (Newton from 0.86, where the
 /// fit is decreasing; the README's 0.8621219 is this for alpha = 0.07495).
 pub fn lammps_tsuji_input(alpha: f64) -> f64 {
+    let c = [1.2728, -4.2783, 11.087, -22.348, 27.467, -18.022, 4.8218];
+    let slope = |e: f64| {
+        (1..c.len())
+            .rev()
+            .fold(0.0, |acc, k| acc * e + k as f64 * c[k])
+    };
     let mut e: f64 = 0.86;
-    for _ in 0..100 {
-        let h = 1e-7;
-        let f = lammps_tsuji_alpha(e) - alpha;
-        let df = (lammps_tsuji_alpha(e + h) - lammps_tsuji_alpha(e - h)) / (2.0 * h);
-        let step = f / df;
-        e -= step;
-        if step.abs() < 1e-17 {
-            break;
-        }
+    for _ in 0..50 {
+        e -= (lammps_tsuji_alpha(e) - alpha) / slope(e);
     }
     e
 }
@@ -936,7 +935,7 @@ pub enum CrossCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Collision point `X,Y` (m) instead of the drawn one.
-        #[arg(long, value_delimiter = ',', num_args = 2)]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         point: Option<Vec<f64>>,
         /// Fixed time step (s) of both codes.
         #[arg(long, default_value_t = 5e-7)]
@@ -1015,6 +1014,12 @@ pub fn cli(cmd: CrossCommand) -> Result<std::process::ExitCode> {
             } else {
                 crate::bed::file::read_bed(&bed)?
             };
+            if let Some(p) = &point {
+                ensure!(
+                    p.len() == 2,
+                    "--point takes X,Y (two numbers, m), got {p:?}"
+                );
+            }
             let opts = PrepareOptions {
                 speed,
                 angle_deg: angle,

@@ -30,10 +30,11 @@
 #   --undamped          switch the damping off in both codes (a diagnostic: the two
 #                       integrators then differ only in the order of force sums)
 # Needs: lmp (Debian: apt-get install lammps), zstd for the peer's beds; mpirun if --np > 1.
+# SPLASH_BIN=path uses that splash binary instead of building target/release/splash.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 peer=${SPLASH_LAMMPS_PEER:-$root/../shared/peers/lammps}
-bed=8k speed=25 angle=90 seed=1 point= impacts=1 t_end=2e-3 times=5e-4,1e-3,2e-3
+bed=8k speed=25 angle=90 seed=1 point='' impacts=1 t_end=2e-3 times=5e-4,1e-3,2e-3
 dt=5e-7 every=20 threads=1 np=1 tol=inf ctol=inf work=$root/target/crosscheck keep=0 undamped=
 die() { echo "crosscheck-lammps: $*" >&2; exit 2; }
 while [ $# -gt 0 ]; do
@@ -68,8 +69,12 @@ case $bed in
   *) [ -f "$bed" ] || die "no bed file $bed" ;;
 esac
 
-(cd "$root" && cargo build --release --quiet --bin splash)
-splash=$root/target/release/splash
+if [ -n "${SPLASH_BIN:-}" ]; then
+  splash=$SPLASH_BIN
+else
+  (cd "$root" && cargo build --release --quiet --bin splash)
+  splash=$root/target/release/splash
+fi
 
 dirs=()
 for ((i = 0; i < impacts; i++)); do
@@ -89,17 +94,16 @@ for ((i = 0; i < impacts; i++)); do
   echo "== impact $((i + 1))/$impacts (seed $s)"
   "$splash" crosscheck prepare "${args[@]}"
   "$splash" crosscheck run "$d" --threads "$threads"
-  # shellcheck disable=SC1091
-  . "$d/setup.env"
   mkdir -p "$d/lammps"
   lmp_cmd=(lmp)
   [ "$np" = 1 ] || lmp_cmd=(mpirun --allow-run-as-root --bind-to core -np "$np" lmp)
   t0=$(date +%s.%N)
-  (cd "$d" && "${lmp_cmd[@]}" -in "$root/tools/crosscheck-lammps.in" \
+  # shellcheck disable=SC1091,SC2154 # the LAMMPS variables come from setup.env
+  (cd "$d" && . "$d/setup.env" && "${lmp_cmd[@]}" -in "$root/tools/crosscheck-lammps.in" \
      -var data "$d/initial.data" -var out "$d/lammps" -var inc "$inc" -var zth "$zth" \
      -var nsteps "$nsteps" -var every "$every" -var dt "$dt" -var kn "$kn" \
-     -var damp_model "$damp_model" -var damp_coeff "$damp_coeff" -var g "$g" -var L "$L" -var skin "$skin" \
-     -log "$d/lammps/log.lammps" -screen none) \
+     -var damp_model "$damp_model" -var damp_coeff "$damp_coeff" -var g "$g" -var L "$L" \
+     -var skin "$skin" -log "$d/lammps/log.lammps" -screen none) \
     || { tail -20 "$d/lammps/log.lammps" >&2; echo "crosscheck-lammps: LAMMPS failed on $d" >&2; exit 1; }
   echo "lammps ran $d in $(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }') s"
   echo "$stamp" > "$d/done"
