@@ -14,7 +14,7 @@ use plotters::style::RGBColor;
 
 use crate::observables::{Ensemble, EnsembleStats, Observables};
 use crate::paper;
-use crate::plot::{self, Figure, Line, Marker, Panel, Series, PALETTE, PAPER};
+use crate::plot::{self, Figure, Legend, Line, Marker, Panel, Series, PALETTE, PAPER};
 use crate::stats::{self, Histogram};
 
 /// Reads one observable of an ensemble.
@@ -222,6 +222,7 @@ fn fig3(o: &Observables) -> Figure {
         title: "n / (1 - e_R^2) versus V_I".into(),
         x_label: "incident speed V_I (m/s)".into(),
         y_label: "mean ejected number / (1 - e_R^2)".into(),
+        legend: Legend::UpperLeft,
         ..Default::default()
     };
     p.series = series_by(
@@ -648,6 +649,11 @@ fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
                 y_label: "probability density".into(),
                 y_log: true,
                 x_log: k == 2,
+                legend: if k == 2 {
+                    Legend::LowerLeft
+                } else {
+                    Legend::UpperRight
+                },
                 ..Default::default()
             };
             let (lo, hi) = if k == 2 {
@@ -774,6 +780,7 @@ fn fig9(ens: &[Ensemble], o: &Observables) -> Figure {
             x_log: true,
             y_log: true,
             x_range: Some((lo, hi)),
+            legend: Legend::LowerLeft,
             ..Default::default()
         };
         for g in 1..=3u8 {
@@ -829,6 +836,7 @@ fn fig10(o: &Observables) -> Figure {
         title: "(a) E_E versus E_b".into(),
         x_label: "E_b / (m g H)".into(),
         y_label: "E_E / (m g H)".into(),
+        legend: Legend::UpperLeft,
         ..Default::default()
     };
     let mut xmax: f64 = 0.0;
@@ -901,7 +909,7 @@ fn fig10(o: &Observables) -> Figure {
             title: title.into(),
             x_label: xl.into(),
             y_label: "energy share E_R^alpha".into(),
-            y_range: Some((0.0, 1.05)),
+            y_range: Some((0.0, 1.6)),
             ..Default::default()
         };
         for (i, &fv) in fixed.iter().enumerate() {

@@ -82,6 +82,17 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// A line of text drawn under the title (for "no data" and similar notes).
     pub note: Option<String>,
+    pub legend: Legend,
+}
+
+/// Where a panel's legend goes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Legend {
+    #[default]
+    UpperRight,
+    UpperLeft,
+    LowerLeft,
+    LowerRight,
 }
 
 #[derive(Clone, Debug)]
@@ -120,11 +131,21 @@ fn register_font() {
     });
 }
 
+/// Range of the data: on the y axis only the marked series count when there are any,
+/// so a fitted curve's far tail does not stretch the axis.
 fn data_range(p: &Panel, y: bool) -> (f64, f64) {
     let log = if y { p.y_log } else { p.x_log };
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
-    for s in &p.series {
+    let any_marked = p
+        .series
+        .iter()
+        .any(|s| s.marker != Marker::None && !s.points.is_empty());
+    for s in p
+        .series
+        .iter()
+        .filter(|s| !(y && any_marked && s.marker == Marker::None))
+    {
         for (i, &(px, py)) in s.points.iter().enumerate() {
             let (v, e) = if y {
                 (py, s.y_err.as_ref().map_or(0.0, |e| e[i]))
@@ -146,7 +167,7 @@ fn data_range(p: &Panel, y: bool) -> (f64, f64) {
         if hi <= lo {
             return (lo / 2.0, hi * 2.0);
         }
-        let f = (hi / lo).powf(0.05);
+        let f = (hi / lo).powf(0.05).max(1.5);
         (lo / f, hi * f)
     } else {
         if hi <= lo {
@@ -160,6 +181,26 @@ fn data_range(p: &Panel, y: bool) -> (f64, f64) {
 
 type DrawErr = String;
 
+/// A tick label: at most three significant digits, trailing zeros dropped; powers of ten
+/// on log axes as `1e-3` outside [0.01, 1000].
+pub fn tick(v: f64, log: bool) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if log && !(0.01..1000.0).contains(&a) {
+        let s = format!("{v:.1e}");
+        return s.replace(".0e", "e");
+    }
+    let digits = (2 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{v:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
 fn draw_series<'a, DB, X, Y>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     p: &Panel,
@@ -172,8 +213,12 @@ where
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
+    let fx = |v: &f64| tick(*v, p.x_log);
+    let fy = |v: &f64| tick(*v, p.y_log);
     chart
         .configure_mesh()
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
         .label_style(("sans-serif", 15))
@@ -289,7 +334,12 @@ where
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .label_font(("sans-serif", 13))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(match p.legend {
+                Legend::UpperRight => SeriesLabelPosition::UpperRight,
+                Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+                Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+                Legend::LowerRight => SeriesLabelPosition::LowerRight,
+            })
             .draw()
             .map_err(e)?;
     }
@@ -379,4 +429,65 @@ pub fn write(f: &Figure, dir: &Path) -> Result<Vec<PathBuf>, String> {
     draw_figure(SVGBackend::new(&svg, dims).into_drawing_area(), f)
         .map_err(|e| format!("{}: {e}", svg.display()))?;
     Ok(vec![png, svg])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick(0.09999999999, true), "0.1");
+        assert_eq!(tick(1.0000000001e-7, true), "1e-7");
+        assert_eq!(tick(25.0, false), "25");
+        assert_eq!(tick(0.25, false), "0.25");
+        assert_eq!(tick(-4.0, false), "-4");
+        assert_eq!(tick(0.0, false), "0");
+    }
+
+    #[test]
+    fn a_figure_is_drawn_to_png_and_svg() {
+        let dir = std::env::temp_dir().join(format!("splash-tools-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut s = Series::markers("points", PALETTE[0], Marker::Circle, true);
+        s.points = vec![(1.0, 1.0), (2.0, 4.0), (3.0, 9.0)];
+        s.y_err = Some(vec![0.5, 0.5, 0.5]);
+        let mut l = Series::line("curve", PAPER, Line::Dashed);
+        l.points = (0..=30)
+            .map(|i| (i as f64 / 10.0, (i as f64 / 10.0).powi(2)))
+            .collect();
+        let f = Figure {
+            name: "test".into(),
+            title: "test figure".into(),
+            panels: vec![
+                Panel {
+                    title: "linear".into(),
+                    x_label: "x (m)".into(),
+                    y_label: "y (m)".into(),
+                    series: vec![s.clone(), l.clone()],
+                    ..Default::default()
+                },
+                Panel {
+                    title: "log-log".into(),
+                    x_log: true,
+                    y_log: true,
+                    series: vec![s, l],
+                    legend: Legend::LowerRight,
+                    ..Default::default()
+                },
+            ],
+            columns: 2,
+        };
+        let files = write(&f, &dir).unwrap();
+        let png = std::fs::read(&files[0]).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        let svg = std::fs::read_to_string(&files[1]).unwrap();
+        // The SVG carries the labels as text.
+        assert!(svg.contains("log-log") && svg.contains("x (m)"));
+        // The PNG is not blank: the markers' colour is in it (a decoded check would need
+        // the image crate's decoder; the size of a compressed blank 1280x520 PNG is a few
+        // kB, a drawn one tens).
+        assert!(png.len() > 10_000, "png of {} bytes", png.len());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -654,7 +654,15 @@ pub fn markdown(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[Path
         );
         let _ = writeln!(
             s,
-            "\n{} interpolated crossings differ from the logged ones by more than their estimate.",
+            "| free-flight crossings ({}): time (s) / velocity (m/s) | {:.3e} / {:.3e} | 0 (rounding) |",
+            c.free_flight, c.free_flight_max_time_diff_s, c.free_flight_max_velocity_diff_m_s
+        );
+        let _ = writeln!(
+            s,
+            "\n{} interpolated crossings differ from the logged ones by more than their estimate. \
+             The estimate is the velocity change that gravity does not explain over the sampling \
+             interval (contacts), and the height error it can cause over the interval divided by \
+             the rising speed; in free flight it is zero and the cubic interpolation is exact.",
             c.outside_estimate
         );
         if l.unresolved + l.extrapolated > 0 {

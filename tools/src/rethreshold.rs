@@ -275,6 +275,12 @@ pub struct Agreement {
     /// Matched interpolated crossings whose difference exceeds its estimate (plus the
     /// rounding allowance).
     pub outside_estimate: usize,
+    /// Matched interpolated crossings in free flight between their samples (velocity
+    /// error estimate below [`FREE_FLIGHT_M_S`]) and their largest differences: these
+    /// must agree to rounding.
+    pub free_flight: usize,
+    pub free_flight_max_time_diff_s: f64,
+    pub free_flight_max_velocity_diff_m_s: f64,
     /// Largest differences over the extrapolated crossings.
     pub max_time_diff_extrapolated_s: f64,
     pub max_velocity_diff_extrapolated_m_s: f64,
@@ -291,6 +297,10 @@ pub struct Agreement {
 /// 1e-12 s and 1e-9 m/s are far above rounding and far below any physical error.
 pub const TIME_ROUNDING_S: f64 = 1e-12;
 pub const VELOCITY_ROUNDING_M_S: f64 = 1e-9;
+/// A sampling interval counts as free flight when gravity explains its velocity change to
+/// within this (m/s): rounding of f64 velocities of ~1 m/s is ~1e-16, of the logged
+/// frame times (~1e-19 s) times g far less, so 1e-9 leaves only contact-free intervals.
+pub const FREE_FLIGHT_M_S: f64 = 1e-9;
 
 impl Agreement {
     /// Adds one impact's comparison: `logged` is the record as logged, `re` its
@@ -318,6 +328,13 @@ impl Agreement {
                             self.max_time_error_s = self.max_time_error_s.max(r.time_error_s);
                             self.max_velocity_error_m_s =
                                 self.max_velocity_error_m_s.max(r.velocity_error_m_s);
+                            if r.velocity_error_m_s < FREE_FLIGHT_M_S {
+                                self.free_flight += 1;
+                                self.free_flight_max_time_diff_s =
+                                    self.free_flight_max_time_diff_s.max(dt);
+                                self.free_flight_max_velocity_diff_m_s =
+                                    self.free_flight_max_velocity_diff_m_s.max(dv);
+                            }
                             if dt > r.time_error_s + TIME_ROUNDING_S
                                 || dv > r.velocity_error_m_s + VELOCITY_ROUNDING_M_S
                             {

@@ -1,0 +1,378 @@
+//! splash-tools against real logs: the runner's smoke job (jobs/smoke.toml, 8 impacts in
+//! 4 shards, a few seconds) run once per test binary through the splash library.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use serde_json::Value;
+use splash::log::read_shard;
+use splash_tools::data::Source;
+use splash_tools::report::{observables_of, LoadOptions};
+
+const TOOLS: &str = env!("CARGO_BIN_EXE_splash-tools");
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("splash-tools-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The smoke run directory, made once.
+fn smoke() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let job_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../jobs/smoke.toml");
+        let job = splash::job::Job::load(&job_path).expect("jobs/smoke.toml loads");
+        let dir = tmp("smoke");
+        let mut opts = splash::runner::RunOptions::new(&dir);
+        opts.threads = 2;
+        let report = splash::runner::run(&job, &opts).expect("the smoke job runs");
+        assert!(report.failures.is_empty() && report.interrupted.is_none());
+        dir
+    })
+}
+
+fn shards(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().is_dir() && e.file_name() != "beds")
+        .flat_map(|e| {
+            std::fs::read_dir(e.path())
+                .unwrap()
+                .flatten()
+                .map(|f| f.path())
+        })
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(TOOLS)
+        .args(args)
+        .output()
+        .expect("splash-tools runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn replay_lists_and_dumps_what_the_runner_logged() {
+    let files = shards(smoke());
+    assert_eq!(files.len(), 4, "{files:?}");
+    let f = files[0].to_str().unwrap();
+    let logged = read_shard(&files[0]).unwrap();
+    let (code, out, err) = run(&["replay", f]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains(&format!("{} impacts", logged.len())), "{out}");
+    for li in &logged {
+        let st = &li.record.setup;
+        assert!(out.contains(&format!("impact {} (slot", st.impact_index)));
+        for e in &li.record.ejections {
+            assert!(out.contains(&format!("{:>7}", e.grain)));
+        }
+    }
+    assert!(err.contains("impacts/s") && err.contains("MB/s"), "{err}");
+    // One impact as JSON: same crossings as the log, groups from timing_groups, shares
+    // summing to one.
+    let k = logged[1].record.setup.impact_index;
+    let (code, out, _) = run(&["replay", f, "--impact", &k.to_string(), "--json"]);
+    assert_eq!(code, 0);
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let rec = &logged[1].record;
+    let ejecta = v["analysis"]["ejecta"].as_array().unwrap();
+    assert_eq!(ejecta.len(), rec.ejections.len());
+    let groups = splash::impact::timing_groups(rec);
+    for ((e, c), g) in ejecta.iter().zip(&rec.ejections).zip(&groups) {
+        assert_eq!(e["grain"].as_u64(), Some(u64::from(c.grain)));
+        assert_eq!(e["time_s"].as_f64(), Some(c.time));
+        assert_eq!(e["group"].as_u64(), Some(*g as u64 + 1));
+    }
+    if !rec.ejections.is_empty() {
+        let sum: f64 = (0..3)
+            .filter_map(|i| v["analysis"]["groups"][i]["energy_share"].as_f64())
+            .sum();
+        assert!((sum - 1.0).abs() < 1e-12);
+    }
+    assert_eq!(v["setup"]["seed"].as_u64(), Some(rec.setup.seed));
+    // An impact the file does not hold: bad input, naming the file.
+    let (code, _, err) = run(&["replay", f, "--impact", "999"]);
+    assert_eq!(code, 2);
+    assert!(err.contains(f) && err.contains("no impact 999"), "{err}");
+}
+
+#[test]
+fn damaged_files_name_the_file_and_offset_and_salvage_reads_what_precedes() {
+    let files = shards(smoke());
+    let dir = tmp("damaged");
+    let bytes = std::fs::read(&files[1]).unwrap();
+    let full = read_shard(&files[1]).unwrap().len();
+    assert_eq!(full, 2);
+    // Truncated inside the second impact: the largest cut that leaves one complete
+    // impact (found with the library's salvage, then checked through the command line).
+    let cut = dir.join("cut.mcap");
+    let len = (1..20)
+        .map(|k| bytes.len() * (20 - k) / 20)
+        .find(|&l| {
+            std::fs::write(&cut, &bytes[..l]).unwrap();
+            splash::log::read_shard_salvage(&cut).0.len() == 1
+        })
+        .expect("some cut leaves exactly one complete impact");
+    std::fs::write(&cut, &bytes[..len]).unwrap();
+    let c = cut.to_str().unwrap();
+    let (code, _, err) = run(&["replay", c]);
+    assert_eq!(code, 2);
+    assert!(err.contains(c) && err.contains("damaged at byte"), "{err}");
+    assert!(err.contains("--salvage"), "{err}");
+    let (code, out, err) = run(&["replay", c, "--salvage", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let n = v["impacts"].as_array().unwrap().len();
+    assert_eq!(n, 1, "salvaged {n} of {full}");
+    assert!(v["damage"].as_str().unwrap().contains("damaged at byte"));
+    assert!(err.contains("warning"), "{err}");
+    // A flipped byte inside the first chunk: the error gives that chunk's offset.
+    let mut bad = bytes.clone();
+    let at = bytes.len() / 4;
+    bad[at] ^= 0xff;
+    let flip = dir.join("flip.mcap");
+    std::fs::write(&flip, &bad).unwrap();
+    let (code, _, err) = run(&["replay", flip.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    let offset: u64 = err
+        .split("damaged at byte ")
+        .nth(1)
+        .and_then(|s| s.split(':').next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no offset in {err}"));
+    assert!(
+        offset <= at as u64,
+        "offset {offset} after the damage at {at}"
+    );
+    // The report refuses a damaged log in a file list too, and salvages on request.
+    let (code, _, err) = run(&["report", c]);
+    assert_eq!(code, 2, "{err}");
+    let (code, out, err) = run(&["report", c, "--salvage", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["impacts"].as_u64(), Some(n as u64));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn report_json_matches_an_independent_reading_of_the_logs() {
+    let dir = smoke();
+    let (code, out, err) = run(&["report", dir.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let ens = v["ensembles"].as_array().unwrap();
+    assert_eq!(ens.len(), 2);
+    assert_eq!(v["impacts"].as_u64(), Some(8));
+    // Recompute mean n and mean e_R per ensemble straight from the records.
+    for e in ens {
+        let id = e["id"].as_str().unwrap();
+        let angle = e["angle_deg"].as_f64().unwrap();
+        let mut n = Vec::new();
+        let mut er = Vec::new();
+        for f in shards(dir) {
+            for li in read_shard(&f).unwrap() {
+                let s = &li.record.setup;
+                if s.angle_deg == angle {
+                    n.push(li.record.ejections.len() as f64);
+                    if let Some(r) = li.record.rebound {
+                        let v = r.velocity;
+                        er.push((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() / s.speed);
+                    }
+                }
+            }
+        }
+        let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+        // Sums of a few values in another order: equal to ~1e-15.
+        assert!(
+            (e["n_mean"].as_f64().unwrap() - mean(&n)).abs() < 1e-12,
+            "{id}"
+        );
+        if !er.is_empty() {
+            assert!(
+                (e["e_r_mean"].as_f64().unwrap() - mean(&er)).abs() < 1e-12,
+                "{id}"
+            );
+        }
+        assert_eq!(e["trapped"].as_u64(), Some((n.len() - er.len()) as u64));
+        for key in [
+            "theta_e_mean_deg",
+            "g1_energy_share",
+            "g2_energy_share",
+            "g3_energy_share",
+        ] {
+            assert!(e.get(key).is_some(), "{id} lacks {key}");
+        }
+        let shares: f64 = ["g1_energy_share", "g2_energy_share", "g3_energy_share"]
+            .iter()
+            .filter_map(|k| e[k].as_f64())
+            .sum();
+        if e["ejected_total"].as_u64().unwrap() > 0 {
+            assert!((shares - 1.0).abs() < 1e-12);
+        }
+    }
+    // Fits report their uncertainty or why they were not made: the smoke job has one
+    // speed, so the ejection law cannot be fitted; two angles give the e_R fit.
+    let bed = &v["beds"][0];
+    assert!(bed["ejection_number"]["not_fitted"]
+        .as_str()
+        .unwrap()
+        .contains("speeds"));
+    let r = &bed["restitution_by_speed"][0];
+    assert!(r["a"]["value"].is_f64() && r["b"]["stderr"].is_f64(), "{r}");
+    assert!(v["paper_comparison"].as_array().unwrap().len() >= 5);
+    // The Markdown report puts the paper's values beside ours.
+    let (code, md, _) = run(&["report", dir.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(
+        md.contains("## Against the paper") && md.contains("| 0.86 |"),
+        "{md}"
+    );
+}
+
+#[test]
+fn rethreshold_at_the_runners_height_reproduces_the_logged_events() {
+    let dir = smoke();
+    let src = Source::RunDir(dir.to_path_buf());
+    // 2r = 0.01 m: the runner's own threshold.
+    let (loaded, _) = observables_of(
+        &src,
+        &LoadOptions {
+            salvage: false,
+            z_th_above_surface: Some(0.01),
+        },
+    )
+    .unwrap();
+    let c = loaded.check.as_ref().unwrap();
+    assert_eq!(c.impacts, 8);
+    assert!(c.logged > 0);
+    // Same grains.
+    assert!(c.missed.is_empty(), "missed {:?}", c.missed);
+    assert!(c.extra.is_empty(), "extra {:?}", c.extra);
+    assert_eq!(c.matched, c.logged);
+    // Within the reported error, and to rounding in free flight.
+    assert_eq!(c.outside_estimate, 0, "{c:?}");
+    assert!(c.free_flight > 0);
+    // Rounding: the runner solves its crossing in f64 from the step's state, the tool
+    // from the samples; both exact for a parabola, so they agree to ~1e-13 s and
+    // ~1e-10 m/s at most (measured: 1e-14 s, 2e-12 m/s).
+    assert!(c.free_flight_max_time_diff_s < 1e-12, "{c:?}");
+    assert!(c.free_flight_max_velocity_diff_m_s < 1e-9, "{c:?}");
+    assert_eq!(c.rebounds_matched, c.rebounds_logged);
+    // Higher threshold (1.5 d): a grain that rises through 1.5 d has risen through 1 d,
+    // so per impact the grains ejected at 1.5 d are among those ejected at 1 d.
+    let (high, _) = observables_of(
+        &src,
+        &LoadOptions {
+            salvage: false,
+            z_th_above_surface: Some(0.015),
+        },
+    )
+    .unwrap();
+    let ids = |l: &splash_tools::report::Loaded| {
+        let mut m = std::collections::HashMap::new();
+        for e in &l.ensembles {
+            for a in &e.impacts {
+                let g: std::collections::HashSet<u32> = a.ejecta.iter().map(|x| x.grain).collect();
+                m.insert((a.angle_deg.to_bits(), a.impact_index), g);
+            }
+        }
+        m
+    };
+    let (lo, hi) = (ids(&loaded), ids(&high));
+    let mut fewer = false;
+    for (k, g) in &hi {
+        assert!(
+            g.is_subset(&lo[k]),
+            "impact {k:?}: {g:?} not within {:?}",
+            lo[k]
+        );
+        fewer |= g.len() < lo[k].len();
+    }
+    assert!(fewer, "a higher threshold ejects fewer grains somewhere");
+    assert!((high.threshold_height_m - 0.015).abs() < 1e-15);
+    // Below the capture height (0.5 cm): grains there are not logged; refused.
+    let (code, _, err) = run(&[
+        "report",
+        dir.to_str().unwrap(),
+        "--z-th-above-surface",
+        "0.002",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("capture height") && err.contains(dir.to_str().unwrap()),
+        "{err}"
+    );
+}
+
+#[test]
+fn report_draws_the_figures_and_splash_function_writes_its_schema() {
+    let dir = smoke();
+    let out = tmp("figures");
+    let (code, _, err) = run(&[
+        "report",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for n in 2..=10 {
+        let pngs: Vec<PathBuf> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| {
+                let name = p.file_name().unwrap().to_string_lossy().to_string();
+                name.starts_with(&format!("fig{n:02}_")) && name.ends_with(".png")
+            })
+            .collect();
+        assert_eq!(pngs.len(), 1, "figure {n}");
+        let png = std::fs::read(&pngs[0]).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        let svg = std::fs::read_to_string(pngs[0].with_extension("svg")).unwrap();
+        assert!(
+            svg.contains("<svg") && svg.contains(&format!("Fig. {n}")),
+            "figure {n}"
+        );
+    }
+    assert!(out.join("report.md").exists() && out.join("report.json").exists());
+    let sf = out.join("splash.json");
+    let (code, _, err) = run(&[
+        "splash-function",
+        dir.to_str().unwrap(),
+        "--out",
+        sf.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&sf).unwrap()).unwrap();
+    assert_eq!(v["format"], "splash.splash_function");
+    assert_eq!(v["version"], 1);
+    let bed = &v["beds"][0];
+    assert_eq!(bed["kind"], "rp");
+    assert!(bed["restitution"]["by_speed"][0]["a"]["value"].is_f64());
+    assert!(bed["ejection_velocity"]["vz"]["law"] == "lognormal");
+    assert!(
+        bed["ejection_angle"]["density_per_deg"]
+            .as_array()
+            .unwrap()
+            .len()
+            == 18
+    );
+    assert_eq!(bed["ensembles"].as_array().unwrap().len(), 2);
+    // A missing run directory is bad input.
+    let (code, _, err) = run(&["report", "/nonexistent/run"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent/run"), "{err}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
