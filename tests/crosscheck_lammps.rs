@@ -154,12 +154,12 @@ fn prepare_exports_the_exact_initial_state_and_run_writes_the_traces() {
 
     // Against a copy of itself, every row agrees exactly.
     mirror_as_lammps(&dir);
-    let r = crosscheck::compare(&[dir.clone()], &[5e-4, 1e-3], &[], 0.0, 0.0).unwrap();
+    let r = crosscheck::compare(std::slice::from_ref(&dir), &[5e-4, 1e-3], &[], 0.0, 0.0).unwrap();
     assert!(r.pass, "{}", crosscheck::format_report(&r, 0.0, 0.0));
     assert_eq!(r.max_rel_diff, 0.0);
     assert_eq!(r.impacts[0].rows.len(), 2 * 9);
     // A probe time off the probe grid is refused, naming the interval.
-    let err = crosscheck::compare(&[dir.clone()], &[5.05e-4], &[], 0.0, 0.0).unwrap_err();
+    let err = crosscheck::compare(std::slice::from_ref(&dir), &[5.05e-4], &[], 0.0, 0.0).unwrap_err();
     assert!(format!("{err:#}").contains("every 20 steps"), "{err:#}");
     fs::remove_dir_all(&dir).unwrap();
 }

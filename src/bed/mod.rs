@@ -202,51 +202,174 @@ pub fn random_positions(n: usize, side: f64, r: f64, fraction: f64, seed: u64) -
     out
 }
 
-/// One settling stage: run until the rms speed falls below `stop` (checked every
-/// `every` steps, after at least `min_steps`) or `max_steps` pass.
+/// Steps between looks at the criterion (and at the preparation's checkpoint hook).
+pub const SETTLE_CHECK_EVERY: u64 = 500;
+
+/// One settling stage, from `done` steps already taken: run until the rms speed falls
+/// below `stop` (checked every [`SETTLE_CHECK_EVERY`] steps, after at least
+/// `min_steps`) or `max_steps` pass. `hook` is called at every check with the steps
+/// taken; `None` when it asked to stop.
 fn settle_stage(
     world: &mut World,
     stop: f64,
     min_steps: u64,
     max_steps: u64,
-    every: u64,
-) -> (u64, bool, f64) {
+    done: u64,
+    hook: &mut dyn FnMut(&World, u64) -> bool,
+) -> Option<(u64, bool, f64)> {
     let n = world.len().max(1) as f64;
     let m = world.params().mass;
-    let mut steps = 0;
+    let mut steps = done;
     loop {
-        world.run(every);
-        steps += every;
+        world.run(SETTLE_CHECK_EVERY);
+        steps += SETTLE_CHECK_EVERY;
         let rms = (2.0 * world.kinetic_energy() / (m * n)).sqrt();
         if steps >= min_steps && rms < stop {
-            return (steps, true, rms);
+            return Some((steps, true, rms));
         }
         if steps >= max_steps {
-            return (steps, false, rms);
+            return Some((steps, false, rms));
+        }
+        if hook(world, steps) {
+            return None;
         }
     }
 }
 
-/// The stage plan shared by both beds, run on `world` (already holding the grains
-/// with the stiffness of the first stage). Returns the stage reports.
-fn run_stages(world: &mut World, plan: &[(f64, f64, f64, f64, f64, u64, u64)]) -> Vec<StageReport> {
-    let mut reports = Vec::new();
-    for (i, &(k_n, e, dt, drag, stop, min_steps, max_steps)) in plan.iter().enumerate() {
-        let params = Params {
+/// Where a preparation stands: the stage running, the steps it has taken, and the
+/// reports of the stages done.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrepPoint {
+    pub stage: usize,
+    pub steps_in_stage: u64,
+    pub reports: Vec<StageReport>,
+}
+
+/// Kind of the state file a bed preparation in progress is saved to.
+pub const BED_PREP_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
+    name: "bed preparation",
+    magic: *b"\x89SPLPRP\n",
+    version: 1,
+};
+
+/// How a preparation is checkpointed: the state to continue from, and a hook called
+/// every [`SETTLE_CHECK_EVERY`] steps with a function producing the state payload;
+/// the hook saves it when it likes and returns true to stop (after saving).
+#[derive(Default)]
+pub struct PrepControl<'a> {
+    pub resume: Option<&'a [u8]>,
+    pub hook: Option<PrepHook<'a>>,
+}
+
+/// Called with a function producing the state payload; returns true to stop.
+pub type PrepHook<'a> = &'a mut dyn FnMut(&dyn Fn() -> Vec<u8>) -> bool;
+
+/// A preparation that ended or stopped.
+// One per bed preparation: the size of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+pub enum PrepOutcome {
+    Done(Result<Prepared, SettleError>),
+    /// The hook asked to stop; the state it saved continues the preparation.
+    Stopped,
+}
+
+fn encode_prep(identity: &str, point: &PrepPoint, world: &World, wall: f64) -> Vec<u8> {
+    let mut e = crate::snapshot::Encoder::default();
+    e.str(identity);
+    e.u64(point.stage as u64);
+    e.u64(point.steps_in_stage);
+    // Binary, not JSON: serde_json's float parsing may miss by one ulp.
+    e.len(point.reports.len());
+    for r in &point.reports {
+        for v in [r.k_n, r.restitution, r.dt, r.drag, r.rms_speed] {
+            e.f64(v);
+        }
+        e.u64(r.steps);
+        e.str(&r.stopped_by);
+    }
+    e.f64(wall);
+    world.snapshot().encode(&mut e);
+    e.buf
+}
+
+fn decode_prep(identity: &str, payload: &[u8]) -> Result<(PrepPoint, World, f64), String> {
+    let mut d = crate::snapshot::Decoder::new(payload);
+    let saved = d.str()?;
+    if saved != identity {
+        return Err(format!(
+            "the saved preparation is of another bed ({saved}), this one is {identity}"
+        ));
+    }
+    let stage = d.u64()? as usize;
+    let steps_in_stage = d.u64()?;
+    let nr = d.len(48)?;
+    let mut reports = Vec::with_capacity(nr);
+    for _ in 0..nr {
+        let [k_n, restitution, dt, drag, rms_speed] =
+            [d.f64()?, d.f64()?, d.f64()?, d.f64()?, d.f64()?];
+        reports.push(StageReport {
             k_n,
-            restitution: e,
+            restitution,
             dt,
-            ..world.params().clone()
+            drag,
+            rms_speed,
+            steps: d.u64()?,
+            stopped_by: d.str()?,
+        });
+    }
+    let wall = d.f64()?;
+    let world = World::restore(crate::world::WorldSnapshot::decode(&mut d)?)?;
+    d.finish()?;
+    Ok((
+        PrepPoint {
+            stage,
+            steps_in_stage,
+            reports,
+        },
+        world,
+        wall,
+    ))
+}
+
+/// The stage plan shared by both beds, run on `world` (already holding the grains
+/// with the stiffness of the first stage) from `point`. Returns the stage reports, or
+/// `None` when the hook stopped it.
+fn run_stages(
+    world: &mut World,
+    plan: &[(f64, f64, f64, f64, f64, u64, u64)],
+    mut point: PrepPoint,
+    save: &mut dyn FnMut(&World, &PrepPoint) -> bool,
+) -> Option<Vec<StageReport>> {
+    for (i, &(k_n, e, dt, drag, stop, min_steps, max_steps)) in
+        plan.iter().enumerate().skip(point.stage)
+    {
+        if point.steps_in_stage == 0 {
+            let params = Params {
+                k_n,
+                restitution: e,
+                dt,
+                ..world.params().clone()
+            };
+            world
+                .set_params(params)
+                .expect("stage parameters are valid");
+            world.set_drag(drag);
+        }
+        let done = point.steps_in_stage;
+        let mut hook = |w: &World, steps: u64| {
+            let here = PrepPoint {
+                stage: i,
+                steps_in_stage: steps,
+                reports: point.reports.clone(),
+            };
+            save(w, &here)
         };
-        world
-            .set_params(params)
-            .expect("stage parameters are valid");
-        world.set_drag(drag);
-        let (steps, met, rms) = settle_stage(world, stop, min_steps, max_steps, 500);
+        let (steps, met, rms) = settle_stage(world, stop, min_steps, max_steps, done, &mut hook)?;
         if std::env::var_os("SPLASH_DEBUG").is_some() {
             eprintln!("stage {i}: k {k_n:.2e} dt {dt:.2e} steps {steps} met {met} rms {rms:.3e} vmax {:.3e} ke {:.3e}", world.max_speed(), world.kinetic_energy());
         }
-        reports.push(StageReport {
+        point.reports.push(StageReport {
             k_n,
             restitution: e,
             dt,
@@ -255,8 +378,56 @@ fn run_stages(world: &mut World, plan: &[(f64, f64, f64, f64, f64, u64, u64)]) -
             stopped_by: if met { "criterion" } else { "cap" }.into(),
             rms_speed: rms,
         });
+        point.stage = i + 1;
+        point.steps_in_stage = 0;
     }
-    reports
+    Some(point.reports)
+}
+
+/// Runs `plan` on the world `fresh` builds, or on the saved one, with checkpoints.
+fn run_prep(
+    identity: &str,
+    plan: &[(f64, f64, f64, f64, f64, u64, u64)],
+    fresh: impl FnOnce() -> World,
+    ctl: &mut PrepControl,
+) -> Result<Option<(World, Vec<StageReport>, f64)>, String> {
+    let started = std::time::Instant::now();
+    let (point, mut world, wall_before) = match ctl.resume {
+        Some(payload) => decode_prep(identity, payload)?,
+        None => (
+            PrepPoint {
+                stage: 0,
+                steps_in_stage: 0,
+                reports: Vec::new(),
+            },
+            fresh(),
+            0.0,
+        ),
+    };
+    if point.stage > plan.len() || point.reports.len() != point.stage {
+        return Err(format!(
+            "the saved preparation is at stage {} with {} reports, the plan has {} stages",
+            point.stage,
+            point.reports.len(),
+            plan.len()
+        ));
+    }
+    let mut save = |w: &World, p: &PrepPoint| match ctl.hook.as_mut() {
+        Some(hook) => {
+            let wall = wall_before + started.elapsed().as_secs_f64();
+            hook(&|| encode_prep(identity, p, w, wall))
+        }
+        None => false,
+    };
+    Ok(
+        run_stages(&mut world, plan, point, &mut save).map(|reports| {
+            (
+                world,
+                reports,
+                wall_before + started.elapsed().as_secs_f64(),
+            )
+        }),
+    )
 }
 
 /// Ok if the last stage stopped on its criterion; otherwise the error carrying the bed.
@@ -325,9 +496,10 @@ fn finish(
     stages: Vec<StageReport>,
     rms_stop: f64,
     hold_time: f64,
-    started: std::time::Instant,
+    wall_before: f64,
     notes: String,
 ) -> Prepared {
+    let started = std::time::Instant::now();
     world.set_params(real.clone()).expect("valid");
     world.set_drag(0.0);
     let n = world.len().max(1) as f64;
@@ -351,7 +523,7 @@ fn finish(
         max_speed_after_hold: world.max_speed(),
         hold_time,
         simulated_time: t_settled,
-        wall_seconds: started.elapsed().as_secs_f64(),
+        wall_seconds: wall_before + started.elapsed().as_secs_f64(),
     };
     Prepared { bed, report }
 }
@@ -359,30 +531,42 @@ fn finish(
 /// RP bed: grains at random non-overlapping positions fall under gravity and settle
 /// (paper, Sect. 2.3).
 pub fn pour_rp(opts: &PourOptions) -> Result<Prepared, SettleError> {
-    let started = std::time::Instant::now();
+    match pour_rp_with(opts, &mut PrepControl::default()) {
+        Ok(PrepOutcome::Done(r)) => r,
+        _ => unreachable!("an unhooked preparation neither stops nor resumes"),
+    }
+}
+
+/// [`pour_rp`] with checkpoints: continues from `ctl.resume` and stops when its hook
+/// says so. A saved state of other options is an error.
+pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, String> {
     let real = opts.params.clone();
-    let pos = random_positions(
-        opts.grains,
-        real.box_side,
-        real.radius,
-        opts.start_fraction,
-        opts.seed,
-    );
     let plan = ramp_plan(&real, opts.rms_speed_stop, true);
-    let first = Params {
-        k_n: plan[0].0,
-        restitution: plan[0].1,
-        dt: plan[0].2,
-        ..real.clone()
+    let fresh = || {
+        let pos = random_positions(
+            opts.grains,
+            real.box_side,
+            real.radius,
+            opts.start_fraction,
+            opts.seed,
+        );
+        let first = Params {
+            k_n: plan[0].0,
+            restitution: plan[0].1,
+            dt: plan[0].2,
+            ..real.clone()
+        };
+        let n = pos.len();
+        World::new(first, pos, vec![DVec3::ZERO; n]).expect("valid")
     };
-    let n = pos.len();
-    let mut world = World::new(first, pos, vec![DVec3::ZERO; n]).expect("valid");
-    let stages = run_stages(&mut world, &plan);
+    let Some((world, stages, wall)) = run_prep(&format!("{opts:?}"), &plan, fresh, ctl)? else {
+        return Ok(PrepOutcome::Stopped);
+    };
     let notes = format!(
         "RP pour of {} grains, seed {}, start fraction {}",
         opts.grains, opts.seed, opts.start_fraction
     );
-    settled_or_error(finish(
+    Ok(PrepOutcome::Done(settled_or_error(finish(
         world,
         BedKind::Rp,
         opts.seed,
@@ -390,9 +574,9 @@ pub fn pour_rp(opts: &PourOptions) -> Result<Prepared, SettleError> {
         stages,
         opts.rms_speed_stop,
         opts.hold_time,
-        started,
+        wall,
         notes,
-    ))
+    ))))
 }
 
 /// Close-packed layers (ABC stacking, (111) planes horizontal) filling the box floor:
@@ -434,10 +618,15 @@ pub fn fcc_positions(layers: usize, side: f64, r: f64) -> Vec<DVec3> {
 /// FCC bed: lattice positions relaxed under gravity with the real model (paper,
 /// Sect. 2.3). The lattice starts at contact, so no stiffness ramp is needed.
 pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
-    let started = std::time::Instant::now();
+    match build_fcc_with(opts, &mut PrepControl::default()) {
+        Ok(PrepOutcome::Done(r)) => r,
+        _ => unreachable!("an unhooked preparation neither stops nor resumes"),
+    }
+}
+
+/// [`build_fcc`] with checkpoints (see [`pour_rp_with`]).
+pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, String> {
     let real = opts.params.clone();
-    let pos = fcc_positions(opts.layers, real.box_side, real.radius);
-    let n = pos.len();
     let dt = 1.0e-6_f64.max(real.dt);
     let plan = vec![(
         real.k_n,
@@ -448,11 +637,16 @@ pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
         2_000,
         400_000,
     )];
-    let mut world =
-        World::new(Params { dt, ..real.clone() }, pos, vec![DVec3::ZERO; n]).expect("valid");
-    let stages = run_stages(&mut world, &plan);
+    let fresh = || {
+        let pos = fcc_positions(opts.layers, real.box_side, real.radius);
+        let n = pos.len();
+        World::new(Params { dt, ..real.clone() }, pos, vec![DVec3::ZERO; n]).expect("valid")
+    };
+    let Some((world, stages, wall)) = run_prep(&format!("{opts:?}"), &plan, fresh, ctl)? else {
+        return Ok(PrepOutcome::Stopped);
+    };
     let notes = format!("FCC, {} close-packed layers, ABC stacking", opts.layers);
-    settled_or_error(finish(
+    Ok(PrepOutcome::Done(settled_or_error(finish(
         world,
         BedKind::Fcc,
         0,
@@ -460,9 +654,9 @@ pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
         stages,
         opts.rms_speed_stop,
         opts.hold_time,
-        started,
+        wall,
         notes,
-    ))
+    ))))
 }
 
 /// Mean surface height (m): the mean, over square columns of side d whose centres
@@ -611,5 +805,75 @@ mod tests {
             "{s:?}"
         );
         assert!(prepared.report.rms_speed < RMS_SPEED_STOP);
+    }
+
+    /// A pour stopped at several of its checks (each time from the state the last
+    /// stop saved) ends with exactly the bed of a pour that never stopped.
+    #[test]
+    fn a_stopped_and_resumed_pour_is_bit_identical() {
+        let opts = PourOptions {
+            grains: 200,
+            params: Params {
+                box_side: 0.06,
+                ..Params::default()
+            },
+            seed: 3,
+            ..PourOptions::default()
+        };
+        let want = pour_rp(&opts).unwrap();
+        let total_checks: u64 = want
+            .report
+            .stages
+            .iter()
+            .map(|r| r.steps / SETTLE_CHECK_EVERY)
+            .sum();
+        // Stop at checks 1, then 3 more, then 7 more... across stage boundaries.
+        let mut state: Option<Vec<u8>> = None;
+        let (mut stops, mut gap) = (0, 1);
+        let got = loop {
+            let mut seen = 0;
+            let mut saved = None;
+            let mut hook = |save: &dyn Fn() -> Vec<u8>| {
+                seen += 1;
+                if seen == gap {
+                    saved = Some(save());
+                    return true;
+                }
+                false
+            };
+            let mut ctl = PrepControl {
+                resume: state.as_deref(),
+                hook: Some(&mut hook),
+            };
+            match pour_rp_with(&opts, &mut ctl).unwrap() {
+                PrepOutcome::Done(r) => break r.unwrap(),
+                PrepOutcome::Stopped => {
+                    stops += 1;
+                    gap = gap * 2 + 1;
+                    state = saved;
+                }
+            }
+        };
+        assert!(
+            stops >= 3 && total_checks > 20,
+            "{stops} stops in {total_checks} checks"
+        );
+        let bits = |v: &[DVec3]| -> Vec<[u64; 3]> {
+            v.iter().map(|x| x.to_array().map(f64::to_bits)).collect()
+        };
+        assert_eq!(bits(&got.bed.positions), bits(&want.bed.positions));
+        assert_eq!(bits(&got.bed.velocities), bits(&want.bed.velocities));
+        assert_eq!(got.report.stages, want.report.stages);
+        // Another bed's state is refused.
+        let other = PourOptions {
+            seed: 4,
+            ..opts.clone()
+        };
+        let mut ctl = PrepControl {
+            resume: state.as_deref(),
+            hook: None,
+        };
+        let err = pour_rp_with(&other, &mut ctl).unwrap_err();
+        assert!(err.contains("another bed"), "{err}");
     }
 }

@@ -5,14 +5,25 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The temporary name `path` is written under before the rename: a hidden sibling
-/// unique to this process, so two processes (array tasks on a shared file system)
-/// writing the same file never share a temporary.
+/// unique to this process on this host, so two processes (array tasks on different
+/// nodes of a shared file system may have the same pid) writing the same file never
+/// share a temporary.
 pub(crate) fn temp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    let host: String = super::rundir::host_name()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    path.with_file_name(format!(".{name}.tmp-{host}-{}", std::process::id()))
 }
 
 /// Writes `bytes` to `path` so that readers (and a crash at any moment) see either the

@@ -52,6 +52,7 @@ use crate::bed::{self, Bed, FccOptions, PourOptions};
 use crate::impact::{self, record::ImpactCost, Acceleration};
 use crate::job::{BedSource, ImpactMode, Job, Plan, PlannedImpact, ShardRef};
 use crate::log::{Container, ShardOptions, ShardWriter};
+use crate::snapshot::{read_state, write_state};
 use checkpoint::{Checkpoint, ImpactDone};
 use progress::Progress;
 use rundir::{Invocation, Layout, Manifest, RunDir};
@@ -261,7 +262,9 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
         wall: Mutex::new((0, 0.0)),
     };
     let results: Vec<(ShardRef, Result<ShardEnd>)> = pool.install(|| {
-        let beds = prepare_beds(&ctx, &todo)?;
+        let Some(beds) = prepare_beds(&ctx, &todo)? else {
+            return Ok(Vec::new());
+        };
         Ok::<_, anyhow::Error>(
             todo.par_iter()
                 .map(|&r| {
@@ -323,8 +326,9 @@ enum ShardEnd {
     Stopped,
 }
 
-/// Loads or prepares (and caches) the beds the shards `todo` need, keyed by bed index.
-fn prepare_beds(ctx: &Ctx, todo: &[ShardRef]) -> Result<BTreeMap<usize, Bed>> {
+/// Loads or prepares (and caches) the beds the shards `todo` need, keyed by bed index;
+/// `None` when a signal stopped a preparation.
+fn prepare_beds(ctx: &Ctx, todo: &[ShardRef]) -> Result<Option<BTreeMap<usize, Bed>>> {
     let mut needed: Vec<usize> = todo
         .iter()
         .map(|&r| ctx.plan.ensembles[ctx.plan.shard(r).ensemble].bed_index)
@@ -333,17 +337,18 @@ fn prepare_beds(ctx: &Ctx, todo: &[ShardRef]) -> Result<BTreeMap<usize, Bed>> {
     needed.dedup();
     needed
         .par_iter()
-        .map(|&i| Ok((i, prepare_bed(ctx, i)?)))
-        .collect()
+        .map(|&i| Ok(prepare_bed(ctx, i)?.map(|b| (i, b))))
+        .collect::<Result<Option<BTreeMap<_, _>>>>()
 }
 
-fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Bed> {
+/// The bed of bed spec `index`, or `None` when a signal stopped its preparation.
+fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>> {
     let job = ctx.job;
     let spec = &job.beds[index];
     let key = job.bed_key(spec);
     let path = ctx.dir.bed_file(&key);
     if path.exists() {
-        return bed::file::read_bed(&path).with_context(|| {
+        return bed::file::read_bed(&path).map(Some).with_context(|| {
             format!(
                 "cached bed {} of bed `{}` cannot be read; move it away to prepare it again",
                 path.display(),
@@ -351,41 +356,86 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Bed> {
             )
         });
     }
-    if let Some(sig) = ctx.stop.requested() {
-        bail!(
-            "stopped by {} before preparing bed `{}`",
-            signals::signal_name(sig),
-            spec.name
-        );
+    if ctx.stop.requested().is_some() {
+        return Ok(None);
     }
     let started = Instant::now();
+    // Checkpoints of the preparation: its state every `checkpoint_every_s` and on a
+    // signal, resumed from on the next run.
+    let state_path = ctx.dir.bed_prep_state(&key);
+    let moved = |e: &dyn std::fmt::Display| {
+        anyhow::anyhow!(
+            "{e}\nNothing was changed. Move {} away to prepare bed `{}` from its start, then re-run.",
+            state_path.display(),
+            spec.name
+        )
+    };
+    let saved = read_state(&state_path, bed::BED_PREP_STATE).map_err(|e| moved(&e))?;
+    let beds_dir = path.parent().expect("bed files live in beds/");
+    std::fs::create_dir_all(beds_dir)
+        .with_context(|| format!("cannot create {}", beds_dir.display()))?;
+    let every = std::time::Duration::from_secs_f64(job.checkpoint_every_s);
+    let mut last_save = Instant::now();
+    let mut save_error = None;
+    let mut hook = |save: &dyn Fn() -> Vec<u8>| {
+        let stopping = ctx.stop.requested().is_some();
+        if stopping || last_save.elapsed() >= every {
+            if let Err(e) = write_state(&state_path, bed::BED_PREP_STATE, &save()) {
+                save_error = Some(e);
+                return true;
+            }
+            last_save = Instant::now();
+        }
+        stopping
+    };
+    let mut ctl = bed::PrepControl {
+        resume: saved.as_deref(),
+        hook: Some(&mut hook),
+    };
+    let resuming = if saved.is_some() { ", resuming from its saved state" } else { "" };
+    let finish = |outcome: std::result::Result<bed::PrepOutcome, String>| -> Result<Option<bed::Prepared>> {
+        match outcome.map_err(|e| moved(&format!("{}: {e}", state_path.display())))? {
+            bed::PrepOutcome::Done(r) => Ok(Some(r.with_context(|| format!("preparing bed `{}`", spec.name))?)),
+            bed::PrepOutcome::Stopped => Ok(None),
+        }
+    };
     let (b, report) = match &spec.source {
         BedSource::Rp { grains, seed, .. } => {
             ctx.progress.line(&format!(
-                "preparing bed `{}`: RP pour of {grains} grains (not checkpointed: a kill redoes it)",
+                "preparing bed `{}`: RP pour of {grains} grains{resuming}",
                 spec.name
             ));
-            let p = bed::pour_rp(&PourOptions {
-                grains: *grains as usize,
-                params: job.bed_params(spec).expect("built beds have params"),
-                seed: *seed,
-                ..PourOptions::default()
-            })
-            .with_context(|| format!("preparing bed `{}`", spec.name))?;
-            (p.bed, Some(p.report))
+            let outcome = bed::pour_rp_with(
+                &PourOptions {
+                    grains: *grains as usize,
+                    params: job.bed_params(spec).expect("built beds have params"),
+                    seed: *seed,
+                    ..PourOptions::default()
+                },
+                &mut ctl,
+            );
+            match finish(outcome)? {
+                Some(p) => (p.bed, Some(p.report)),
+                None => return stopped_preparing(ctx, spec, &state_path, save_error),
+            }
         }
         BedSource::Fcc { layers, .. } => {
             ctx.progress.line(&format!(
-                "preparing bed `{}`: {layers} FCC layers (not checkpointed: a kill redoes it)",
+                "preparing bed `{}`: {layers} FCC layers{resuming}",
                 spec.name
             ));
-            let p = bed::build_fcc(&FccOptions {
-                layers: *layers as usize,
-                params: job.bed_params(spec).expect("built beds have params"),
-                ..FccOptions::default()
-            })
-            .with_context(|| format!("preparing bed `{}`", spec.name))?;
-            (p.bed, Some(p.report))
+            let outcome = bed::build_fcc_with(
+                &FccOptions {
+                    layers: *layers as usize,
+                    params: job.bed_params(spec).expect("built beds have params"),
+                    ..FccOptions::default()
+                },
+                &mut ctl,
+            );
+            match finish(outcome)? {
+                Some(p) => (p.bed, Some(p.report)),
+                None => return stopped_preparing(ctx, spec, &state_path, save_error),
+            }
         }
         BedSource::File { .. } => {
             let src = job.bed_file_path(spec).expect("file beds have a path");
@@ -394,9 +444,6 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Bed> {
             (b, None)
         }
     };
-    let beds_dir = path.parent().expect("bed files live in beds/");
-    std::fs::create_dir_all(beds_dir)
-        .with_context(|| format!("cannot create {}", beds_dir.display()))?;
     if let Some(r) = &report {
         let text = serde_json::to_string_pretty(&json!({
             "bed": spec.name, "key": key, "stats": b.stats(), "settling": r
@@ -411,6 +458,8 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Bed> {
     std::fs::rename(&tmp, &path)
         .and_then(|()| fsutil::sync_dir(&path))
         .with_context(|| format!("cannot cache bed `{}` at {}", spec.name, path.display()))?;
+    // The bed is cached: its preparation state is spent.
+    remove_spent(&state_path)?;
     ctx.progress.line(&format!(
         "bed `{}` ready ({} grains, {:.1} s): {}",
         spec.name,
@@ -418,7 +467,25 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Bed> {
         started.elapsed().as_secs_f64(),
         path.display()
     ));
-    Ok(b)
+    Ok(Some(b))
+}
+
+/// A preparation stopped by a signal (its state saved), or by a failed save.
+fn stopped_preparing(
+    ctx: &Ctx,
+    spec: &crate::job::BedSpec,
+    state_path: &Path,
+    save_error: Option<crate::snapshot::StateFileError>,
+) -> Result<Option<Bed>> {
+    if let Some(e) = save_error {
+        return Err(anyhow::Error::new(e).context(format!("saving the preparation of bed `{}`", spec.name)));
+    }
+    ctx.progress.line(&format!(
+        "bed `{}`: preparation saved to {}",
+        spec.name,
+        state_path.display()
+    ));
+    Ok(None)
 }
 
 fn shard_options(bed: &Bed) -> ShardOptions {
@@ -460,7 +527,6 @@ fn run_one_impact(
         ImpactCost,
     )>,
 > {
-    use crate::snapshot::{read_state, write_state};
     use impact::{ImpactRun, IMPACT_STATE};
     let state_path = ctx.dir.impact_state(shard_id);
     let moved = |e: &dyn std::fmt::Display| {
