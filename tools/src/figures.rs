@@ -143,21 +143,38 @@ fn log_curve(
     s
 }
 
-fn fig2(o: &Observables) -> Figure {
-    let st = &o.ensembles;
+/// The two panels most figures have: an observable versus theta_I, one series per
+/// (bed, V_I), and versus V_I, one series per (bed, theta_I).
+fn versus_panels(
+    st: &[EnsembleStats],
+    titles: [&str; 2],
+    y_label: &str,
+    y: impl Fn(&EnsembleStats) -> Option<(f64, Option<f64>)> + Copy,
+) -> (Panel, Panel) {
     let mut a = Panel {
-        title: "(a) e_R versus theta_I".into(),
+        title: titles[0].into(),
         x_label: "incident angle theta_I (deg)".into(),
-        y_label: "mean restitution e_R = mean |V_R| / V_I".into(),
+        y_label: y_label.into(),
         x_range: Some((0.0, 95.0)),
         ..Default::default()
     };
-    a.series = series_by(
+    a.series = series_by(st, |s| s.speed_m_s, "V_I", "m/s", |s| s.angle_deg, y);
+    let mut b = Panel {
+        title: titles[1].into(),
+        x_label: "incident speed V_I (m/s)".into(),
+        y_label: y_label.into(),
+        ..Default::default()
+    };
+    b.series = series_by(st, |s| s.angle_deg, "theta_I", "deg", |s| s.speed_m_s, y);
+    (a, b)
+}
+
+fn fig2(o: &Observables) -> Figure {
+    let st = &o.ensembles;
+    let (mut a, b) = versus_panels(
         st,
-        |s| s.speed_m_s,
-        "V_I",
-        "m/s",
-        |s| s.angle_deg,
+        ["(a) e_R versus theta_I", "(b) e_R versus V_I"],
+        "mean restitution e_R = mean |V_R| / V_I",
         |s| s.e_r_mean.map(|m| (m, s.e_r_std)),
     );
     for s in &mut a.series {
@@ -193,20 +210,6 @@ fn fig2(o: &Observables) -> Figure {
         (0.0, 90.0),
         |t| paper::RESTITUTION_A - paper::RESTITUTION_B * t.to_radians().sin(),
     ));
-    let mut b = Panel {
-        title: "(b) e_R versus V_I".into(),
-        x_label: "incident speed V_I (m/s)".into(),
-        y_label: "mean restitution e_R".into(),
-        ..Default::default()
-    };
-    b.series = series_by(
-        st,
-        |s| s.angle_deg,
-        "theta_I",
-        "deg",
-        |s| s.speed_m_s,
-        |s| s.e_r_mean.map(|m| (m, s.e_r_std)),
-    );
     Figure {
         name: "fig02_restitution".into(),
         title: "Fig. 2: mean restitution of the incident grain (error bars: standard deviation)"
@@ -293,49 +296,22 @@ fn vline(label: &str, x: f64, ys: (f64, f64)) -> Series {
 
 fn fig4(o: &Observables) -> Figure {
     let st = &o.ensembles;
-    let mut a = Panel {
-        title: "(a) mean theta_E versus theta_I".into(),
-        x_label: "incident angle theta_I (deg)".into(),
-        y_label: "mean ejection angle theta_E (deg)".into(),
-        x_range: Some((0.0, 95.0)),
-        y_range: Some((0.0, 95.0)),
-        ..Default::default()
-    };
-    a.series = series_by(
+    let (mut a, mut b) = versus_panels(
         st,
-        |s| s.speed_m_s,
-        "V_I",
-        "m/s",
-        |s| s.angle_deg,
+        [
+            "(a) mean theta_E versus theta_I",
+            "(b) mean theta_E versus V_I",
+        ],
+        "mean ejection angle theta_E (deg)",
         |s| s.theta_e_mean_deg.map(|m| (m, s.theta_e_std_deg)),
     );
-    a.series.push(hline(
-        "paper RP: about 60 deg",
-        paper::THETA_E_RP_DEG,
-        (0.0, 95.0),
-    ));
     let vmax = st.iter().map(|s| s.speed_m_s).fold(0.0, f64::max) * 1.1 + 1.0;
-    let mut b = Panel {
-        title: "(b) mean theta_E versus V_I".into(),
-        x_label: "incident speed V_I (m/s)".into(),
-        y_label: "mean ejection angle theta_E (deg)".into(),
-        x_range: Some((0.0, vmax)),
-        y_range: Some((0.0, 95.0)),
-        ..Default::default()
-    };
-    b.series = series_by(
-        st,
-        |s| s.angle_deg,
-        "theta_I",
-        "deg",
-        |s| s.speed_m_s,
-        |s| s.theta_e_mean_deg.map(|m| (m, s.theta_e_std_deg)),
-    );
-    b.series.push(hline(
-        "paper RP: about 60 deg",
-        paper::THETA_E_RP_DEG,
-        (0.0, vmax),
-    ));
+    a.y_range = Some((0.0, 95.0));
+    b.y_range = Some((0.0, 95.0));
+    b.x_range = Some((0.0, vmax));
+    let paper_line = |xmax| hline("paper RP: about 60 deg", paper::THETA_E_RP_DEG, (0.0, xmax));
+    a.series.push(paper_line(95.0));
+    b.series.push(paper_line(vmax));
     Figure {
         name: "fig04_ejection_angle_mean".into(),
         title: "Fig. 4: mean ejection angle (error bars: standard deviation over splashes)".into(),
@@ -654,6 +630,7 @@ fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
                 } else {
                     Legend::UpperRight
                 },
+                headroom: if k == 2 { 0.0 } else { 30.0 },
                 ..Default::default()
             };
             let (lo, hi) = if k == 2 {
@@ -752,6 +729,7 @@ fn fig9(ens: &[Ensemble], o: &Observables) -> Figure {
             y_label: "probability density".into(),
             y_log: true,
             x_range: Some((-w, w)),
+            headroom: 30.0,
             ..Default::default()
         };
         for (i, e) in picks.iter().enumerate() {

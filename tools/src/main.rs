@@ -89,6 +89,12 @@ fn check_height(h: Option<f64>) -> Result<(), String> {
     }
 }
 
+/// The inputs of `report` and `splash-function`, checked.
+fn source(inputs: &[PathBuf], height: Option<f64>) -> Result<Source, ExitCode> {
+    check_height(height).map_err(bad)?;
+    Source::from_args(inputs).map_err(bad)
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -140,12 +146,9 @@ fn main() -> ExitCode {
             z_th_above_surface,
             salvage,
         } => {
-            if let Err(e) = check_height(z_th_above_surface) {
-                return bad(e);
-            }
-            let source = match Source::from_args(&inputs) {
+            let source = match source(&inputs, z_th_above_surface) {
                 Ok(s) => s,
-                Err(e) => return bad(e),
+                Err(code) => return code,
             };
             let opts = ReportOptions {
                 load: LoadOptions {
@@ -182,12 +185,9 @@ fn main() -> ExitCode {
             z_th_above_surface,
             salvage,
         } => {
-            if let Err(e) = check_height(z_th_above_surface) {
-                return bad(e);
-            }
-            let source = match Source::from_args(&inputs) {
+            let source = match source(&inputs, z_th_above_surface) {
                 Ok(s) => s,
-                Err(e) => return bad(e),
+                Err(code) => return code,
             };
             let (loaded, o) = match splash_tools::report::observables_of(
                 &source,

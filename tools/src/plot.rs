@@ -83,6 +83,10 @@ pub struct Panel {
     /// A line of text drawn under the title (for "no data" and similar notes).
     pub note: Option<String>,
     pub legend: Legend,
+    /// Extra room above the data for the legend: the top of an automatic y range is
+    /// multiplied by this on a log axis, raised by this fraction of the span on a linear
+    /// one (0: none).
+    pub headroom: f64,
 }
 
 /// Where a panel's legend goes.
@@ -351,7 +355,14 @@ fn draw_panel<DB: DrawingBackend>(
     p: &Panel,
 ) -> Result<(), DrawErr> {
     let (xlo, xhi) = p.x_range.unwrap_or_else(|| data_range(p, false));
-    let (ylo, yhi) = p.y_range.unwrap_or_else(|| data_range(p, true));
+    let (ylo, yhi) = p.y_range.unwrap_or_else(|| {
+        let (lo, hi) = data_range(p, true);
+        match (p.headroom > 0.0, p.y_log) {
+            (false, _) => (lo, hi),
+            (true, true) => (lo, hi * p.headroom),
+            (true, false) => (lo, hi + (hi - lo) * p.headroom),
+        }
+    });
     let caption = match &p.note {
         Some(n) => format!("{} ({n})", p.title),
         None => p.title.clone(),
