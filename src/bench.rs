@@ -101,3 +101,111 @@ pub fn table(rows: &[BenchRow]) -> String {
     }
     s
 }
+
+/// Logging overhead, one impact measured three ways from the same seed.
+#[derive(Clone, Debug, Serialize)]
+pub struct LoggingRow {
+    pub impact: usize,
+    /// Wall seconds with trajectories sampled only at the start and the end.
+    pub bare_s: f64,
+    /// Sampled every `sample_interval_s` (what the runner does), not written.
+    pub sampled_s: f64,
+    /// Sampled and written to an MCAP shard (zstd chunk, flush, fsync).
+    pub logged_s: f64,
+    /// Bytes the impact added to the shard.
+    pub bytes: u64,
+    pub frames: usize,
+    pub logged_grains: usize,
+}
+
+/// Runs `impacts` impacts of `base` (seeds 1, 2, ...) on `bed` in the three ways of
+/// [`LoggingRow`], interleaved so that drift of a noisy machine hits all three alike.
+pub fn logging_overhead(
+    bed: &Bed,
+    base: &crate::impact::ImpactOptions,
+    impacts: usize,
+    scratch: &std::path::Path,
+) -> Result<Vec<LoggingRow>, crate::log::LogError> {
+    use crate::impact::run_impact;
+    let shard = scratch.join("bench-logging.mcap");
+    let mut writer =
+        crate::log::ShardWriter::create(&shard, &serde_json::json!({"bench": "logging"}))?;
+    let partial = writer.partial_path().to_path_buf();
+    let mut rows = Vec::new();
+    for k in 0..impacts {
+        let opts = crate::impact::ImpactOptions {
+            seed: 1 + k as u64,
+            impact_index: k as u32,
+            ..base.clone()
+        };
+        let bare_opts = crate::impact::ImpactOptions {
+            sample_interval: 10.0 * opts.max_time,
+            ..opts.clone()
+        };
+        let t = Instant::now();
+        let _ = run_impact(bed, &bare_opts);
+        let bare_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let _ = run_impact(bed, &opts);
+        let sampled_s = t.elapsed().as_secs_f64();
+        let before = std::fs::metadata(&partial).map(|m| m.len()).unwrap_or(0);
+        let t = Instant::now();
+        let (record, frames, _) = run_impact(bed, &opts);
+        writer.write_impact(&record, &frames, opts.sample_interval)?;
+        std::fs::File::open(&partial)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| crate::log::LogError::io(&partial, "fsync", e))?;
+        let logged_s = t.elapsed().as_secs_f64();
+        let after = std::fs::metadata(&partial).map(|m| m.len()).unwrap_or(0);
+        rows.push(LoggingRow {
+            impact: k,
+            bare_s,
+            sampled_s,
+            logged_s,
+            bytes: after - before,
+            frames: frames.len(),
+            logged_grains: frames.last().map_or(0, |f| f.grains.len()),
+        });
+    }
+    writer.finish()?;
+    let _ = std::fs::remove_file(&shard);
+    Ok(rows)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// The human table of [`logging_overhead`]: every impact, then the medians of the
+/// per-impact overheads (paired, so the machine's drift between impacts cancels).
+pub fn logging_table(rows: &[LoggingRow]) -> String {
+    let mut s = format!(
+        "{:>6} {:>9} {:>10} {:>9} {:>10} {:>7} {:>7}\n",
+        "impact", "bare s", "sampled s", "logged s", "bytes", "frames", "grains"
+    );
+    for r in rows {
+        s += &format!(
+            "{:>6} {:>9.3} {:>10.3} {:>9.3} {:>10} {:>7} {:>7}\n",
+            r.impact, r.bare_s, r.sampled_s, r.logged_s, r.bytes, r.frames, r.logged_grains
+        );
+    }
+    let rel = |f: fn(&LoggingRow) -> f64| {
+        median(
+            rows.iter()
+                .map(|r| 100.0 * (f(r) / r.bare_s - 1.0))
+                .collect(),
+        )
+    };
+    s += &format!(
+        "median overhead vs bare: sampling {:+.2} %, sampling + writing {:+.2} %; median {:.0} bytes per impact\n",
+        rel(|r| r.sampled_s),
+        rel(|r| r.logged_s),
+        median(rows.iter().map(|r| r.bytes as f64).collect())
+    );
+    s
+}

@@ -156,6 +156,26 @@ enum Command {
         #[arg(long, default_value = "target/splash-beds")]
         beds: PathBuf,
     },
+    /// Logging overhead: impacts run bare, with trajectory sampling, and sampled and
+    /// written to an MCAP shard; prints per-impact times and the median overheads.
+    BenchLogging {
+        #[arg(long)]
+        bed: PathBuf,
+        #[arg(long, default_value_t = 6)]
+        impacts: usize,
+        #[arg(long, default_value_t = 25.0)]
+        speed: f64,
+        #[arg(long, default_value_t = 40.0)]
+        angle: f64,
+        /// Simulated time cap per impact (s).
+        #[arg(long, default_value_t = 0.05)]
+        max_time: f64,
+        /// Trajectory sampling interval (s) (the job files' default).
+        #[arg(long, default_value_t = 5e-4)]
+        sample_interval: f64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Run (or resume) a sweep: every shard of a job, or an array task's share.
     /// Exits 0 complete, 1 a shard failed, 2 bad input, 3 stopped by a signal.
     Run(splash::runner::cli::RunArgs),
@@ -486,6 +506,31 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 );
             } else {
                 print!("{}", splash::speed_vs_error::format(&lines));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::BenchLogging {
+            bed: path,
+            impacts,
+            speed,
+            angle,
+            max_time,
+            sample_interval,
+            json,
+        } => {
+            let b = bed::file::read_bed(&path)?;
+            let mut opts = splash::impact::ImpactOptions::new(speed, angle, 1);
+            opts.max_time = max_time;
+            opts.sample_interval = sample_interval;
+            let scratch = std::env::temp_dir();
+            let rows = splash::bench::logging_overhead(&b, &opts, impacts, &scratch)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))?
+                );
+            } else {
+                print!("{}", splash::bench::logging_table(&rows));
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -79,7 +79,16 @@ impl ShardWriter {
         job_meta: &Value,
         options: &ShardOptions,
     ) -> Result<ShardWriter, LogError> {
-        let partial = partial_path(final_path);
+        Self::create_at(final_path, partial_path(final_path), job_meta, options)
+    }
+
+    /// [`ShardWriter::create_with`] writing to `partial` (a temporary while resuming).
+    fn create_at(
+        final_path: &Path,
+        partial: PathBuf,
+        job_meta: &Value,
+        options: &ShardOptions,
+    ) -> Result<ShardWriter, LogError> {
         if !job_meta.is_object() {
             return Err(LogError::Input {
                 path: partial,
@@ -122,8 +131,10 @@ impl ShardWriter {
     /// Picks up a shard a killed writer left as `.partial`: recovers its complete impacts,
     /// rewrites them into a fresh `.partial` (byte-identical messages, since payloads depend
     /// only on the inputs) and returns the writer positioned after them, with what was
-    /// recovered. The caller continues with impact `recovered.len()` of the shard. With no
-    /// partial file this is [`ShardWriter::create_with`]. Refuses a partial file written
+    /// recovered. The caller continues with impact `recovered.len()` of the shard. The
+    /// rewrite goes to a temporary that replaces the partial file only when complete, so
+    /// a kill during it loses nothing. With no partial file (or none complete) this is
+    /// [`ShardWriter::create_with`]. Refuses a partial file written
     /// for other job meta. `options` must be those of the interrupted writer (they come
     /// from the same job), or the rewritten viewer messages would differ. Call it only
     /// while the final file does not exist: a finished shard needs no resuming.
@@ -147,10 +158,26 @@ impl ShardWriter {
                 ),
             });
         }
-        let mut w = ShardWriter::create_with(final_path, job_meta, options)?;
+        if recovered.is_empty() {
+            return Ok((
+                ShardWriter::create_with(final_path, job_meta, options)?,
+                recovered,
+            ));
+        }
+        // Rewrite into a temporary and rename it over the old partial only once it holds
+        // every recovered impact: a kill during the rewrite leaves the old one intact.
+        let tmp = crate::runner::fsutil::temp_path(&partial);
+        let mut w = ShardWriter::create_at(final_path, tmp.clone(), job_meta, options)?;
         for i in &recovered {
             w.write_impact(&i.record, &i.frames, i.sample_interval)?;
         }
+        File::open(&tmp)
+            .and_then(|f| f.sync_all())
+            .and_then(|()| std::fs::rename(&tmp, &partial))
+            .and_then(|()| crate::runner::fsutil::sync_dir(&partial))
+            .map_err(|e| LogError::io(&partial, "replace with its rewrite", e))?;
+        // The open file follows the rename.
+        w.partial = partial;
         Ok((w, recovered))
     }
 

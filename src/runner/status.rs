@@ -148,15 +148,24 @@ pub fn table(ensembles: &[EnsembleStatus]) -> String {
         .unwrap_or(8)
         .max(8);
     let mut out = format!(
-        "{:w$}  {:>9}  {:>8}  {:>12}  {:>14}  {:>21}\n",
-        "ensemble", "impacts", "mean e_R", "mean ejected", "mean theta_E", "shards done/part/left"
+        "{:w$}  {:>9}  {:>8}  {:>8}  {:>12}  {:>14}  {:>21}\n",
+        "ensemble",
+        "impacts",
+        "mean e_R",
+        "rebounds",
+        "mean ejected",
+        "mean theta_E",
+        "shards done/part/left"
     );
     for e in ensembles {
         out += &format!(
-            "{:w$}  {:>9}  {:>8}  {:>12}  {:>14}  {:>21}\n",
+            "{:w$}  {:>9}  {:>8}  {:>8}  {:>12}  {:>14}  {:>21}\n",
             e.id,
             format!("{}/{}", e.impacts_done, e.impacts),
             opt(e.e_r_mean, 3),
+            // e_R is the mean over the impacts whose grain rebounded; trapped ones
+            // have none, so say how many it is over.
+            format!("{}/{}", e.rebounds, e.impacts_done),
             opt(e.n_ejected_mean, 2),
             e.theta_e_mean_deg
                 .map_or_else(|| "-".into(), |t| format!("{t:.1} deg")),
