@@ -25,12 +25,18 @@ pub const INCIDENT_CIRCLE_D: f64 = 3.0;
 pub struct Acceleration {
     /// Sleeping grains (not integrated until a contact wakes them).
     pub active_set: bool,
-    /// A grain sleeps when its speed stays below this (m/s) (and its acceleration below
-    /// `sleep_accel`) at two checks in a row; an active grain faster than this wakes
-    /// the sleepers it touches.
+    /// A grain sleeps when its speed stays below this (m/s) at every check for
+    /// `sleep_window` seconds and its mean acceleration over that window stays below
+    /// `sleep_accel`; an active grain faster than this wakes the sleepers it touches.
     pub sleep_speed: f64,
-    /// (m/s^2)
+    /// Largest mean acceleration over the window (m/s^2): |v(t) - v(t - window)| /
+    /// window. A mean, not the instantaneous value: a grain resting in a packing
+    /// rings at its contacts' frequency (~1.4e4 rad/s at the static overlap), so its
+    /// instantaneous acceleration is far above g for speeds of 1 mm/s, while a grain in
+    /// flight (mean g) or being pushed keeps a large mean.
     pub sleep_accel: f64,
+    /// Length of the quiet window (s): longer than a contact's ringing period (0.45 ms).
+    pub sleep_window: f64,
     /// Time step following the fastest live contact (else the fixed `dt` of Params).
     pub adaptive_dt: bool,
     /// Steps per contact of the fastest possible approach when adaptive.
@@ -52,6 +58,7 @@ impl Acceleration {
             active_set: true,
             sleep_speed: 0.02,
             sleep_accel: 5.0,
+            sleep_window: 1e-3,
             adaptive_dt: true,
             steps_per_contact: 50.0,
             dt_max: 2e-6,
@@ -66,6 +73,7 @@ impl Acceleration {
             active_set: false,
             sleep_speed: 0.0,
             sleep_accel: 0.0,
+            sleep_window: 0.0,
             adaptive_dt: false,
             steps_per_contact: 100.0,
             dt_max: 0.0,
@@ -229,14 +237,17 @@ struct Observers {
     prev_acc: Vec<DVec3>,
     ejected: Vec<bool>,
     captured: Vec<bool>,
-    quiet_checks: Vec<u8>,
+    /// Checks in a row a grain has been slower than the sleep speed.
+    quiet_checks: Vec<u32>,
+    /// Its velocity at the first of them (for the window's mean acceleration).
+    quiet_since: Vec<DVec3>,
 }
 
 /// Kind of the state file an impact in progress is saved to.
 pub const IMPACT_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
     name: "impact",
     magic: *b"\x89SPLIMP\n",
-    version: 1,
+    version: 2,
 };
 
 /// One impact in progress: [`ImpactRun::advance`] takes one step; [`ImpactRun::save`]
@@ -330,6 +341,7 @@ impl<'b> ImpactRun<'b> {
             ejected: vec![false; n],
             captured: vec![false; n],
             quiet_checks: vec![0; n],
+            quiet_since: vec![DVec3::ZERO; n],
         };
         obs.captured[incident] = true;
         ImpactRun {
@@ -443,7 +455,8 @@ impl<'b> ImpactRun<'b> {
         let mut ke = 0.0;
         let mut can_reach = false;
         let hit = self.impact_time.is_some();
-        world.for_each_active(|id, x, v, a| {
+        let check_interval = self.opts.check_interval;
+        world.for_each_active(|id, x, v, _| {
             if x.x < 0.0 || x.x > side || x.y < 0.0 || x.y > side {
                 changes.push((id, Status::Gone));
                 return;
@@ -454,14 +467,24 @@ impl<'b> ImpactRun<'b> {
             }
             // The incident grain may sleep only after it has hit.
             if acc_opts.active_set && (id != incident || hit) {
-                let quiet = v.length() < acc_opts.sleep_speed && a.length() < acc_opts.sleep_accel;
-                obs.quiet_checks[id] = if quiet {
-                    obs.quiet_checks[id].saturating_add(1)
+                let q = &mut obs.quiet_checks[id];
+                if v.length() >= acc_opts.sleep_speed {
+                    *q = 0;
+                } else if *q == 0 {
+                    *q = 1;
+                    obs.quiet_since[id] = v;
                 } else {
-                    0
-                };
-                if obs.quiet_checks[id] >= 2 {
-                    changes.push((id, Status::Asleep));
+                    *q += 1;
+                    let span = (*q - 1) as f64 * check_interval;
+                    if span >= acc_opts.sleep_window {
+                        if (v - obs.quiet_since[id]).length() < acc_opts.sleep_accel * span {
+                            changes.push((id, Status::Asleep));
+                        } else {
+                            // Slow but accelerating: start a new window here.
+                            *q = 1;
+                            obs.quiet_since[id] = v;
+                        }
+                    }
                 }
             }
         });
@@ -526,7 +549,8 @@ impl<'b> ImpactRun<'b> {
         }
         e.bools(&o.ejected);
         e.bools(&o.captured);
-        e.bytes(&o.quiet_checks);
+        e.u32s(&o.quiet_checks);
+        e.vec3s(&o.quiet_since);
         e.opt_f64(self.impact_time);
         e.bool(self.rebound.is_some());
         if let Some(c) = &self.rebound {
@@ -608,7 +632,8 @@ impl<'b> ImpactRun<'b> {
             prev_acc: d.vec3s()?,
             ejected: d.bools()?,
             captured: d.bools()?,
-            quiet_checks: d.bytes()?,
+            quiet_checks: d.u32s()?,
+            quiet_since: d.vec3s()?,
         };
         let lens = [
             obs.prev_pos.len(),
@@ -617,6 +642,7 @@ impl<'b> ImpactRun<'b> {
             obs.ejected.len(),
             obs.captured.len(),
             obs.quiet_checks.len(),
+            obs.quiet_since.len(),
         ];
         if lens.iter().any(|&l| l != n) {
             return Err(format!("observer arrays of lengths {lens:?}, expected {n}"));
