@@ -111,6 +111,10 @@ enum Command {
         /// Sleep speed (m/s) of the active set.
         #[arg(long)]
         sleep_speed: Option<f64>,
+        /// Hard-case checks: energy budget (relative to E_I), largest overlap over r,
+        /// grains tunnelled through the floor or a wall (in --json under "audit").
+        #[arg(long)]
+        audit: bool,
         #[arg(long)]
         json: bool,
     },
@@ -402,6 +406,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             max_time,
             freeze_radius_cm,
             sleep_speed,
+            audit,
             json,
         } => {
             if !(speed > 0.0 && speed <= 100.0) {
@@ -436,10 +441,24 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
                 opts.acceleration.sleep_speed = v;
             }
-            let (record, _frames, cost) = splash::impact::run_impact(&b, &opts);
+            let mut run = splash::impact::ImpactRun::new(&b, &opts);
+            if audit {
+                run.enable_audit();
+            }
+            let rule = loop {
+                if let Some(rule) = run.advance() {
+                    break rule;
+                }
+            };
+            let checks = run.audit().cloned();
+            let (record, _frames, cost) = run.finish(rule);
             let s = splash::impact::summarize(&record, &cost, b.params.mass);
             if json {
-                println!("{}", serde_json::to_string_pretty(&s)?);
+                let mut v = serde_json::to_value(&s)?;
+                if let Some(a) = &checks {
+                    v["audit"] = serde_json::to_value(a)?;
+                }
+                println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
                 let opt =
                     |x: Option<f64>| x.map(|v| format!("{v:.4}")).unwrap_or_else(|| "-".into());
@@ -475,6 +494,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 println!("wall time          {:.2} s", s.wall_seconds);
                 println!("mean active grains {:.0}", s.mean_active_grains);
                 println!("grains left scene  {}", s.grains_left);
+                if let Some(a) = &checks {
+                    println!(
+                        "audit              energy error {:.2e} E_I, max overlap {:.4} r, {} tunnelled, {} checks",
+                        a.energy_error_max, a.max_overlap_over_r, a.tunnelled, a.checks
+                    );
+                }
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -588,6 +588,35 @@ impl World {
         }
     }
 
+    /// Largest speed at which any live contact can close before the next list build:
+    /// over every active grain, its speed relative to each grain in its list (a pair
+    /// outside the lists cannot touch before a rebuild, and a pair not in contact keeps
+    /// its relative velocity, gravity acting on both alike), and its own speed when it is
+    /// within the skin of the floor or a wall. Grains in free flight far from anything
+    /// add nothing, so the adaptive step follows the stiffest live contact rather than
+    /// the fastest grain ([`World::approach_speed_bound`] stays the refusal rule).
+    pub fn live_approach_speed_bound(&self) -> f64 {
+        let p = &self.params;
+        let (r, skin, side) = (p.radius, p.skin, p.box_side);
+        let near = r + skin;
+        let (list, count, stride) = (&self.nl.list, &self.nl.count, self.nl.stride);
+        self.chunked_max(|w, s| {
+            let (x, v) = (w.pos[s], w.vel[s]);
+            let mut m = 0.0_f64;
+            if x.z < near
+                || (x.z < p.wall_height + r
+                    && (x.x < near || x.y < near || side - x.x < near || side - x.y < near))
+            {
+                m = v.length();
+            }
+            let row = &list[s * stride..s * stride + count[s] as usize];
+            for &t in row {
+                m = m.max((v - w.vel[t as usize]).length());
+            }
+            m
+        })
+    }
+
     /// Upper bound on the approach speed of any contact the scene can produce now:
     /// the two largest grain speeds added (a head-on meeting), plus what gravity can
     /// add by a fall from the highest grain to the floor.

@@ -135,3 +135,29 @@ fn an_impact_saved_and_resumed_anywhere_is_bit_identical() {
     let err = ImpactRun::resume(&b, &other, &run.save()).err().unwrap();
     assert!(err.contains("other options"), "{err}");
 }
+
+/// The hard case on a small bed: 40 m/s head-on in the default (accelerated) mode
+/// closes its energy budget, keeps overlaps small and loses no grain through the floor
+/// or a wall.
+#[test]
+fn a_40_m_s_head_on_impact_passes_its_audit() {
+    let b = small_bed();
+    let mut opts = ImpactOptions::new(40.0, 90.0, 1);
+    opts.max_time = 0.02;
+    let mut run = impact::ImpactRun::new(&b, &opts);
+    run.enable_audit();
+    let rule = loop {
+        if let Some(r) = run.advance() {
+            break r;
+        }
+    };
+    let a = run.audit().unwrap().clone();
+    let (rec, _, _) = run.finish(rule);
+    assert!(rec.impact_time.is_some() && a.checks > 100, "{a:?}");
+    // The bounds: budget within 1e-3 of E_I (the integrator's O(dt^2) error
+    // at 50 steps per live contact is ~1e-4, see `validate`), overlaps under 10 % of r
+    // (a 40 m/s Hertz contact peaks near 6 %), nothing through the floor or a wall.
+    assert!(a.energy_error_max < 1e-3, "{a:?}");
+    assert!(a.max_overlap_over_r < 0.1, "{a:?}");
+    assert_eq!(a.tunnelled, 0, "{a:?}");
+}

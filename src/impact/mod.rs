@@ -243,6 +243,22 @@ struct Observers {
     quiet_since: Vec<DVec3>,
 }
 
+/// The checks of a hard case (issue: energy budget, overlaps, tunnelling), taken at
+/// every stop-rule check when [`ImpactRun::enable_audit`] is on.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Audit {
+    /// Largest |E(t) - E(0)| / E_I seen, E = kinetic + potential + elastic + dissipated
+    /// work + energy removed (sleeping and departed grains).
+    pub energy_error_max: f64,
+    /// Largest grain-grain or grain-wall overlap seen, over r.
+    pub max_overlap_over_r: f64,
+    /// Grains found below the floor or outside a side wall below its top.
+    pub tunnelled: u32,
+    pub checks: u64,
+    /// E(0) (J).
+    e0: f64,
+}
+
 /// Kind of the state file an impact in progress is saved to.
 pub const IMPACT_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
     name: "impact",
@@ -273,6 +289,7 @@ pub struct ImpactRun<'b> {
     wall_before: f64,
     started: Instant,
     debug: bool,
+    audit: Option<Audit>,
 }
 
 /// Runs one impact on `bed`. Returns the record, the trajectory frames of the logged
@@ -363,7 +380,23 @@ impl<'b> ImpactRun<'b> {
             wall_before: 0.0,
             started,
             debug: std::env::var_os("SPLASH_DEBUG").is_some(),
+            audit: None,
         }
+    }
+
+    /// Tracks the energy budget, the largest overlap and tunnelling from now on
+    /// (costs an energy sum per check). Call before the first step.
+    pub fn enable_audit(&mut self) {
+        self.world.track_energy(true);
+        self.audit = Some(Audit {
+            e0: self.world.energy().total(),
+            ..Audit::default()
+        });
+    }
+
+    /// The audit so far, when enabled.
+    pub fn audit(&self) -> Option<&Audit> {
+        self.audit.as_ref()
     }
 
     /// The world's parameters for this mode: the bed's, with the reference step when
@@ -400,7 +433,7 @@ impl<'b> ImpactRun<'b> {
             self.next_sample += self.opts.sample_interval;
         }
         if acc_opts.adaptive_dt {
-            let v = world.approach_speed_bound().max(1e-3);
+            let v = world.live_approach_speed_bound().max(1e-3);
             let dt = (world.grain_grain_law().hertz_contact_time(v) / acc_opts.steps_per_contact)
                 .min(acc_opts.dt_max);
             world.set_dt(dt);
@@ -456,8 +489,17 @@ impl<'b> ImpactRun<'b> {
         let mut can_reach = false;
         let hit = self.impact_time.is_some();
         let check_interval = self.opts.check_interval;
+        let wall_top = world.params().wall_height;
+        let mut tunnelled = 0u32;
         world.for_each_active(|id, x, v, _| {
+            if x.z < 0.0 {
+                tunnelled += 1;
+            }
             if x.x < 0.0 || x.x > side || x.y < 0.0 || x.y > side {
+                // Out over a wall's top is leaving; out below it is tunnelling.
+                if x.z < wall_top {
+                    tunnelled += 1;
+                }
                 changes.push((id, Status::Gone));
                 return;
             }
@@ -488,6 +530,19 @@ impl<'b> ImpactRun<'b> {
                 }
             }
         });
+        if let Some(a) = self.audit.as_mut() {
+            let r = world.params().radius;
+            let e = world.energy().total();
+            a.energy_error_max = a.energy_error_max.max((e - a.e0).abs() / e_i);
+            let worst = world
+                .contacts()
+                .iter()
+                .map(|c| c.overlap)
+                .fold(0.0, f64::max);
+            a.max_overlap_over_r = a.max_overlap_over_r.max(worst / r);
+            a.tunnelled += tunnelled;
+            a.checks += 1;
+        }
         self.grains_left += changes.iter().filter(|c| c.1 == Status::Gone).count() as u32;
         for &(id, st) in &changes {
             if st == Status::Asleep {
@@ -577,6 +632,13 @@ impl<'b> ImpactRun<'b> {
         e.f64(self.active_sum);
         e.u64(self.steps);
         e.f64(self.wall_before + self.started.elapsed().as_secs_f64());
+        e.bool(self.audit.is_some());
+        let a = self.audit.clone().unwrap_or_default();
+        for v in [a.energy_error_max, a.max_overlap_over_r, a.e0] {
+            e.f64(v);
+        }
+        e.u32(a.tunnelled);
+        e.u64(a.checks);
         e.buf
     }
 
@@ -703,7 +765,18 @@ impl<'b> ImpactRun<'b> {
             wall_before: d.f64()?,
             started,
             debug: std::env::var_os("SPLASH_DEBUG").is_some(),
+            audit: None,
         };
+        let mut run = run;
+        let audited = d.bool()?;
+        let a = Audit {
+            energy_error_max: d.f64()?,
+            max_overlap_over_r: d.f64()?,
+            e0: d.f64()?,
+            tunnelled: d.u32()?,
+            checks: d.u64()?,
+        };
+        run.audit = audited.then_some(a);
         d.finish()?;
         Ok(run)
     }
