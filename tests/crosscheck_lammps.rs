@@ -159,7 +159,8 @@ fn prepare_exports_the_exact_initial_state_and_run_writes_the_traces() {
     assert_eq!(r.max_rel_diff, 0.0);
     assert_eq!(r.impacts[0].rows.len(), 2 * 9);
     // A probe time off the probe grid is refused, naming the interval.
-    let err = crosscheck::compare(std::slice::from_ref(&dir), &[5.05e-4], &[], 0.0, 0.0).unwrap_err();
+    let err =
+        crosscheck::compare(std::slice::from_ref(&dir), &[5.05e-4], &[], 0.0, 0.0).unwrap_err();
     assert!(format!("{err:#}").contains("every 20 steps"), "{err:#}");
     fs::remove_dir_all(&dir).unwrap();
 }

@@ -392,13 +392,22 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>> {
         resume: saved.as_deref(),
         hook: Some(&mut hook),
     };
-    let resuming = if saved.is_some() { ", resuming from its saved state" } else { "" };
-    let finish = |outcome: std::result::Result<bed::PrepOutcome, String>| -> Result<Option<bed::Prepared>> {
-        match outcome.map_err(|e| moved(&format!("{}: {e}", state_path.display())))? {
-            bed::PrepOutcome::Done(r) => Ok(Some(r.with_context(|| format!("preparing bed `{}`", spec.name))?)),
-            bed::PrepOutcome::Stopped => Ok(None),
-        }
+    let resuming = if saved.is_some() {
+        ", resuming from its saved state"
+    } else {
+        ""
     };
+    let finish =
+        |outcome: std::result::Result<bed::PrepOutcome, String>| -> Result<Option<bed::Prepared>> {
+            match outcome.map_err(|e| moved(&format!("{}: {e}", state_path.display())))? {
+                bed::PrepOutcome::Done(r) => {
+                    Ok(Some(r.with_context(|| {
+                        format!("preparing bed `{}`", spec.name)
+                    })?))
+                }
+                bed::PrepOutcome::Stopped => Ok(None),
+            }
+        };
     let (b, report) = match &spec.source {
         BedSource::Rp { grains, seed, .. } => {
             ctx.progress.line(&format!(
@@ -478,7 +487,9 @@ fn stopped_preparing(
     save_error: Option<crate::snapshot::StateFileError>,
 ) -> Result<Option<Bed>> {
     if let Some(e) = save_error {
-        return Err(anyhow::Error::new(e).context(format!("saving the preparation of bed `{}`", spec.name)));
+        return Err(
+            anyhow::Error::new(e).context(format!("saving the preparation of bed `{}`", spec.name))
+        );
     }
     ctx.progress.line(&format!(
         "bed `{}`: preparation saved to {}",
