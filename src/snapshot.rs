@@ -31,11 +31,12 @@ const PREAMBLE_LEN: usize = 32;
 /// Why a state file could not be read or written. Every variant names the file.
 #[derive(Debug, Error)]
 pub enum StateFileError {
-    #[error("state file {}: cannot {op}: {source}", .path.display())]
+    // `err`, not `source`: the message already holds it (a chain would repeat it).
+    #[error("state file {}: cannot {op}: {err}", .path.display())]
     Io {
         path: PathBuf,
         op: &'static str,
-        source: io::Error,
+        err: io::Error,
     },
     #[error("state file {}: not a {expected} state file (starts with b\"{}\")", .path.display(), .found.escape_ascii())]
     WrongKind {
@@ -75,10 +76,10 @@ pub struct StateKind {
 
 /// Frames, compresses and atomically writes `payload` to `path`.
 pub fn write_state(path: &Path, kind: StateKind, payload: &[u8]) -> Result<(), StateFileError> {
-    let io_err = |op, source| StateFileError::Io {
+    let io_err = |op, err| StateFileError::Io {
         path: path.to_path_buf(),
         op,
-        source,
+        err,
     };
     let compressed =
         zstd::bulk::compress(payload, ZSTD_LEVEL).map_err(|e| io_err("compress", e))?;
@@ -98,11 +99,11 @@ pub fn read_state(path: &Path, kind: StateKind) -> Result<Option<Vec<u8>>, State
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => {
+        Err(err) => {
             return Err(StateFileError::Io {
                 path: path.to_path_buf(),
                 op: "read",
-                source,
+                err,
             })
         }
     };

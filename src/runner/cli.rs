@@ -84,7 +84,18 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         array_task: args.shard_index.zip(args.shard_count),
         stop,
     };
-    let report = super::run(&job, &opts)?;
+    let report = match super::run(&job, &opts) {
+        Ok(r) => r,
+        // Refused input exits 2 (nothing ran); anything else failed a run that had
+        // started (an unwritable or full disk while preparing a bed): exit 1.
+        Err(e) if e.downcast_ref::<super::BadInput>().is_some() => return Err(e),
+        Err(e) => {
+            eprintln!(
+                "splash: error: {e:#}\nRe-run the same command to resume once the cause is fixed."
+            );
+            return Ok(ExitCode::from(1));
+        }
+    };
     let manifest = Manifest::read(&RunDir::new(&report.dir))?;
     let statuses = status::collect(&RunDir::new(&report.dir), &manifest);
     for (shard, e) in &report.failures {
@@ -111,9 +122,19 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     if report.failures.is_empty() {
         Ok(ExitCode::SUCCESS)
     } else {
+        // The manifest is reported with the shards' failures but is not a shard.
+        let shards_failed = report
+            .failures
+            .iter()
+            .filter(|(id, _)| id != "manifest")
+            .count();
+        let others = if shards_failed < report.shards {
+            "; the others are complete"
+        } else {
+            ""
+        };
         eprintln!(
-            "splash: {} of {} shards failed; the others are complete",
-            report.failures.len(),
+            "splash: {shards_failed} of {} shards failed{others}; re-run the same command to resume them",
             report.shards
         );
         Ok(ExitCode::from(1))
