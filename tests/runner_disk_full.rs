@@ -47,7 +47,7 @@ fn a_full_disk_fails_cleanly_and_resumes_to_the_same_logs() {
     let dir = small.join("run");
     let out = splash_run(&dir);
     let err = String::from_utf8_lossy(&out.stderr).to_string();
-    let checks = (|| {
+    let checks = || {
         assert_eq!(out.status.code(), Some(1), "{err}");
         // The message names the file it could not write, inside the run directory.
         assert!(
@@ -81,7 +81,7 @@ fn a_full_disk_fails_cleanly_and_resumes_to_the_same_logs() {
         let base = t.join("base");
         assert!(splash_run(&base).status.success());
         common::assert_same_logs(&base, &dir);
-    });
+    };
     let result = std::panic::catch_unwind(checks);
     let _ = Command::new("umount").arg(&small).status();
     if let Err(e) = result {
