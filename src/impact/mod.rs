@@ -256,6 +256,7 @@ pub struct Audit {
     pub tunnelled: u32,
     pub checks: u64,
     /// E(0) (J).
+    #[serde(rename = "energy_start_j")]
     e0: f64,
 }
 
