@@ -127,9 +127,11 @@ pub fn run(
         .create(true)
         .append(true)
         .open(&path)?;
-    for setting in settings() {
+    // Impact-major order: a run stopped early still holds every setting for its first
+    // impacts, paired on the same seeds.
+    for index in 0..impacts {
         for &angle in angles {
-            for index in 0..impacts {
+            for setting in settings() {
                 let done = rows
                     .iter()
                     .any(|r| r.setting == setting.name && r.angle_deg == angle && r.index == index);
