@@ -520,6 +520,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 anyhow::bail!("--angles {a} deg is outside the allowed range (0, 90] deg");
             }
             let b = bed::file::read_bed(&path)?;
+            // Refuse, before anything runs, an angle whose start falls outside the box.
+            for &a in &angles {
+                splash::impact::check_launch_fits(&b.params, speed, a)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            }
             let rows =
                 splash::speed_vs_error::run(&b, &dir, speed, &angles, impacts, max_time, seed)
                     .with_context(|| format!("writing {}", dir.display()))?;
