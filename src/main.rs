@@ -445,11 +445,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if audit {
                 run.enable_audit();
             }
-            let rule = loop {
-                if let Some(rule) = run.advance() {
-                    break rule;
-                }
-            };
+            let rule = run.run_to_end();
             let checks = run.audit().cloned();
             let (record, _frames, cost) = run.finish(rule);
             let s = splash::impact::summarize(&record, &cost, b.params.mass);

@@ -146,11 +146,7 @@ fn a_40_m_s_head_on_impact_passes_its_audit() {
     opts.max_time = 0.02;
     let mut run = impact::ImpactRun::new(&b, &opts);
     run.enable_audit();
-    let rule = loop {
-        if let Some(r) = run.advance() {
-            break r;
-        }
-    };
+    let rule = run.run_to_end();
     let a = run.audit().unwrap().clone();
     let (rec, _, _) = run.finish(rule);
     assert!(rec.impact_time.is_some() && a.checks > 100, "{a:?}");

@@ -301,11 +301,8 @@ pub fn run_impact(
     opts: &ImpactOptions,
 ) -> (ImpactRecord, Vec<TrajectoryFrame>, ImpactCost) {
     let mut run = ImpactRun::new(bed, opts);
-    loop {
-        if let Some(rule) = run.advance() {
-            return run.finish(rule);
-        }
-    }
+    let rule = run.run_to_end();
+    run.finish(rule)
 }
 
 /// Grains held fixed for the whole impact: those beyond the freeze radius.
@@ -568,6 +565,15 @@ impl<'b> ImpactRun<'b> {
             return Some(StopRule::TimeCap);
         }
         None
+    }
+
+    /// Steps until the impact is over; the rule that ended it.
+    pub fn run_to_end(&mut self) -> StopRule {
+        loop {
+            if let Some(rule) = self.advance() {
+                return rule;
+            }
+        }
     }
 
     /// The record, frames and cost of a finished impact.
