@@ -397,24 +397,14 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>> {
     } else {
         ""
     };
-    let finish =
-        |outcome: std::result::Result<bed::PrepOutcome, String>| -> Result<Option<bed::Prepared>> {
-            match outcome.map_err(|e| moved(&format!("{}: {e}", state_path.display())))? {
-                bed::PrepOutcome::Done(r) => {
-                    Ok(Some(r.with_context(|| {
-                        format!("preparing bed `{}`", spec.name)
-                    })?))
-                }
-                bed::PrepOutcome::Stopped => Ok(None),
-            }
-        };
-    let (b, report) = match &spec.source {
+    // A built bed's preparation, or a file bed read as it is.
+    let outcome = match &spec.source {
         BedSource::Rp { grains, seed, .. } => {
             ctx.progress.line(&format!(
                 "preparing bed `{}`: RP pour of {grains} grains{resuming}",
                 spec.name
             ));
-            let outcome = bed::pour_rp_with(
+            Some(bed::pour_rp_with(
                 &PourOptions {
                     grains: *grains as usize,
                     params: job.bed_params(spec).expect("built beds have params"),
@@ -422,31 +412,35 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>> {
                     ..PourOptions::default()
                 },
                 &mut ctl,
-            );
-            match finish(outcome)? {
-                Some(p) => (p.bed, Some(p.report)),
-                None => return stopped_preparing(ctx, spec, &state_path, save_error),
-            }
+            ))
         }
         BedSource::Fcc { layers, .. } => {
             ctx.progress.line(&format!(
                 "preparing bed `{}`: {layers} FCC layers{resuming}",
                 spec.name
             ));
-            let outcome = bed::build_fcc_with(
+            Some(bed::build_fcc_with(
                 &FccOptions {
                     layers: *layers as usize,
                     params: job.bed_params(spec).expect("built beds have params"),
                     ..FccOptions::default()
                 },
                 &mut ctl,
-            );
-            match finish(outcome)? {
-                Some(p) => (p.bed, Some(p.report)),
-                None => return stopped_preparing(ctx, spec, &state_path, save_error),
-            }
+            ))
         }
-        BedSource::File { .. } => {
+        BedSource::File { .. } => None,
+    };
+    let (b, report) = match outcome {
+        Some(o) => match o.map_err(|e| moved(&format!("{}: {e}", state_path.display())))? {
+            bed::PrepOutcome::Done(r) => {
+                let p = r.with_context(|| format!("preparing bed `{}`", spec.name))?;
+                (p.bed, Some(p.report))
+            }
+            bed::PrepOutcome::Stopped => {
+                return stopped_preparing(ctx, spec, &state_path, save_error)
+            }
+        },
+        None => {
             let src = job.bed_file_path(spec).expect("file beds have a path");
             let b = bed::file::read_bed(&src)
                 .with_context(|| format!("reading bed `{}`", spec.name))?;
