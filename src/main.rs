@@ -136,6 +136,17 @@ enum Command {
         max_time: f64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Run only these settings (comma-separated names, as in the table; default all).
+        /// Two processes may share --dir when their angles or settings do not overlap.
+        #[arg(long, value_delimiter = ',')]
+        settings: Vec<String>,
+        /// Worker threads per impact (default: every core). One per process, with one
+        /// process per core, gives the most impacts per hour.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print the table of what is in --dir and run nothing.
+        #[arg(long)]
+        table_only: bool,
         #[arg(long)]
         json: bool,
     },
@@ -507,6 +518,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             impacts,
             max_time,
             seed,
+            settings,
+            threads,
+            table_only,
             json,
         } => {
             if !(speed > 0.0 && speed <= 100.0) {
@@ -515,15 +529,41 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if let Some(a) = angles.iter().find(|a| !(**a > 0.0 && **a <= 90.0)) {
                 anyhow::bail!("--angles {a} deg is outside the allowed range (0, 90] deg");
             }
-            let b = bed::file::read_bed(&path)?;
-            // Refuse, before anything runs, an angle whose start falls outside the box.
-            for &a in &angles {
-                splash::impact::check_launch_fits(&b.params, speed, a)
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            let known = splash::speed_vs_error::setting_names();
+            if let Some(s) = settings.iter().find(|s| !known.contains(&s.as_str())) {
+                anyhow::bail!(
+                    "--settings {s:?} is not a setting; allowed: {}",
+                    known.join(", ")
+                );
             }
-            let rows =
-                splash::speed_vs_error::run(&b, &dir, speed, &angles, impacts, max_time, seed)
-                    .with_context(|| format!("writing {}", dir.display()))?;
+            if threads == Some(0) {
+                anyhow::bail!("--threads 0 is outside the allowed range [1, inf)");
+            }
+            let rows = if table_only {
+                splash::speed_vs_error::read_rows(&dir)
+                    .with_context(|| format!("reading {}", dir.display()))?
+            } else {
+                let b = bed::file::read_bed(&path)?;
+                // Refuse, before anything runs, an angle whose start falls outside the box.
+                for &a in &angles {
+                    splash::impact::check_launch_fits(&b.params, speed, a)
+                        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+                }
+                let plan = splash::speed_vs_error::Plan {
+                    speed,
+                    angles: &angles,
+                    impacts,
+                    max_time,
+                    seed,
+                    only: &settings,
+                };
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads.unwrap_or(0))
+                    .build()
+                    .context("starting the worker threads")?;
+                pool.install(|| splash::speed_vs_error::run(&b, &dir, &plan))
+                    .with_context(|| format!("writing {}", dir.display()))?
+            };
             let lines = splash::speed_vs_error::table(&rows);
             if json {
                 println!(

@@ -6,9 +6,9 @@
 //! `DIR/results.jsonl`; a re-run skips what is there.
 
 use crate::bed::Bed;
+use crate::impact::record::{ImpactRecord, StopRule};
 use crate::impact::{run_impact, summarize, Acceleration, ImpactOptions, ImpactSummary};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
@@ -76,7 +76,15 @@ pub fn settings() -> Vec<Setting> {
     ]
 }
 
+/// Names of the settings, for the CLI's `--settings` check.
+pub fn setting_names() -> Vec<&'static str> {
+    settings().iter().map(|s| s.name).collect()
+}
+
 /// One finished impact of one setting.
+///
+/// The cost fields after `wall_seconds` were added in session 3; rows written before
+/// lack them (`None`): their observables still count, their cost does not.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     pub setting: String,
@@ -87,9 +95,57 @@ pub struct Row {
     pub theta_e_mean_deg: Option<f64>,
     pub g1_energy_share: f64,
     pub wall_seconds: f64,
+    /// CPU seconds of the whole process during this impact (all threads): the cost a
+    /// cluster bills, and far less disturbed than wall time by other work on the node.
+    #[serde(default)]
+    pub cpu_seconds: Option<f64>,
+    /// Worker threads the impact ran on.
+    #[serde(default)]
+    pub threads: Option<usize>,
+    #[serde(default)]
+    pub steps: Option<u64>,
+    #[serde(default)]
+    pub mean_active_grains: Option<f64>,
+    /// Simulated time at the end (s).
+    #[serde(default)]
+    pub simulated_time: Option<f64>,
+    /// "settled" or "time_cap".
+    #[serde(default)]
+    pub stop_rule: Option<String>,
+    /// Time of the last ejection (s since launch): how close it came to the cap.
+    #[serde(default)]
+    pub last_ejection_s: Option<f64>,
 }
 
-fn row(setting: &str, angle: f64, index: u32, s: &ImpactSummary) -> Row {
+impl Row {
+    /// Grains integrated over the impact (steps x mean active grains): the work done,
+    /// independent of the machine and its load.
+    pub fn grain_steps(&self) -> Option<f64> {
+        Some(self.steps? as f64 * self.mean_active_grains?)
+    }
+}
+
+/// Seconds of CPU used by this process so far (every thread), or `None` where the
+/// clock is not available.
+pub fn process_cpu_seconds() -> Option<f64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; clock_gettime only writes into it.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+fn row(
+    setting: &str,
+    angle: f64,
+    index: u32,
+    record: &ImpactRecord,
+    s: &ImpactSummary,
+    cpu_seconds: Option<f64>,
+    threads: usize,
+) -> Row {
     Row {
         setting: setting.into(),
         angle_deg: angle,
@@ -99,39 +155,69 @@ fn row(setting: &str, angle: f64, index: u32, s: &ImpactSummary) -> Row {
         theta_e_mean_deg: s.theta_e_mean_deg,
         g1_energy_share: s.group_energy_shares[0],
         wall_seconds: s.wall_seconds,
+        cpu_seconds,
+        threads: Some(threads),
+        steps: Some(s.steps),
+        mean_active_grains: Some(s.mean_active_grains),
+        simulated_time: Some(s.simulated_time),
+        stop_rule: Some(
+            match s.stop_rule {
+                StopRule::Settled => "settled",
+                StopRule::TimeCap => "time_cap",
+            }
+            .into(),
+        ),
+        last_ejection_s: record.ejections.iter().map(|e| e.time).reduce(f64::max),
     }
 }
 
-/// Runs (or resumes) the comparison; returns every row.
-pub fn run(
-    bed: &Bed,
-    dir: &Path,
-    speed: f64,
-    angles: &[f64],
-    impacts: u32,
-    max_time: f64,
-    seed: u64,
-) -> std::io::Result<Vec<Row>> {
-    std::fs::create_dir_all(dir)?;
-    let path = dir.join("results.jsonl");
-    let mut rows: Vec<Row> = match std::fs::read_to_string(&path) {
-        // A torn last line (killed mid-write) is dropped and redone.
-        Ok(text) => text
+/// What one invocation runs: which settings and angles, how many impacts.
+#[derive(Clone, Debug)]
+pub struct Plan<'a> {
+    pub speed: f64,
+    pub angles: &'a [f64],
+    pub impacts: u32,
+    pub max_time: f64,
+    pub seed: u64,
+    /// Setting names to run (all when empty).
+    pub only: &'a [String],
+}
+
+/// Reads the rows already in `DIR/results.jsonl`. A torn line (a kill mid-write, or
+/// two processes' lines run together after one was killed) is dropped and redone.
+pub fn read_rows(dir: &Path) -> std::io::Result<Vec<Row>> {
+    match std::fs::read_to_string(dir.join("results.jsonl")) {
+        Ok(text) => Ok(text
             .lines()
             .filter_map(|l| serde_json::from_str(l).ok())
-            .collect(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
-        Err(e) => return Err(e),
-    };
+            .collect()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(e),
+    }
+}
+
+/// Runs (or resumes) the comparison on the current rayon pool; returns every row in
+/// the file (including those other processes appended before this one started).
+///
+/// Several processes may share one folder if they run disjoint angles or settings:
+/// each row is appended by a single `write` on an `O_APPEND` file, so lines do not
+/// interleave.
+pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
+    std::fs::create_dir_all(dir)?;
+    let mut rows = read_rows(dir)?;
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
-        .open(&path)?;
+        .open(dir.join("results.jsonl"))?;
+    let threads = rayon::current_num_threads();
     // Impact-major order: a run stopped early still holds every setting for its first
     // impacts, paired on the same seeds.
-    for index in 0..impacts {
-        for &angle in angles {
+    for index in 0..plan.impacts {
+        for &angle in plan.angles {
             for setting in settings() {
+                if !plan.only.is_empty() && !plan.only.iter().any(|n| n == setting.name) {
+                    continue;
+                }
                 let done = rows
                     .iter()
                     .any(|r| r.setting == setting.name && r.angle_deg == angle && r.index == index);
@@ -140,38 +226,36 @@ pub fn run(
                 }
                 // Same seeds in every setting: the same collision points.
                 let mut opts = ImpactOptions::new(
-                    speed,
+                    plan.speed,
                     angle,
-                    seed ^ (u64::from(index) << 20) ^ angle.to_bits(),
+                    plan.seed ^ (u64::from(index) << 20) ^ angle.to_bits(),
                 );
                 opts.impact_index = index;
-                opts.max_time = max_time;
+                opts.max_time = plan.max_time;
                 opts.acceleration = setting.acceleration.clone();
+                let cpu_start = process_cpu_seconds();
                 let (record, _, cost) = run_impact(bed, &opts);
-                let r = row(
-                    setting.name,
-                    angle,
-                    index,
-                    &summarize(&record, &cost, bed.params.mass),
-                );
+                let cpu = cpu_start.and_then(|a| Some(process_cpu_seconds()? - a));
+                let summary = summarize(&record, &cost, bed.params.mass);
+                let r = row(setting.name, angle, index, &record, &summary, cpu, threads);
                 eprintln!(
-                    "speed-vs-error: {} theta {angle} #{index}: {:.1} s",
-                    setting.name, r.wall_seconds
+                    "speed-vs-error: {} theta {angle} #{index}: {:.1} s wall, {:.1} s cpu",
+                    setting.name,
+                    r.wall_seconds,
+                    r.cpu_seconds.unwrap_or(f64::NAN)
                 );
-                writeln!(
-                    file,
-                    "{}",
-                    serde_json::to_string(&r).expect("row serialises")
-                )?;
+                let mut line = serde_json::to_string(&r).expect("row serialises");
+                line.push('\n');
+                file.write_all(line.as_bytes())?;
                 file.sync_data()?;
                 rows.push(r);
             }
         }
     }
-    Ok(rows)
+    Ok(read_rows(dir)?)
 }
 
-/// Mean and standard error of the present values.
+/// Mean and standard error of the mean (NaN where undefined).
 fn mean_se(xs: &[f64]) -> (f64, f64) {
     let n = xs.len() as f64;
     if xs.is_empty() {
@@ -186,95 +270,264 @@ fn mean_se(xs: &[f64]) -> (f64, f64) {
     (m, (var / n).sqrt())
 }
 
+fn median(xs: &mut [f64]) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    xs.sort_by(f64::total_cmp);
+    let m = xs.len() / 2;
+    if xs.len() % 2 == 1 {
+        xs[m]
+    } else {
+        0.5 * (xs[m - 1] + xs[m])
+    }
+}
+
+/// One observable of one setting against the reference, over the impacts both ran
+/// (and where both define it: e_R needs a rebound, theta_E an ejection).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Difference {
+    /// Pairs compared.
+    pub pairs: usize,
+    /// Mean of (setting - reference) over the pairs.
+    pub mean: f64,
+    /// The reference's standard error over the same impacts: the issue's yardstick.
+    pub reference_se: f64,
+    /// Standard error of the paired differences: how well the bias itself is known
+    /// (same seeds, so far smaller than `reference_se` when the setting is close).
+    pub paired_se: f64,
+}
+
+impl Difference {
+    /// |mean| within two of the reference's standard errors (false while undefined).
+    pub fn within_two_se(&self) -> bool {
+        self.mean.abs() <= 2.0 * self.reference_se
+    }
+}
+
 /// One line of the table.
 #[derive(Clone, Debug, Serialize)]
 pub struct Line {
     pub setting: String,
     pub angle_deg: f64,
+    /// Impacts of this setting that the reference also ran.
     pub impacts: usize,
+    /// Median CPU seconds per impact over the paired impacts with a CPU time (NaN if none).
+    pub cpu_s_per_impact: f64,
+    /// Median wall seconds per impact over the same impacts.
     pub wall_s_per_impact: f64,
-    pub speedup: f64,
-    /// (difference from the reference's mean, the reference's standard error)
-    pub e_r: (f64, f64),
-    pub n: (f64, f64),
-    pub theta_e_deg: (f64, f64),
-    pub g1_share: (f64, f64),
+    /// Median reference CPU seconds over these impacts / this setting's.
+    pub speedup_cpu: f64,
+    /// The same ratio of grain-steps (steps x mean active grains): the algorithmic
+    /// saving, free of machine noise.
+    pub speedup_work: f64,
+    pub e_r: Difference,
+    pub n: Difference,
+    pub theta_e_deg: Difference,
+    pub g1_share: Difference,
 }
 
-pub fn table(rows: &[Row]) -> Vec<Line> {
-    let mut by: BTreeMap<(u64, String), Vec<&Row>> = BTreeMap::new();
-    for r in rows {
-        by.entry((r.angle_deg.to_bits(), r.setting.clone()))
-            .or_default()
-            .push(r);
+fn difference(pairs: &[(&Row, &Row)], f: &dyn Fn(&Row) -> Option<f64>) -> Difference {
+    let both: Vec<(f64, f64)> = pairs
+        .iter()
+        .filter_map(|(s, r)| Some((f(s)?, f(r)?)))
+        .collect();
+    let refs: Vec<f64> = both.iter().map(|b| b.1).collect();
+    let diffs: Vec<f64> = both.iter().map(|b| b.0 - b.1).collect();
+    let (mean, paired_se) = mean_se(&diffs);
+    Difference {
+        pairs: both.len(),
+        mean,
+        reference_se: mean_se(&refs).1,
+        paired_se,
     }
+}
+
+/// The table: one line per (setting, angle) that has impacts paired with the reference.
+pub fn table(rows: &[Row]) -> Vec<Line> {
+    let reference = |angle: f64, index: u32| {
+        rows.iter()
+            .find(|r| r.setting == "reference" && r.angle_deg == angle && r.index == index)
+    };
+    let mut angles: Vec<f64> = rows.iter().map(|r| r.angle_deg).collect();
+    angles.sort_by(f64::total_cmp);
+    angles.dedup();
     let mut out = Vec::new();
     for setting in settings() {
-        for (&(angle_bits, ref name), rs) in &by {
-            if name != setting.name {
+        for &angle in &angles {
+            let pairs: Vec<(&Row, &Row)> = rows
+                .iter()
+                .filter(|r| r.setting == setting.name && r.angle_deg == angle)
+                .filter_map(|r| Some((r, reference(angle, r.index)?)))
+                .collect();
+            if pairs.is_empty() {
                 continue;
             }
-            let reference = by.get(&(angle_bits, "reference".to_string()));
-            let stat = |rs: &[&Row], f: &dyn Fn(&Row) -> Option<f64>| {
-                mean_se(&rs.iter().filter_map(|r| f(r)).collect::<Vec<_>>())
+            let timed: Vec<(&Row, &Row)> = pairs
+                .iter()
+                .copied()
+                .filter(|(s, r)| s.cpu_seconds.is_some() && r.cpu_seconds.is_some())
+                .collect();
+            let med = |f: &dyn Fn(&Row) -> Option<f64>, which: usize| {
+                median(
+                    &mut timed
+                        .iter()
+                        .filter_map(|p| f(if which == 0 { p.0 } else { p.1 }))
+                        .collect::<Vec<_>>(),
+                )
             };
-            let cmp = |f: &dyn Fn(&Row) -> Option<f64>| {
-                let (m, _) = stat(rs, f);
-                match reference {
-                    Some(refs) => {
-                        let (mr, se) = stat(refs, f);
-                        (m - mr, se)
-                    }
-                    None => (f64::NAN, f64::NAN),
-                }
-            };
-            let wall = rs.iter().map(|r| r.wall_seconds).sum::<f64>() / rs.len() as f64;
-            let wall_ref = reference
-                .map(|r| r.iter().map(|x| x.wall_seconds).sum::<f64>() / r.len() as f64)
-                .unwrap_or(f64::NAN);
+            let cpu = med(&|r| r.cpu_seconds, 0);
             out.push(Line {
-                setting: name.clone(),
-                angle_deg: f64::from_bits(angle_bits),
-                impacts: rs.len(),
-                wall_s_per_impact: wall,
-                speedup: wall_ref / wall,
-                e_r: cmp(&|r| r.e_r),
-                n: cmp(&|r| Some(r.n_ejected as f64)),
-                theta_e_deg: cmp(&|r| r.theta_e_mean_deg),
-                g1_share: cmp(&|r| Some(r.g1_energy_share)),
+                setting: setting.name.into(),
+                angle_deg: angle,
+                impacts: pairs.len(),
+                cpu_s_per_impact: cpu,
+                wall_s_per_impact: med(&|r| Some(r.wall_seconds), 0),
+                speedup_cpu: med(&|r| r.cpu_seconds, 1) / cpu,
+                speedup_work: med(&|r| r.grain_steps(), 1) / med(&|r| r.grain_steps(), 0),
+                e_r: difference(&pairs, &|r| r.e_r),
+                n: difference(&pairs, &|r| Some(r.n_ejected as f64)),
+                theta_e_deg: difference(&pairs, &|r| r.theta_e_mean_deg),
+                g1_share: difference(&pairs, &|r| Some(r.g1_energy_share)),
             });
         }
     }
     out
 }
 
+/// The table as text (Markdown, so it pastes into the README as it is).
 pub fn format(lines: &[Line]) -> String {
-    let mut s = format!(
-        "{:<20} {:>5} {:>4} {:>9} {:>7} {:>18} {:>16} {:>16} {:>16}\n",
-        "setting",
-        "theta",
-        "n",
-        "s/impact",
-        "speedup",
-        "d e_R (se)",
-        "d n (se)",
-        "d theta_E (se)",
-        "d G1 share (se)"
+    let mut s = String::from(
+        "| setting | theta_I | impacts | cpu s/impact | wall s/impact | speed-up (cpu) | speed-up (work) | d e_R | d n | d theta_E (deg) | d G1 share |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for l in lines {
-        let f = |(d, se): (f64, f64), p: usize| format!("{d:+.p$} ({se:.p$})");
+        // difference (reference se; paired se), starred when outside two reference se,
+        // "?" while the reference's se is undefined (fewer than two pairs).
+        let f = |d: &Difference, p: usize| {
+            let star = if d.reference_se.is_nan() {
+                " ?"
+            } else if d.within_two_se() {
+                ""
+            } else {
+                " *"
+            };
+            format!(
+                "{:+.p$} ({:.p$}; {:.p$}){star}",
+                d.mean, d.reference_se, d.paired_se
+            )
+        };
         s += &format!(
-            "{:<20} {:>5} {:>4} {:>9.2} {:>7.1} {:>18} {:>16} {:>16} {:>16}\n",
+            "| {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {} | {} | {} | {} |\n",
             l.setting,
             l.angle_deg,
             l.impacts,
+            l.cpu_s_per_impact,
             l.wall_s_per_impact,
-            l.speedup,
-            f(l.e_r, 3),
-            f(l.n, 1),
-            f(l.theta_e_deg, 1),
-            f(l.g1_share, 3)
+            l.speedup_cpu,
+            l.speedup_work,
+            f(&l.e_r, 4),
+            f(&l.n, 1),
+            f(&l.theta_e_deg, 2),
+            f(&l.g1_share, 3)
         );
     }
+    s += "\nEach difference: mean(setting - reference) over the paired impacts (reference's standard error; \
+          standard error of the paired differences); * marks |difference| > 2 reference standard errors, \
+          ? an undefined standard error. \
+          Costs are medians over the impacts both ran with a CPU time; speed-ups are ratios of those medians.\n";
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn r(setting: &str, index: u32, e_r: f64, n: usize, cpu: f64, steps: u64) -> Row {
+        Row {
+            setting: setting.into(),
+            angle_deg: 90.0,
+            index,
+            e_r: Some(e_r),
+            n_ejected: n,
+            theta_e_mean_deg: None,
+            g1_energy_share: 0.5,
+            wall_seconds: cpu,
+            cpu_seconds: Some(cpu),
+            threads: Some(1),
+            steps: Some(steps),
+            mean_active_grains: Some(100.0),
+            simulated_time: Some(0.2),
+            stop_rule: Some("time_cap".into()),
+            last_ejection_s: Some(0.05),
+        }
+    }
+
+    #[test]
+    fn differences_are_paired_on_the_impacts_both_ran() {
+        let rows = vec![
+            r("reference", 0, 0.30, 10, 100.0, 1000),
+            r("reference", 1, 0.50, 20, 120.0, 1000),
+            r("reference", 2, 0.70, 30, 110.0, 1000),
+            // default ran impacts 0 and 1 only, each 0.01 above the reference.
+            r("default", 0, 0.31, 10, 10.0, 100),
+            r("default", 1, 0.51, 22, 12.0, 200),
+        ];
+        let lines = table(&rows);
+        let d = lines.iter().find(|l| l.setting == "default").unwrap();
+        assert_eq!(d.impacts, 2);
+        // Exact arithmetic on two pairs: differences 0.01, 0.01 -> mean 0.01, paired se
+        // 0; the reference over the same impacts (0.3, 0.5) has se 0.1. Tolerance: f64
+        // rounding of a few operations.
+        assert!((d.e_r.mean - 0.01).abs() < 1e-12, "{:?}", d.e_r);
+        assert!(d.e_r.paired_se.abs() < 1e-12, "{:?}", d.e_r);
+        assert!((d.e_r.reference_se - 0.1).abs() < 1e-12, "{:?}", d.e_r);
+        assert!(d.e_r.within_two_se());
+        // n: differences 0 and 2 -> mean 1, paired se 1; reference (10, 20) se 5.
+        assert!((d.n.mean - 1.0).abs() < 1e-12 && (d.n.paired_se - 1.0).abs() < 1e-12);
+        // Medians of two: cpu 11 against the reference's 110; work 150 vs 1000 grain-steps x100.
+        assert!((d.cpu_s_per_impact - 11.0).abs() < 1e-12);
+        assert!((d.speedup_cpu - 10.0).abs() < 1e-12);
+        assert!((d.speedup_work - 1000.0 / 150.0).abs() < 1e-12);
+        // theta_E is undefined in every row: no pairs, NaN, not within.
+        assert_eq!(d.theta_e_deg.pairs, 0);
+        assert!(!d.theta_e_deg.within_two_se());
+        let text = format(&lines);
+        assert!(text.contains("| default | 90 | 2 |"), "{text}");
+    }
+
+    #[test]
+    fn a_difference_beyond_two_reference_errors_is_starred() {
+        let rows = vec![
+            r("reference", 0, 0.30, 10, 100.0, 1000),
+            r("reference", 1, 0.32, 10, 100.0, 1000),
+            r("default", 0, 0.40, 10, 10.0, 100),
+            r("default", 1, 0.42, 10, 10.0, 100),
+        ];
+        let lines = table(&rows);
+        let d = lines.iter().find(|l| l.setting == "default").unwrap();
+        // Reference se 0.01, difference 0.1: far outside.
+        assert!(!d.e_r.within_two_se());
+        assert!(format(&lines).contains(" *"));
+    }
+
+    #[test]
+    fn rows_written_before_the_cost_fields_still_parse() {
+        let old = r#"{"setting":"reference","angle_deg":10.0,"index":0,"e_r":0.89,"n_ejected":18,"theta_e_mean_deg":54.7,"g1_energy_share":0.83,"wall_seconds":528.1}"#;
+        let row: Row = serde_json::from_str(old).unwrap();
+        assert_eq!(row.cpu_seconds, None);
+        assert_eq!(row.grain_steps(), None);
+    }
+
+    #[test]
+    fn process_cpu_time_advances_with_work() {
+        let a = process_cpu_seconds().expect("CLOCK_PROCESS_CPUTIME_ID on Linux");
+        let mut x = 0.0f64;
+        for i in 0..5_000_000u64 {
+            x += (i as f64).sqrt();
+        }
+        std::hint::black_box(x);
+        let b = process_cpu_seconds().unwrap();
+        assert!(b > a, "{a} -> {b}");
+    }
 }

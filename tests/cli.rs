@@ -96,3 +96,59 @@ fn bad_input_is_named_and_exits_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("junk.bed"));
 }
+
+#[test]
+fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
+    let dir = temp_dir("sve");
+    let bed = dir.join("fcc.bed");
+    let st = splash()
+        .args(["bed", "fcc", "--layers", "3", "--box", "8", "--out"])
+        .arg(&bed)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let results = dir.join("sve");
+    let run = |settings: &str| {
+        splash()
+            .args(["speed-vs-error", "--bed"])
+            .arg(&bed)
+            .arg("--dir")
+            .arg(&results)
+            .args(["--angles", "90", "--impacts", "2", "--max-time", "0.002"])
+            .args(["--threads", "1", "--settings", settings])
+            .output()
+            .unwrap()
+    };
+    // An unknown setting is refused before anything runs, naming the allowed ones.
+    let out = run("reference,warp drive");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("warp drive") && err.contains("allowed: reference, default"));
+    assert!(!results.exists());
+
+    let out = run("reference,default");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = splash::speed_vs_error::read_rows(&results).unwrap();
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        assert_eq!(r.threads, Some(1));
+        assert!(r.cpu_seconds.unwrap() > 0.0 && r.grain_steps().unwrap() > 0.0);
+    }
+    // A second run finds everything done: nothing is run twice.
+    let out = run("reference,default");
+    assert!(out.status.success());
+    assert_eq!(
+        splash::speed_vs_error::read_rows(&results).unwrap().len(),
+        4
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("| default | 90 | 2 |"), "{table}");
+    // The reference integrates every grain at a fixed step: more work than the default.
+    let lines = splash::speed_vs_error::table(&rows);
+    let default = lines.iter().find(|l| l.setting == "default").unwrap();
+    assert!(default.speedup_work > 1.0, "{default:?}");
+}
