@@ -498,6 +498,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     s.simulated_time, s.stop_rule
                 );
                 println!("steps              {}", s.steps);
+                println!("list builds        {}", s.list_builds);
                 println!("wall time          {:.2} s", s.wall_seconds);
                 println!("mean active grains {:.0}", s.mean_active_grains);
                 println!("grains left scene  {}", s.grains_left);

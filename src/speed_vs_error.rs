@@ -106,6 +106,9 @@ pub struct Row {
     pub steps: Option<u64>,
     #[serde(default)]
     pub mean_active_grains: Option<f64>,
+    /// Neighbour-list builds (with the active set, every wake or sleep is one).
+    #[serde(default)]
+    pub list_builds: Option<u64>,
     /// Simulated time at the end (s).
     #[serde(default)]
     pub simulated_time: Option<f64>,
@@ -159,6 +162,7 @@ fn row(
         threads: Some(threads),
         steps: Some(s.steps),
         mean_active_grains: Some(s.mean_active_grains),
+        list_builds: Some(s.list_builds),
         simulated_time: Some(s.simulated_time),
         stop_rule: Some(
             match s.stop_rule {
@@ -457,6 +461,7 @@ mod tests {
             threads: Some(1),
             steps: Some(steps),
             mean_active_grains: Some(100.0),
+            list_builds: Some(10),
             simulated_time: Some(0.2),
             stop_rule: Some("time_cap".into()),
             last_ejection_s: Some(0.05),

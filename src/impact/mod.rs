@@ -288,6 +288,8 @@ pub struct ImpactRun<'b> {
     steps: u64,
     /// Wall seconds spent in earlier sessions of this impact (before a resume).
     wall_before: f64,
+    /// The world's list-build counter when this process took the impact up.
+    list_builds_before: u64,
     started: Instant,
     debug: bool,
     audit: Option<Audit>,
@@ -359,6 +361,7 @@ impl<'b> ImpactRun<'b> {
             quiet_since: vec![DVec3::ZERO; n],
         };
         obs.captured[incident] = true;
+        let list_builds_before = world.counters().list_builds;
         ImpactRun {
             bed,
             opts: opts.clone(),
@@ -376,6 +379,7 @@ impl<'b> ImpactRun<'b> {
             active_sum: 0.0,
             steps: 0,
             wall_before: 0.0,
+            list_builds_before,
             started,
             debug: std::env::var_os("SPLASH_DEBUG").is_some(),
             audit: None,
@@ -595,6 +599,7 @@ impl<'b> ImpactRun<'b> {
         };
         let cost = ImpactCost {
             wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
+            list_builds: self.world.counters().list_builds - self.list_builds_before,
         };
         (record, self.frames, cost)
     }
@@ -770,6 +775,7 @@ impl<'b> ImpactRun<'b> {
             active_sum: d.f64()?,
             steps: d.u64()?,
             wall_before: d.f64()?,
+            list_builds_before: 0,
             started,
             debug: std::env::var_os("SPLASH_DEBUG").is_some(),
             audit: None,
@@ -784,6 +790,7 @@ impl<'b> ImpactRun<'b> {
             checks: d.u64()?,
         };
         run.audit = audited.then_some(a);
+        run.list_builds_before = run.world.counters().list_builds;
         d.finish()?;
         Ok(run)
     }
@@ -873,6 +880,7 @@ pub struct ImpactSummary {
     pub simulated_time: f64,
     pub steps: u64,
     pub wall_seconds: f64,
+    pub list_builds: u64,
     pub mean_active_grains: f64,
     pub stop_rule: StopRule,
     pub grains_left: u32,
@@ -928,6 +936,7 @@ pub fn summarize(record: &ImpactRecord, cost: &ImpactCost, mass: f64) -> ImpactS
         simulated_time: record.end_time,
         steps: record.steps,
         wall_seconds: cost.wall_seconds,
+        list_builds: cost.list_builds,
         mean_active_grains: record.mean_active_grains,
         stop_rule: record.stop_rule,
         grains_left: record.grains_left,

@@ -93,4 +93,9 @@ pub struct TrajectoryFrame {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ImpactCost {
     pub wall_seconds: f64,
+    /// Neighbour-list builds by this process during the impact (a resumed impact
+    /// counts those since its resume): with the active set, every wake or sleep
+    /// rebuilds, so this says where the time went.
+    #[serde(default)]
+    pub list_builds: u64,
 }
