@@ -147,6 +147,9 @@ enum Command {
         /// Print the table of what is in --dir and run nothing.
         #[arg(long)]
         table_only: bool,
+        /// Compare with this setting instead of the reference (its name, as in the table).
+        #[arg(long, default_value = "reference")]
+        baseline: String,
         #[arg(long)]
         json: bool,
     },
@@ -522,6 +525,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             settings,
             threads,
             table_only,
+            baseline,
             json,
         } => {
             if !(speed > 0.0 && speed <= 100.0) {
@@ -531,6 +535,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 anyhow::bail!("--angles {a} deg is outside the allowed range (0, 90] deg");
             }
             let known = splash::speed_vs_error::setting_names();
+            if !known.contains(&baseline.as_str()) {
+                anyhow::bail!(
+                    "--baseline {baseline:?} is not a setting; allowed: {}",
+                    known.join(", ")
+                );
+            }
             if let Some(s) = settings.iter().find(|s| !known.contains(&s.as_str())) {
                 anyhow::bail!(
                     "--settings {s:?} is not a setting; allowed: {}",
@@ -565,14 +575,17 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 pool.install(|| splash::speed_vs_error::run(&b, &dir, &plan))
                     .with_context(|| format!("writing {}", dir.display()))?
             };
-            let lines = splash::speed_vs_error::table(&rows);
+            let lines = splash::speed_vs_error::table_against(&rows, &baseline);
             if json {
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&serde_json::json!({ "rows": lines }))?
                 );
             } else {
-                print!("{}", splash::speed_vs_error::format(&lines));
+                print!(
+                    "{}",
+                    splash::speed_vs_error::format_against(&lines, &baseline)
+                );
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -349,9 +349,16 @@ fn difference(pairs: &[(&Row, &Row)], f: &dyn Fn(&Row) -> Option<f64>) -> Differ
 
 /// The table: one line per (setting, angle) that has impacts paired with the reference.
 pub fn table(rows: &[Row]) -> Vec<Line> {
+    table_against(rows, "reference")
+}
+
+/// The same table against another setting (`--baseline`): on the paper's bed, where the
+/// reference costs 40 core-minutes an impact, the truncations are paired with the default.
+/// In the lines, "reference" then means the baseline.
+pub fn table_against(rows: &[Row], baseline: &str) -> Vec<Line> {
     let reference = |angle: f64, index: u32| {
         rows.iter()
-            .find(|r| r.setting == "reference" && r.angle_deg == angle && r.index == index)
+            .find(|r| r.setting == baseline && r.angle_deg == angle && r.index == index)
     };
     let mut angles: Vec<f64> = rows.iter().map(|r| r.angle_deg).collect();
     angles.sort_by(f64::total_cmp);
@@ -401,6 +408,11 @@ pub fn table(rows: &[Row]) -> Vec<Line> {
 
 /// The table as text (Markdown, so it pastes into the README as it is).
 pub fn format(lines: &[Line]) -> String {
+    format_against(lines, "reference")
+}
+
+/// [`format`] for a table made by [`table_against`] `baseline`.
+pub fn format_against(lines: &[Line], baseline: &str) -> String {
     let mut s = String::from(
         "| setting | theta_I | impacts | cpu s/impact | wall s/impact | speed-up (cpu) | speed-up (work) | d e_R | d n | d theta_E (deg) | d G1 share |\n\
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
@@ -436,10 +448,12 @@ pub fn format(lines: &[Line]) -> String {
             f(&l.g1_share, 3)
         );
     }
-    s += "\nEach difference: mean(setting - reference) over the paired impacts (reference's standard error; \
-          standard error of the paired differences); * marks |difference| > 2 reference standard errors, \
-          ? an undefined standard error. \
-          Costs are medians over the impacts both ran with a CPU time; speed-ups are ratios of those medians.\n";
+    s += &format!(
+        "\nEach difference: mean(setting - {baseline}) over the paired impacts ({baseline}'s standard error; \
+         standard error of the paired differences); * marks |difference| > 2 {baseline} standard errors, \
+         ? an undefined standard error. \
+         Costs are medians over the impacts both ran with a CPU time; speed-ups are ratios of those medians.\n"
+    );
     s
 }
 
@@ -514,6 +528,25 @@ mod tests {
         // Reference se 0.01, difference 0.1: far outside.
         assert!(!d.e_r.within_two_se());
         assert!(format(&lines).contains(" *"));
+    }
+
+    #[test]
+    fn another_setting_can_be_the_baseline() {
+        let rows = vec![
+            r("default", 0, 0.30, 10, 100.0, 1000),
+            r("default", 1, 0.50, 20, 120.0, 1000),
+            r("freeze beyond 8 cm", 0, 0.30, 14, 10.0, 100),
+            r("freeze beyond 8 cm", 1, 0.50, 26, 12.0, 100),
+        ];
+        // No reference rows: nothing to compare.
+        assert!(table(&rows).is_empty());
+        let lines = table_against(&rows, "default");
+        let f = lines
+            .iter()
+            .find(|l| l.setting == "freeze beyond 8 cm")
+            .unwrap();
+        // n: differences 4 and 6 -> mean 5 (exact in f64).
+        assert_eq!((f.impacts, f.n.mean), (2, 5.0));
     }
 
     #[test]
