@@ -411,7 +411,7 @@ pub fn format(lines: &[Line]) -> String {
     format_against(lines, "reference")
 }
 
-/// [`format`] for a table made by [`table_against`] `baseline`.
+/// [`format()`] for a table made by [`table_against`] against `baseline`.
 pub fn format_against(lines: &[Line], baseline: &str) -> String {
     let mut s = String::from(
         "| setting | theta_I | impacts | cpu s/impact | wall s/impact | speed-up (cpu) | speed-up (work) | d e_R | d n | d theta_E (deg) | d G1 share |\n\
