@@ -84,7 +84,8 @@ pub fn setting_names() -> Vec<&'static str> {
 /// One finished impact of one setting.
 ///
 /// The cost fields after `wall_seconds` were added in session 3; rows written before
-/// lack them (`None`): their observables still count, their cost does not.
+/// lack them (serde reads a missing `Option` as `None`): their observables still count,
+/// their cost does not.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     pub setting: String,
@@ -97,26 +98,17 @@ pub struct Row {
     pub wall_seconds: f64,
     /// CPU seconds of the whole process during this impact (all threads): the cost a
     /// cluster bills, and far less disturbed than wall time by other work on the node.
-    #[serde(default)]
     pub cpu_seconds: Option<f64>,
     /// Worker threads the impact ran on.
-    #[serde(default)]
     pub threads: Option<usize>,
-    #[serde(default)]
     pub steps: Option<u64>,
-    #[serde(default)]
     pub mean_active_grains: Option<f64>,
     /// Neighbour-list builds (with the active set, every wake or sleep is one).
-    #[serde(default)]
     pub list_builds: Option<u64>,
     /// Simulated time at the end (s).
-    #[serde(default)]
     pub simulated_time: Option<f64>,
-    /// "settled" or "time_cap".
-    #[serde(default)]
-    pub stop_rule: Option<String>,
+    pub stop_rule: Option<StopRule>,
     /// Time of the last ejection (s since launch): how close it came to the cap.
-    #[serde(default)]
     pub last_ejection_s: Option<f64>,
 }
 
@@ -164,13 +156,7 @@ fn row(
         mean_active_grains: Some(s.mean_active_grains),
         list_builds: Some(s.list_builds),
         simulated_time: Some(s.simulated_time),
-        stop_rule: Some(
-            match s.stop_rule {
-                StopRule::Settled => "settled",
-                StopRule::TimeCap => "time_cap",
-            }
-            .into(),
-        ),
+        stop_rule: Some(s.stop_rule),
         last_ejection_s: record.ejections.iter().map(|e| e.time).reduce(f64::max),
     }
 }
@@ -188,12 +174,25 @@ pub struct Plan<'a> {
 }
 
 /// Reads the rows already in `DIR/results.jsonl`. A torn line (a kill mid-write, or
-/// two processes' lines run together after one was killed) is dropped and redone.
+/// two processes' lines run together after one was killed) is dropped, with a warning
+/// naming it, and its impact is redone.
 pub fn read_rows(dir: &Path) -> std::io::Result<Vec<Row>> {
-    match std::fs::read_to_string(dir.join("results.jsonl")) {
+    let path = dir.join("results.jsonl");
+    match std::fs::read_to_string(&path) {
         Ok(text) => Ok(text
             .lines()
-            .filter_map(|l| serde_json::from_str(l).ok())
+            .enumerate()
+            .filter_map(|(i, l)| match serde_json::from_str(l) {
+                Ok(row) => Some(row),
+                Err(e) => {
+                    eprintln!(
+                        "speed-vs-error: {} line {}: unreadable ({e}); its impact is redone",
+                        path.display(),
+                        i + 1
+                    );
+                    None
+                }
+            })
             .collect()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
         Err(e) => Err(e),
@@ -209,10 +208,15 @@ pub fn read_rows(dir: &Path) -> std::io::Result<Vec<Row>> {
 pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
     std::fs::create_dir_all(dir)?;
     let mut rows = read_rows(dir)?;
+    let path = dir.join("results.jsonl");
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
-        .open(dir.join("results.jsonl"))?;
+        .open(&path)?;
+    // End a torn last line, so the next row does not run into it and get lost.
+    if std::fs::read(&path)?.last().is_some_and(|&b| b != b'\n') {
+        file.write_all(b"\n")?;
+    }
     let threads = rayon::current_num_threads();
     // Impact-major order: a run stopped early still holds every setting for its first
     // impacts, paired on the same seeds.
@@ -477,7 +481,7 @@ mod tests {
             mean_active_grains: Some(100.0),
             list_builds: Some(10),
             simulated_time: Some(0.2),
-            stop_rule: Some("time_cap".into()),
+            stop_rule: Some(StopRule::TimeCap),
             last_ejection_s: Some(0.05),
         }
     }

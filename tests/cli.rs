@@ -138,6 +138,20 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
         assert_eq!(r.threads, Some(1));
         assert!(r.cpu_seconds.unwrap() > 0.0 && r.grain_steps().unwrap() > 0.0);
     }
+    // A torn last line (a kill mid-write) is skipped with a warning and redone, and
+    // the redone row does not run into it.
+    let file = results.join("results.jsonl");
+    let mut text = std::fs::read_to_string(&file).unwrap();
+    let last = text.trim_end().rfind('\n').unwrap() + 1;
+    text.truncate(last + 20);
+    std::fs::write(&file, &text).unwrap();
+    let out = run("reference,default");
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 4: unreadable"));
+    assert_eq!(
+        splash::speed_vs_error::read_rows(&results).unwrap().len(),
+        4
+    );
     // A second run finds everything done: nothing is run twice.
     let out = run("reference,default");
     assert!(out.status.success());
