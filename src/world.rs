@@ -130,12 +130,23 @@ pub struct Counters {
 /// Uniform cell grid over the box (edge >= the list cutoff), with grains outside the
 /// box clamped into the edge cells. Clamping is monotonic and never separates
 /// neighbouring cells, so a search of the 27 surrounding cells stays complete.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Grid {
     ncx: usize,
     ncz: usize,
     edge: f64,
     zmin: f64,
+}
+
+impl Default for Grid {
+    fn default() -> Grid {
+        Grid {
+            ncx: 1,
+            ncz: 1,
+            edge: 1.0,
+            zmin: 0.0,
+        }
+    }
 }
 
 impl Grid {
@@ -183,18 +194,29 @@ impl Grid {
 }
 
 /// Cell grid plus full Verlet lists (fixed slots per grain) for the active grains.
+///
+/// Every list is what a search at the *build positions* gives: the anchors for active
+/// grains, the (unchanging) positions for sleeping ones. A full build re-sorts the slots;
+/// a wake ([`World::set_statuses`]) only moves the woken grain into the active prefix and
+/// builds its row against the build positions, so the skin criterion stays valid.
 #[derive(Clone, Debug, Default)]
 struct NeighbourList {
     stride: usize,
     count: Vec<u32>,
     list: Vec<u32>,
-    /// Positions of the active grains at the last build, for the skin criterion.
+    /// Positions of the active grains at the last build (or wake), for the skin criterion.
     anchor: Vec<DVec3>,
-    // Scratch: sort keys, bucket starts, the permutation, and the grid's members.
-    key: Vec<u32>,
+    /// The grid of the last build; `cell_start`/`members` index the live slots by cell.
+    grid: Grid,
     cell_start: Vec<u32>,
-    order: Vec<u32>,
     members: Vec<u32>,
+    /// Where each live slot stands in `members` (so a slot swap patches it in O(1)).
+    member_of: Vec<u32>,
+    // Scratch: sort keys, the permutation, one row, the rows a wake touches.
+    key: Vec<u32>,
+    order: Vec<u32>,
+    row: Vec<u32>,
+    touched: Vec<u32>,
 }
 
 /// The simulated world: grains in a roofless box with floor z = 0 and walls at
@@ -352,17 +374,19 @@ impl World {
         self.set_statuses(&[(id, to)]);
     }
 
-    /// Changes the status of several grains at once (one list rebuild). A grain put to
-    /// sleep stops at rest (its kinetic energy goes to `Energy::removed`); a woken grain
-    /// starts at rest with its acceleration evaluated at once; a gone grain's kinetic
-    /// and potential energy go to `Energy::removed`.
+    /// Changes the status of several grains at once. A grain put to sleep stops at rest
+    /// (its kinetic energy goes to `Energy::removed`); a woken grain starts at rest with
+    /// its acceleration evaluated at once; a gone grain's kinetic and potential energy go
+    /// to `Energy::removed`. Wakes alone patch the neighbour lists in place (see
+    /// `World::wake_in_place`); any other change rebuilds them.
     pub fn set_statuses(&mut self, changes: &[(usize, Status)]) {
         if changes.is_empty() {
             return;
         }
         let m = self.params.mass;
         let g = self.params.gravity;
-        let mut woke = false;
+        let mut woken = Vec::new();
+        let mut only_wakes = true;
         for &(id, to) in changes {
             let s = self.slot(id);
             let from = self.status[s];
@@ -373,26 +397,32 @@ impl World {
                 Status::Asleep => {
                     self.removed += 0.5 * m * self.vel[s].length_squared();
                     self.vel[s] = DVec3::ZERO;
+                    only_wakes = false;
                 }
                 Status::Gone => {
                     self.removed += 0.5 * m * self.vel[s].length_squared() + m * g * self.pos[s].z;
+                    only_wakes = false;
                 }
-                Status::Active => woke = true,
+                Status::Active => woken.push(id),
             }
             self.acc[s] = DVec3::ZERO;
             self.vpred[s] = self.vel[s];
             self.fdiss[s] = DVec3::ZERO;
             self.status[s] = to;
         }
-        self.rebuild();
-        if woke {
+        let patched =
+            only_wakes && self.list_valid && woken.iter().all(|&id| self.wake_in_place(id));
+        if !patched {
+            // Also after a partial patch: the rebuild sorts by status from any order.
+            self.rebuild();
+        }
+        if !woken.is_empty() {
             // Woken grains need their acceleration before the next half kick; the
             // others keep theirs, so the trajectory is not disturbed.
             let ctx = self.force_ctx();
-            let updates: Vec<(usize, DVec3, DVec3)> = changes
+            let updates: Vec<(usize, DVec3, DVec3)> = woken
                 .iter()
-                .filter(|&&(_, to)| to == Status::Active)
-                .map(|&(id, _)| {
+                .map(|&id| {
                     let s = self.slot_of[id] as usize;
                     let (a, fd) = ctx.acceleration::<true>(s);
                     (s, a, fd)
@@ -403,6 +433,104 @@ impl World {
                 self.fdiss[s] = fd;
             }
         }
+    }
+
+    /// Moves the woken grain `id` (status already `Active`, slot still past the active
+    /// prefix) to the first slot after the active ones, without a rebuild: its row is
+    /// searched against the build positions (anchors of active slots, positions of
+    /// sleeping ones: they have not moved since the build), so it is the row a build
+    /// would have given it, and the rows already naming it stay right. Only the grain it
+    /// swaps slots with must be renamed in the rows that name either. Returns false,
+    /// changing nothing, if the row would overflow the stride (the caller rebuilds).
+    fn wake_in_place(&mut self, id: usize) -> bool {
+        let s = self.slot(id);
+        let q = self.n_active;
+        debug_assert!(s >= q && self.status[s] == Status::Active);
+        let cutoff = 2.0 * self.params.radius + self.params.skin;
+        let cut2 = cutoff * cutoff;
+        // Candidates for the rows naming s or q: a hair wider than the cutoff, so that a
+        // row is never missed by rounding (a candidate not naming them is left as is).
+        let reach2 = cut2 * (1.0 + 1e-9);
+        let nl = &mut self.nl;
+        let (pos, anchor) = (&self.pos, &nl.anchor);
+        let built = |t: usize| if t < q { anchor[t] } else { pos[t] };
+        let (grid, cell_start, members) = (nl.grid, &nl.cell_start, &nl.members);
+        let p = pos[s];
+        nl.row.clear();
+        nl.touched.clear();
+        grid.for_each_near(p, cell_start, |a, b| {
+            for &t in &members[a..b] {
+                let tu = t as usize;
+                if tu == s {
+                    continue;
+                }
+                let d2 = (built(tu) - p).length_squared();
+                if d2 < cut2 {
+                    nl.row.push(t);
+                }
+                if tu < q && d2 < reach2 {
+                    nl.touched.push(t);
+                }
+            }
+        });
+        if nl.row.len() > nl.stride {
+            return false;
+        }
+        if s != q {
+            let pq = pos[q];
+            grid.for_each_near(pq, cell_start, |a, b| {
+                for &t in &members[a..b] {
+                    let tu = t as usize;
+                    if tu < q && (anchor[tu] - pq).length_squared() < reach2 {
+                        nl.touched.push(t);
+                    }
+                }
+            });
+            nl.touched.sort_unstable();
+            nl.touched.dedup();
+            let (s32, q32) = (s as u32, q as u32);
+            let rename = |e: &mut u32| {
+                if *e == s32 {
+                    *e = q32;
+                } else if *e == q32 {
+                    *e = s32;
+                }
+            };
+            for &t in &nl.touched {
+                let t = t as usize;
+                let cnt = nl.count[t] as usize;
+                nl.list[t * nl.stride..t * nl.stride + cnt]
+                    .iter_mut()
+                    .for_each(rename);
+            }
+            nl.row.iter_mut().for_each(rename);
+            let (ms, mq) = (nl.member_of[s], nl.member_of[q]);
+            nl.members[ms as usize] = q32;
+            nl.members[mq as usize] = s32;
+            nl.member_of.swap(s, q);
+            for arr in [
+                &mut self.pos,
+                &mut self.vel,
+                &mut self.acc,
+                &mut self.vpred,
+                &mut self.fdiss,
+            ] {
+                arr.swap(s, q);
+            }
+            self.status.swap(s, q);
+            self.ids.swap(s, q);
+            self.slot_of[self.ids[s] as usize] = s32;
+            self.slot_of[self.ids[q] as usize] = q32;
+        }
+        let nl = &mut self.nl;
+        self.n_active = q + 1;
+        nl.anchor.truncate(q);
+        nl.anchor.push(self.pos[q]);
+        nl.count.resize(q + 1, 0);
+        nl.count[q] = nl.row.len() as u32;
+        nl.list.resize((q + 1) * nl.stride, 0);
+        nl.list[q * nl.stride..q * nl.stride + nl.row.len()].copy_from_slice(&nl.row);
+        true
     }
 
     /// Positions indexed by grain id.
@@ -420,17 +548,22 @@ impl World {
             f(self.ids[s] as usize, self.pos[s], self.vel[s], self.acc[s]);
         }
     }
-    /// Calls `f(active id, asleep neighbour id, gap)` for every sleeping grain in an
-    /// active grain's neighbour list, with gap = distance - 2r (negative in contact).
-    pub fn for_each_sleeping_neighbour(&self, mut f: impl FnMut(usize, usize, f64)) {
+    /// Calls `f(asleep neighbour id, gap, speed)` for every sleeping grain in the
+    /// neighbour list of an active grain moving faster than `min_speed`, with gap =
+    /// distance - 2r (negative in contact) and the active grain's speed.
+    pub fn for_each_sleeping_neighbour(&self, min_speed: f64, mut f: impl FnMut(usize, f64, f64)) {
         let two_r = 2.0 * self.params.radius;
         for s in 0..self.n_active {
+            let v = self.vel[s].length();
+            if v <= min_speed {
+                continue;
+            }
             let cnt = self.nl.count[s] as usize;
             for &t in &self.nl.list[s * self.nl.stride..s * self.nl.stride + cnt] {
                 let t = t as usize;
                 if self.status[t] == Status::Asleep {
                     let gap = (self.pos[s] - self.pos[t]).length() - two_r;
-                    f(self.ids[s] as usize, self.ids[t] as usize, gap);
+                    f(self.ids[t] as usize, gap, v);
                 }
             }
         }
@@ -923,6 +1056,11 @@ impl World {
             }
             self.scratch_u32 = fill;
         }
+        nl.member_of.resize(n_live, 0);
+        for (i, &s) in nl.members.iter().enumerate() {
+            nl.member_of[s as usize] = i as u32;
+        }
+        nl.grid = grid;
         // Neighbour lists of the active grains, in parallel (each writes only its row).
         loop {
             let stride = nl.stride;
@@ -1079,6 +1217,14 @@ pub struct WorldSnapshot {
     fdiss: Vec<DVec3>,
     /// Positions of the active slots at the last list build.
     anchor: Vec<DVec3>,
+    /// The neighbour lists and cell grid as they stand (after in-place wakes they are
+    /// not what a fresh build would give, so they are kept, not rebuilt).
+    stride: usize,
+    count: Vec<u32>,
+    list: Vec<u32>,
+    grid: [f64; 4],
+    cell_start: Vec<u32>,
+    members: Vec<u32>,
 }
 
 impl WorldSnapshot {
@@ -1107,6 +1253,12 @@ impl WorldSnapshot {
         ] {
             e.vec3s(v);
         }
+        e.len(self.stride);
+        e.u32s(&self.count);
+        e.u32s(&self.list);
+        e.f64s(&self.grid);
+        e.u32s(&self.cell_start);
+        e.u32s(&self.members);
     }
 
     pub fn decode(d: &mut crate::snapshot::Decoder) -> Result<WorldSnapshot, String> {
@@ -1133,6 +1285,15 @@ impl WorldSnapshot {
             vpred: d.vec3s()?,
             fdiss: d.vec3s()?,
             anchor: d.vec3s()?,
+            stride: d.u64()? as usize,
+            count: d.u32s()?,
+            list: d.u32s()?,
+            grid: d
+                .f64s()?
+                .try_into()
+                .map_err(|_| "world snapshot: a grid of other than 4 numbers".to_string())?,
+            cell_start: d.u32s()?,
+            members: d.u32s()?,
         };
         let n = s.ids.len();
         let lens = [
@@ -1159,7 +1320,42 @@ impl WorldSnapshot {
         if s.status.iter().any(|&b| b > 2) {
             return Err("world snapshot: unknown grain status".into());
         }
+        s.check_lists()?;
         Ok(s)
+    }
+}
+
+impl WorldSnapshot {
+    /// Refuses lists that would index out of range (the file's CRC guards against
+    /// damage; this guards the kernel against a state it could not have written).
+    fn check_lists(&self) -> Result<(), String> {
+        let n = self.ids.len();
+        let bad = |what: &str| Err(format!("world snapshot: neighbour lists: {what}"));
+        if self.anchor.len() != self.n_active
+            || self.count.len() != self.n_active
+            || self.stride == 0
+            || self.list.len() != self.n_active * self.stride
+        {
+            return bad("array lengths disagree with the active grains");
+        }
+        if self.count.iter().any(|&c| c as usize > self.stride) {
+            return bad("a row longer than the stride");
+        }
+        if self.list.iter().any(|&t| t as usize >= n)
+            || self.members.iter().any(|&t| t as usize >= n)
+        {
+            return bad("a slot out of range");
+        }
+        let [ncx, ncz, edge, _] = self.grid;
+        let cells = ncx * ncx * ncz;
+        if !(ncx >= 1.0 && ncz >= 1.0 && edge > 0.0 && cells.is_finite())
+            || self.cell_start.len() as f64 != cells + 1.0
+            || self.cell_start.windows(2).any(|w| w[0] > w[1])
+            || self.cell_start.last().map(|&c| c as usize) != Some(self.members.len())
+        {
+            return bad("the cell grid is inconsistent");
+        }
+        Ok(())
     }
 }
 
@@ -1185,15 +1381,25 @@ impl World {
             vpred: self.vpred.clone(),
             fdiss: self.fdiss.clone(),
             anchor: self.nl.anchor.clone(),
+            stride: self.nl.stride,
+            count: self.nl.count.clone(),
+            list: self.nl.list.clone(),
+            grid: [
+                self.nl.grid.ncx as f64,
+                self.nl.grid.ncz as f64,
+                self.nl.grid.edge,
+                self.nl.grid.zmin,
+            ],
+            cell_start: self.nl.cell_start.clone(),
+            members: self.nl.members.clone(),
         }
     }
 
-    /// The world a snapshot was taken of. The neighbour lists are rebuilt from the
-    /// positions of their last build (the anchors; sleeping and gone grains do not
-    /// move), which re-creates the same slot order and the same lists: the counting
-    /// sort is stable, so sorting an order it produced changes nothing.
+    /// The world a snapshot was taken of, lists and slot order included, so it steps
+    /// on exactly as the world it was taken of would have.
     pub fn restore(s: WorldSnapshot) -> Result<World, String> {
         s.params.validate().map_err(|e| e.to_string())?;
+        s.check_lists()?;
         let n = s.ids.len();
         let status = |b: u8| match b {
             0 => Status::Active,
@@ -1204,13 +1410,19 @@ impl World {
         for (slot, &id) in s.ids.iter().enumerate() {
             slot_of[id as usize] = slot as u32;
         }
+        let mut member_of = vec![0u32; n];
+        for (i, &t) in s.members.iter().enumerate() {
+            member_of[t as usize] = i as u32;
+        }
+        member_of.truncate(s.members.len());
         let mut gg = s.params.grain_grain();
         let mut gw = s.params.grain_wall();
         if !s.damped {
             gg = gg.undamped();
             gw = gw.undamped();
         }
-        let mut w = World {
+        let [ncx, ncz, edge, zmin] = s.grid;
+        Ok(World {
             gg,
             gw,
             params: s.params,
@@ -1223,13 +1435,25 @@ impl World {
             fdiss: s.fdiss,
             status: s.status.iter().map(|&b| status(b)).collect(),
             n_active: s.n_active,
-            ids: s.ids.clone(),
+            ids: s.ids,
             slot_of,
             nl: NeighbourList {
-                stride: 16,
+                stride: s.stride,
+                count: s.count,
+                list: s.list,
+                anchor: s.anchor,
+                grid: Grid {
+                    ncx: ncx as usize,
+                    ncz: ncz as usize,
+                    edge,
+                    zmin,
+                },
+                cell_start: s.cell_start,
+                members: s.members,
+                member_of,
                 ..Default::default()
             },
-            list_valid: false,
+            list_valid: s.list_valid,
             time: s.time,
             counters: s.counters,
             dissipated: s.dissipated,
@@ -1239,20 +1463,7 @@ impl World {
             scratch_v3: Vec::new(),
             scratch_status: Vec::new(),
             scratch_u32: Vec::new(),
-        };
-        // Rebuild at the anchors (the active slots' positions at the last build).
-        let now: Vec<DVec3> = w.pos[..s.anchor.len()].to_vec();
-        w.pos[..s.anchor.len()].copy_from_slice(&s.anchor);
-        w.rebuild();
-        if w.ids != s.ids || w.n_active != s.n_active {
-            return Err(
-                "world snapshot: slots are not in the order a list build leaves them".into(),
-            );
-        }
-        w.pos[..now.len()].copy_from_slice(&now);
-        w.list_valid = s.list_valid;
-        w.counters = s.counters;
-        Ok(w)
+        })
     }
 }
 
@@ -1462,17 +1673,112 @@ mod tests {
         out
     }
 
+    /// Steps `w` up to absolute step `to`, waking grains 3 and 50 (asleep in
+    /// [`busy_world`]) at steps 400 and 1500: wakes patch the lists in place.
+    fn run_with_wakes(w: &mut World, to: u64) {
+        while w.counters().steps < to {
+            match w.counters().steps {
+                400 => w.set_statuses(&[(3, Status::Active)]),
+                1500 => w.set_statuses(&[(50, Status::Active)]),
+                _ => {}
+            }
+            w.step();
+        }
+    }
+
+    /// Every active row names exactly the live grains within the cutoff of the row's
+    /// grain at the build positions (anchors of active grains, positions of sleeping
+    /// ones), and every contact of an active grain is in its row.
+    fn assert_lists_are_a_build(w: &World) {
+        let cutoff = 2.0 * w.params.radius + w.params.skin;
+        let built = |t: usize| {
+            if t < w.n_active {
+                w.nl.anchor[t]
+            } else {
+                w.pos[t]
+            }
+        };
+        for s in 0..w.n_active {
+            let row = &w.nl.list[s * w.nl.stride..s * w.nl.stride + w.nl.count[s] as usize];
+            let mut got: Vec<u32> = row.iter().map(|&t| w.ids[t as usize]).collect();
+            got.sort_unstable();
+            let want: Vec<u32> = (0..w.len())
+                .filter(|&t| {
+                    t != s
+                        && w.status[t] != Status::Gone
+                        && (built(t) - built(s)).length_squared() < cutoff * cutoff
+                })
+                .map(|t| w.ids[t])
+                .collect::<std::collections::BTreeSet<_>>()
+                .into_iter()
+                .collect();
+            assert_eq!(got, want, "row of grain {}", w.ids[s]);
+        }
+        for c in w.contacts() {
+            let Some(b) = c.partner else { continue };
+            for (a, b) in [(c.grain, b), (b, c.grain)] {
+                let s = w.slot(a);
+                if s < w.n_active {
+                    let row = &w.nl.list[s * w.nl.stride..][..w.nl.count[s] as usize];
+                    assert!(
+                        row.contains(&(w.slot(b) as u32)),
+                        "contact {a}-{b} not listed"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn wakes_patch_the_lists_in_place_into_what_a_build_gives() {
+        let mut w = busy_world();
+        let sleepers: Vec<(usize, Status)> = (0..300)
+            .filter(|&i| i % 3 == 0 && i != 200)
+            .map(|i| (i, Status::Asleep))
+            .collect();
+        w.set_statuses(&sleepers);
+        w.run(40);
+        let builds = w.counters().list_builds;
+        // One at a time, then a batch; a wake can swap with a sleeper in its own row.
+        w.set_statuses(&[(3, Status::Active)]);
+        assert_lists_are_a_build(&w);
+        w.set_statuses(&[
+            (30, Status::Active),
+            (60, Status::Active),
+            (93, Status::Active),
+        ]);
+        assert_lists_are_a_build(&w);
+        // The woken grain's slot partner (the first sleeper) is in its own row.
+        let q = w.n_active;
+        let cutoff = 2.0 * w.params.radius + w.params.skin;
+        let beside = (q + 1..w.len())
+            .find(|&t| w.status[t] == Status::Asleep && (w.pos[t] - w.pos[q]).length() < cutoff)
+            .expect("a sleeper beside the first sleeper");
+        w.set_statuses(&[(w.ids[beside] as usize, Status::Active)]);
+        assert_lists_are_a_build(&w);
+        assert_eq!(w.counters().list_builds, builds, "a wake must not rebuild");
+        for id in [3, 30, 60, 93] {
+            assert_eq!(w.status(id), Status::Active);
+        }
+        // The skin criterion still holds: keep stepping and waking.
+        for k in 0..20 {
+            w.run(25);
+            w.set_statuses(&[(6 + 9 * k, Status::Active)]);
+            assert_lists_are_a_build(&w);
+        }
+    }
+
     #[test]
     fn a_restored_snapshot_continues_bit_for_bit() {
         let total = 3000;
         let mut straight = busy_world();
-        straight.run(total);
+        run_with_wakes(&mut straight, total);
         let builds = straight.counters().list_builds;
         assert!(builds > 5, "the scene must rebuild its lists ({builds})");
-        // Cut at the start, mid-way between list builds, and late.
-        for cut in [0, 777, 2001] {
+        // Cut at the start, mid-way between list builds, after a wake, and late.
+        for cut in [0, 401, 777, 2001] {
             let mut w = busy_world();
-            w.run(cut);
+            run_with_wakes(&mut w, cut);
             let mut e = crate::snapshot::Encoder::default();
             w.snapshot().encode(&mut e);
             drop(w);
@@ -1480,7 +1786,7 @@ mod tests {
             let snap = WorldSnapshot::decode(&mut d).unwrap();
             d.finish().unwrap();
             let mut resumed = World::restore(snap).unwrap();
-            resumed.run(total - cut);
+            run_with_wakes(&mut resumed, total);
             assert_eq!(bits(&resumed), bits(&straight), "cut at step {cut}");
             assert_eq!(resumed.counters(), straight.counters(), "cut at step {cut}");
         }

@@ -249,7 +249,7 @@ pub struct PrepPoint {
 pub const BED_PREP_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
     name: "bed preparation",
     magic: *b"\x89SPLPRP\n",
-    version: 1,
+    version: 2,
 };
 
 /// How a preparation is checkpointed: the state to continue from, and a hook called

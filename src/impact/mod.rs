@@ -230,11 +230,20 @@ fn crossing(x0: DVec3, v0: DVec3, a0: DVec3, dt: f64, h: f64) -> (f64, DVec3, DV
     (t, x0 + v0 * t + 0.5 * a0 * t * t, v0 + a0 * t)
 }
 
+/// How far below z_th (in radii) the detector keeps a grain's previous state. A grain
+/// deeper than that cannot reach z_th within a step (a step moves a grain by
+/// |v| dt, below 0.1 r at 40 m/s and the largest adaptive step), so the detector reads and
+/// writes the state of the few grains near the threshold, not of the whole active set.
+const DETECTOR_BAND_RADII: f64 = 2.0;
+
 /// Per-grain state the observers keep between steps, indexed by grain id.
 struct Observers {
+    /// State at the end of step `prev_step[id]` (kept only while the grain is within
+    /// the detector's band below z_th, or above it).
     prev_pos: Vec<DVec3>,
     prev_vel: Vec<DVec3>,
     prev_acc: Vec<DVec3>,
+    prev_step: Vec<u64>,
     ejected: Vec<bool>,
     captured: Vec<bool>,
     /// Checks in a row a grain has been slower than the sleep speed.
@@ -264,7 +273,7 @@ pub struct Audit {
 pub const IMPACT_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
     name: "impact",
     magic: *b"\x89SPLIMP\n",
-    version: 2,
+    version: 3,
 };
 
 /// One impact in progress: [`ImpactRun::advance`] takes one step; [`ImpactRun::save`]
@@ -355,6 +364,7 @@ impl<'b> ImpactRun<'b> {
             prev_pos: world.positions(),
             prev_vel: world.velocities(),
             prev_acc: vec![DVec3::new(0.0, 0.0, -g); n],
+            prev_step: vec![0; n],
             ejected: vec![false; n],
             captured: vec![false; n],
             quiet_checks: vec![0; n],
@@ -455,8 +465,27 @@ impl<'b> ImpactRun<'b> {
             &mut self.ejections,
         );
         // Detector: first contact, rebound, ejections; capture for the log.
+        let step = self.steps;
+        let z_band = z_th - DETECTOR_BAND_RADII * world.params().radius;
         world.for_each_active(|id, x, v, a| {
-            let (x0, v0, a0) = (obs.prev_pos[id], obs.prev_vel[id], obs.prev_acc[id]);
+            if x.z > capture_height {
+                obs.captured[id] = true;
+            }
+            if x.z < z_band && id != incident {
+                return;
+            }
+            let (x0, v0, a0) = if obs.prev_step[id] + 1 == step {
+                (obs.prev_pos[id], obs.prev_vel[id], obs.prev_acc[id])
+            } else {
+                // Rose more than the band in one step (see DETECTOR_BAND_RADII): undo
+                // the step's drift; the start's acceleration is taken as the end's.
+                let v_half = v - 0.5 * dt * a;
+                (x - dt * v_half, v_half - 0.5 * dt * a, a)
+            };
+            obs.prev_pos[id] = x;
+            obs.prev_vel[id] = v;
+            obs.prev_acc[id] = a;
+            obs.prev_step[id] = step;
             if id == incident {
                 if impact_time.is_none() && (a - gravity_only).length() > 1e-9 {
                     *impact_time = Some(now);
@@ -470,15 +499,9 @@ impl<'b> ImpactRun<'b> {
                 let (t, xc, vc) = crossing(x0, v0, a0, dt, z_th);
                 ejections.push(cross(id, t0 + t, xc, vc));
             }
-            if x.z > capture_height {
-                obs.captured[id] = true;
-            }
-            obs.prev_pos[id] = x;
-            obs.prev_vel[id] = v;
-            obs.prev_acc[id] = a;
         });
         if acc_opts.active_set {
-            wake_sleepers(world, obs, acc_opts, &self.frozen_out);
+            wake_sleepers(world, obs, acc_opts, &self.frozen_out, step);
         }
         if world.time() < self.next_check {
             return None;
@@ -614,6 +637,10 @@ impl<'b> ImpactRun<'b> {
         for v in [&o.prev_pos, &o.prev_vel, &o.prev_acc] {
             e.vec3s(v);
         }
+        e.len(o.prev_step.len());
+        for &k in &o.prev_step {
+            e.u64(k);
+        }
         e.bools(&o.ejected);
         e.bools(&o.captured);
         e.u32s(&o.quiet_checks);
@@ -704,6 +731,10 @@ impl<'b> ImpactRun<'b> {
             prev_pos: d.vec3s()?,
             prev_vel: d.vec3s()?,
             prev_acc: d.vec3s()?,
+            prev_step: {
+                let k = d.len(8)?;
+                (0..k).map(|_| d.u64()).collect::<Result<_, _>>()?
+            },
             ejected: d.bools()?,
             captured: d.bools()?,
             quiet_checks: d.u32s()?,
@@ -713,6 +744,7 @@ impl<'b> ImpactRun<'b> {
             obs.prev_pos.len(),
             obs.prev_vel.len(),
             obs.prev_acc.len(),
+            obs.prev_step.len(),
             obs.ejected.len(),
             obs.captured.len(),
             obs.quiet_checks.len(),
@@ -840,12 +872,17 @@ fn frame(world: &World, captured: &[bool]) -> TrajectoryFrame {
 /// Wakes every sleeper that an active grain moving faster than the sleep speed touches
 /// or could touch by the next step (gap below two steps' travel). Slow grains resting
 /// on sleepers leave them asleep, as a slow contact with a fixed obstacle.
-fn wake_sleepers(world: &mut World, obs: &mut Observers, acc: &Acceleration, frozen_out: &[bool]) {
+fn wake_sleepers(
+    world: &mut World,
+    obs: &mut Observers,
+    acc: &Acceleration,
+    frozen_out: &[bool],
+    step: u64,
+) {
     let dt = world.params().dt;
     let mut wake = Vec::new();
-    world.for_each_sleeping_neighbour(|a, s, gap| {
-        let v = obs.prev_vel[a].length();
-        if v > acc.sleep_speed && gap < 2.0 * v * dt && !frozen_out[s] {
+    world.for_each_sleeping_neighbour(acc.sleep_speed, |s, gap, v| {
+        if gap < 2.0 * v * dt && !frozen_out[s] {
             wake.push((s, Status::Active));
         }
     });
@@ -859,6 +896,7 @@ fn wake_sleepers(world: &mut World, obs: &mut Observers, acc: &Acceleration, fro
         obs.prev_pos[id] = world.position(id);
         obs.prev_vel[id] = DVec3::ZERO;
         obs.prev_acc[id] = world.acceleration(id);
+        obs.prev_step[id] = step;
         obs.quiet_checks[id] = 0;
     }
 }
