@@ -212,11 +212,27 @@ struct NeighbourList {
     members: Vec<u32>,
     /// Where each live slot stands in `members` (so a slot swap patches it in O(1)).
     member_of: Vec<u32>,
+    /// Sleeping grains in each active row (the wake scan reads only rows that have some).
+    sleepers: Vec<u32>,
     // Scratch: sort keys, the permutation, one row, the rows a wake touches.
     key: Vec<u32>,
     order: Vec<u32>,
     row: Vec<u32>,
     touched: Vec<u32>,
+}
+
+impl NeighbourList {
+    /// Counts each active row's sleeping grains: the live slots past the active prefix.
+    fn count_sleepers(&mut self, n_active: usize) {
+        let (list, count, stride) = (&self.list, &self.count, self.stride);
+        self.sleepers.clear();
+        self.sleepers.extend((0..n_active).map(|s| {
+            list[s * stride..s * stride + count[s] as usize]
+                .iter()
+                .filter(|&&t| t as usize >= n_active)
+                .count() as u32
+        }));
+    }
 }
 
 /// The simulated world: grains in a roofless box with floor z = 0 and walls at
@@ -488,21 +504,28 @@ impl World {
             });
             nl.touched.sort_unstable();
             nl.touched.dedup();
-            let (s32, q32) = (s as u32, q as u32);
-            let rename = |e: &mut u32| {
-                if *e == s32 {
-                    *e = q32;
-                } else if *e == q32 {
-                    *e = s32;
-                }
-            };
-            for &t in &nl.touched {
-                let t = t as usize;
-                let cnt = nl.count[t] as usize;
-                nl.list[t * nl.stride..t * nl.stride + cnt]
-                    .iter_mut()
-                    .for_each(rename);
+        }
+        // Rows naming the woken grain lose a sleeper; with a slot swap, s and q trade
+        // names (the woken grain's own row included).
+        let (s32, q32) = (s as u32, q as u32);
+        let rename = |e: &mut u32| {
+            if *e == s32 {
+                *e = q32;
+            } else if *e == q32 {
+                *e = s32;
             }
+        };
+        for &t in &nl.touched {
+            let t = t as usize;
+            let row = &mut nl.list[t * nl.stride..t * nl.stride + nl.count[t] as usize];
+            if row.contains(&s32) {
+                nl.sleepers[t] -= 1;
+            }
+            if s != q {
+                row.iter_mut().for_each(rename);
+            }
+        }
+        if s != q {
             nl.row.iter_mut().for_each(rename);
             let (ms, mq) = (nl.member_of[s], nl.member_of[q]);
             nl.members[ms as usize] = q32;
@@ -530,6 +553,8 @@ impl World {
         nl.count[q] = nl.row.len() as u32;
         nl.list.resize((q + 1) * nl.stride, 0);
         nl.list[q * nl.stride..q * nl.stride + nl.row.len()].copy_from_slice(&nl.row);
+        nl.sleepers.resize(q + 1, 0);
+        nl.sleepers[q] = nl.row.iter().filter(|&&t| t > q32).count() as u32;
         true
     }
 
@@ -554,6 +579,9 @@ impl World {
     pub fn for_each_sleeping_neighbour(&self, min_speed: f64, mut f: impl FnMut(usize, f64, f64)) {
         let two_r = 2.0 * self.params.radius;
         for s in 0..self.n_active {
+            if self.nl.sleepers[s] == 0 {
+                continue;
+            }
             let v = self.vel[s].length();
             if v <= min_speed {
                 continue;
@@ -735,19 +763,22 @@ impl World {
         let (list, count, stride) = (&self.nl.list, &self.nl.count, self.nl.stride);
         self.chunked_max(|w, s| {
             let (x, v) = (w.pos[s], w.vel[s]);
-            let mut m = 0.0_f64;
+            // Squared speeds: the largest square's root is the largest root, exactly
+            // (sqrt is correctly rounded and monotonic), at one root per chunk.
+            let mut m2 = 0.0_f64;
             if x.z < near
                 || (x.z < p.wall_height + r
                     && (x.x < near || x.y < near || side - x.x < near || side - x.y < near))
             {
-                m = v.length();
+                m2 = v.length_squared();
             }
             let row = &list[s * stride..s * stride + count[s] as usize];
             for &t in row {
-                m = m.max((v - w.vel[t as usize]).length());
+                m2 = m2.max((v - w.vel[t as usize]).length_squared());
             }
-            m
+            m2
         })
+        .sqrt()
     }
 
     /// Upper bound on the approach speed of any contact the scene can produce now:
@@ -1104,6 +1135,7 @@ impl World {
             }
             nl.stride = overflow.next_multiple_of(4);
         }
+        nl.count_sleepers(n_active);
         nl.anchor.clear();
         nl.anchor.extend_from_slice(&self.pos[..n_active]);
         self.list_valid = true;
@@ -1422,7 +1454,7 @@ impl World {
             gw = gw.undamped();
         }
         let [ncx, ncz, edge, zmin] = s.grid;
-        Ok(World {
+        let mut w = World {
             gg,
             gw,
             params: s.params,
@@ -1463,7 +1495,9 @@ impl World {
             scratch_v3: Vec::new(),
             scratch_status: Vec::new(),
             scratch_u32: Vec::new(),
-        })
+        };
+        w.nl.count_sleepers(w.n_active);
+        Ok(w)
     }
 }
 
@@ -1713,6 +1747,15 @@ mod tests {
                 .into_iter()
                 .collect();
             assert_eq!(got, want, "row of grain {}", w.ids[s]);
+            let asleep = row
+                .iter()
+                .filter(|&&t| w.status[t as usize] == Status::Asleep);
+            assert_eq!(
+                w.nl.sleepers[s] as usize,
+                asleep.count(),
+                "sleepers of {}",
+                w.ids[s]
+            );
         }
         for c in w.contacts() {
             let Some(b) = c.partner else { continue };
