@@ -2,15 +2,18 @@
 //!
 //! State is kept as structure-of-arrays in "slots"; slots are re-ordered at every
 //! neighbour-list rebuild (active grains first, each group sorted by grid cell for cache
-//! locality), so callers address grains by their stable id (`0..len()`, the order they
-//! were given in), never by slot.
+//! locality) and a woken grain swaps into the slot after the active ones, so callers
+//! address grains by their stable id (`0..len()`, the order they were given in), never
+//! by slot.
 //!
 //! # Active set
 //! A grain is [`Status::Active`] (integrated), [`Status::Asleep`] (held fixed at rest: it
 //! acts on its neighbours like an obstacle and costs nothing), or [`Status::Gone`] (left
 //! the scene). Only the active prefix of the slots is stepped, so a step costs what the
 //! disturbed region costs, not what the bed costs. Who sleeps and wakes is the caller's
-//! policy (see `impact`); the world supplies the state it needs.
+//! policy (see `impact`); the world supplies the state it needs. A wake costs one row
+//! (the lists are patched, not rebuilt: the splash wakes grains a few at a time, thousands
+//! of times an impact); a sleep or a departure rebuilds.
 //!
 //! # The step
 //! Velocity Verlet with the damping force evaluated at a *predicted* velocity
@@ -195,16 +198,18 @@ impl Grid {
 
 /// Cell grid plus full Verlet lists (fixed slots per grain) for the active grains.
 ///
-/// Every list is what a search at the *build positions* gives: the anchors for active
-/// grains, the (unchanging) positions for sleeping ones. A full build re-sorts the slots;
-/// a wake ([`World::set_statuses`]) only moves the woken grain into the active prefix and
-/// builds its row against the build positions, so the skin criterion stays valid.
+/// Every list is what a search at the *build positions* (`anchor`) gives. A full build
+/// re-sorts the slots and takes the current positions as build positions; a wake or a
+/// sleep ([`World::set_statuses`]) only moves the grain across the end of the active
+/// prefix, keeping its build position (a sleeper moved less than half the skin from it,
+/// and moves no more), so the skin criterion stays valid.
 #[derive(Clone, Debug, Default)]
 struct NeighbourList {
     stride: usize,
     count: Vec<u32>,
     list: Vec<u32>,
-    /// Positions of the active grains at the last build (or wake), for the skin criterion.
+    /// Build position of every live slot: where it stood when the rows naming it were
+    /// searched. The skin criterion measures the active grains' moves from here.
     anchor: Vec<DVec3>,
     /// The grid of the last build; `cell_start`/`members` index the live slots by cell.
     grid: Grid,
@@ -393,8 +398,8 @@ impl World {
     /// Changes the status of several grains at once. A grain put to sleep stops at rest
     /// (its kinetic energy goes to `Energy::removed`); a woken grain starts at rest with
     /// its acceleration evaluated at once; a gone grain's kinetic and potential energy go
-    /// to `Energy::removed`. Wakes alone patch the neighbour lists in place (see
-    /// `World::wake_in_place`); any other change rebuilds them.
+    /// to `Energy::removed`. Wakes and sleeps patch the neighbour lists in place (see
+    /// `World::wake_in_place`, `World::sleep_in_place`); a departure rebuilds them.
     pub fn set_statuses(&mut self, changes: &[(usize, Status)]) {
         if changes.is_empty() {
             return;
@@ -402,7 +407,8 @@ impl World {
         let m = self.params.mass;
         let g = self.params.gravity;
         let mut woken = Vec::new();
-        let mut only_wakes = true;
+        let mut moved = Vec::new();
+        let mut departed = false;
         for &(id, to) in changes {
             let s = self.slot(id);
             let from = self.status[s];
@@ -413,21 +419,29 @@ impl World {
                 Status::Asleep => {
                     self.removed += 0.5 * m * self.vel[s].length_squared();
                     self.vel[s] = DVec3::ZERO;
-                    only_wakes = false;
                 }
                 Status::Gone => {
                     self.removed += 0.5 * m * self.vel[s].length_squared() + m * g * self.pos[s].z;
-                    only_wakes = false;
+                    departed = true;
                 }
                 Status::Active => woken.push(id),
             }
+            moved.push((id, from, to));
             self.acc[s] = DVec3::ZERO;
             self.vpred[s] = self.vel[s];
             self.fdiss[s] = DVec3::ZERO;
             self.status[s] = to;
         }
-        let patched =
-            only_wakes && self.list_valid && woken.iter().all(|&id| self.wake_in_place(id));
+        let patched = !departed
+            && self.list_valid
+            && moved.iter().all(|&(id, from, to)| match (from, to) {
+                (Status::Asleep, Status::Active) => self.wake_in_place(id),
+                (Status::Active, Status::Asleep) => {
+                    self.sleep_in_place(id);
+                    true
+                }
+                _ => false,
+            });
         if !patched {
             // Also after a partial patch: the rebuild sorts by status from any order.
             self.rebuild();
@@ -451,12 +465,64 @@ impl World {
         }
     }
 
+    /// Collects into `nl.touched` the active rows (slots below `n_active`) that may name
+    /// a grain whose build position is `p`: those within a hair more than the cutoff of
+    /// it at their own build positions, so that no row is missed by rounding (a
+    /// candidate that does not name the grain is left as it is).
+    fn collect_rows_near(&mut self, p: DVec3, n_active: usize) {
+        let cutoff = 2.0 * self.params.radius + self.params.skin;
+        let reach2 = cutoff * cutoff * (1.0 + 1e-9);
+        let nl = &mut self.nl;
+        let (anchor, members) = (&nl.anchor, &nl.members);
+        nl.grid.for_each_near(p, &nl.cell_start, |a, b| {
+            for &t in &members[a..b] {
+                if (t as usize) < n_active && (anchor[t as usize] - p).length_squared() < reach2 {
+                    nl.touched.push(t);
+                }
+            }
+        });
+    }
+
+    /// Swaps everything two live slots hold (state, id, build position, grid entry) and
+    /// renames them in the rows collected in `nl.touched` (the rows themselves stay).
+    fn swap_slots(&mut self, a: usize, b: usize) {
+        let nl = &mut self.nl;
+        let (a32, b32) = (a as u32, b as u32);
+        for &t in &nl.touched {
+            let t = t as usize;
+            for e in &mut nl.list[t * nl.stride..t * nl.stride + nl.count[t] as usize] {
+                if *e == a32 {
+                    *e = b32;
+                } else if *e == b32 {
+                    *e = a32;
+                }
+            }
+        }
+        let (ma, mb) = (nl.member_of[a], nl.member_of[b]);
+        nl.members[ma as usize] = b32;
+        nl.members[mb as usize] = a32;
+        nl.member_of.swap(a, b);
+        nl.anchor.swap(a, b);
+        for arr in [
+            &mut self.pos,
+            &mut self.vel,
+            &mut self.acc,
+            &mut self.vpred,
+            &mut self.fdiss,
+        ] {
+            arr.swap(a, b);
+        }
+        self.status.swap(a, b);
+        self.ids.swap(a, b);
+        self.slot_of[self.ids[a] as usize] = a32;
+        self.slot_of[self.ids[b] as usize] = b32;
+    }
+
     /// Moves the woken grain `id` (status already `Active`, slot still past the active
     /// prefix) to the first slot after the active ones, without a rebuild: its row is
-    /// searched against the build positions (anchors of active slots, positions of
-    /// sleeping ones: they have not moved since the build), so it is the row a build
-    /// would have given it, and the rows already naming it stay right. Only the grain it
-    /// swaps slots with must be renamed in the rows that name either. Returns false,
+    /// searched at the build positions (`nl.anchor`: sleepers have not moved since they
+    /// slept), so it is the row a build would have given it, and the rows already naming
+    /// it stay right; only the grain it trades slots with is renamed. Returns false,
     /// changing nothing, if the row would overflow the stride (the caller rebuilds).
     fn wake_in_place(&mut self, id: usize) -> bool {
         let s = self.slot(id);
@@ -464,98 +530,95 @@ impl World {
         debug_assert!(s >= q && self.status[s] == Status::Active);
         let cutoff = 2.0 * self.params.radius + self.params.skin;
         let cut2 = cutoff * cutoff;
-        // Candidates for the rows naming s or q: a hair wider than the cutoff, so that a
-        // row is never missed by rounding (a candidate not naming them is left as is).
-        let reach2 = cut2 * (1.0 + 1e-9);
         let nl = &mut self.nl;
-        let (pos, anchor) = (&self.pos, &nl.anchor);
-        let built = |t: usize| if t < q { anchor[t] } else { pos[t] };
-        let (grid, cell_start, members) = (nl.grid, &nl.cell_start, &nl.members);
-        let p = pos[s];
+        let (anchor, members) = (&nl.anchor, &nl.members);
+        let p = anchor[s];
         nl.row.clear();
-        nl.touched.clear();
-        grid.for_each_near(p, cell_start, |a, b| {
+        nl.grid.for_each_near(p, &nl.cell_start, |a, b| {
             for &t in &members[a..b] {
-                let tu = t as usize;
-                if tu == s {
-                    continue;
-                }
-                let d2 = (built(tu) - p).length_squared();
-                if d2 < cut2 {
+                if t as usize != s && (anchor[t as usize] - p).length_squared() < cut2 {
                     nl.row.push(t);
-                }
-                if tu < q && d2 < reach2 {
-                    nl.touched.push(t);
                 }
             }
         });
         if nl.row.len() > nl.stride {
             return false;
         }
-        if s != q {
-            let pq = pos[q];
-            grid.for_each_near(pq, cell_start, |a, b| {
-                for &t in &members[a..b] {
-                    let tu = t as usize;
-                    if tu < q && (anchor[tu] - pq).length_squared() < reach2 {
-                        nl.touched.push(t);
-                    }
-                }
-            });
-            nl.touched.sort_unstable();
-            nl.touched.dedup();
-        }
-        // Rows naming the woken grain lose a sleeper; with a slot swap, s and q trade
-        // names (the woken grain's own row included).
-        let (s32, q32) = (s as u32, q as u32);
-        let rename = |e: &mut u32| {
-            if *e == s32 {
-                *e = q32;
-            } else if *e == q32 {
-                *e = s32;
-            }
-        };
+        nl.touched.clear();
+        self.collect_rows_near(p, q);
+        // Rows naming the woken grain lose a sleeper.
+        let nl = &mut self.nl;
         for &t in &nl.touched {
             let t = t as usize;
-            let row = &mut nl.list[t * nl.stride..t * nl.stride + nl.count[t] as usize];
-            if row.contains(&s32) {
+            if nl.list[t * nl.stride..t * nl.stride + nl.count[t] as usize].contains(&(s as u32)) {
                 nl.sleepers[t] -= 1;
-            }
-            if s != q {
-                row.iter_mut().for_each(rename);
             }
         }
         if s != q {
-            nl.row.iter_mut().for_each(rename);
-            let (ms, mq) = (nl.member_of[s], nl.member_of[q]);
-            nl.members[ms as usize] = q32;
-            nl.members[mq as usize] = s32;
-            nl.member_of.swap(s, q);
-            for arr in [
-                &mut self.pos,
-                &mut self.vel,
-                &mut self.acc,
-                &mut self.vpred,
-                &mut self.fdiss,
-            ] {
-                arr.swap(s, q);
+            self.collect_rows_near(self.nl.anchor[q], q);
+            let nl = &mut self.nl;
+            nl.touched.sort_unstable();
+            nl.touched.dedup();
+            for e in nl.row.iter_mut() {
+                if *e == q as u32 {
+                    *e = s as u32;
+                }
             }
-            self.status.swap(s, q);
-            self.ids.swap(s, q);
-            self.slot_of[self.ids[s] as usize] = s32;
-            self.slot_of[self.ids[q] as usize] = q32;
+            self.swap_slots(s, q);
         }
         let nl = &mut self.nl;
         self.n_active = q + 1;
-        nl.anchor.truncate(q);
-        nl.anchor.push(self.pos[q]);
         nl.count.resize(q + 1, 0);
         nl.count[q] = nl.row.len() as u32;
         nl.list.resize((q + 1) * nl.stride, 0);
         nl.list[q * nl.stride..q * nl.stride + nl.row.len()].copy_from_slice(&nl.row);
         nl.sleepers.resize(q + 1, 0);
-        nl.sleepers[q] = nl.row.iter().filter(|&&t| t > q32).count() as u32;
+        nl.sleepers[q] = nl.row.iter().filter(|&&t| t as usize > q).count() as u32;
         true
+    }
+
+    /// Moves the grain `id` put to sleep (status already `Asleep`, slot still in the
+    /// active prefix) to the first slot after the active ones, without a rebuild: it
+    /// keeps its build position (its anchor), so the rows naming it stay right (it moved
+    /// less than half the skin from there, and moves no more); its own row is dropped and
+    /// the last active grain, which takes its slot, brings its row along.
+    fn sleep_in_place(&mut self, id: usize) {
+        let u = self.slot(id);
+        let l = self.n_active - 1;
+        debug_assert!(u <= l && self.status[u] == Status::Asleep);
+        self.nl.touched.clear();
+        self.collect_rows_near(self.nl.anchor[u], l + 1);
+        // Rows naming the new sleeper gain one (its own row is about to go).
+        let nl = &mut self.nl;
+        for &t in &nl.touched {
+            let t = t as usize;
+            if t != u
+                && nl.list[t * nl.stride..t * nl.stride + nl.count[t] as usize]
+                    .contains(&(u as u32))
+            {
+                nl.sleepers[t] += 1;
+            }
+        }
+        if u != l {
+            self.collect_rows_near(self.nl.anchor[l], l + 1);
+            let nl = &mut self.nl;
+            nl.touched.sort_unstable();
+            nl.touched.dedup();
+            // Leave the dropped row alone; rename in every other row naming u or l.
+            nl.touched.retain(|&t| t as usize != u);
+            self.swap_slots(u, l);
+            let nl = &mut self.nl;
+            let stride = nl.stride;
+            nl.list
+                .copy_within(l * stride..(l + 1) * stride, u * stride);
+            nl.count[u] = nl.count[l];
+            nl.sleepers[u] = nl.sleepers[l];
+        }
+        let nl = &mut self.nl;
+        self.n_active = l;
+        nl.count.truncate(l);
+        nl.sleepers.truncate(l);
+        nl.list.truncate(l * nl.stride);
     }
 
     /// Positions indexed by grain id.
@@ -1137,7 +1200,7 @@ impl World {
         }
         nl.count_sleepers(n_active);
         nl.anchor.clear();
-        nl.anchor.extend_from_slice(&self.pos[..n_active]);
+        nl.anchor.extend_from_slice(&self.pos[..n_live]);
         self.list_valid = true;
     }
 
@@ -1363,7 +1426,8 @@ impl WorldSnapshot {
     fn check_lists(&self) -> Result<(), String> {
         let n = self.ids.len();
         let bad = |what: &str| Err(format!("world snapshot: neighbour lists: {what}"));
-        if self.anchor.len() != self.n_active
+        if self.anchor.len() != self.members.len()
+            || self.n_active > self.members.len()
             || self.count.len() != self.n_active
             || self.stride == 0
             || self.list.len() != self.n_active * self.stride
@@ -1708,11 +1772,13 @@ mod tests {
     }
 
     /// Steps `w` up to absolute step `to`, waking grains 3 and 50 (asleep in
-    /// [`busy_world`]) at steps 400 and 1500: wakes patch the lists in place.
+    /// [`busy_world`]) at steps 400 and 1500 and putting grain 7 to sleep at 900: these
+    /// patch the lists in place.
     fn run_with_wakes(w: &mut World, to: u64) {
         while w.counters().steps < to {
             match w.counters().steps {
                 400 => w.set_statuses(&[(3, Status::Active)]),
+                900 => w.set_statuses(&[(7, Status::Asleep)]),
                 1500 => w.set_statuses(&[(50, Status::Active)]),
                 _ => {}
             }
@@ -1721,17 +1787,15 @@ mod tests {
     }
 
     /// Every active row names exactly the live grains within the cutoff of the row's
-    /// grain at the build positions (anchors of active grains, positions of sleeping
-    /// ones), and every contact of an active grain is in its row.
+    /// grain at the build positions, every sleeper is within half the skin of its build
+    /// position, and every contact of an active grain is in its row.
     fn assert_lists_are_a_build(w: &World) {
         let cutoff = 2.0 * w.params.radius + w.params.skin;
-        let built = |t: usize| {
-            if t < w.n_active {
-                w.nl.anchor[t]
-            } else {
-                w.pos[t]
-            }
-        };
+        let built = |t: usize| w.nl.anchor[t];
+        for t in w.n_active..w.nl.members.len() {
+            assert_eq!(w.status[t], Status::Asleep);
+            assert!((w.pos[t] - built(t)).length() <= 0.5 * w.params.skin);
+        }
         for s in 0..w.n_active {
             let row = &w.nl.list[s * w.nl.stride..s * w.nl.stride + w.nl.count[s] as usize];
             let mut got: Vec<u32> = row.iter().map(|&t| w.ids[t as usize]).collect();
@@ -1803,10 +1867,28 @@ mod tests {
         for id in [3, 30, 60, 93] {
             assert_eq!(w.status(id), Status::Active);
         }
-        // The skin criterion still holds: keep stepping and waking.
+        // Sleeps: the last active grain, one in the middle, a batch mixing both kinds.
+        let last = w.ids[w.n_active - 1] as usize;
+        w.set_statuses(&[(last, Status::Asleep)]);
+        assert_lists_are_a_build(&w);
+        let mid = w.ids[w.n_active / 2] as usize;
+        w.set_statuses(&[(mid, Status::Asleep)]);
+        assert_lists_are_a_build(&w);
+        w.set_statuses(&[
+            (1, Status::Asleep),
+            (3, Status::Asleep),
+            (9, Status::Active),
+        ]);
+        assert_lists_are_a_build(&w);
+        assert_eq!(w.counters().list_builds, builds, "a sleep must not rebuild");
+        // The skin criterion still holds: keep stepping, waking and putting to sleep,
+        // sleepers waking again from where they fell asleep.
         for k in 0..20 {
             w.run(25);
-            w.set_statuses(&[(6 + 9 * k, Status::Active)]);
+            w.set_statuses(&[(6 + 9 * k, Status::Active), (2 + 3 * k, Status::Asleep)]);
+            assert_lists_are_a_build(&w);
+            w.run(5);
+            w.set_statuses(&[(2 + 3 * k, Status::Active)]);
             assert_lists_are_a_build(&w);
         }
     }
@@ -1818,8 +1900,8 @@ mod tests {
         run_with_wakes(&mut straight, total);
         let builds = straight.counters().list_builds;
         assert!(builds > 5, "the scene must rebuild its lists ({builds})");
-        // Cut at the start, mid-way between list builds, after a wake, and late.
-        for cut in [0, 401, 777, 2001] {
+        // Cut at the start, mid-way between list builds, after a wake or a sleep, late.
+        for cut in [0, 401, 777, 901, 2001] {
             let mut w = busy_world();
             run_with_wakes(&mut w, cut);
             let mut e = crate::snapshot::Encoder::default();

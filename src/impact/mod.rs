@@ -232,7 +232,7 @@ fn crossing(x0: DVec3, v0: DVec3, a0: DVec3, dt: f64, h: f64) -> (f64, DVec3, DV
 
 /// How far below z_th (in radii) the detector keeps a grain's previous state. A grain
 /// deeper than that cannot reach z_th within a step (a step moves a grain by
-/// |v| dt, below 0.1 r at 40 m/s and the largest adaptive step), so the detector reads and
+/// |v| dt, below 0.02 r at 40 m/s and the largest adaptive step), so the detector reads and
 /// writes the state of the few grains near the threshold, not of the whole active set.
 const DETECTOR_BAND_RADII: f64 = 2.0;
 
