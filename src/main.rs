@@ -560,6 +560,17 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     splash::impact::check_launch_fits(&b.params, speed, a)
                         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
                 }
+                let bytes = std::fs::read(&path).with_context(|| path.display().to_string())?;
+                splash::speed_vs_error::pin_ensemble(
+                    &dir,
+                    &splash::speed_vs_error::Ensemble {
+                        bed_crc32: crc32fast::hash(&bytes),
+                        speed_m_s: speed,
+                        max_time_s: max_time,
+                        seed,
+                    },
+                )
+                .map_err(|e| anyhow::anyhow!(e))?;
                 let plan = splash::speed_vs_error::Plan {
                     speed,
                     angles: &angles,

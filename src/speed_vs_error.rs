@@ -103,7 +103,7 @@ pub struct Row {
     pub threads: Option<usize>,
     pub steps: Option<u64>,
     pub mean_active_grains: Option<f64>,
-    /// Neighbour-list builds (with the active set, every wake or sleep is one).
+    /// Neighbour-list builds (the skin, a departure; wakes and sleeps patch the lists).
     pub list_builds: Option<u64>,
     /// Simulated time at the end (s).
     pub simulated_time: Option<f64>,
@@ -171,6 +171,65 @@ pub struct Plan<'a> {
     pub seed: u64,
     /// Setting names to run (all when empty).
     pub only: &'a [String],
+}
+
+/// What every row of a results folder shares, pinned in `DIR/ensemble.json` by the first
+/// run: a row is found again by (setting, angle, index) alone, so a run of another bed,
+/// speed, cap or seed into the same folder would skip impacts it never ran.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ensemble {
+    /// CRC-32 of the bed file's bytes.
+    pub bed_crc32: u32,
+    pub speed_m_s: f64,
+    pub max_time_s: f64,
+    pub seed: u64,
+}
+
+/// Writes `DIR/ensemble.json` if the folder has none (a folder of older rows is taken to
+/// be of this ensemble, and said so on stderr), or refuses a run whose ensemble differs,
+/// naming the file and the field; a refused run touches nothing.
+pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
+    let path = dir.join("ensemble.json");
+    match std::fs::read_to_string(&path) {
+        Ok(text) => {
+            let pinned: Ensemble = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: unreadable: {e}", path.display()))?;
+            let fields = [
+                (
+                    "bed_crc32",
+                    pinned.bed_crc32 as f64,
+                    ensemble.bed_crc32 as f64,
+                ),
+                ("speed_m_s", pinned.speed_m_s, ensemble.speed_m_s),
+                ("max_time_s", pinned.max_time_s, ensemble.max_time_s),
+                ("seed", pinned.seed as f64, ensemble.seed as f64),
+            ];
+            for (field, was, now) in fields {
+                if was != now {
+                    return Err(format!(
+                        "{}: this folder holds the ensemble with {field} = {was}, this run asks                          for {now}; use another --dir (nothing was changed)",
+                        path.display()
+                    ));
+                }
+            }
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            if dir.join("results.jsonl").exists() {
+                eprintln!(
+                    "speed-vs-error: {} has rows but no ensemble.json; taking them to be of this                      bed, speed, cap and seed",
+                    dir.display()
+                );
+            }
+            let text = serde_json::to_string_pretty(ensemble).expect("ensemble serializes");
+            let tmp = dir.join("ensemble.json.tmp");
+            std::fs::write(&tmp, text + "\n")
+                .and_then(|()| std::fs::rename(&tmp, &path))
+                .map_err(|e| format!("{}: {e}", path.display()))
+        }
+        Err(e) => Err(format!("{}: {e}", path.display())),
+    }
 }
 
 /// Reads the rows already in `DIR/results.jsonl`. A torn line (a kill mid-write, or

@@ -161,6 +161,33 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
     );
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("| default | 90 | 2 |"), "{table}");
+    // Another speed into the same folder is refused (its rows would be taken as done),
+    // naming the pin file and the field, and the rows are left as they were.
+    let before = std::fs::read(&file).unwrap();
+    let out = splash()
+        .args(["speed-vs-error", "--bed"])
+        .arg(&bed)
+        .arg("--dir")
+        .arg(&results)
+        .args([
+            "--angles",
+            "90",
+            "--impacts",
+            "2",
+            "--max-time",
+            "0.002",
+            "--speed",
+            "10",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("ensemble.json") && err.contains("speed_m_s = 25"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&file).unwrap(), before);
     // The reference integrates every grain at a fixed step: more work than the default.
     let lines = splash::speed_vs_error::table(&rows);
     let default = lines.iter().find(|l| l.setting == "default").unwrap();
