@@ -138,18 +138,36 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
         let p = e.unwrap().path();
         std::fs::copy(&p, dir.join("beds").join(p.file_name().unwrap())).unwrap();
     }
-    let child = spawn(&job, &dir);
-    std::thread::sleep(Duration::from_millis(1200));
+    let mut child = spawn(&job, &dir);
+    // Signal as soon as the first impact is done, so it lands among impacts however fast
+    // the engine is (a fixed delay let the whole run finish first once impacts got faster).
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead;
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr).lines() {
+            let line = line.unwrap();
+            if line.contains(" done in ") {
+                let _ = tx.send(());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    rx.recv_timeout(Duration::from_secs(120))
+        .expect("the runner finished no impact within 120 s");
     let sent = Instant::now();
     let ok = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(ok.success());
-    let out = child.wait_with_output().unwrap();
+    let status = child.wait().unwrap();
     let took = sent.elapsed();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(3), "{err}");
+    let err = reader.join().unwrap();
+    assert_eq!(status.code(), Some(3), "{err}");
     assert!(took < Duration::from_secs(5), "exit took {took:?}");
     assert!(err.contains("SIGTERM") && err.contains("resume"), "{err}");
     let out = spawn(&job, &dir).wait_with_output().unwrap();
