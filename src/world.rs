@@ -406,7 +406,6 @@ impl World {
         }
         let m = self.params.mass;
         let g = self.params.gravity;
-        let mut woken = Vec::new();
         let mut moved = Vec::new();
         let mut departed = false;
         for &(id, to) in changes {
@@ -424,7 +423,7 @@ impl World {
                     self.removed += 0.5 * m * self.vel[s].length_squared() + m * g * self.pos[s].z;
                     departed = true;
                 }
-                Status::Active => woken.push(id),
+                Status::Active => {}
             }
             moved.push((id, from, to));
             self.acc[s] = DVec3::ZERO;
@@ -446,13 +445,14 @@ impl World {
             // Also after a partial patch: the rebuild sorts by status from any order.
             self.rebuild();
         }
-        if !woken.is_empty() {
+        if moved.iter().any(|m| m.2 == Status::Active) {
             // Woken grains need their acceleration before the next half kick; the
             // others keep theirs, so the trajectory is not disturbed.
             let ctx = self.force_ctx();
-            let updates: Vec<(usize, DVec3, DVec3)> = woken
+            let updates: Vec<(usize, DVec3, DVec3)> = moved
                 .iter()
-                .map(|&id| {
+                .filter(|m| m.2 == Status::Active)
+                .map(|&(id, _, _)| {
                     let s = self.slot_of[id] as usize;
                     let (a, fd) = ctx.acceleration::<true>(s);
                     (s, a, fd)
