@@ -364,6 +364,12 @@ impl World {
         id
     }
 
+    /// Centre distance within which two grains share a neighbour-list entry: contact
+    /// (2r) plus the skin.
+    fn list_cutoff(&self) -> f64 {
+        2.0 * self.params.radius + self.params.skin
+    }
+
     fn slot(&self, id: usize) -> usize {
         self.slot_of[id] as usize
     }
@@ -470,7 +476,7 @@ impl World {
     /// it at their own build positions, so that no row is missed by rounding (a
     /// candidate that does not name the grain is left as it is).
     fn collect_rows_near(&mut self, p: DVec3, n_active: usize) {
-        let cutoff = 2.0 * self.params.radius + self.params.skin;
+        let cutoff = self.list_cutoff();
         let reach2 = cutoff * cutoff * (1.0 + 1e-9);
         let nl = &mut self.nl;
         let (anchor, members) = (&nl.anchor, &nl.members);
@@ -528,7 +534,7 @@ impl World {
         let s = self.slot(id);
         let q = self.n_active;
         debug_assert!(s >= q && self.status[s] == Status::Active);
-        let cutoff = 2.0 * self.params.radius + self.params.skin;
+        let cutoff = self.list_cutoff();
         let cut2 = cutoff * cutoff;
         let nl = &mut self.nl;
         let (anchor, members) = (&nl.anchor, &nl.members);
@@ -1080,7 +1086,7 @@ impl World {
     fn rebuild(&mut self) {
         let n = self.len();
         self.counters.list_builds += 1;
-        let cutoff = 2.0 * self.params.radius + self.params.skin;
+        let cutoff = self.list_cutoff();
         let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
         for s in 0..n {
             if self.status[s] != Status::Gone {
@@ -1790,7 +1796,7 @@ mod tests {
     /// grain at the build positions, every sleeper is within half the skin of its build
     /// position, and every contact of an active grain is in its row.
     fn assert_lists_are_a_build(w: &World) {
-        let cutoff = 2.0 * w.params.radius + w.params.skin;
+        let cutoff = w.list_cutoff();
         let built = |t: usize| w.nl.anchor[t];
         for t in w.n_active..w.nl.members.len() {
             assert_eq!(w.status[t], Status::Asleep);
@@ -1857,7 +1863,7 @@ mod tests {
         assert_lists_are_a_build(&w);
         // The woken grain's slot partner (the first sleeper) is in its own row.
         let q = w.n_active;
-        let cutoff = 2.0 * w.params.radius + w.params.skin;
+        let cutoff = w.list_cutoff();
         let beside = (q + 1..w.len())
             .find(|&t| w.status[t] == Status::Asleep && (w.pos[t] - w.pos[q]).length() < cutoff)
             .expect("a sleeper beside the first sleeper");
