@@ -250,6 +250,10 @@ pub struct World {
     /// Artificial drag rate gamma (1/s) (force -gamma m v) used only while preparing beds.
     drag: f64,
     track_energy: bool,
+    /// Whether each force pass also takes the live approach-speed bound (see
+    /// [`World::live_approach_speed_bound`]), and its square from the last pass.
+    track_bound: bool,
+    bound2: f64,
     pos: Vec<DVec3>,
     vel: Vec<DVec3>,
     acc: Vec<DVec3>,
@@ -270,6 +274,7 @@ pub struct World {
     removed: f64,
     chunk_scratch: Vec<f64>,
     chunk_work: Vec<f64>,
+    chunk_bound: Vec<f64>,
     // Permutation scratch, kept to stay allocation-free in the step.
     scratch_v3: Vec<DVec3>,
     scratch_status: Vec<Status>,
@@ -294,6 +299,8 @@ impl World {
             params,
             drag: 0.0,
             track_energy: false,
+            track_bound: false,
+            bound2: 0.0,
             acc: vec![DVec3::ZERO; n],
             vpred: velocities.clone(),
             fdiss: vec![DVec3::ZERO; n],
@@ -314,6 +321,7 @@ impl World {
             removed: 0.0,
             chunk_scratch: Vec::new(),
             chunk_work: Vec::new(),
+            chunk_bound: Vec::new(),
             scratch_v3: Vec::new(),
             scratch_status: Vec::new(),
             scratch_u32: Vec::new(),
@@ -460,7 +468,9 @@ impl World {
                 .filter(|m| m.2 == Status::Active)
                 .map(|&(id, _, _)| {
                     let s = self.slot_of[id] as usize;
-                    let (a, fd) = ctx.acceleration::<true>(s);
+                    // Their rows add nothing new to the live bound: each pair with an
+                    // active grain is in that grain's row, and a sleeper was at rest.
+                    let (a, fd, _) = ctx.acceleration::<true, false>(s);
                     (s, a, fd)
                 })
                 .collect();
@@ -825,29 +835,35 @@ impl World {
     /// within the skin of the floor or a wall. Grains in free flight far from anything
     /// add nothing, so the adaptive step follows the stiffest live contact rather than
     /// the fastest grain ([`World::approach_speed_bound`] stays the refusal rule).
+    ///
+    /// The speeds are those the last force evaluation used, the predicted velocities
+    /// `v_pred` (they differ from the step's end velocities by dt/2 times the change in
+    /// acceleration over the step, a fraction of 1/30 of a contact's velocity change
+    /// at the step's own limit). That lets the force pass take the bound on the way,
+    /// from the gathers it does anyway, while [`World::track_live_bound`] is on (a pass
+    /// of its own over the lists cost a fifth of an impact's step); otherwise a pass
+    /// of its own gives the same number.
     pub fn live_approach_speed_bound(&self) -> f64 {
-        let p = &self.params;
-        let (r, skin, side) = (p.radius, p.skin, p.box_side);
-        let near = r + skin;
-        let (list, count, stride) = (&self.nl.list, &self.nl.count, self.nl.stride);
-        self.chunked_max(|w, s| {
-            let (x, v) = (w.pos[s], w.vel[s]);
-            // Squared speeds: the largest square's root is the largest root, exactly
-            // (sqrt is correctly rounded and monotonic), at one root per chunk.
-            let mut m2 = 0.0_f64;
-            if x.z < near
-                || (x.z < p.wall_height + r
-                    && (x.x < near || x.y < near || side - x.x < near || side - x.y < near))
-            {
-                m2 = v.length_squared();
-            }
-            let row = &list[s * stride..s * stride + count[s] as usize];
-            for &t in row {
-                m2 = m2.max((v - w.vel[t as usize]).length_squared());
-            }
-            m2
-        })
+        if self.track_bound {
+            self.bound2
+        } else {
+            self.bound2_pass()
+        }
         .sqrt()
+    }
+
+    /// The squared live bound by a pass of its own (what the force pass takes on the
+    /// way); the max is exact in any order, so the two give the same bits.
+    fn bound2_pass(&self) -> f64 {
+        let ctx = self.force_ctx();
+        self.chunked_max(|_, s| ctx.bound2(s))
+    }
+
+    /// Has every force pass take the live bound on the way (see
+    /// [`World::live_approach_speed_bound`]); takes it now.
+    pub fn track_live_bound(&mut self, on: bool) {
+        self.track_bound = on;
+        self.bound2 = self.bound2_pass();
     }
 
     /// Upper bound on the approach speed of any contact the scene can produce now:
@@ -1004,6 +1020,7 @@ impl World {
     fn force_kick(&mut self, dt: f64, kick: bool) {
         let na = self.n_active;
         self.chunk_scratch.resize(na.div_ceil(CHUNK), 0.0);
+        self.chunk_bound.resize(na.div_ceil(CHUNK), 0.0);
         // Built from the fields (not `force_ctx`) so the arrays written below stay
         // borrowable.
         let ctx = ForceCtx::new(
@@ -1017,54 +1034,74 @@ impl World {
         );
         let half = 0.5 * dt;
         let track = self.track_energy;
+        let bound = self.track_bound;
         // With tracking, the work of the dissipative force in each half kick is taken
         // exactly as the kick applies it: dt/2 F_d . (v_before + v_after) / 2. (The
         // first half kick's share is taken in `kick_drift`.)
-        let body = |c: usize, acc: &mut [DVec3], vel: &mut [DVec3], fdiss: &mut [DVec3]| -> f64 {
-            let mut work = 0.0;
-            for k in 0..acc.len() {
-                let s = c * CHUNK + k;
-                if track {
-                    let (a, fd) = ctx.acceleration::<true>(s);
-                    if kick {
-                        let v_new = vel[k] + half * a;
-                        work += 0.5 * half * fd.dot(vel[k] + v_new);
-                        vel[k] = v_new;
-                    }
-                    fdiss[k] = fd;
-                    acc[k] = a;
-                } else {
-                    let (a, _) = ctx.acceleration::<false>(s);
-                    acc[k] = a;
-                    if kick {
-                        vel[k] += half * a;
+        let body =
+            |c: usize, acc: &mut [DVec3], vel: &mut [DVec3], fdiss: &mut [DVec3]| -> (f64, f64) {
+                let mut work = 0.0;
+                let mut bound2 = 0.0_f64;
+                for k in 0..acc.len() {
+                    let s = c * CHUNK + k;
+                    if track {
+                        let (a, fd, b2) = if bound {
+                            ctx.acceleration::<true, true>(s)
+                        } else {
+                            ctx.acceleration::<true, false>(s)
+                        };
+                        bound2 = bound2.max(b2);
+                        if kick {
+                            let v_new = vel[k] + half * a;
+                            work += 0.5 * half * fd.dot(vel[k] + v_new);
+                            vel[k] = v_new;
+                        }
+                        fdiss[k] = fd;
+                        acc[k] = a;
+                    } else {
+                        let (a, _, b2) = if bound {
+                            ctx.acceleration::<false, true>(s)
+                        } else {
+                            ctx.acceleration::<false, false>(s)
+                        };
+                        bound2 = bound2.max(b2);
+                        acc[k] = a;
+                        if kick {
+                            vel[k] += half * a;
+                        }
                     }
                 }
-            }
-            work
-        };
+                (work, bound2)
+            };
         let (acc, vel, fdiss) = (
             &mut self.acc[..na],
             &mut self.vel[..na],
             &mut self.fdiss[..na],
         );
         if na <= SERIAL_BELOW {
-            for (c, (((acc, vel), fdiss), out)) in acc
+            for (c, ((((acc, vel), fdiss), out), b2)) in acc
                 .chunks_mut(CHUNK)
                 .zip(vel.chunks_mut(CHUNK))
                 .zip(fdiss.chunks_mut(CHUNK))
                 .zip(self.chunk_scratch.iter_mut())
+                .zip(self.chunk_bound.iter_mut())
                 .enumerate()
             {
-                *out = body(c, acc, vel, fdiss);
+                (*out, *b2) = body(c, acc, vel, fdiss);
             }
         } else {
             acc.par_chunks_mut(CHUNK)
                 .zip(vel.par_chunks_mut(CHUNK))
                 .zip(fdiss.par_chunks_mut(CHUNK))
                 .zip(self.chunk_scratch.par_iter_mut())
+                .zip(self.chunk_bound.par_iter_mut())
                 .enumerate()
-                .for_each(|(c, (((acc, vel), fdiss), out))| *out = body(c, acc, vel, fdiss));
+                .for_each(|(c, ((((acc, vel), fdiss), out), b2))| {
+                    (*out, *b2) = body(c, acc, vel, fdiss);
+                });
+        }
+        if bound {
+            self.bound2 = self.chunk_bound.iter().fold(0.0, |a, &b| a.max(b));
         }
         if track && kick {
             // The work is negative: energy leaves through the dissipative forces.
@@ -1326,6 +1363,10 @@ pub struct WorldSnapshot {
     grid: [f64; 4],
     cell_start: Vec<u32>,
     members: Vec<u32>,
+    /// The live bound as the last force pass took it (a snapshot after a sleep cannot
+    /// recompute it: the sleeper's predicted velocity has since been zeroed).
+    track_bound: bool,
+    bound2: f64,
 }
 
 impl WorldSnapshot {
@@ -1360,6 +1401,8 @@ impl WorldSnapshot {
         e.f64s(&self.grid);
         e.u32s(&self.cell_start);
         e.u32s(&self.members);
+        e.bool(self.track_bound);
+        e.f64(self.bound2);
     }
 
     pub fn decode(d: &mut crate::snapshot::Decoder) -> Result<WorldSnapshot, String> {
@@ -1395,6 +1438,8 @@ impl WorldSnapshot {
                 .map_err(|_| "world snapshot: a grid of other than 4 numbers".to_string())?,
             cell_start: d.u32s()?,
             members: d.u32s()?,
+            track_bound: d.bool()?,
+            bound2: d.f64()?,
         };
         let n = s.ids.len();
         let lens = [
@@ -1494,6 +1539,8 @@ impl World {
             ],
             cell_start: self.nl.cell_start.clone(),
             members: self.nl.members.clone(),
+            track_bound: self.track_bound,
+            bound2: self.bound2,
         }
     }
 
@@ -1530,6 +1577,8 @@ impl World {
             params: s.params,
             drag: s.drag,
             track_energy: s.track_energy,
+            track_bound: s.track_bound,
+            bound2: s.bound2,
             pos: s.pos,
             vel: s.vel,
             acc: s.acc,
@@ -1562,6 +1611,7 @@ impl World {
             removed: s.removed,
             chunk_scratch: Vec::new(),
             chunk_work: Vec::new(),
+            chunk_bound: Vec::new(),
             scratch_v3: Vec::new(),
             scratch_status: Vec::new(),
             scratch_u32: Vec::new(),
@@ -1582,6 +1632,8 @@ struct ForceCtx<'a> {
     gw: ContactLaw,
     two_r: f64,
     radius: f64,
+    /// r + skin: within this of the floor or a wall a grain's own speed is live.
+    near: f64,
     side: f64,
     wall_height: f64,
     inv_mass: f64,
@@ -1610,6 +1662,7 @@ impl<'a> ForceCtx<'a> {
             gw,
             two_r: 2.0 * params.radius,
             radius: params.radius,
+            near: params.radius + params.skin,
             side: params.box_side,
             wall_height: params.wall_height,
             inv_mass: 1.0 / params.mass,
@@ -1619,14 +1672,41 @@ impl<'a> ForceCtx<'a> {
         }
     }
 
-    /// Acceleration of slot s: Eq. (1) with the contact forces of Eqs. (2), (4), (5).
-    /// With TRACK, also returns the dissipative part of the force (damping and drag).
+    /// The squared speed slot s adds to the live bound on its own, near the floor or
+    /// a wall (see [`World::live_approach_speed_bound`]).
     #[inline(always)]
-    fn acceleration<const TRACK: bool>(&self, s: usize) -> (DVec3, DVec3) {
+    fn own_bound2(&self, s: usize) -> f64 {
+        let (x, near) = (self.pos[s], self.near);
+        if x.z < near
+            || (x.z < self.wall_height + self.radius
+                && (x.x < near || x.y < near || self.side - x.x < near || self.side - x.y < near))
+        {
+            self.vpred[s].length_squared()
+        } else {
+            0.0
+        }
+    }
+
+    /// Slot s's share of the squared live bound, by itself (the force kernel with
+    /// BOUND takes the same number on the way).
+    fn bound2(&self, s: usize) -> f64 {
+        let vi = self.vpred[s];
+        let row = &self.nl_list[s * self.stride..s * self.stride + self.nl_count[s] as usize];
+        row.iter().fold(self.own_bound2(s), |m2, &t| {
+            m2.max((vi - self.vpred[t as usize]).length_squared())
+        })
+    }
+
+    /// Acceleration of slot s: Eq. (1) with the contact forces of Eqs. (2), (4), (5).
+    /// With TRACK, also returns the dissipative part of the force (damping and drag);
+    /// with BOUND, slot s's share of the squared live bound (else 0).
+    #[inline(always)]
+    fn acceleration<const TRACK: bool, const BOUND: bool>(&self, s: usize) -> (DVec3, DVec3, f64) {
         let xi = self.pos[s];
         let vi = self.vpred[s];
         let mut f = DVec3::ZERO;
         let mut fd = DVec3::ZERO;
+        let mut m2 = if BOUND { self.own_bound2(s) } else { 0.0 };
         let cnt = self.nl_count[s] as usize;
         let row = &self.nl_list[s * self.stride..s * self.stride + cnt];
         let (k, c) = (self.gg.hertz, self.gg.damping);
@@ -1639,6 +1719,9 @@ impl<'a> ForceCtx<'a> {
         for chunk in row.chunks(FILTER_CAP) {
             for &t in chunk {
                 let d2 = (xi - self.pos[t as usize]).length_squared();
+                if BOUND {
+                    m2 = m2.max((vi - self.vpred[t as usize]).length_squared());
+                }
                 hits[nhit] = t;
                 nhit += (d2 < reach2) as usize;
             }
@@ -1677,7 +1760,11 @@ impl<'a> ForceCtx<'a> {
                 fd -= drag;
             }
         }
-        (f * self.inv_mass - DVec3::new(0.0, 0.0, self.gravity), fd)
+        (
+            f * self.inv_mass - DVec3::new(0.0, 0.0, self.gravity),
+            fd,
+            m2,
+        )
     }
 }
 
@@ -1751,6 +1838,7 @@ mod tests {
             .collect();
         let mut w = World::new(p, pos, vel).unwrap();
         w.track_energy(true);
+        w.track_live_bound(true);
         w.set_statuses(&[
             (3, Status::Asleep),
             (50, Status::Asleep),
@@ -1780,6 +1868,8 @@ mod tests {
     /// Steps `w` up to absolute step `to`, waking grains 3 and 50 (asleep in
     /// [`busy_world`]) at steps 400 and 1500 and putting grain 7 to sleep at 900: these
     /// patch the lists in place.
+    /// Steps to `to` with the impact's adaptive step (so the live bound shapes the
+    /// trajectory), waking and sleeping a few grains on the way.
     fn run_with_wakes(w: &mut World, to: u64) {
         while w.counters().steps < to {
             match w.counters().steps {
@@ -1788,8 +1878,59 @@ mod tests {
                 1500 => w.set_statuses(&[(50, Status::Active)]),
                 _ => {}
             }
+            let v = w.live_approach_speed_bound().max(1e-3);
+            w.set_dt((w.grain_grain_law().hertz_contact_time(v) / MIN_STEPS_PER_CONTACT).min(2e-6));
             w.step();
         }
+    }
+
+    /// The same bound from the step's end velocities (what the bound was before the
+    /// force pass took it on the way).
+    fn end_velocity_bound(w: &World) -> f64 {
+        let (r, near, side) = (
+            w.params.radius,
+            w.params.radius + w.params.skin,
+            w.params.box_side,
+        );
+        let mut m2 = 0.0_f64;
+        for s in 0..w.n_active {
+            let (x, v) = (w.pos[s], w.vel[s]);
+            if x.z < near
+                || (x.z < w.params.wall_height + r
+                    && (x.x < near || x.y < near || side - x.x < near || side - x.y < near))
+            {
+                m2 = m2.max(v.length_squared());
+            }
+            for &t in &w.nl.list[s * w.nl.stride..s * w.nl.stride + w.nl.count[s] as usize] {
+                m2 = m2.max((v - w.vel[t as usize]).length_squared());
+            }
+        }
+        m2.sqrt()
+    }
+
+    #[test]
+    fn the_force_pass_takes_the_live_bound_a_pass_of_its_own_gives() {
+        let mut w = busy_world();
+        let mut worst = 0.0_f64;
+        for step in 0..1200 {
+            if step == 400 {
+                w.set_statuses(&[(3, Status::Active)]);
+            }
+            run_with_wakes(&mut w, step + 1);
+            // Bit for bit: the max is exact in any order.
+            assert_eq!(w.bound2.to_bits(), w.bound2_pass().to_bits(), "step {step}");
+            let end = end_velocity_bound(&w);
+            worst = worst.max((w.live_approach_speed_bound() - end).abs() / end);
+        }
+        // v_pred and the end velocity differ by dt/2 times the change in acceleration
+        // over a step; with at least 30 steps per contact a step changes a contact's
+        // relative velocity by at most about pi/30 of it (a half period of a stiff
+        // spring over 30 steps), so the two bounds differ by less than pi/60 = 5.2 %.
+        assert!(
+            worst < 0.053,
+            "predicted and end-velocity bounds differ by {worst}"
+        );
+        assert!(worst > 0.0, "the two bounds cannot be the same number");
     }
 
     /// Every active row names exactly the live grains within the cutoff of the row's

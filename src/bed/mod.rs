@@ -249,7 +249,8 @@ pub struct PrepPoint {
 pub const BED_PREP_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
     name: "bed preparation",
     magic: *b"\x89SPLPRP\n",
-    version: 2,
+    // 3: the world carries the live bound its force pass took.
+    version: 3,
 };
 
 /// How a preparation is checkpointed: the state to continue from, and a hook called

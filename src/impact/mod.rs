@@ -273,7 +273,8 @@ pub struct Audit {
 pub const IMPACT_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
     name: "impact",
     magic: *b"\x89SPLIMP\n",
-    version: 3,
+    // 4: the world carries the live bound its force pass took.
+    version: 4,
 };
 
 /// One impact in progress: [`ImpactRun::advance`] takes one step; [`ImpactRun::save`]
@@ -357,6 +358,10 @@ impl<'b> ImpactRun<'b> {
                 .map(|i| (i, Status::Asleep))
                 .collect();
             world.set_statuses(&out);
+        }
+        if acc_opts.adaptive_dt {
+            // The adaptive step reads the live bound every step: the force pass takes it.
+            world.track_live_bound(true);
         }
         let g = world.params().gravity;
         let n = world.len();
