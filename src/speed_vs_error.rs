@@ -218,7 +218,8 @@ pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
             std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             if dir.join("results.jsonl").exists() {
                 eprintln!(
-                    "speed-vs-error: {} has rows but no ensemble.json; taking them to be of this                      bed, speed, cap and seed",
+                    "speed-vs-error: {} has rows but no ensemble.json; taking them to be of this \
+                     bed, speed, cap and seed",
                     dir.display()
                 );
             }
