@@ -59,6 +59,23 @@ pub fn settings() -> Vec<Setting> {
                 ..d()
             },
         },
+        // The adaptive step's resolution both ways from the default's 50: finer to see
+        // whether a difference shrinks with the step, coarser as a speed lever (the
+        // scheme's restitution error is below 3e-4 at 30 steps per contact).
+        Setting {
+            name: "100 steps per contact",
+            acceleration: Acceleration {
+                steps_per_contact: 100.0,
+                ..d()
+            },
+        },
+        Setting {
+            name: "35 steps per contact",
+            acceleration: Acceleration {
+                steps_per_contact: 35.0,
+                ..d()
+            },
+        },
         Setting {
             name: "freeze beyond 8 cm",
             acceleration: Acceleration {
