@@ -11,9 +11,9 @@
 //! acts on its neighbours like an obstacle and costs nothing), or [`Status::Gone`] (left
 //! the scene). Only the active prefix of the slots is stepped, so a step costs what the
 //! disturbed region costs, not what the bed costs. Who sleeps and wakes is the caller's
-//! policy (see `impact`); the world supplies the state it needs. A wake costs one row
-//! (the lists are patched, not rebuilt: the splash wakes grains a few at a time, thousands
-//! of times an impact); a sleep or a departure rebuilds.
+//! policy (see `impact`); the world supplies the state it needs. A wake or a sleep costs
+//! a row (the lists are patched, not rebuilt: the splash wakes and sleeps grains a few at
+//! a time, thousands of times an impact); a departure rebuilds.
 //!
 //! # The step
 //! Velocity Verlet with the damping force evaluated at a *predicted* velocity
@@ -25,7 +25,8 @@
 //!    tracking the largest displacement since the last list build;
 //! 2. rebuild the Verlet list if some grain moved more than half the skin;
 //! 3. force-kick pass (per grain, gather over a full neighbour list): `a = F/m - g e_z`,
-//!    `v += dt/2 a`.
+//!    `v += dt/2 a`; while the live bound is tracked, it is taken on the way (see
+//!    [`World::live_approach_speed_bound`]).
 //!
 //! Each pass writes only its own grain's entries and sums forces in list order, so the
 //! result is bit-identical on any number of threads. Reductions (energies, maxima) are
