@@ -52,8 +52,12 @@ pub fn settings() -> Vec<Setting> {
                 ..d()
             },
         },
+        // A fixed step is the reference's (impact::ImpactRun's params: t_c/100 of a
+        // 40 m/s contact, 2.44e-7 s for the paper's grains), with the active set and the
+        // early stop kept: the adaptive step's share of a difference, alone. (Sessions 2-4
+        // called it "fixed dt 5e-7", wrongly: their rows ran at 2.44e-7 s too.)
         Setting {
-            name: "fixed dt 5e-7",
+            name: "fixed reference dt",
             acceleration: Acceleration {
                 adaptive_dt: false,
                 ..d()
