@@ -111,6 +111,10 @@ enum Command {
         /// Sleep speed (m/s) of the active set.
         #[arg(long)]
         sleep_speed: Option<f64>,
+        /// Steps per contact of the fastest live approach (the adaptive step's
+        /// resolution; the default mode's is 50), in [10, 1000].
+        #[arg(long)]
+        steps_per_contact: Option<f64>,
         /// Hard-case checks: energy budget (relative to E_I), largest overlap over r,
         /// grains tunnelled through the floor or a wall (in --json under "audit").
         #[arg(long)]
@@ -420,6 +424,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             max_time,
             freeze_radius_cm,
             sleep_speed,
+            steps_per_contact,
             audit,
             json,
         } => {
@@ -454,6 +459,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     anyhow::bail!("--sleep-speed {v} is outside the allowed range (0, inf) m/s");
                 }
                 opts.acceleration.sleep_speed = v;
+            }
+            if let Some(n) = steps_per_contact {
+                if !(10.0..=1000.0).contains(&n) {
+                    anyhow::bail!(
+                        "--steps-per-contact {n} is outside the allowed range [10, 1000]"
+                    );
+                }
+                if reference {
+                    anyhow::bail!(
+                        "--steps-per-contact sets the adaptive step; --reference has a fixed one"
+                    );
+                }
+                opts.acceleration.steps_per_contact = n;
             }
             let mut run = splash::impact::ImpactRun::new(&b, &opts);
             if audit {
