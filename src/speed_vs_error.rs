@@ -81,6 +81,13 @@ pub fn settings() -> Vec<Setting> {
             },
         },
         Setting {
+            name: "40 steps per contact",
+            acceleration: Acceleration {
+                steps_per_contact: 40.0,
+                ..d()
+            },
+        },
+        Setting {
             name: "freeze beyond 8 cm",
             acceleration: Acceleration {
                 freeze_radius: Some(0.08),

@@ -215,6 +215,62 @@ fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reporte
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// The job file names only the mode; what the mode means (steps per contact, sleep
+/// speed, ...) is this splash's. A run directory records it, and one whose impacts ran
+/// with other settings (a splash whose default changed) is refused naming the field,
+/// so an ensemble never mixes two models; the shard logs carry the settings too.
+#[test]
+fn a_run_started_with_other_model_settings_is_refused_naming_the_field() {
+    let t = temp_dir("mode");
+    let job = job_file(
+        &t,
+        "job",
+        &[
+            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
+            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+        ],
+    );
+    let dir = t.join("run");
+    let o = run(&job, &dir, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mode_file = dir.join("mode.json");
+    let recorded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&mode_file).unwrap()).unwrap();
+    let spc = recorded["steps_per_contact"].as_f64().unwrap();
+    assert_eq!(
+        spc,
+        splash::impact::Acceleration::default_mode().steps_per_contact
+    );
+    let logged = splash::log::read_shard(&dir.join("rp_v25_a90/shard-000.mcap")).unwrap();
+    assert_eq!(logged[0].job_meta["acceleration"], recorded);
+
+    let ckpt = dir.join("rp_v25_a90/shard-000.ckpt");
+    let before = std::fs::read(&ckpt).unwrap();
+    let mut other = recorded.clone();
+    other["steps_per_contact"] = serde_json::json!(spc + 10.0);
+    std::fs::write(&mode_file, serde_json::to_string(&other).unwrap()).unwrap();
+    let o = run(&job, &dir, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!(
+            "steps_per_contact: {:?} in the run, {spc:?} in this splash",
+            spc + 10.0
+        )),
+        "{e}"
+    );
+    // Made by a splash from before the settings were kept: cannot be checked, refused.
+    std::fs::remove_file(&mode_file).unwrap();
+    let o = run(&job, &dir, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("has no mode.json"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(&ckpt).unwrap(),
+        before,
+        "a refused run touched a checkpoint"
+    );
+}
+
 #[test]
 fn a_bad_job_exits_2_and_creates_nothing() {
     let t = temp_dir("bad");

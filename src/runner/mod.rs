@@ -100,13 +100,24 @@ pub struct RunReport {
 }
 
 /// The job metadata every shard log carries: the normalised job, its fingerprint, the
-/// code version. Nothing machine-dependent.
+/// model settings its mode resolves to, the code version. Nothing machine-dependent.
 pub fn job_meta(job: &Job) -> Value {
     json!({
         "job": job.to_json(),
         "fingerprint": job.fingerprint(),
+        "acceleration": mode_settings(job),
         "splash_version": env!("CARGO_PKG_VERSION"),
     })
+}
+
+/// What the job's mode (accelerated or reference) means in this splash: the model
+/// settings every impact of the job runs with (recorded in the run directory and in
+/// each shard log, since the job file names only the mode).
+pub fn mode_settings(job: &Job) -> Acceleration {
+    match job.impact.mode {
+        ImpactMode::Accelerated => Acceleration::default_mode(),
+        ImpactMode::Reference => Acceleration::reference(),
+    }
 }
 
 /// The engine options of one planned impact of `job` on bed spec `bed_name`.
@@ -119,10 +130,7 @@ pub fn impact_options(job: &Job, planned: &PlannedImpact) -> impact::ImpactOptio
     o.sample_interval = job.sample_interval_s;
     o.max_time = job.impact.max_time_s;
     o.ke_stop_fraction = job.impact.ke_stop_fraction;
-    o.acceleration = match job.impact.mode {
-        ImpactMode::Accelerated => Acceleration::default_mode(),
-        ImpactMode::Reference => Acceleration::reference(),
-    };
+    o.acceleration = mode_settings(job);
     o
 }
 
@@ -147,7 +155,8 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
     if opts.threads == 0 {
         return Err(BadInput("--threads 0 is outside the allowed range [1, inf)".into()).into());
     }
-    let dir = RunDir::open_for(&opts.dir, job).map_err(|e| BadInput(format!("{e:#}")))?;
+    let dir = RunDir::open_for(&opts.dir, job, &mode_settings(job))
+        .map_err(|e| BadInput(format!("{e:#}")))?;
     let keys: Vec<(String, String)> = job
         .beds
         .iter()

@@ -5,6 +5,7 @@
 //! RUN_DIR/
 //!   job.toml              the job as run (normalised: every default written out)
 //!   job.fingerprint       Job::fingerprint of it
+//!   mode.json             the model settings of the job's mode as this run resolved them
 //!   manifest.json         the plan's layout, the beds, and the last invocation
 //!   beds/KEY.bed          one prepared bed per bed spec (Job::bed_key), KEY.json its report
 //!   ENSEMBLE/shard-NNN.mcap           a finished shard log
@@ -18,11 +19,13 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
 use super::fsutil::write_atomic;
+use crate::impact::Acceleration;
 use crate::job::{Job, Plan, Shard};
 
 pub const JOB_FILE: &str = "job.toml";
 pub const FINGERPRINT_FILE: &str = "job.fingerprint";
 pub const MANIFEST_FILE: &str = "manifest.json";
+pub const MODE_FILE: &str = "mode.json";
 pub const MANIFEST_FORMAT: &str = "splash.manifest";
 pub const MANIFEST_VERSION: u32 = 1;
 
@@ -71,9 +74,14 @@ impl RunDir {
     }
 
     /// Creates the directory for `job` or opens the one that holds it. A directory
-    /// that holds another job (any field changed) is refused, naming the fields.
-    pub fn open_for(root: &Path, job: &Job) -> Result<RunDir> {
+    /// that holds another job (any field changed) is refused, naming the fields, and so
+    /// is one whose impacts ran with other model settings (`mode`: what the job's mode,
+    /// accelerated or reference, resolves to in this splash). The job file names only
+    /// the mode, so a splash whose default mode changed would otherwise mix two models in
+    /// one ensemble on resume.
+    pub fn open_for(root: &Path, job: &Job, mode: &Acceleration) -> Result<RunDir> {
         let dir = RunDir::new(root);
+        let mode_file = root.join(MODE_FILE);
         let fingerprint = job.fingerprint();
         let job_file = dir.job_file();
         if job_file.exists() {
@@ -104,9 +112,15 @@ impl RunDir {
                     );
                 }
             }
+            check_mode(root, &mode_file, mode)?;
         } else {
             std::fs::create_dir_all(root)
                 .with_context(|| format!("cannot create the run directory {}", root.display()))?;
+            // Before the job file: a directory with a job file always has its mode.
+            let mut text = serde_json::to_string_pretty(mode).expect("settings serialise");
+            text.push('\n');
+            write_atomic(&mode_file, text.as_bytes())
+                .with_context(|| format!("cannot write {}", mode_file.display()))?;
             write_atomic(&job_file, job.to_toml().as_bytes())
                 .with_context(|| format!("cannot write {}", job_file.display()))?;
         }
@@ -117,6 +131,46 @@ impl RunDir {
         .with_context(|| format!("cannot write in the run directory {}", root.display()))?;
         Ok(dir)
     }
+}
+
+/// Refuses a run directory whose recorded model settings differ from `mode`, naming
+/// each changed field, or that has none (made by a splash from before they were kept).
+fn check_mode(root: &Path, mode_file: &Path, mode: &Acceleration) -> Result<()> {
+    let text = match std::fs::read_to_string(mode_file) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => bail!(
+            "{} has no {MODE_FILE}: it was started by a splash from before the model \
+             settings were recorded, so which settings its impacts ran with cannot be \
+             checked. Finish it with the splash that started it, or run the job in a new \
+             directory (--dir).",
+            root.display()
+        ),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", mode_file.display())),
+    };
+    let recorded: Acceleration = serde_json::from_str(&text)
+        .with_context(|| format!("{}: damaged model settings", mode_file.display()))?;
+    if &recorded == mode {
+        return Ok(());
+    }
+    let (old, new) = (
+        serde_json::to_value(&recorded).expect("settings serialise"),
+        serde_json::to_value(mode).expect("settings serialise"),
+    );
+    let changes: Vec<String> = new
+        .as_object()
+        .expect("settings are an object")
+        .iter()
+        .filter(|(k, v)| old.get(k.as_str()) != Some(v))
+        .map(|(k, v)| format!("{k}: {} in the run, {v} in this splash", old[k.as_str()]))
+        .collect();
+    bail!(
+        "{}: its impacts ran with other model settings than this splash's for the job's \
+         mode ({}):\n  {}\nFinish it with the splash that started it, or run the job in \
+         a new directory (--dir).",
+        root.display(),
+        mode_file.display(),
+        changes.join("\n  ")
+    )
 }
 
 /// The plan's layout as the manifest records it, so `splash status` needs only the
