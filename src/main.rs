@@ -581,12 +581,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 let bytes = std::fs::read(&path).with_context(|| path.display().to_string())?;
                 splash::speed_vs_error::pin_ensemble(
                     &dir,
-                    &splash::speed_vs_error::Ensemble {
-                        bed_crc32: crc32fast::hash(&bytes),
-                        speed_m_s: speed,
-                        max_time_s: max_time,
+                    &splash::speed_vs_error::Ensemble::with_these_settings(
+                        crc32fast::hash(&bytes),
+                        speed,
+                        max_time,
                         seed,
-                    },
+                    ),
                 )
                 .map_err(|e| anyhow::anyhow!(e))?;
                 let plan = splash::speed_vs_error::Plan {

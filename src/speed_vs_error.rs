@@ -9,6 +9,7 @@ use crate::bed::Bed;
 use crate::impact::record::{ImpactRecord, StopRule};
 use crate::impact::{run_impact, summarize, Acceleration, ImpactOptions, ImpactSummary};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
@@ -211,11 +212,40 @@ pub struct Ensemble {
     pub speed_m_s: f64,
     pub max_time_s: f64,
     pub seed: u64,
+    /// What each setting's name meant when its rows were run (a folder from before
+    /// session 6 has none: its rows are taken to be of this splash's settings). A row is
+    /// found by its setting's name, so a splash whose `default` (or any setting) means
+    /// something else would otherwise add rows of another model under the same name.
+    #[serde(default)]
+    pub settings: BTreeMap<String, Acceleration>,
+}
+
+impl Ensemble {
+    /// The ensemble with every setting of this splash.
+    pub fn with_these_settings(
+        bed_crc32: u32,
+        speed_m_s: f64,
+        max_time_s: f64,
+        seed: u64,
+    ) -> Ensemble {
+        Ensemble {
+            bed_crc32,
+            speed_m_s,
+            max_time_s,
+            seed,
+            settings: settings()
+                .into_iter()
+                .map(|s| (s.name.to_string(), s.acceleration))
+                .collect(),
+        }
+    }
 }
 
 /// Writes `DIR/ensemble.json` if the folder has none (a folder of older rows is taken to
 /// be of this ensemble, and said so on stderr), or refuses a run whose ensemble differs,
-/// naming the file and the field; a refused run touches nothing.
+/// naming the file and the field, or whose setting of a name the folder has rows of
+/// means something else; a refused run touches nothing. Settings it had not pinned yet
+/// are added.
 pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
     let path = dir.join("ensemble.json");
     match std::fs::read_to_string(&path) {
@@ -235,10 +265,36 @@ pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
             for (field, was, now) in fields {
                 if was != now {
                     return Err(format!(
-                        "{}: this folder holds the ensemble with {field} = {was}, this run asks                          for {now}; use another --dir (nothing was changed)",
+                        "{}: this folder holds the ensemble with {field} = {was}, this run asks \
+                         for {now}; use another --dir (nothing was changed)",
                         path.display()
                     ));
                 }
+            }
+            // A setting whose meaning changed is refused only where the folder has rows
+            // of it (they would be paired with rows of another model).
+            let rows = read_rows(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            for (name, now) in &ensemble.settings {
+                let Some(was) = pinned.settings.get(name) else {
+                    continue;
+                };
+                if was != now && rows.iter().any(|r| &r.setting == name) {
+                    return Err(format!(
+                        "{}: the rows of setting '{name}' in this folder ran with {}, \
+                         this splash's '{name}' is {}; use another --dir, or move those rows \
+                         to another setting's name (nothing was changed)",
+                        path.display(),
+                        serde_json::to_string(was).expect("settings serialise"),
+                        serde_json::to_string(now).expect("settings serialise"),
+                    ));
+                }
+            }
+            let mut merged = pinned.clone();
+            for (name, now) in &ensemble.settings {
+                merged.settings.insert(name.clone(), now.clone());
+            }
+            if merged != pinned {
+                write_pin(dir, &merged)?;
             }
             Ok(())
         }
@@ -247,18 +303,23 @@ pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
             if dir.join("results.jsonl").exists() {
                 eprintln!(
                     "speed-vs-error: {} has rows but no ensemble.json; taking them to be of this \
-                     bed, speed, cap and seed",
+                     bed, speed, cap and seed, and of this splash's settings",
                     dir.display()
                 );
             }
-            let text = serde_json::to_string_pretty(ensemble).expect("ensemble serializes");
-            let tmp = dir.join("ensemble.json.tmp");
-            std::fs::write(&tmp, text + "\n")
-                .and_then(|()| std::fs::rename(&tmp, &path))
-                .map_err(|e| format!("{}: {e}", path.display()))
+            write_pin(dir, ensemble)
         }
         Err(e) => Err(format!("{}: {e}", path.display())),
     }
+}
+
+fn write_pin(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
+    let path = dir.join("ensemble.json");
+    let text = serde_json::to_string_pretty(ensemble).expect("ensemble serializes");
+    let tmp = dir.join("ensemble.json.tmp");
+    std::fs::write(&tmp, text + "\n")
+        .and_then(|()| std::fs::rename(&tmp, &path))
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Reads the rows already in `DIR/results.jsonl`. A torn line (a kill mid-write, or

@@ -188,6 +188,26 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
         "{err}"
     );
     assert_eq!(std::fs::read(&file).unwrap(), before);
+    // The folder pins what each setting's name meant: rows of 'default' from a splash
+    // whose default was another model are not topped up by this one's.
+    let pin = results.join("ensemble.json");
+    let pinned = std::fs::read_to_string(&pin).unwrap();
+    let mut other: serde_json::Value = serde_json::from_str(&pinned).unwrap();
+    let spc = other["settings"]["default"]["steps_per_contact"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(
+        spc,
+        splash::impact::Acceleration::default_mode().steps_per_contact
+    );
+    other["settings"]["default"]["steps_per_contact"] = serde_json::json!(spc + 10.0);
+    std::fs::write(&pin, serde_json::to_string_pretty(&other).unwrap()).unwrap();
+    let out = run("reference,default");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("rows of setting 'default'"), "{err}");
+    assert_eq!(std::fs::read(&file).unwrap(), before);
+    std::fs::write(&pin, pinned).unwrap();
     // The reference integrates every grain at a fixed step: more work than the default.
     let lines = splash::speed_vs_error::table(&rows);
     let default = lines.iter().find(|l| l.setting == "default").unwrap();
