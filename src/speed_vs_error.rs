@@ -64,7 +64,7 @@ pub fn settings() -> Vec<Setting> {
                 ..d()
             },
         },
-        // The adaptive step's resolution both ways from the default's 50: finer to see
+        // The adaptive step's resolution both ways from the default's 40: finer to see
         // whether a difference shrinks with the step, coarser as a speed lever (the
         // scheme's restitution error is below 3e-4 at 30 steps per contact).
         Setting {
@@ -81,10 +81,12 @@ pub fn settings() -> Vec<Setting> {
                 ..d()
             },
         },
+        // The default of sessions 1-5 (the default is 40 since session 6; the rows of
+        // those sessions' "default" are this setting's in the archived files).
         Setting {
-            name: "40 steps per contact",
+            name: "50 steps per contact",
             acceleration: Acceleration {
-                steps_per_contact: 40.0,
+                steps_per_contact: 50.0,
                 ..d()
             },
         },

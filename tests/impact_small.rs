@@ -150,8 +150,9 @@ fn a_40_m_s_head_on_impact_passes_its_audit() {
     let a = run.audit().unwrap().clone();
     let (rec, _, _) = run.finish(rule);
     assert!(rec.impact_time.is_some() && a.checks > 100, "{a:?}");
-    // The bounds: budget within 1e-3 of E_I (the integrator's O(dt^2) error
-    // at 50 steps per live contact is ~1e-4, see `validate`), overlaps under 10 % of r
+    // The bounds: budget within 1e-3 of E_I (the integrator's error at the
+    // default's 40 steps per live contact is ~1.7e-4 a contact, see `validate`; the
+    // paper-size hard cases close to 6.6e-4 at most), overlaps under 10 % of r
     // (a 40 m/s Hertz contact peaks near 6 %), nothing through the floor or a wall.
     assert!(a.energy_error_max < 1e-3, "{a:?}");
     assert!(a.max_overlap_over_r < 0.1, "{a:?}");

@@ -60,7 +60,12 @@ impl Acceleration {
             sleep_accel: 5.0,
             sleep_window: 1e-3,
             adaptive_dt: true,
-            steps_per_contact: 50.0,
+            // 40, not the 50 of sessions 1-5: on the 9.4k ensemble (30 pairs per angle)
+            // every difference stays inside two reference standard errors and the paired
+            // differences to 50 are within noise, for 1.25x less work; the hard cases
+            // close their energy budgets to 6.6e-4 (FCC 90 deg) and 5.1e-4 (RP 10 deg)
+            // of E_I against the 1e-3 required (35 reached 9.8e-4: too close).
+            steps_per_contact: 40.0,
             dt_max: 2e-6,
             early_stop: true,
             freeze_radius: None,
