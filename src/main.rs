@@ -136,6 +136,10 @@ enum Command {
         /// Impacts per angle.
         #[arg(long, default_value_t = 30)]
         impacts: u32,
+        /// Start at this impact index (run FIRST..IMPACTS-1): a second process can take
+        /// the last impacts of the same setting and angle while the first works upward.
+        #[arg(long, default_value_t = 0)]
+        first_impact: u32,
         #[arg(long, default_value_t = 0.2)]
         max_time: f64,
         #[arg(long, default_value_t = 1)]
@@ -538,6 +542,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             speed,
             angles,
             impacts,
+            first_impact,
             max_time,
             seed,
             settings,
@@ -568,6 +573,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if threads == Some(0) {
                 anyhow::bail!("--threads 0 is outside the allowed range [1, inf)");
             }
+            if first_impact >= impacts {
+                anyhow::bail!(
+                    "--first-impact {first_impact} is outside the allowed range [0, {}] (--impacts {impacts})",
+                    impacts.saturating_sub(1)
+                );
+            }
             let rows = if table_only {
                 splash::speed_vs_error::read_rows(&dir)
                     .with_context(|| format!("reading {}", dir.display()))?
@@ -592,6 +603,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 let plan = splash::speed_vs_error::Plan {
                     speed,
                     angles: &angles,
+                    first_impact,
                     impacts,
                     max_time,
                     seed,

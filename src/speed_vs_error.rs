@@ -197,6 +197,8 @@ fn row(
 pub struct Plan<'a> {
     pub speed: f64,
     pub angles: &'a [f64],
+    /// Impacts `first_impact..impacts` of each angle.
+    pub first_impact: u32,
     pub impacts: u32,
     pub max_time: f64,
     pub seed: u64,
@@ -371,7 +373,7 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
     let threads = rayon::current_num_threads();
     // Impact-major order: a run stopped early still holds every setting for its first
     // impacts, paired on the same seeds.
-    for index in 0..plan.impacts {
+    for index in plan.first_impact..plan.impacts {
         for &angle in plan.angles {
             for setting in settings() {
                 if !plan.only.is_empty() && !plan.only.iter().any(|n| n == setting.name) {

@@ -208,6 +208,46 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
     assert!(err.contains("rows of setting 'default'"), "{err}");
     assert_eq!(std::fs::read(&file).unwrap(), before);
     std::fs::write(&pin, pinned).unwrap();
+    // --first-impact runs only the last impacts (a second process's share of an angle),
+    // and one past the last is refused naming the range.
+    let split = dir.join("split");
+    let share = |first: &str| {
+        splash()
+            .args(["speed-vs-error", "--bed"])
+            .arg(&bed)
+            .arg("--dir")
+            .arg(&split)
+            .args(["--angles", "90", "--impacts", "2", "--max-time", "0.002"])
+            .args([
+                "--threads",
+                "1",
+                "--settings",
+                "default",
+                "--first-impact",
+                first,
+            ])
+            .output()
+            .unwrap()
+    };
+    let out = share("2");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("allowed range [0, 1]"));
+    let out = share("1");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let split_rows = splash::speed_vs_error::read_rows(&split).unwrap();
+    assert_eq!(split_rows.len(), 1);
+    assert_eq!(split_rows[0].index, 1);
+    // The same impact as the full run's: the seed is the impact's, not the process's.
+    let full = rows
+        .iter()
+        .find(|r| r.setting == "default" && r.index == 1)
+        .unwrap();
+    assert_eq!(split_rows[0].e_r, full.e_r);
+    assert_eq!(split_rows[0].steps, full.steps);
     // The reference integrates every grain at a fixed step: more work than the default.
     let lines = splash::speed_vs_error::table(&rows);
     let default = lines.iter().find(|l| l.setting == "default").unwrap();
