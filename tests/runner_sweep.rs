@@ -146,11 +146,11 @@ fn array_tasks_split_the_shards_and_refuse_a_bad_index() {
     assert!(dir.join("rp_v25_a90/shard-000.mcap").exists());
 }
 
-#[test]
-fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reported() {
-    let t = temp_dir("changed");
+/// One ensemble of `jobs/smoke.toml` (90 deg, 2 impacts, one shard) run to the end in
+/// `t/run`: the job file and the run directory.
+fn one_ensemble_run(t: &Path) -> (PathBuf, PathBuf) {
     let job = job_file(
-        &t,
+        t,
         "job",
         &[
             ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
@@ -160,6 +160,13 @@ fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reporte
     let dir = t.join("run");
     let o = run(&job, &dir, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
+    (job, dir)
+}
+
+#[test]
+fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reported() {
+    let t = temp_dir("changed");
+    let (_, dir) = one_ensemble_run(&t);
 
     let changed = job_file(
         &t,
@@ -222,17 +229,7 @@ fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reporte
 #[test]
 fn a_run_started_with_other_model_settings_is_refused_naming_the_field() {
     let t = temp_dir("mode");
-    let job = job_file(
-        &t,
-        "job",
-        &[
-            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
-            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
-        ],
-    );
-    let dir = t.join("run");
-    let o = run(&job, &dir, &[]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (job, dir) = one_ensemble_run(&t);
     let mode_file = dir.join("mode.json");
     let recorded: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&mode_file).unwrap()).unwrap();
