@@ -1,5 +1,6 @@
 //! The `splash` binary's face: validate's JSON document, bad input, bed files.
 
+use std::path::Path;
 use std::process::Command;
 
 fn splash() -> Command {
@@ -108,17 +109,20 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
         .unwrap();
     assert!(st.success());
     let results = dir.join("sve");
-    let run = |settings: &str| {
+    // One invocation on the small ensemble: 2 impacts at 90 deg, 2 ms each.
+    let sve = |folder: &Path, settings: &str, extra: &[&str]| {
         splash()
             .args(["speed-vs-error", "--bed"])
             .arg(&bed)
             .arg("--dir")
-            .arg(&results)
+            .arg(folder)
             .args(["--angles", "90", "--impacts", "2", "--max-time", "0.002"])
             .args(["--threads", "1", "--settings", settings])
+            .args(extra)
             .output()
             .unwrap()
     };
+    let run = |settings: &str| sve(&results, settings, &[]);
     // An unknown setting is refused before anything runs, naming the allowed ones.
     let out = run("reference,warp drive");
     assert_eq!(out.status.code(), Some(2));
@@ -211,24 +215,7 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
     // --first-impact runs only the last impacts (a second process's share of an angle),
     // and one past the last is refused naming the range.
     let split = dir.join("split");
-    let share = |first: &str| {
-        splash()
-            .args(["speed-vs-error", "--bed"])
-            .arg(&bed)
-            .arg("--dir")
-            .arg(&split)
-            .args(["--angles", "90", "--impacts", "2", "--max-time", "0.002"])
-            .args([
-                "--threads",
-                "1",
-                "--settings",
-                "default",
-                "--first-impact",
-                first,
-            ])
-            .output()
-            .unwrap()
-    };
+    let share = |first: &str| sve(&split, "default", &["--first-impact", first]);
     let out = share("2");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("allowed range [0, 1]"));
