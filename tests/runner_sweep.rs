@@ -268,6 +268,39 @@ fn a_run_started_with_other_model_settings_is_refused_naming_the_field() {
     );
 }
 
+/// A job may pin the accelerated mode's two measured levers; the run directory and the
+/// shard logs record the settings the impacts ran with, pins applied.
+#[test]
+fn pins_in_the_job_file_are_what_the_impacts_run_with() {
+    let t = temp_dir("pins");
+    let job = job_file(
+        &t,
+        "job",
+        &[
+            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
+            ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+            (
+                "mode = \"accelerated\"",
+                "mode = \"accelerated\"\nsteps_per_contact = 55\nsleep_speed_m_s = 0.035",
+            ),
+        ],
+    );
+    let dir = t.join("run");
+    let o = run(&job, &dir, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let recorded: splash::impact::Acceleration =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("mode.json")).unwrap()).unwrap();
+    let mut want = splash::impact::Acceleration::default_mode();
+    want.steps_per_contact = 55.0;
+    want.sleep_speed = 0.035;
+    assert_eq!(recorded, want);
+    let logged = splash::log::read_shard(&dir.join("rp_v25_a90/shard-000.mcap")).unwrap();
+    assert_eq!(
+        logged[0].job_meta["acceleration"],
+        serde_json::to_value(&want).unwrap()
+    );
+}
+
 #[test]
 fn a_bad_job_exits_2_and_creates_nothing() {
     let t = temp_dir("bad");

@@ -32,6 +32,8 @@
 //! | `impact.max_time_s` | float | (0, 10] s | 0.2 |
 //! | `impact.ke_stop_fraction` | float | (0, 1) | 1e-3 |
 //! | `impact.mode` | string | `accelerated`, `reference` | `accelerated` |
+//! | `impact.steps_per_contact` | float | accelerated only: [10, 1000] | this splash's default (40) |
+//! | `impact.sleep_speed_m_s` | float | accelerated only: (0, 1] m/s | this splash's default (0.02) |
 //! | `params.*` | floats | `radius`, `mass`, `k_n`, `restitution`, `gravity`, `wall_height`, `dt`, `skin`: ranges of [`Params::validate`]; `dt` also at most t_c/30 at the fastest speed | [`Params::default`] |
 //!
 //! The box is a bed property (`bed[i].box_cm`), so `params.box_side` is refused;
@@ -142,6 +144,13 @@ struct ImpactFile {
     ke_stop_fraction: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     mode: Option<ImpactMode>,
+    // The two pins of the accelerated mode. Never filled in by normalising: unset, they
+    // mean "this splash's default" (recorded in the run directory's mode.json), and a
+    // job without them keeps the fingerprint it had before they existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    steps_per_contact: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    sleep_speed_m_s: Option<f64>,
 }
 
 /// Overrides of [`Params`], named as its fields are (see `src/model.rs`); the box is a
@@ -250,6 +259,12 @@ pub struct ImpactOptions {
     /// grain can still reach z_th).
     pub ke_stop_fraction: f64,
     pub mode: ImpactMode,
+    /// Accelerated mode only: the adaptive step's steps per contact of the fastest live
+    /// approach, pinned (None: this splash's default, `Acceleration::default_mode`).
+    pub steps_per_contact: Option<f64>,
+    /// Accelerated mode only: the active set's sleep speed in m/s, pinned (None: the
+    /// default).
+    pub sleep_speed_m_s: Option<f64>,
 }
 
 /// A validated job. Obtain one from [`Job::load`] or [`Job::parse`]; its fields are
@@ -718,6 +733,8 @@ impl Job {
                     .ke_stop_fraction
                     .unwrap_or(DEFAULT_KE_STOP_FRACTION),
                 mode: raw.impact.mode.unwrap_or(ImpactMode::Accelerated),
+                steps_per_contact: raw.impact.steps_per_contact,
+                sleep_speed_m_s: raw.impact.sleep_speed_m_s,
             },
             params,
             source: source.to_path_buf(),
@@ -800,6 +817,41 @@ impl Job {
             "",
             "",
         )?;
+        // The accelerated mode's pins (the settings `splash speed-vs-error` measures).
+        let pins = [
+            ("impact.steps_per_contact", self.impact.steps_per_contact),
+            ("impact.sleep_speed_m_s", self.impact.sleep_speed_m_s),
+        ];
+        for (field, pin) in pins {
+            if pin.is_some() && self.impact.mode == ImpactMode::Reference {
+                return Err(c.invalid(
+                    field,
+                    "pins a setting of the accelerated mode; the reference mode has none \
+                     (every grain integrated at a fixed step): remove it or set \
+                     impact.mode = \"accelerated\"",
+                ));
+            }
+        }
+        if let Some(n) = self.impact.steps_per_contact {
+            c.range(
+                "impact.steps_per_contact",
+                n,
+                End::Closed(10.0),
+                End::Closed(1000.0),
+                "",
+                "",
+            )?;
+        }
+        if let Some(v) = self.impact.sleep_speed_m_s {
+            c.range(
+                "impact.sleep_speed_m_s",
+                v,
+                End::Open(0.0),
+                End::Closed(1.0),
+                "m/s",
+                "",
+            )?;
+        }
         c.range(
             "sample_interval_s",
             self.sample_interval_s,
@@ -1017,6 +1069,8 @@ impl Job {
                 max_time_s: Some(self.impact.max_time_s),
                 ke_stop_fraction: Some(self.impact.ke_stop_fraction),
                 mode: Some(self.impact.mode),
+                steps_per_contact: self.impact.steps_per_contact,
+                sleep_speed_m_s: self.impact.sleep_speed_m_s,
             },
             params: ParamsFile {
                 radius: Some(p.radius),
@@ -1217,6 +1271,35 @@ box_cm = 10
         assert_eq!(round_down_3(8.930702400394243e-7), 8.93e-7);
         assert_eq!(round_down_3(2.679e-5), 2.67e-5);
         assert_eq!(num(round_down_3(123456.0)), "123000");
+    }
+
+    #[test]
+    fn a_job_without_pins_keeps_its_fingerprint() {
+        // The value the engine of session 6 (commit 3b66edf) wrote into a run directory
+        // for MINIMAL: a change of the normalised form that altered it would make every
+        // existing run directory refuse its own job on resume.
+        assert_eq!(
+            job(MINIMAL).unwrap().fingerprint(),
+            "b9434556d9bec63c90e03f02c0f8feeb"
+        );
+    }
+
+    #[test]
+    fn pins_of_the_accelerated_mode_are_read_and_change_the_fingerprint() {
+        let pinned = format!("{MINIMAL}[impact]\nsteps_per_contact = 50\nsleep_speed_m_s = 0.05\n");
+        let j = job(&pinned).unwrap();
+        assert_eq!(j.impact.steps_per_contact, Some(50.0));
+        assert_eq!(j.impact.sleep_speed_m_s, Some(0.05));
+        assert_ne!(j.fingerprint(), job(MINIMAL).unwrap().fingerprint());
+        let again = job(&j.to_toml()).unwrap();
+        assert_eq!(j, again);
+        assert_eq!(
+            job(MINIMAL).unwrap().diff(&j),
+            vec![
+                "`impact.sleep_speed_m_s`: (absent) -> 0.05".to_string(),
+                "`impact.steps_per_contact`: (absent) -> 50".to_string(),
+            ]
+        );
     }
 
     #[test]

@@ -115,7 +115,16 @@ pub fn job_meta(job: &Job) -> Value {
 /// each shard log, since the job file names only the mode).
 pub fn mode_settings(job: &Job) -> Acceleration {
     match job.impact.mode {
-        ImpactMode::Accelerated => Acceleration::default_mode(),
+        ImpactMode::Accelerated => {
+            let mut a = Acceleration::default_mode();
+            if let Some(n) = job.impact.steps_per_contact {
+                a.steps_per_contact = n;
+            }
+            if let Some(v) = job.impact.sleep_speed_m_s {
+                a.sleep_speed = v;
+            }
+            a
+        }
         ImpactMode::Reference => Acceleration::reference(),
     }
 }
