@@ -330,6 +330,11 @@ fn write_pin(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
 /// two processes' lines run together after one was killed) is dropped, with a warning
 /// naming it, and its impact is redone.
 pub fn read_rows(dir: &Path) -> std::io::Result<Vec<Row>> {
+    rows_in(dir, true)
+}
+
+/// The rows of `DIR/results.jsonl`; `warn`: say which lines are unreadable.
+fn rows_in(dir: &Path, warn: bool) -> std::io::Result<Vec<Row>> {
     let path = dir.join("results.jsonl");
     match std::fs::read_to_string(&path) {
         Ok(text) => Ok(text
@@ -338,11 +343,13 @@ pub fn read_rows(dir: &Path) -> std::io::Result<Vec<Row>> {
             .filter_map(|(i, l)| match serde_json::from_str(l) {
                 Ok(row) => Some(row),
                 Err(e) => {
-                    eprintln!(
-                        "speed-vs-error: {} line {}: unreadable ({e}); its impact is redone",
-                        path.display(),
-                        i + 1
-                    );
+                    if warn {
+                        eprintln!(
+                            "speed-vs-error: {} line {}: unreadable ({e}); its impact is redone",
+                            path.display(),
+                            i + 1
+                        );
+                    }
                     None
                 }
             })
@@ -357,7 +364,10 @@ pub fn read_rows(dir: &Path) -> std::io::Result<Vec<Row>> {
 ///
 /// Several processes may share one folder if they run disjoint angles or settings:
 /// each row is appended by a single `write` on an `O_APPEND` file, so lines do not
-/// interleave.
+/// interleave. Two may also run the same setting and angle from both ends (one with
+/// `first_impact`): each re-reads the rows before an impact and skips one the other
+/// finished, so they meet without running an impact twice (unless both start it in
+/// the same moment).
 pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
     std::fs::create_dir_all(dir)?;
     let mut rows = read_rows(dir)?;
@@ -379,6 +389,15 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
                 if !plan.only.is_empty() && !plan.only.iter().any(|n| n == setting.name) {
                     continue;
                 }
+                let done = rows
+                    .iter()
+                    .any(|r| r.setting == setting.name && r.angle_deg == angle && r.index == index);
+                if done {
+                    continue;
+                }
+                // Another process sharing the folder (the other end of the same setting
+                // and angle, started with --first-impact) may have run it meanwhile.
+                rows = rows_in(dir, false)?;
                 let done = rows
                     .iter()
                     .any(|r| r.setting == setting.name && r.angle_deg == angle && r.index == index);
