@@ -138,7 +138,8 @@ enum Command {
         impacts: u32,
         /// Start at this impact index (run FIRST..IMPACTS-1): a second process can take
         /// the last impacts of the same setting and angle while the first works upward;
-        /// each skips the impacts the other has finished.
+        /// each skips the impacts the other has finished (where they meet, a few may run
+        /// twice: the table counts each once).
         #[arg(long, default_value_t = 0)]
         first_impact: u32,
         #[arg(long, default_value_t = 0.2)]

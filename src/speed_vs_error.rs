@@ -366,8 +366,9 @@ fn rows_in(dir: &Path, warn: bool) -> std::io::Result<Vec<Row>> {
 /// each row is appended by a single `write` on an `O_APPEND` file, so lines do not
 /// interleave. Two may also run the same setting and angle from both ends (one with
 /// `first_impact`): each re-reads the rows before an impact and skips one the other
-/// finished, so they meet without running an impact twice (unless both start it in
-/// the same moment).
+/// finished. Where they meet, the one that arrives runs the impact the other has in
+/// flight, and the two may then keep step to the end; the table counts each impact
+/// once, so this costs time, not correctness.
 pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
     std::fs::create_dir_all(dir)?;
     let mut rows = read_rows(dir)?;
@@ -542,9 +543,14 @@ pub fn table_against(rows: &[Row], baseline: &str) -> Vec<Line> {
     let mut out = Vec::new();
     for setting in settings() {
         for &angle in &angles {
+            // Each impact once: two processes sharing a folder can both run the impact
+            // the other has in flight when they meet (the rows are bit-identical but for
+            // their times), and a duplicate would count twice in every mean and error.
+            let mut seen = std::collections::BTreeSet::new();
             let pairs: Vec<(&Row, &Row)> = rows
                 .iter()
                 .filter(|r| r.setting == setting.name && r.angle_deg == angle)
+                .filter(|r| seen.insert(r.index))
                 .filter_map(|r| Some((r, reference(angle, r.index)?)))
                 .collect();
             if pairs.is_empty() {
@@ -689,6 +695,21 @@ mod tests {
         assert!(!d.theta_e_deg.within_two_se());
         let text = format(&lines);
         assert!(text.contains("| default | 90 | 2 |"), "{text}");
+    }
+
+    #[test]
+    fn an_impact_run_twice_counts_once() {
+        let rows = vec![
+            r("reference", 0, 0.30, 10, 100.0, 1000),
+            r("reference", 1, 0.32, 12, 100.0, 1000),
+            r("default", 0, 0.31, 11, 10.0, 100),
+            r("default", 1, 0.33, 13, 10.0, 100),
+            r("default", 1, 0.33, 13, 11.0, 100),
+        ];
+        let lines = table(&rows);
+        let d = lines.iter().find(|l| l.setting == "default").unwrap();
+        // Two impacts, each n one above its reference: mean 1, paired se 0 (exact).
+        assert_eq!((d.impacts, d.n.mean, d.n.paired_se), (2, 1.0, 0.0));
     }
 
     #[test]
