@@ -390,19 +390,18 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
                 if !plan.only.is_empty() && !plan.only.iter().any(|n| n == setting.name) {
                     continue;
                 }
-                let done = rows
-                    .iter()
-                    .any(|r| r.setting == setting.name && r.angle_deg == angle && r.index == index);
-                if done {
+                let done = |rows: &[Row]| {
+                    rows.iter().any(|r| {
+                        r.setting == setting.name && r.angle_deg == angle && r.index == index
+                    })
+                };
+                if done(&rows) {
                     continue;
                 }
                 // Another process sharing the folder (the other end of the same setting
                 // and angle, started with --first-impact) may have run it meanwhile.
                 rows = rows_in(dir, false)?;
-                let done = rows
-                    .iter()
-                    .any(|r| r.setting == setting.name && r.angle_deg == angle && r.index == index);
-                if done {
+                if done(&rows) {
                     continue;
                 }
                 // Same seeds in every setting: the same collision points.
