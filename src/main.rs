@@ -214,7 +214,7 @@ enum Command {
     /// Cross-check against LAMMPS: prepare, run and compare one impact's traces
     /// (tools/crosscheck-lammps.sh drives it).
     #[command(subcommand)]
-    Crosscheck(splash::crosscheck::CrossCommand),
+    Crosscheck(splash::lab::crosscheck::CrossCommand),
 }
 
 fn main() -> ExitCode {
@@ -334,7 +334,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Run(args) => splash::runner::cli::run(args),
         Command::Status(args) => splash::runner::cli::status(args),
         Command::Slurm(args) => splash::runner::cli::slurm(args),
-        Command::Crosscheck(cmd) => splash::crosscheck::cli(cmd),
+        Command::Crosscheck(cmd) => splash::lab::crosscheck::cli(cmd),
         Command::Validate { json, quick } => {
             let cases = validate::run_all(if quick { Size::Quick } else { Size::Full });
             let ok = cases.iter().all(|c| c.pass);
@@ -559,7 +559,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if let Some(a) = angles.iter().find(|a| !(**a > 0.0 && **a <= 90.0)) {
                 anyhow::bail!("--angles {a} deg is outside the allowed range (0, 90] deg");
             }
-            let known = splash::speed_vs_error::setting_names();
+            let known = splash::lab::speed_vs_error::setting_names();
             if !known.contains(&baseline.as_str()) {
                 anyhow::bail!(
                     "--baseline {baseline:?} is not a setting; allowed: {}",
@@ -582,7 +582,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 );
             }
             let rows = if table_only {
-                splash::speed_vs_error::read_rows(&dir)
+                splash::lab::speed_vs_error::read_rows(&dir)
                     .with_context(|| format!("reading {}", dir.display()))?
             } else {
                 let b = bed::file::read_bed(&path)?;
@@ -592,9 +592,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
                         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
                 }
                 let bytes = std::fs::read(&path).with_context(|| path.display().to_string())?;
-                splash::speed_vs_error::pin_ensemble(
+                splash::lab::speed_vs_error::pin_ensemble(
                     &dir,
-                    &splash::speed_vs_error::Ensemble::with_these_settings(
+                    &splash::lab::speed_vs_error::Ensemble::with_these_settings(
                         crc32fast::hash(&bytes),
                         speed,
                         max_time,
@@ -602,7 +602,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     ),
                 )
                 .map_err(|e| anyhow::anyhow!(e))?;
-                let plan = splash::speed_vs_error::Plan {
+                let plan = splash::lab::speed_vs_error::Plan {
                     speed,
                     angles: &angles,
                     first_impact,
@@ -615,10 +615,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     .num_threads(threads.unwrap_or(0))
                     .build()
                     .context("starting the worker threads")?;
-                pool.install(|| splash::speed_vs_error::run(&b, &dir, &plan))
+                pool.install(|| splash::lab::speed_vs_error::run(&b, &dir, &plan))
                     .with_context(|| format!("writing {}", dir.display()))?
             };
-            let lines = splash::speed_vs_error::table_against(&rows, &baseline);
+            let lines = splash::lab::speed_vs_error::table_against(&rows, &baseline);
             if json {
                 println!(
                     "{}",
@@ -627,7 +627,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             } else {
                 print!(
                     "{}",
-                    splash::speed_vs_error::format_against(&lines, &baseline)
+                    splash::lab::speed_vs_error::format_against(&lines, &baseline)
                 );
             }
             Ok(ExitCode::SUCCESS)
@@ -646,14 +646,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             opts.max_time = max_time;
             opts.sample_interval = sample_interval;
             let scratch = std::env::temp_dir();
-            let rows = splash::bench::logging_overhead(&b, &opts, impacts, &scratch)?;
+            let rows = splash::lab::bench::logging_overhead(&b, &opts, impacts, &scratch)?;
             if json {
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))?
                 );
             } else {
-                print!("{}", splash::bench::logging_table(&rows));
+                print!("{}", splash::lab::bench::logging_table(&rows));
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -679,7 +679,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             for (path, b) in &inputs {
                 for &t in &threads {
                     eprintln!("splash: bench {} on {t} thread(s)", path.display());
-                    rows.push(splash::bench::bench_impact(b, t, steps, 200, repeats));
+                    rows.push(splash::lab::bench::bench_impact(b, t, steps, 200, repeats));
                 }
             }
             if json {
@@ -688,7 +688,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))?
                 );
             } else {
-                print!("{}", splash::bench::table(&rows));
+                print!("{}", splash::lab::bench::table(&rows));
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -136,7 +136,7 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let rows = splash::speed_vs_error::read_rows(&results).unwrap();
+    let rows = splash::lab::speed_vs_error::read_rows(&results).unwrap();
     assert_eq!(rows.len(), 4);
     for r in &rows {
         assert_eq!(r.threads, Some(1));
@@ -153,14 +153,18 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 4: unreadable"));
     assert_eq!(
-        splash::speed_vs_error::read_rows(&results).unwrap().len(),
+        splash::lab::speed_vs_error::read_rows(&results)
+            .unwrap()
+            .len(),
         4
     );
     // A second run finds everything done: nothing is run twice.
     let out = run("reference,default");
     assert!(out.status.success());
     assert_eq!(
-        splash::speed_vs_error::read_rows(&results).unwrap().len(),
+        splash::lab::speed_vs_error::read_rows(&results)
+            .unwrap()
+            .len(),
         4
     );
     let table = String::from_utf8_lossy(&out.stdout);
@@ -225,7 +229,7 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let split_rows = splash::speed_vs_error::read_rows(&split).unwrap();
+    let split_rows = splash::lab::speed_vs_error::read_rows(&split).unwrap();
     assert_eq!(split_rows.len(), 1);
     assert_eq!(split_rows[0].index, 1);
     // The same impact as the full run's: the seed is the impact's, not the process's.
@@ -236,7 +240,7 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
     assert_eq!(split_rows[0].e_r, full.e_r);
     assert_eq!(split_rows[0].steps, full.steps);
     // The reference integrates every grain at a fixed step: more work than the default.
-    let lines = splash::speed_vs_error::table(&rows);
+    let lines = splash::lab::speed_vs_error::table(&rows);
     let default = lines.iter().find(|l| l.setting == "default").unwrap();
     assert!(default.speedup_work > 1.0, "{default:?}");
 }

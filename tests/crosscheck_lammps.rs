@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 use splash::bed::{lammps, Bed, BedKind};
-use splash::crosscheck::{self, Code, PrepareOptions, Traces};
+use splash::lab::crosscheck::{self, Code, PrepareOptions, Traces};
 use splash::model::Params;
 use std::fs;
 use std::path::{Path, PathBuf};

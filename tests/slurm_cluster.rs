@@ -22,8 +22,8 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use splash::job::Job;
+use splash::rundir::RunDir;
 use splash::runner::checkpoint::Checkpoint;
-use splash::runner::rundir::RunDir;
 
 mod common;
 use common::{assert_same_logs, temp_dir};

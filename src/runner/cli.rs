@@ -5,11 +5,11 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 
-use super::rundir::{Manifest, RunDir};
 use super::signals::{self, Stop, EXIT_INTERRUPTED};
 use super::slurm::{self, SlurmOptions};
 use super::{status, RunOptions};
 use crate::job::Job;
+use crate::rundir::{Manifest, RunDir};
 
 /// `splash run`.
 #[derive(clap::Args, Debug)]

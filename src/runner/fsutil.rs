@@ -13,7 +13,7 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let host: String = super::rundir::host_name()
+    let host: String = crate::rundir::host_name()
         .chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' {

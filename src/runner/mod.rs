@@ -2,7 +2,7 @@
 //! checkpoints after every impact, resumes, and stops cleanly on a signal.
 //!
 //! [`run`] does, in order: open (or create) the run directory, refusing one that holds
-//! another job ([`rundir`]); check every checkpoint of the shards to run, refusing a
+//! another job ([`crate::rundir`]); check every checkpoint of the shards to run, refusing a
 //! damaged one ([`checkpoint`]); prepare each bed once per bed spec, cached under
 //! `beds/` by [`Job::bed_key`]; run the shards in a rayon pool of `threads` threads,
 //! impacts one after another inside a shard; write the manifest.
@@ -34,7 +34,7 @@ pub mod checkpoint;
 pub mod cli;
 pub(crate) mod fsutil;
 pub mod progress;
-pub mod rundir;
+
 pub mod signals;
 pub mod slurm;
 pub mod status;
@@ -52,10 +52,10 @@ use crate::bed::{self, Bed, FccOptions, PourOptions};
 use crate::impact::{self, record::ImpactCost, Acceleration};
 use crate::job::{BedSource, ImpactMode, Job, Plan, PlannedImpact, ShardRef};
 use crate::log::{Container, ShardOptions, ShardWriter};
+use crate::rundir::{self, Invocation, Layout, Manifest, RunDir};
 use crate::snapshot::{read_state, write_state};
 use checkpoint::{Checkpoint, ImpactDone};
 use progress::Progress;
-use rundir::{Invocation, Layout, Manifest, RunDir};
 use signals::Stop;
 
 /// How to run a job.

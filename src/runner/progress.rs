@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::rundir::utc_now;
+use crate::rundir::utc_now;
 
 /// Where progress goes.
 pub struct Progress {

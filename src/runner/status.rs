@@ -4,8 +4,8 @@
 use serde::Serialize;
 
 use super::checkpoint::{Checkpoint, ImpactDone};
-use super::rundir::{Manifest, RunDir};
 use crate::log::partial_path;
+use crate::rundir::{Manifest, RunDir};
 
 /// State of one shard on disk.
 #[derive(Clone, Debug, PartialEq, Serialize)]

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde_json::Value;
 use splash::log::{read_shard, read_shard_salvage, LogError, LoggedImpact};
-use splash::runner::rundir::{Manifest, RunDir};
+use splash::rundir::{Manifest, RunDir};
 
 use crate::BadInput;
 

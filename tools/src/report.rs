@@ -903,5 +903,5 @@ pub fn observables_of(
 
 /// Whether `p` looks like a run directory (has a manifest).
 pub fn is_run_dir(p: &Path) -> bool {
-    p.join(splash::runner::rundir::MANIFEST_FILE).exists()
+    p.join(splash::rundir::MANIFEST_FILE).exists()
 }

@@ -18,9 +18,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
-use super::fsutil::write_atomic;
 use crate::impact::Acceleration;
 use crate::job::{Job, Plan, Shard};
+use crate::runner::fsutil::write_atomic;
 
 pub const JOB_FILE: &str = "job.toml";
 pub const FINGERPRINT_FILE: &str = "job.fingerprint";
