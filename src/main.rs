@@ -450,7 +450,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             opts.max_time = max_time;
             opts.bed_name = path.display().to_string();
             if reference {
-                opts.acceleration = splash::impact::Acceleration::reference();
+                opts.acceleration = splash::impact::Shortcuts::reference();
             }
             if let Some(rf) = freeze_radius_cm {
                 if !(rf > 0.0 && rf.is_finite()) {

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::impact::Acceleration;
+use crate::impact::Shortcuts;
 use crate::job::{Job, Plan, Shard};
 use crate::runner::fsutil::write_atomic;
 
@@ -79,7 +79,7 @@ impl RunDir {
     /// accelerated or reference, resolves to in this splash). The job file names only
     /// the mode, so a splash whose default mode changed would otherwise mix two models in
     /// one ensemble on resume.
-    pub fn open_for(root: &Path, job: &Job, mode: &Acceleration) -> Result<RunDir> {
+    pub fn open_for(root: &Path, job: &Job, mode: &Shortcuts) -> Result<RunDir> {
         let dir = RunDir::new(root);
         let mode_file = root.join(MODE_FILE);
         let fingerprint = job.fingerprint();
@@ -135,7 +135,7 @@ impl RunDir {
 
 /// Refuses a run directory whose recorded model settings differ from `mode`, naming
 /// each changed field, or that has none (made by a splash from before they were kept).
-fn check_mode(root: &Path, mode_file: &Path, mode: &Acceleration) -> Result<()> {
+fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<()> {
     let text = match std::fs::read_to_string(mode_file) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => bail!(
@@ -147,7 +147,7 @@ fn check_mode(root: &Path, mode_file: &Path, mode: &Acceleration) -> Result<()> 
         ),
         Err(e) => return Err(e).with_context(|| format!("cannot read {}", mode_file.display())),
     };
-    let recorded: Acceleration = serde_json::from_str(&text)
+    let recorded: Shortcuts = serde_json::from_str(&text)
         .with_context(|| format!("{}: damaged model settings", mode_file.display()))?;
     if &recorded == mode {
         return Ok(());

@@ -206,7 +206,7 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
         .unwrap();
     assert_eq!(
         spc,
-        splash::impact::Acceleration::default_mode().steps_per_contact
+        splash::impact::Shortcuts::default_mode().steps_per_contact
     );
     other["settings"]["default"]["steps_per_contact"] = serde_json::json!(spc + 10.0);
     std::fs::write(&pin, serde_json::to_string_pretty(&other).unwrap()).unwrap();

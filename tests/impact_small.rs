@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 use splash::bed::{self, PourOptions};
-use splash::impact::{self, Acceleration, ImpactOptions};
+use splash::impact::{self, ImpactOptions, Shortcuts};
 
 fn small_bed() -> splash::bed::Bed {
     // 300 grains poured into a 6 cm box (about 7 d deep): seconds to prepare.
@@ -50,7 +50,7 @@ fn a_head_on_impact_ejects_and_records_consistently() {
     let b = small_bed();
     let mut opts = ImpactOptions::new(25.0, 90.0, 2);
     opts.max_time = 0.02;
-    for acceleration in [Acceleration::default_mode(), Acceleration::reference()] {
+    for acceleration in [Shortcuts::default_mode(), Shortcuts::reference()] {
         opts.acceleration = acceleration;
         let (rec, frames, _) = impact::run_impact(&b, &opts);
         assert!(

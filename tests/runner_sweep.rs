@@ -236,7 +236,7 @@ fn a_run_started_with_other_model_settings_is_refused_naming_the_field() {
     let spc = recorded["steps_per_contact"].as_f64().unwrap();
     assert_eq!(
         spc,
-        splash::impact::Acceleration::default_mode().steps_per_contact
+        splash::impact::Shortcuts::default_mode().steps_per_contact
     );
     let logged = splash::log::read_shard(&dir.join("rp_v25_a90/shard-000.mcap")).unwrap();
     assert_eq!(logged[0].job_meta["acceleration"], recorded);
@@ -288,9 +288,9 @@ fn pins_in_the_job_file_are_what_the_impacts_run_with() {
     let dir = t.join("run");
     let o = run(&job, &dir, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let recorded: splash::impact::Acceleration =
+    let recorded: splash::impact::Shortcuts =
         serde_json::from_str(&std::fs::read_to_string(dir.join("mode.json")).unwrap()).unwrap();
-    let mut want = splash::impact::Acceleration::default_mode();
+    let mut want = splash::impact::Shortcuts::default_mode();
     want.steps_per_contact = 55.0;
     want.sleep_speed = 0.035;
     assert_eq!(recorded, want);

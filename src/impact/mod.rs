@@ -20,9 +20,12 @@ use std::time::Instant;
 /// Radius of the incident circle in grain diameters (paper: 3 d).
 pub const INCIDENT_CIRCLE_D: f64 = 3.0;
 
-/// How the scene is modelled.
+/// The shortcuts an impact takes against the reference integration (every grain at a
+/// fixed fine step to the time cap): which grains are integrated, how the step adapts,
+/// when the impact may end. Serialized in run directories, logs and states; the logs
+/// name it `acceleration`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Acceleration {
+pub struct Shortcuts {
     /// Sleeping grains (not integrated until a contact wakes them).
     pub active_set: bool,
     /// A grain sleeps when its speed stays below this (m/s) at every check for
@@ -51,10 +54,10 @@ pub struct Acceleration {
     pub freeze_radius: Option<f64>,
 }
 
-impl Acceleration {
+impl Shortcuts {
     /// The default accelerated setting.
-    pub fn default_mode() -> Acceleration {
-        Acceleration {
+    pub fn default_mode() -> Shortcuts {
+        Shortcuts {
             active_set: true,
             sleep_speed: 0.02,
             sleep_accel: 5.0,
@@ -73,8 +76,8 @@ impl Acceleration {
     }
     /// The reference: every grain integrated, fixed step t_c/100 of a 40 m/s
     /// grain-grain contact, run to the time cap.
-    pub fn reference() -> Acceleration {
-        Acceleration {
+    pub fn reference() -> Shortcuts {
+        Shortcuts {
             active_set: false,
             sleep_speed: 0.0,
             sleep_accel: 0.0,
@@ -111,7 +114,7 @@ pub struct ImpactOptions {
     pub ke_stop_fraction: f64,
     /// Check the stop rule and the active set this often (s).
     pub check_interval: f64,
-    pub acceleration: Acceleration,
+    pub acceleration: Shortcuts,
 }
 
 impl ImpactOptions {
@@ -127,7 +130,7 @@ impl ImpactOptions {
             max_time: 0.2,
             ke_stop_fraction: 1e-3,
             check_interval: 5e-5,
-            acceleration: Acceleration::default_mode(),
+            acceleration: Shortcuts::default_mode(),
         }
     }
 }
@@ -323,7 +326,7 @@ pub fn run_impact(
 }
 
 /// Grains held fixed for the whole impact: those beyond the freeze radius.
-fn frozen_out(bed: &Bed, acc: &Acceleration, collision_point: [f64; 2]) -> Vec<bool> {
+fn frozen_out(bed: &Bed, acc: &Shortcuts, collision_point: [f64; 2]) -> Vec<bool> {
     let n_bed = bed.positions.len();
     match acc.freeze_radius {
         Some(rf) => {
@@ -423,7 +426,7 @@ impl<'b> ImpactRun<'b> {
 
     /// The world's parameters for this mode: the bed's, with the reference step when
     /// the step is fixed.
-    fn params(bed: &Bed, acc: &Acceleration) -> Params {
+    fn params(bed: &Bed, acc: &Shortcuts) -> Params {
         let p = &bed.params;
         let reference_dt = p.grain_grain().hertz_contact_time(40.0) / 100.0;
         Params {
@@ -885,7 +888,7 @@ fn frame(world: &World, captured: &[bool]) -> TrajectoryFrame {
 fn wake_sleepers(
     world: &mut World,
     obs: &mut Observers,
-    acc: &Acceleration,
+    acc: &Shortcuts,
     frozen_out: &[bool],
     step: u64,
 ) {

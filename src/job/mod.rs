@@ -260,7 +260,7 @@ pub struct ImpactOptions {
     pub ke_stop_fraction: f64,
     pub mode: ImpactMode,
     /// Accelerated mode only: the adaptive step's steps per contact of the fastest live
-    /// approach, pinned (None: this splash's default, `Acceleration::default_mode`).
+    /// approach, pinned (None: this splash's default, `Shortcuts::default_mode`).
     pub steps_per_contact: Option<f64>,
     /// Accelerated mode only: the active set's sleep speed in m/s, pinned (None: the
     /// default).

@@ -7,7 +7,7 @@
 
 use crate::bed::Bed;
 use crate::impact::record::{ImpactRecord, StopRule};
-use crate::impact::{run_impact, summarize, Acceleration, ImpactOptions, ImpactSummary};
+use crate::impact::{run_impact, summarize, ImpactOptions, ImpactSummary, Shortcuts};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -17,16 +17,16 @@ use std::path::Path;
 #[derive(Clone, Debug)]
 pub struct Setting {
     pub name: &'static str,
-    pub acceleration: Acceleration,
+    pub acceleration: Shortcuts,
 }
 
 /// The settings compared: the reference, the default, and each lever on its own.
 pub fn settings() -> Vec<Setting> {
-    let d = Acceleration::default_mode;
+    let d = Shortcuts::default_mode;
     vec![
         Setting {
             name: "reference",
-            acceleration: Acceleration::reference(),
+            acceleration: Shortcuts::reference(),
         },
         Setting {
             name: "default",
@@ -34,21 +34,21 @@ pub fn settings() -> Vec<Setting> {
         },
         Setting {
             name: "no active set",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 active_set: false,
                 ..d()
             },
         },
         Setting {
             name: "sleep 1 cm/s",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 sleep_speed: 0.01,
                 ..d()
             },
         },
         Setting {
             name: "sleep 5 cm/s",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 sleep_speed: 0.05,
                 ..d()
             },
@@ -59,7 +59,7 @@ pub fn settings() -> Vec<Setting> {
         // called it "fixed dt 5e-7", wrongly: their rows ran at 2.44e-7 s too.)
         Setting {
             name: "fixed reference dt",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 adaptive_dt: false,
                 ..d()
             },
@@ -69,14 +69,14 @@ pub fn settings() -> Vec<Setting> {
         // scheme's restitution error is below 3e-4 at 30 steps per contact).
         Setting {
             name: "100 steps per contact",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 steps_per_contact: 100.0,
                 ..d()
             },
         },
         Setting {
             name: "35 steps per contact",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 steps_per_contact: 35.0,
                 ..d()
             },
@@ -85,21 +85,21 @@ pub fn settings() -> Vec<Setting> {
         // those sessions' "default" are this setting's in the archived files).
         Setting {
             name: "50 steps per contact",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 steps_per_contact: 50.0,
                 ..d()
             },
         },
         Setting {
             name: "freeze beyond 8 cm",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 freeze_radius: Some(0.08),
                 ..d()
             },
         },
         Setting {
             name: "freeze beyond 12 cm",
-            acceleration: Acceleration {
+            acceleration: Shortcuts {
                 freeze_radius: Some(0.12),
                 ..d()
             },
@@ -221,7 +221,7 @@ pub struct Ensemble {
     /// found by its setting's name, so a splash whose `default` (or any setting) means
     /// something else would otherwise add rows of another model under the same name.
     #[serde(default)]
-    pub settings: BTreeMap<String, Acceleration>,
+    pub settings: BTreeMap<String, Shortcuts>,
 }
 
 impl Ensemble {

@@ -49,7 +49,7 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::bed::{self, Bed, FccOptions, PourOptions};
-use crate::impact::{self, record::ImpactCost, Acceleration};
+use crate::impact::{self, record::ImpactCost, Shortcuts};
 use crate::job::{BedSource, ImpactMode, Job, Plan, PlannedImpact, ShardRef};
 use crate::log::{Container, ShardOptions, ShardWriter};
 use crate::rundir::{self, Invocation, Layout, Manifest, RunDir};
@@ -113,10 +113,10 @@ pub fn job_meta(job: &Job) -> Value {
 /// What the job's mode (accelerated or reference) means in this splash: the model
 /// settings every impact of the job runs with (recorded in the run directory and in
 /// each shard log, since the job file names only the mode).
-pub fn mode_settings(job: &Job) -> Acceleration {
+pub fn mode_settings(job: &Job) -> Shortcuts {
     match job.impact.mode {
         ImpactMode::Accelerated => {
-            let mut a = Acceleration::default_mode();
+            let mut a = Shortcuts::default_mode();
             if let Some(n) = job.impact.steps_per_contact {
                 a.steps_per_contact = n;
             }
@@ -125,7 +125,7 @@ pub fn mode_settings(job: &Job) -> Acceleration {
             }
             a
         }
-        ImpactMode::Reference => Acceleration::reference(),
+        ImpactMode::Reference => Shortcuts::reference(),
     }
 }
 

@@ -388,7 +388,7 @@ impl World {
     pub fn velocity(&self, id: usize) -> DVec3 {
         self.vel[self.slot(id)]
     }
-    /// Acceleration at the current state (zero for grains not active).
+    /// Shortcuts at the current state (zero for grains not active).
     pub fn acceleration(&self, id: usize) -> DVec3 {
         self.acc[self.slot(id)]
     }
@@ -1698,7 +1698,7 @@ impl<'a> ForceCtx<'a> {
         })
     }
 
-    /// Acceleration of slot s: Eq. (1) with the contact forces of Eqs. (2), (4), (5).
+    /// Shortcuts of slot s: Eq. (1) with the contact forces of Eqs. (2), (4), (5).
     /// With TRACK, also returns the dissipative part of the force (damping and drag);
     /// with BOUND, slot s's share of the squared live bound (else 0).
     #[inline(always)]
