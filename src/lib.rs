@@ -1,6 +1,7 @@
 //! Splash: a DEM reproduction of a grain splashing into a granular bed.
 //!
-//! Modules follow the data flow (see README, "Architecture"):
+//! Modules follow the data flow (see README, "Architecture"), on top of [`store`] (the
+//! files: atomic writes, the framed format, the exact codec of saved states):
 //! [`model`] (the contact law and parameters) -> [`world`] (state, neighbour search,
 //! the time step) -> [`mod@bed`] (bed preparation and bed files) -> [`impact`] (one
 //! splash: launch, detection, stop rule) -> [`log`] (MCAP shard logs). [`job`] holds the
@@ -15,6 +16,6 @@ pub mod log;
 pub mod model;
 pub mod rundir;
 pub mod runner;
-pub mod snapshot;
+pub mod store;
 pub mod validate;
 pub mod world;

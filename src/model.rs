@@ -6,6 +6,7 @@
 //! no files. [`ContactLaw`] holds the constants of one pairing (grain-grain or
 //! grain-wall) so the force kernel does no parameter arithmetic per contact.
 
+use crate::store::{CodecError, Decoder, Encoder};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -72,6 +73,38 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 impl Params {
+    /// Writes every field, in declaration order, as its exact bits.
+    pub fn encode(&self, e: &mut Encoder) {
+        for v in [
+            self.radius,
+            self.mass,
+            self.k_n,
+            self.restitution,
+            self.gravity,
+            self.box_side,
+            self.wall_height,
+            self.dt,
+            self.skin,
+        ] {
+            e.f64(v);
+        }
+    }
+
+    /// Reads what [`Params::encode`] wrote.
+    pub fn decode(d: &mut Decoder) -> Result<Params, CodecError> {
+        Ok(Params {
+            radius: d.f64()?,
+            mass: d.f64()?,
+            k_n: d.f64()?,
+            restitution: d.f64()?,
+            gravity: d.f64()?,
+            box_side: d.f64()?,
+            wall_height: d.f64()?,
+            dt: d.f64()?,
+            skin: d.f64()?,
+        })
+    }
+
     /// Checks every field's range; the first bad one is reported.
     pub fn validate(&self) -> Result<(), ParamError> {
         let positive = |field: &'static str, value: f64| {
@@ -297,6 +330,15 @@ pub fn alpha_for_restitution(e: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn params_round_trip_exactly() {
+        let mut e = Encoder::default();
+        Params::default().encode(&mut e);
+        let mut d = Decoder::new(&e.buf);
+        assert_eq!(Params::decode(&mut d).unwrap(), Params::default());
+        d.finish().unwrap();
+    }
 
     #[test]
     fn alpha_reproduces_restitution_and_matches_closed_form() {

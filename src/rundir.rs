@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::impact::Shortcuts;
 use crate::job::{Job, Plan, Shard};
-use crate::runner::fsutil::write_atomic;
+use crate::store::write_atomic;
 
 pub const JOB_FILE: &str = "job.toml";
 pub const FINGERPRINT_FILE: &str = "job.fingerprint";
@@ -292,16 +292,6 @@ impl Manifest {
         }
         Ok(m)
     }
-}
-
-/// The host name, for the manifest only.
-pub fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .ok()
-        .or_else(|| std::env::var("HOSTNAME").ok())
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "unknown".into())
 }
 
 /// Now as `2024-05-01T12:34:56Z` (UTC), without a date crate.

@@ -88,7 +88,7 @@ fn a_head_on_impact_ejects_and_records_consistently() {
 #[test]
 fn an_impact_saved_and_resumed_anywhere_is_bit_identical() {
     use splash::impact::{ImpactRun, IMPACT_STATE};
-    use splash::snapshot::{read_state, write_state};
+    use splash::store::{read_state, write_state};
     let b = small_bed();
     let mut opts = ImpactOptions::new(25.0, 40.0, 3);
     opts.max_time = 0.02;

@@ -178,7 +178,7 @@ fn kills_mid_impact_resume_from_the_saved_state_bit_for_bit() {
         resumed += err.matches("resuming impact").count();
         // Whatever the moment, every state file left is whole.
         for s in states(&dir) {
-            splash::snapshot::read_state(&s, splash::impact::IMPACT_STATE)
+            splash::store::read_state(&s, splash::impact::IMPACT_STATE)
                 .unwrap_or_else(|e| panic!("after a kill: {e}"));
         }
         if status.success() {

@@ -1,16 +1,9 @@
 //! Bed files: a settled bed is saved once and reused by every impact run, so the file
 //! must be self-describing, detect corruption, and round-trip every float bit for bit.
 //!
-//! Layout, format version 1 (all integers little-endian):
-//!
-//! | offset | bytes | field                                            |
-//! |-------:|------:|--------------------------------------------------|
-//! |      0 |     8 | magic [`BED_MAGIC`] = `\x89SPLBED\n`             |
-//! |      8 |     4 | format version, u32 ([`BED_FORMAT_VERSION`])     |
-//! |     12 |     8 | uncompressed payload length, u64                 |
-//! |     20 |     4 | CRC-32 (IEEE) of the *compressed* payload, u32   |
-//! |     24 |     8 | compressed payload length, u64                   |
-//! |     32 |     … | zstd-compressed payload (level 3)                |
+//! A bed file is a [`frame`](crate::store::frame) (32-byte preamble, zstd payload) with
+//! magic [`BED_MAGIC`] = `\x89SPLBED\n` and version [`BED_FORMAT_VERSION`] = 1 (all
+//! integers little-endian).
 //!
 //! The payload is, in order:
 //! 1. a u32 length and that many bytes of JSON header:
@@ -26,28 +19,22 @@
 
 use super::{Bed, BedKind};
 use crate::model::{ParamError, Params};
+use crate::store::frame::{decode_frame, encode_frame, FrameError};
+use crate::store::{write_atomic_with, WriteError};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use serde_json::{Number, Value};
 use std::borrow::Cow;
-use std::fs::{self, File};
-use std::io::{self, BufWriter, Read, Write};
+use std::fs;
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use thiserror::Error;
 
 /// Version written by [`write_bed`] and the only one [`read_bed`] accepts.
 pub const BED_FORMAT_VERSION: u32 = 1;
 
-/// First 8 bytes of every bed file. As in PNG, the high-bit first byte catches 7-bit
-/// transfers and text files, and the trailing `\n` catches newline conversion.
+/// First 8 bytes of every bed file.
 pub const BED_MAGIC: [u8; 8] = *b"\x89SPLBED\n";
-
-/// Bytes before the compressed payload: magic, version, lengths and checksum.
-const PREAMBLE_LEN: usize = 32;
-
-/// zstd level: the payload is mostly float mantissas, so higher levels gain little.
-const ZSTD_LEVEL: i32 = 3;
 
 /// Bytes per grain per vector (x, y, z as f64).
 const VEC3_BYTES: usize = 24;
@@ -116,6 +103,16 @@ pub enum BedFileError {
     InvalidParams { path: PathBuf, source: ParamError },
 }
 
+impl BedFileError {
+    fn write(path: &Path, f: WriteError) -> BedFileError {
+        BedFileError::Io {
+            path: path.to_owned(),
+            op: f.op,
+            source: f.source,
+        }
+    }
+}
+
 /// The JSON header. `notes` borrows when writing; `params` is a JSON value so its
 /// floats can be patched with their exact bits before it becomes a [`Params`].
 #[derive(Serialize, Deserialize)]
@@ -143,11 +140,7 @@ pub fn write_bed(path: &Path, bed: &Bed) -> Result<(), BedFileError> {
             source,
         },
     })?;
-    write_atomic(path, |w| w.write_all(&bytes)).map_err(|f| BedFileError::Io {
-        path: path.to_owned(),
-        op: f.op,
-        source: f.source,
-    })
+    write_atomic_with(path, |w| w.write_all(&bytes)).map_err(|f| BedFileError::write(path, f))
 }
 
 /// Reads a bed written by [`write_bed`], checking magic, version, size, checksum, header,
@@ -241,106 +234,51 @@ fn encode(bed: &Bed) -> Result<Vec<u8>, EncodeError> {
         }
     }
 
-    let compressed = zstd::bulk::compress(&payload, ZSTD_LEVEL)
-        .map_err(|e| EncodeError::Io("compress the payload", e))?;
-    let mut out = Vec::with_capacity(PREAMBLE_LEN + compressed.len());
-    out.extend_from_slice(&BED_MAGIC);
-    out.extend_from_slice(&BED_FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&crc32fast::hash(&compressed).to_le_bytes());
-    out.extend_from_slice(&(compressed.len() as u64).to_le_bytes());
-    out.extend_from_slice(&compressed);
-    Ok(out)
-}
-
-/// Reads a little-endian integer field of the preamble (bounds already checked).
-fn le<const N: usize>(bytes: &[u8], at: usize) -> [u8; N] {
-    bytes[at..at + N]
-        .try_into()
-        .expect("preamble length checked")
+    encode_frame(BED_MAGIC, BED_FORMAT_VERSION, &payload)
+        .map_err(|e| EncodeError::Io("compress the payload", e))
 }
 
 fn decode(path: &Path, bytes: &[u8]) -> Result<Bed, BedFileError> {
-    let owned = || path.to_owned();
-    let found = bytes.len() as u64;
-
-    // Magic first: a short file that does not even start like a bed file is foreign,
-    // one that does is a truncated bed file.
-    let magic_len = bytes.len().min(BED_MAGIC.len());
-    if bytes[..magic_len] != BED_MAGIC[..magic_len] {
-        return Err(BedFileError::NotBedFile {
-            path: owned(),
-            found: bytes[..magic_len].to_vec(),
-        });
-    }
-    if bytes.len() < PREAMBLE_LEN {
-        return Err(BedFileError::Truncated {
-            path: owned(),
-            expected: PREAMBLE_LEN as u64,
-            found,
-        });
-    }
-    let version = u32::from_le_bytes(le(bytes, 8));
-    if version != BED_FORMAT_VERSION {
-        return Err(BedFileError::UnsupportedVersion {
-            path: owned(),
-            found: version,
-            expected: BED_FORMAT_VERSION,
-        });
-    }
-    let payload_len = u64::from_le_bytes(le(bytes, 12));
-    let stored_crc = u32::from_le_bytes(le(bytes, 20));
-    let compressed_len = u64::from_le_bytes(le(bytes, 24));
-    let expected = compressed_len.saturating_add(PREAMBLE_LEN as u64);
-    if found < expected {
-        return Err(BedFileError::Truncated {
-            path: owned(),
-            expected,
-            found,
-        });
-    }
-    if found > expected {
-        return Err(BedFileError::TrailingBytes {
-            path: owned(),
-            expected,
-            found,
-        });
-    }
-    let compressed = &bytes[PREAMBLE_LEN..];
-    let computed = crc32fast::hash(compressed);
-    if computed != stored_crc {
-        return Err(BedFileError::Checksum {
-            path: owned(),
-            stored: stored_crc,
-            computed,
-        });
-    }
-
-    // Bounded read: a lying length field can neither over-allocate nor run on.
-    let mut payload = Vec::with_capacity(payload_len.min(64 << 20) as usize);
-    zstd::stream::Decoder::with_buffer(compressed)
-        .and_then(|d| {
-            d.take(payload_len.saturating_add(1))
-                .read_to_end(&mut payload)
-        })
-        .map_err(|source| BedFileError::Corrupt {
-            path: owned(),
-            what: format!("zstd decompression failed: {source}"),
-        })?;
-    if payload.len() as u64 != payload_len {
-        return Err(BedFileError::Corrupt {
-            path: owned(),
-            what: format!(
-                "payload decompresses to {}{} bytes, preamble says {payload_len}",
-                payload.len(),
-                if payload.len() as u64 > payload_len {
-                    "+"
-                } else {
-                    ""
-                },
-            ),
-        });
-    }
+    let payload = decode_frame(bytes, BED_MAGIC, BED_FORMAT_VERSION).map_err(|e| {
+        let path = path.to_owned();
+        match e {
+            FrameError::Magic { found } => BedFileError::NotBedFile { path, found },
+            FrameError::Truncated { expected, found } => BedFileError::Truncated {
+                path,
+                expected,
+                found,
+            },
+            FrameError::Version { found } => BedFileError::UnsupportedVersion {
+                path,
+                found,
+                expected: BED_FORMAT_VERSION,
+            },
+            FrameError::Trailing { expected, found } => BedFileError::TrailingBytes {
+                path,
+                expected,
+                found,
+            },
+            FrameError::Checksum { stored, computed } => BedFileError::Checksum {
+                path,
+                stored,
+                computed,
+            },
+            FrameError::Decompress(source) => BedFileError::Corrupt {
+                path,
+                what: format!("zstd decompression failed: {source}"),
+            },
+            FrameError::Length {
+                decompressed,
+                announced,
+            } => BedFileError::Corrupt {
+                path,
+                what: format!(
+                    "payload decompresses to {decompressed}{} bytes, preamble says {announced}",
+                    if decompressed > announced { "+" } else { "" },
+                ),
+            },
+        }
+    })?;
     decode_payload(path, &payload)
 }
 
@@ -454,69 +392,6 @@ fn float_slots(value: &mut Value) -> Vec<&mut Value> {
     let mut out = Vec::new();
     walk(value, &mut out);
     out
-}
-
-/// Which step of an atomic write failed, for the caller's error message.
-#[derive(Debug)]
-pub(super) struct WriteFailure {
-    pub op: &'static str,
-    pub source: io::Error,
-}
-
-/// Writes a file atomically: into a unique temporary file beside `path`, fsynced, then
-/// renamed over `path`, then the directory fsynced so the rename itself is durable.
-/// The temporary file is removed if any step before the rename fails.
-pub(super) fn write_atomic(
-    path: &Path,
-    write: impl FnOnce(&mut BufWriter<&File>) -> io::Result<()>,
-) -> Result<(), WriteFailure> {
-    /// Distinguishes concurrent writes from threads of one process.
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let fail = |op| move |source| WriteFailure { op, source };
-
-    let name = path.file_name().ok_or_else(|| WriteFailure {
-        op: "name a temporary file",
-        source: io::Error::new(io::ErrorKind::InvalidInput, "path has no file name"),
-    })?;
-    let mut tmp_name = name.to_os_string();
-    tmp_name.push(format!(
-        ".tmp-{}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let tmp = path.with_file_name(tmp_name);
-
-    let file = File::create_new(&tmp).map_err(fail("create the temporary file"))?;
-    let written = (|| {
-        let mut w = BufWriter::new(&file);
-        write(&mut w).map_err(fail("write"))?;
-        w.flush().map_err(fail("write"))?;
-        drop(w);
-        file.sync_all().map_err(fail("sync"))?;
-        drop(file);
-        fs::rename(&tmp, path).map_err(fail("rename the temporary file onto"))
-    })();
-    if written.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = fs::remove_file(&tmp);
-    }
-    written?;
-    sync_parent_dir(path).map_err(fail("sync the directory of"))
-}
-
-#[cfg(unix)]
-fn sync_parent_dir(path: &Path) -> io::Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    File::open(dir)?.sync_all()
-}
-
-/// Directories cannot be opened for fsync on other platforms; the rename is still atomic.
-#[cfg(not(unix))]
-fn sync_parent_dir(_path: &Path) -> io::Result<()> {
-    Ok(())
 }
 
 #[cfg(test)]

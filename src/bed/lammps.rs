@@ -8,9 +8,9 @@
 //! A file whose grains are not this model's grains (diameter, mass) is refused rather
 //! than silently re-interpreted.
 
-use super::file::write_atomic;
 use super::{Bed, BedKind};
 use crate::model::Params;
+use crate::store::write_atomic_with;
 use glam::DVec3;
 use std::f64::consts::PI;
 use std::fs::File;
@@ -436,7 +436,7 @@ pub fn write_lammps_data(path: &Path, bed: &Bed) -> Result<(), LammpsError> {
     let d = p.diameter();
     let density = p.mass / ((PI / 6.0) * d * d * d);
     let n = bed.positions.len();
-    write_atomic(path, |w| {
+    write_atomic_with(path, |w| {
         writeln!(
             w,
             "LAMMPS data file written by splash (atom_style sphere): {:?} bed, seed {}, {n} grains",

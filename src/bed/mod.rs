@@ -246,7 +246,7 @@ pub struct PrepPoint {
 }
 
 /// Kind of the state file a bed preparation in progress is saved to.
-pub const BED_PREP_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
+pub const BED_PREP_STATE: crate::store::StateKind = crate::store::StateKind {
     name: "bed preparation",
     magic: *b"\x89SPLPRP\n",
     // 3: the world carries the live bound its force pass took.
@@ -276,7 +276,7 @@ pub enum PrepOutcome {
 }
 
 fn encode_prep(identity: &str, point: &PrepPoint, world: &World, wall: f64) -> Vec<u8> {
-    let mut e = crate::snapshot::Encoder::default();
+    let mut e = crate::store::Encoder::default();
     e.str(identity);
     e.u64(point.stage as u64);
     e.u64(point.steps_in_stage);
@@ -295,7 +295,7 @@ fn encode_prep(identity: &str, point: &PrepPoint, world: &World, wall: f64) -> V
 }
 
 fn decode_prep(identity: &str, payload: &[u8]) -> Result<(PrepPoint, World, f64), String> {
-    let mut d = crate::snapshot::Decoder::new(payload);
+    let mut d = crate::store::Decoder::new(payload);
     let saved = d.str()?;
     if saved != identity {
         return Err(format!(

@@ -278,7 +278,7 @@ pub struct Audit {
 }
 
 /// Kind of the state file an impact in progress is saved to.
-pub const IMPACT_STATE: crate::snapshot::StateKind = crate::snapshot::StateKind {
+pub const IMPACT_STATE: crate::store::StateKind = crate::store::StateKind {
     name: "impact",
     magic: *b"\x89SPLIMP\n",
     // 4: the world carries the live bound its force pass took.
@@ -643,7 +643,7 @@ impl<'b> ImpactRun<'b> {
     /// Everything needed to continue this impact exactly (see [`ImpactRun::resume`]):
     /// the payload of an [`IMPACT_STATE`] file.
     pub fn save(&self) -> Vec<u8> {
-        let mut e = crate::snapshot::Encoder::default();
+        let mut e = crate::store::Encoder::default();
         e.str(&serde_json::to_string(&self.opts).expect("options serialize"));
         self.world.snapshot().encode(&mut e);
         let o = &self.obs;
@@ -697,7 +697,7 @@ impl<'b> ImpactRun<'b> {
     /// The impact index a saved state belongs to (to tell a spent state from the
     /// next impact's).
     pub fn saved_impact_index(payload: &[u8]) -> Result<u32, String> {
-        let opts = crate::snapshot::Decoder::new(payload).str()?;
+        let opts = crate::store::Decoder::new(payload).str()?;
         let v: serde_json::Value =
             serde_json::from_str(&opts).map_err(|e| format!("saved options: {e}"))?;
         v.get("impact_index")
@@ -714,7 +714,7 @@ impl<'b> ImpactRun<'b> {
         payload: &[u8],
     ) -> Result<ImpactRun<'b>, String> {
         let started = Instant::now();
-        let mut d = crate::snapshot::Decoder::new(payload);
+        let mut d = crate::store::Decoder::new(payload);
         let saved_opts = d.str()?;
         let ours = serde_json::to_string(opts).expect("options serialize");
         if saved_opts != ours {
@@ -841,14 +841,14 @@ impl<'b> ImpactRun<'b> {
     }
 }
 
-fn encode_crossing(e: &mut crate::snapshot::Encoder, c: &Crossing) {
+fn encode_crossing(e: &mut crate::store::Encoder, c: &Crossing) {
     e.u32(c.grain);
     e.f64(c.time);
     e.vec3(DVec3::from(c.position));
     e.vec3(DVec3::from(c.velocity));
 }
 
-fn decode_crossing(d: &mut crate::snapshot::Decoder) -> Result<Crossing, String> {
+fn decode_crossing(d: &mut crate::store::Decoder) -> Result<Crossing, String> {
     Ok(Crossing {
         grain: d.u32()?,
         time: d.f64()?,

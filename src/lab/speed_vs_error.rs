@@ -320,9 +320,7 @@ pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
 fn write_pin(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
     let path = dir.join("ensemble.json");
     let text = serde_json::to_string_pretty(ensemble).expect("ensemble serializes");
-    let tmp = dir.join("ensemble.json.tmp");
-    std::fs::write(&tmp, text + "\n")
-        .and_then(|()| std::fs::rename(&tmp, &path))
+    crate::store::write_atomic(&path, (text + "\n").as_bytes())
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 

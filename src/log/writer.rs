@@ -16,6 +16,7 @@ use super::payload::{
 };
 use super::{read_shard_salvage, Container, LogError, LoggedImpact};
 use crate::impact::record::{ImpactRecord, TrajectoryFrame};
+use crate::store;
 
 /// The temporary name a shard is written under until [`ShardWriter::finish`]:
 /// `<final>.partial`, in the same directory so the final rename is atomic.
@@ -166,7 +167,8 @@ impl ShardWriter {
         }
         // Rewrite into a temporary and rename it over the old partial only once it holds
         // every recovered impact: a kill during the rewrite leaves the old one intact.
-        let tmp = crate::runner::fsutil::temp_path(&partial);
+        let tmp = store::temp_path(&partial)
+            .map_err(|e| LogError::io(&partial, "name a temporary file", e))?;
         let mut w = ShardWriter::create_at(final_path, tmp.clone(), job_meta, options)?;
         for i in &recovered {
             w.write_impact(&i.record, &i.frames, i.sample_interval)?;
@@ -174,7 +176,7 @@ impl ShardWriter {
         File::open(&tmp)
             .and_then(|f| f.sync_all())
             .and_then(|()| std::fs::rename(&tmp, &partial))
-            .and_then(|()| crate::runner::fsutil::sync_dir(&partial))
+            .and_then(|()| store::sync_dir(&partial))
             .map_err(|e| LogError::io(&partial, "replace with its rewrite", e))?;
         // The open file follows the rename.
         w.partial = partial;
@@ -277,7 +279,8 @@ impl ShardWriter {
         drop(file);
         std::fs::rename(&partial, &final_path)
             .map_err(|e| LogError::io(&final_path, "rename onto final name", e))?;
-        sync_dir(&final_path)
+        store::sync_dir(&final_path)
+            .map_err(|e| LogError::io(store::parent_dir(&final_path), "fsync directory", e))
     }
 
     fn input(&self, reason: impl Into<String>) -> LogError {
@@ -473,15 +476,4 @@ fn add_channels<W: Write + std::io::Seek>(
         trajectories,
         viewer,
     })
-}
-
-/// Fsyncs the directory holding `path`, so the rename itself is durable.
-fn sync_dir(path: &Path) -> Result<(), LogError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    File::open(dir)
-        .and_then(|d| d.sync_all())
-        .map_err(|e| LogError::io(dir, "fsync directory", e))
 }

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::fsutil::write_atomic;
+use crate::store::write_atomic;
 
 /// First line of every checkpoint file.
 pub const MAGIC: &str = "splash-checkpoint";

@@ -32,7 +32,6 @@
 
 pub mod checkpoint;
 pub mod cli;
-pub(crate) mod fsutil;
 pub mod progress;
 
 pub mod signals;
@@ -53,7 +52,7 @@ use crate::impact::{self, record::ImpactCost, Shortcuts};
 use crate::job::{BedSource, ImpactMode, Job, Plan, PlannedImpact, ShardRef};
 use crate::log::{Container, ShardOptions, ShardWriter};
 use crate::rundir::{self, Invocation, Layout, Manifest, RunDir};
-use crate::snapshot::{read_state, write_state};
+use crate::store::{self, read_state, write_state};
 use checkpoint::{Checkpoint, ImpactDone};
 use progress::Progress;
 use signals::Stop;
@@ -180,7 +179,7 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
         beds: keys.clone(),
         layout: Layout::of(&plan),
         last_invocation: Invocation {
-            host: rundir::host_name(),
+            host: store::host_name(),
             pid: std::process::id(),
             threads: opts.threads,
             array_task: opts.array_task,
@@ -469,16 +468,12 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>> {
         let text = serde_json::to_string_pretty(&json!({
             "bed": spec.name, "key": key, "stats": b.stats(), "settling": r
         }))?;
-        fsutil::write_atomic(&path.with_extension("json"), text.as_bytes())
+        store::write_atomic(&path.with_extension("json"), text.as_bytes())
             .with_context(|| format!("cannot write the report of bed `{}`", spec.name))?;
     }
-    // A temporary unique to this process, then a rename: array tasks preparing the same
-    // bed at once each write a whole file.
-    let tmp = fsutil::temp_path(&path);
-    bed::file::write_bed(&tmp, &b).with_context(|| format!("cannot cache bed `{}`", spec.name))?;
-    std::fs::rename(&tmp, &path)
-        .and_then(|()| fsutil::sync_dir(&path))
-        .with_context(|| format!("cannot cache bed `{}` at {}", spec.name, path.display()))?;
+    // Written atomically under a temporary unique to this host and process: array tasks
+    // preparing the same bed at once each write a whole file.
+    bed::file::write_bed(&path, &b).with_context(|| format!("cannot cache bed `{}`", spec.name))?;
     // The bed is cached: its preparation state is spent.
     remove_spent(&state_path)?;
     ctx.progress.line(&format!(
@@ -496,7 +491,7 @@ fn stopped_preparing(
     ctx: &Ctx,
     spec: &crate::job::BedSpec,
     state_path: &Path,
-    save_error: Option<crate::snapshot::StateFileError>,
+    save_error: Option<store::StateFileError>,
 ) -> Result<Option<Bed>> {
     if let Some(e) = save_error {
         return Err(
@@ -622,7 +617,7 @@ fn remove_spent(path: &Path) -> Result<()> {
 }
 
 fn fsync_dir_of(path: &Path) -> Result<()> {
-    fsutil::sync_dir(path).with_context(|| format!("cannot fsync the folder of {}", path.display()))
+    store::sync_dir(path).with_context(|| format!("cannot fsync the folder of {}", path.display()))
 }
 
 /// Writes the finished checkpoint of a shard whose log is already under its final name.

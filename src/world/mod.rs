@@ -1371,8 +1371,8 @@ pub struct WorldSnapshot {
 }
 
 impl WorldSnapshot {
-    pub fn encode(&self, e: &mut crate::snapshot::Encoder) {
-        e.params(&self.params);
+    pub fn encode(&self, e: &mut crate::store::Encoder) {
+        self.params.encode(e);
         e.bool(self.damped);
         e.f64(self.drag);
         e.bool(self.track_energy);
@@ -1406,9 +1406,9 @@ impl WorldSnapshot {
         e.f64(self.bound2);
     }
 
-    pub fn decode(d: &mut crate::snapshot::Decoder) -> Result<WorldSnapshot, String> {
+    pub fn decode(d: &mut crate::store::Decoder) -> Result<WorldSnapshot, String> {
         let s = WorldSnapshot {
-            params: d.params()?,
+            params: Params::decode(d)?,
             damped: d.bool()?,
             drag: d.f64()?,
             track_energy: d.bool()?,
@@ -2052,10 +2052,10 @@ mod tests {
         for cut in [0, 401, 777, 901, 2001] {
             let mut w = busy_world();
             run_with_wakes(&mut w, cut);
-            let mut e = crate::snapshot::Encoder::default();
+            let mut e = crate::store::Encoder::default();
             w.snapshot().encode(&mut e);
             drop(w);
-            let mut d = crate::snapshot::Decoder::new(&e.buf);
+            let mut d = crate::store::Decoder::new(&e.buf);
             let snap = WorldSnapshot::decode(&mut d).unwrap();
             d.finish().unwrap();
             let mut resumed = World::restore(snap).unwrap();
