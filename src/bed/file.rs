@@ -397,26 +397,10 @@ fn float_slots(value: &mut Value) -> Vec<&mut Value> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bed::test_support::{bits, Lcg};
 
-    /// A fresh, empty folder under the system temp dir, unique to this test and process.
     fn scratch(name: &str) -> PathBuf {
-        let dir =
-            std::env::temp_dir().join(format!("splash-bedfile-{}-{name}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
-    /// Knuth's MMIX LCG: full-mantissa pseudo-random floats without the rand crate.
-    struct Lcg(u64);
-    impl Lcg {
-        fn unit(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
+        crate::bed::test_support::scratch("bedfile", name)
     }
 
     fn sample_bed(grains: usize) -> Bed {
@@ -451,10 +435,6 @@ mod tests {
             velocities,
             notes: "poured, settled until KE < 1e-9 J\n\"quoted\" ünïcode".into(),
         }
-    }
-
-    fn bits(v: &[DVec3]) -> Vec<[u64; 3]> {
-        v.iter().map(|p| p.to_array().map(f64::to_bits)).collect()
     }
 
     #[test]

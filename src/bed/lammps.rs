@@ -473,29 +473,11 @@ pub fn write_lammps_data(path: &Path, bed: &Bed) -> Result<(), LammpsError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bed::test_support::{bits, Lcg};
     use std::fs;
 
     fn scratch(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("splash-lammps-{}-{name}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
-    /// Knuth's MMIX LCG: full-mantissa pseudo-random floats without the rand crate.
-    struct Lcg(u64);
-    impl Lcg {
-        fn unit(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
-
-    fn bits(v: &[DVec3]) -> Vec<[u64; 3]> {
-        v.iter().map(|p| p.to_array().map(f64::to_bits)).collect()
+        crate::bed::test_support::scratch("lammps", name)
     }
 
     #[test]

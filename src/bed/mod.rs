@@ -2,6 +2,8 @@
 
 pub mod file;
 pub mod lammps;
+#[cfg(test)]
+mod test_support;
 
 use crate::model::Params;
 use glam::DVec3;
@@ -32,10 +34,12 @@ pub struct Bed {
     pub notes: String,
 }
 
-use crate::world::World;
+use crate::store::{CodecError, Decoder, Encoder, StateKind};
+use crate::world::{World, WorldSnapshot};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::fmt;
+use thiserror::Error;
 
 /// How preparing a bed went: the settling criterion and the state it ended in.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,6 +93,30 @@ impl fmt::Display for SettleError {
 }
 
 impl std::error::Error for SettleError {}
+
+/// Why a saved preparation cannot be continued.
+#[derive(Debug, Error)]
+pub enum PrepError {
+    #[error("the saved preparation is of another bed ({saved}), this one is {identity}")]
+    OtherBed { saved: String, identity: String },
+    #[error("the saved preparation is at stage {stage} with {reports} reports, the plan has {stages} stages")]
+    Stage {
+        stage: usize,
+        reports: usize,
+        stages: usize,
+    },
+    #[error(transparent)]
+    Payload(#[from] CodecError),
+    /// The saved world does not decode or restore.
+    #[error("{0}")]
+    World(String),
+}
+
+impl PrepError {
+    fn world(e: impl fmt::Display) -> PrepError {
+        PrepError::World(e.to_string())
+    }
+}
 
 /// A bed and the report of its preparation.
 #[derive(Clone, Debug)]
@@ -246,7 +274,7 @@ pub struct PrepPoint {
 }
 
 /// Kind of the state file a bed preparation in progress is saved to.
-pub const BED_PREP_STATE: crate::store::StateKind = crate::store::StateKind {
+pub const BED_PREP_STATE: StateKind = StateKind {
     name: "bed preparation",
     magic: *b"\x89SPLPRP\n",
     // 3: the world carries the live bound its force pass took.
@@ -276,7 +304,7 @@ pub enum PrepOutcome {
 }
 
 fn encode_prep(identity: &str, point: &PrepPoint, world: &World, wall: f64) -> Vec<u8> {
-    let mut e = crate::store::Encoder::default();
+    let mut e = Encoder::default();
     e.str(identity);
     e.u64(point.stage as u64);
     e.u64(point.steps_in_stage);
@@ -294,13 +322,14 @@ fn encode_prep(identity: &str, point: &PrepPoint, world: &World, wall: f64) -> V
     e.buf
 }
 
-fn decode_prep(identity: &str, payload: &[u8]) -> Result<(PrepPoint, World, f64), String> {
-    let mut d = crate::store::Decoder::new(payload);
+fn decode_prep(identity: &str, payload: &[u8]) -> Result<(PrepPoint, World, f64), PrepError> {
+    let mut d = Decoder::new(payload);
     let saved = d.str()?;
     if saved != identity {
-        return Err(format!(
-            "the saved preparation is of another bed ({saved}), this one is {identity}"
-        ));
+        return Err(PrepError::OtherBed {
+            saved,
+            identity: identity.to_string(),
+        });
     }
     let stage = d.u64()? as usize;
     let steps_in_stage = d.u64()?;
@@ -320,7 +349,8 @@ fn decode_prep(identity: &str, payload: &[u8]) -> Result<(PrepPoint, World, f64)
         });
     }
     let wall = d.f64()?;
-    let world = World::restore(crate::world::WorldSnapshot::decode(&mut d)?)?;
+    let snapshot = WorldSnapshot::decode(&mut d).map_err(PrepError::world)?;
+    let world = World::restore(snapshot).map_err(PrepError::world)?;
     d.finish()?;
     Ok((
         PrepPoint {
@@ -391,7 +421,7 @@ fn run_prep(
     plan: &[(f64, f64, f64, f64, f64, u64, u64)],
     fresh: impl FnOnce() -> World,
     ctl: &mut PrepControl,
-) -> Result<Option<(World, Vec<StageReport>, f64)>, String> {
+) -> Result<Option<(World, Vec<StageReport>, f64)>, PrepError> {
     let started = std::time::Instant::now();
     let (point, mut world, wall_before) = match ctl.resume {
         Some(payload) => decode_prep(identity, payload)?,
@@ -406,12 +436,11 @@ fn run_prep(
         ),
     };
     if point.stage > plan.len() || point.reports.len() != point.stage {
-        return Err(format!(
-            "the saved preparation is at stage {} with {} reports, the plan has {} stages",
-            point.stage,
-            point.reports.len(),
-            plan.len()
-        ));
+        return Err(PrepError::Stage {
+            stage: point.stage,
+            reports: point.reports.len(),
+            stages: plan.len(),
+        });
     }
     let mut save = |w: &World, p: &PrepPoint| match ctl.hook.as_mut() {
         Some(hook) => {
@@ -488,18 +517,48 @@ fn ramp_plan(real: &Params, rms_stop: f64, pour: bool) -> Vec<(f64, f64, f64, f6
     plan
 }
 
+/// What a preparation makes of its settled world: the bed's identity, the real model
+/// it is held with, and the criterion it settled on.
+struct Recipe<'a> {
+    kind: BedKind,
+    seed: u64,
+    real: &'a Params,
+    rms_stop: f64,
+    hold_time: f64,
+    notes: String,
+}
+
+/// Runs `plan` (see [`run_prep`]) and finishes the bed by `recipe`.
+fn prepare(
+    identity: &str,
+    plan: &[(f64, f64, f64, f64, f64, u64, u64)],
+    fresh: impl FnOnce() -> World,
+    ctl: &mut PrepControl,
+    recipe: Recipe,
+) -> Result<PrepOutcome, PrepError> {
+    let Some((world, stages, wall)) = run_prep(identity, plan, fresh, ctl)? else {
+        return Ok(PrepOutcome::Stopped);
+    };
+    Ok(PrepOutcome::Done(settled_or_error(finish(
+        world, stages, wall, recipe,
+    ))))
+}
+
 /// Finishes a prepared world: hold without drag to measure creep, build the report.
 fn finish(
     mut world: World,
-    kind: BedKind,
-    seed: u64,
-    real: &Params,
     stages: Vec<StageReport>,
-    rms_stop: f64,
-    hold_time: f64,
     wall_before: f64,
-    notes: String,
+    recipe: Recipe,
 ) -> Prepared {
+    let Recipe {
+        kind,
+        seed,
+        real,
+        rms_stop,
+        hold_time,
+        notes,
+    } = recipe;
     let started = std::time::Instant::now();
     world.set_params(real.clone()).expect("valid");
     world.set_drag(0.0);
@@ -540,7 +599,7 @@ pub fn pour_rp(opts: &PourOptions) -> Result<Prepared, SettleError> {
 
 /// [`pour_rp`] with checkpoints: continues from `ctl.resume` and stops when its hook
 /// says so. A saved state of other options is an error.
-pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, String> {
+pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, PrepError> {
     let real = opts.params.clone();
     let plan = ramp_plan(&real, opts.rms_speed_stop, true);
     let fresh = || {
@@ -560,24 +619,18 @@ pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOut
         let n = pos.len();
         World::new(first, pos, vec![DVec3::ZERO; n]).expect("valid")
     };
-    let Some((world, stages, wall)) = run_prep(&format!("{opts:?}"), &plan, fresh, ctl)? else {
-        return Ok(PrepOutcome::Stopped);
+    let recipe = Recipe {
+        kind: BedKind::Rp,
+        seed: opts.seed,
+        real: &real,
+        rms_stop: opts.rms_speed_stop,
+        hold_time: opts.hold_time,
+        notes: format!(
+            "RP pour of {} grains, seed {}, start fraction {}",
+            opts.grains, opts.seed, opts.start_fraction
+        ),
     };
-    let notes = format!(
-        "RP pour of {} grains, seed {}, start fraction {}",
-        opts.grains, opts.seed, opts.start_fraction
-    );
-    Ok(PrepOutcome::Done(settled_or_error(finish(
-        world,
-        BedKind::Rp,
-        opts.seed,
-        &real,
-        stages,
-        opts.rms_speed_stop,
-        opts.hold_time,
-        wall,
-        notes,
-    ))))
+    prepare(&format!("{opts:?}"), &plan, fresh, ctl, recipe)
 }
 
 /// Close-packed layers (ABC stacking, (111) planes horizontal) filling the box floor:
@@ -626,7 +679,7 @@ pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
 }
 
 /// [`build_fcc`] with checkpoints (see [`pour_rp_with`]).
-pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, String> {
+pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, PrepError> {
     let real = opts.params.clone();
     let dt = 1.0e-6_f64.max(real.dt);
     let plan = vec![(
@@ -643,21 +696,15 @@ pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOu
         let n = pos.len();
         World::new(Params { dt, ..real.clone() }, pos, vec![DVec3::ZERO; n]).expect("valid")
     };
-    let Some((world, stages, wall)) = run_prep(&format!("{opts:?}"), &plan, fresh, ctl)? else {
-        return Ok(PrepOutcome::Stopped);
+    let recipe = Recipe {
+        kind: BedKind::Fcc,
+        seed: 0,
+        real: &real,
+        rms_stop: opts.rms_speed_stop,
+        hold_time: opts.hold_time,
+        notes: format!("FCC, {} close-packed layers, ABC stacking", opts.layers),
     };
-    let notes = format!("FCC, {} close-packed layers, ABC stacking", opts.layers);
-    Ok(PrepOutcome::Done(settled_or_error(finish(
-        world,
-        BedKind::Fcc,
-        0,
-        &real,
-        stages,
-        opts.rms_speed_stop,
-        opts.hold_time,
-        wall,
-        notes,
-    ))))
+    prepare(&format!("{opts:?}"), &plan, fresh, ctl, recipe)
 }
 
 /// Mean surface height (m): the mean, over square columns of side d whose centres
@@ -859,9 +906,7 @@ mod tests {
             stops >= 3 && total_checks > 20,
             "{stops} stops in {total_checks} checks"
         );
-        let bits = |v: &[DVec3]| -> Vec<[u64; 3]> {
-            v.iter().map(|x| x.to_array().map(f64::to_bits)).collect()
-        };
+        let bits = test_support::bits;
         assert_eq!(bits(&got.bed.positions), bits(&want.bed.positions));
         assert_eq!(bits(&got.bed.velocities), bits(&want.bed.velocities));
         assert_eq!(got.report.stages, want.report.stages);
@@ -875,6 +920,6 @@ mod tests {
             hook: None,
         };
         let err = pour_rp_with(&other, &mut ctl).unwrap_err();
-        assert!(err.contains("another bed"), "{err}");
+        assert!(err.to_string().contains("another bed"), "{err}");
     }
 }

@@ -12,6 +12,7 @@
 //! The grammar is the RFC 8259 one, restricted as `serde_json` restricts it: one value,
 //! optional surrounding whitespace, no trailing characters.
 
+use super::PayloadError;
 use serde_json::{Map, Number, Value};
 
 /// Deepest nesting accepted, as a guard against stack exhaustion on damaged input
@@ -20,7 +21,7 @@ const MAX_DEPTH: usize = 128;
 
 /// Parses one JSON document with exact numbers. The error says what is wrong and at which
 /// byte of the payload.
-pub(crate) fn parse(text: &[u8]) -> Result<Value, String> {
+pub(crate) fn parse(text: &[u8]) -> Result<Value, PayloadError> {
     let mut p = Parser { s: text, i: 0 };
     p.ws();
     let v = p.value(0)?;
@@ -37,8 +38,8 @@ struct Parser<'a> {
 }
 
 impl Parser<'_> {
-    fn err(&self, what: &str) -> String {
-        format!("{what} at payload byte {}", self.i)
+    fn err(&self, what: &'static str) -> PayloadError {
+        PayloadError::Json { what, at: self.i }
     }
 
     fn ws(&mut self) {
@@ -47,16 +48,19 @@ impl Parser<'_> {
         }
     }
 
-    fn eat(&mut self, c: u8) -> Result<(), String> {
+    fn eat(&mut self, c: u8) -> Result<(), PayloadError> {
         if self.s.get(self.i) == Some(&c) {
             self.i += 1;
             Ok(())
         } else {
-            Err(self.err(&format!("expected '{}'", c as char)))
+            Err(PayloadError::Expected {
+                c: c as char,
+                at: self.i,
+            })
         }
     }
 
-    fn value(&mut self, depth: usize) -> Result<Value, String> {
+    fn value(&mut self, depth: usize) -> Result<Value, PayloadError> {
         if depth > MAX_DEPTH {
             return Err(self.err("JSON nested too deeply"));
         }
@@ -73,7 +77,7 @@ impl Parser<'_> {
         }
     }
 
-    fn literal(&mut self, word: &str, v: Value) -> Result<Value, String> {
+    fn literal(&mut self, word: &str, v: Value) -> Result<Value, PayloadError> {
         if self.s[self.i..].starts_with(word.as_bytes()) {
             self.i += word.len();
             Ok(v)
@@ -82,7 +86,7 @@ impl Parser<'_> {
         }
     }
 
-    fn object(&mut self, depth: usize) -> Result<Value, String> {
+    fn object(&mut self, depth: usize) -> Result<Value, PayloadError> {
         self.eat(b'{')?;
         let mut map = Map::new();
         self.ws();
@@ -110,7 +114,7 @@ impl Parser<'_> {
         }
     }
 
-    fn array(&mut self, depth: usize) -> Result<Value, String> {
+    fn array(&mut self, depth: usize) -> Result<Value, PayloadError> {
         self.eat(b'[')?;
         let mut items = Vec::new();
         self.ws();
@@ -134,7 +138,7 @@ impl Parser<'_> {
     }
 
     /// Finds the closing quote and lets `serde_json` decode the escapes of the token.
-    fn string(&mut self) -> Result<String, String> {
+    fn string(&mut self) -> Result<String, PayloadError> {
         let start = self.i;
         self.eat(b'"')?;
         loop {
@@ -147,20 +151,24 @@ impl Parser<'_> {
         }
         self.i += 1;
         serde_json::from_slice::<String>(&self.s[start..self.i])
-            .map_err(|e| format!("bad string at payload byte {start}: {e}"))
+            .map_err(|err| PayloadError::BadString { at: start, err })
     }
 
     /// Integers stay integers (`u64`, else `i64`), as `serde_json` keeps them; anything with
     /// a fraction or an exponent (or out of integer range) becomes a correctly rounded `f64`.
-    fn number(&mut self) -> Result<Value, String> {
+    fn number(&mut self) -> Result<Value, PayloadError> {
         let start = self.i;
         while let Some(b'-' | b'+' | b'.' | b'e' | b'E' | b'0'..=b'9') = self.s.get(self.i) {
             self.i += 1;
         }
         let tok = std::str::from_utf8(&self.s[start..self.i])
-            .map_err(|_| format!("bad number at payload byte {start}"))?;
+            .map_err(|_| PayloadError::NumberBytes { at: start })?;
+        let bad = || PayloadError::BadNumber {
+            token: tok.to_string(),
+            at: start,
+        };
         if !valid_number(tok) {
-            return Err(format!("bad number '{tok}' at payload byte {start}"));
+            return Err(bad());
         }
         let is_int = !tok.contains(['.', 'e', 'E']);
         if is_int {
@@ -171,12 +179,13 @@ impl Parser<'_> {
                 return Ok(Value::Number(i.into()));
             }
         }
-        let f: f64 = tok
-            .parse()
-            .map_err(|_| format!("bad number '{tok}' at payload byte {start}"))?;
+        let f: f64 = tok.parse().map_err(|_| bad())?;
         Number::from_f64(f)
             .map(Value::Number)
-            .ok_or_else(|| format!("number '{tok}' out of range at payload byte {start}"))
+            .ok_or_else(|| PayloadError::OutOfRange {
+                token: tok.to_string(),
+                at: start,
+            })
     }
 }
 

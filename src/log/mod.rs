@@ -93,6 +93,43 @@ pub enum LogError {
     Input { path: PathBuf, reason: String },
 }
 
+/// What is wrong with one payload, or why one cannot be encoded: the reason a
+/// [`LogError`] gives. Positions are byte offsets into the payload.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum PayloadError {
+    /// A JSON syntax error (`what` says which).
+    #[error("{what} at payload byte {at}")]
+    Json { what: &'static str, at: usize },
+    #[error("expected '{c}' at payload byte {at}")]
+    Expected { c: char, at: usize },
+    #[error("bad string at payload byte {at}: {err}")]
+    BadString { at: usize, err: serde_json::Error },
+    #[error("bad number at payload byte {at}")]
+    NumberBytes { at: usize },
+    #[error("bad number '{token}' at payload byte {at}")]
+    BadNumber { token: String, at: usize },
+    #[error("number '{token}' out of range at payload byte {at}")]
+    OutOfRange { token: String, at: usize },
+    /// Well-formed JSON that is not the payload's type.
+    #[error("{0}")]
+    Shape(serde_json::Error),
+    /// A protobuf message that did not encode.
+    #[error("{0}")]
+    Encode(String),
+    #[error("bad PointCloud: {0}")]
+    PointCloud(<foxglove::messages::PointCloud as foxglove::Decode>::Error),
+    #[error("PointCloud fields are not the x,y,z,vx,vy,vz,grain layout")]
+    CloudLayout,
+    #[error("PointCloud data of {len} bytes is not a whole number of {stride}-byte points")]
+    CloudSize { len: usize, stride: usize },
+    #[error("bad SceneUpdate: {0}")]
+    SceneUpdate(<foxglove::messages::SceneUpdate as foxglove::Decode>::Error),
+    #[error("meta field {name} = {value} is not finite")]
+    NonFiniteMeta { name: &'static str, value: f64 },
+    #[error("meta holds a non-finite collision point, start state, impact or frame time")]
+    NonFiniteMetaArrays,
+}
+
 impl LogError {
     /// Byte offset of the damage, for [`LogError::Corrupt`].
     pub fn offset(&self) -> Option<u64> {

@@ -14,6 +14,7 @@ use foxglove::{Decode, Encode};
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
+use super::PayloadError;
 use crate::impact::record::{Crossing, ImpactRecord, ImpactSetup, StopRule, TrajectoryFrame};
 
 /// Length of each impact's window of log time: impact `slot` of a shard plays in
@@ -283,9 +284,10 @@ fn identity_pose(position: Vector3) -> Pose {
 
 /// Protobuf bytes of a well-known Foxglove message. Encoding into a `Vec` cannot run out
 /// of space, so the error arm only guards against a future change of the crate.
-pub(crate) fn encode<M: Encode>(msg: &M) -> Result<Vec<u8>, String> {
+pub(crate) fn encode<M: Encode>(msg: &M) -> Result<Vec<u8>, PayloadError> {
     let mut buf = Vec::with_capacity(msg.encoded_len().unwrap_or(256));
-    msg.encode(&mut buf).map_err(|e| e.to_string())?;
+    msg.encode(&mut buf)
+        .map_err(|e| PayloadError::Encode(e.to_string()))?;
     Ok(buf)
 }
 
@@ -322,8 +324,8 @@ pub(crate) fn trajectory_cloud(frame: &TrajectoryFrame, log_time: u64) -> PointC
 
 /// Decodes an `/impact/trajectories` payload into grains, positions and velocities,
 /// checking the layout is the one [`trajectory_cloud`] writes.
-pub(crate) fn decode_cloud(payload: &[u8]) -> Result<(u64, TrajectoryFrame), String> {
-    let pc = <PointCloud as Decode>::decode(payload).map_err(|e| format!("bad PointCloud: {e}"))?;
+pub(crate) fn decode_cloud(payload: &[u8]) -> Result<(u64, TrajectoryFrame), PayloadError> {
+    let pc = <PointCloud as Decode>::decode(payload).map_err(PayloadError::PointCloud)?;
     let layout_ok = pc.point_stride == POINT_STRIDE
         && pc.fields.len() == POINT_FIELDS.len()
         && pc
@@ -334,14 +336,14 @@ pub(crate) fn decode_cloud(payload: &[u8]) -> Result<(u64, TrajectoryFrame), Str
                 f.name == name && f.offset == offset && f.r#type == ty as i32
             });
     if !layout_ok {
-        return Err("PointCloud fields are not the x,y,z,vx,vy,vz,grain layout".into());
+        return Err(PayloadError::CloudLayout);
     }
     let stride = POINT_STRIDE as usize;
     if pc.data.len() % stride != 0 {
-        return Err(format!(
-            "PointCloud data of {} bytes is not a whole number of {stride}-byte points",
-            pc.data.len()
-        ));
+        return Err(PayloadError::CloudSize {
+            len: pc.data.len(),
+            stride,
+        });
     }
     let n = pc.data.len() / stride;
     let mut frame = TrajectoryFrame {
@@ -412,30 +414,15 @@ impl Footprint {
     }
 }
 
-const SAND: Color = Color {
-    r: 0.86,
-    g: 0.71,
-    b: 0.45,
-    a: 1.0,
-};
-const INCIDENT: Color = Color {
-    r: 0.90,
-    g: 0.16,
-    b: 0.10,
-    a: 1.0,
-};
-const SURFACE: Color = Color {
-    r: 0.45,
-    g: 0.55,
-    b: 0.65,
-    a: 0.35,
-};
-const WALLS: Color = Color {
-    r: 0.6,
-    g: 0.6,
-    b: 0.6,
-    a: 1.0,
-};
+/// A colour from its red, green, blue and alpha components in [0, 1].
+const fn rgba(r: f64, g: f64, b: f64, a: f64) -> Color {
+    Color { r, g, b, a }
+}
+
+const SAND: Color = rgba(0.86, 0.71, 0.45, 1.0);
+const INCIDENT: Color = rgba(0.90, 0.16, 0.10, 1.0);
+const SURFACE: Color = rgba(0.45, 0.55, 0.65, 0.35);
+const WALLS: Color = rgba(0.6, 0.6, 0.6, 1.0);
 
 /// `/viewer/grains`: one scene per frame. Entity "grains" holds a sphere per logged grain
 /// (the incident grain in red); entity "surface" is a thin translucent slab at the mean
@@ -560,8 +547,8 @@ pub(crate) fn scene(
 }
 
 /// Checks that a `/viewer/grains` payload decodes (the reader does not need its content).
-pub(crate) fn check_scene(payload: &[u8]) -> Result<(), String> {
+pub(crate) fn check_scene(payload: &[u8]) -> Result<(), PayloadError> {
     <SceneUpdate as Decode>::decode(payload)
         .map(|_| ())
-        .map_err(|e| format!("bad SceneUpdate: {e}"))
+        .map_err(PayloadError::SceneUpdate)
 }

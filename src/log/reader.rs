@@ -19,7 +19,7 @@ use super::payload::{
     self, EventKind, EventPayload, MetaPayload, META_FORMAT, TOPIC_EVENTS, TOPIC_META,
     TOPIC_TRAJECTORIES, TOPIC_VIEWER,
 };
-use super::LogError;
+use super::{LogError, PayloadError};
 use crate::impact::record::{ImpactRecord, TrajectoryFrame};
 
 /// One impact as read back from a shard: exactly what was given to
@@ -393,9 +393,9 @@ fn assemble(
     (impacts, err)
 }
 
-fn parse_json<T: serde::de::DeserializeOwned>(data: &[u8]) -> Result<T, String> {
+fn parse_json<T: serde::de::DeserializeOwned>(data: &[u8]) -> Result<T, PayloadError> {
     let v = json::parse(data)?;
-    serde_json::from_value(v).map_err(|e| e.to_string())
+    serde_json::from_value(v).map_err(PayloadError::Shape)
 }
 
 fn accept(

@@ -14,7 +14,7 @@ use super::payload::{
     METADATA_TIME_MAPPING, META_FORMAT, TOPIC_EVENTS, TOPIC_META, TOPIC_TRAJECTORIES, TOPIC_VIEWER,
     WINDOW_NS,
 };
-use super::{read_shard_salvage, Container, LogError, LoggedImpact};
+use super::{read_shard_salvage, Container, LogError, LoggedImpact, PayloadError};
 use crate::impact::record::{ImpactRecord, TrajectoryFrame};
 use crate::store;
 
@@ -346,7 +346,7 @@ impl ShardWriter {
         let json_bytes = |what: &str, v: &dyn ErasedJson| -> Result<Vec<u8>, LogError> {
             v.to_json().map_err(|e| self.input(format!("{what}: {e}")))
         };
-        check_finite_meta(&meta).map_err(|e| self.input(e))?;
+        check_finite_meta(&meta).map_err(|e| self.input(e.to_string()))?;
         let mut out: Vec<(usize, u64, Vec<u8>)> = Vec::with_capacity(2 + 2 * frames.len());
         out.push((0, lt("launch", 0.0)?, json_bytes("meta", &meta)?));
         let mut events: Vec<EventPayload> = Vec::with_capacity(record.ejections.len() + 1);
@@ -383,9 +383,17 @@ impl ShardWriter {
         for f in frames {
             let t = lt("frame time", f.time)?;
             let cloud: PointCloud = payload::trajectory_cloud(f, t);
-            out.push((2, t, payload::encode(&cloud).map_err(|e| self.input(e))?));
+            out.push((
+                2,
+                t,
+                payload::encode(&cloud).map_err(|e| self.input(e.to_string()))?,
+            ));
             let scene: SceneUpdate = payload::scene(record, slot, f, t, footprint, self.container);
-            out.push((3, t, payload::encode(&scene).map_err(|e| self.input(e))?));
+            out.push((
+                3,
+                t,
+                payload::encode(&scene).map_err(|e| self.input(e.to_string()))?,
+            ));
         }
         // Stable sort: equal log times keep the push order above.
         out.sort_by_key(|m| (m.1, m.0));
@@ -395,9 +403,9 @@ impl ShardWriter {
 
 /// The meta payload's floats must be finite: JSON has no NaN or infinities (serde_json
 /// would write `null`, which does not read back as a number).
-fn check_finite_meta(m: &MetaPayload) -> Result<(), String> {
+fn check_finite_meta(m: &MetaPayload) -> Result<(), PayloadError> {
     let s = &m.setup;
-    let named: [(&str, f64); 10] = [
+    let named: [(&'static str, f64); 10] = [
         ("speed", s.speed),
         ("angle_deg", s.angle_deg),
         ("z_b", s.z_b),
@@ -417,12 +425,10 @@ fn check_finite_meta(m: &MetaPayload) -> Result<(), String> {
         .chain(m.impact_time.iter())
         .chain(&m.frame_times);
     if let Some((name, v)) = named.iter().find(|(_, v)| !v.is_finite()) {
-        return Err(format!("meta field {name} = {v} is not finite"));
+        return Err(PayloadError::NonFiniteMeta { name, value: *v });
     }
     if arrays.clone().any(|v| !v.is_finite()) {
-        return Err(
-            "meta holds a non-finite collision point, start state, impact or frame time".into(),
-        );
+        return Err(PayloadError::NonFiniteMetaArrays);
     }
     Ok(())
 }

@@ -62,23 +62,21 @@ impl Encoder {
     pub fn len(&mut self, n: usize) {
         self.u64(n as u64);
     }
-    pub fn vec3s(&mut self, v: &[DVec3]) {
+    /// The length of `v`, then each value as `write` writes it.
+    fn seq<T: Copy>(&mut self, v: &[T], write: fn(&mut Self, T)) {
         self.len(v.len());
         for &x in v {
-            self.vec3(x);
+            write(self, x);
         }
+    }
+    pub fn vec3s(&mut self, v: &[DVec3]) {
+        self.seq(v, Self::vec3);
     }
     pub fn f64s(&mut self, v: &[f64]) {
-        self.len(v.len());
-        for &x in v {
-            self.f64(x);
-        }
+        self.seq(v, Self::f64);
     }
     pub fn u32s(&mut self, v: &[u32]) {
-        self.len(v.len());
-        for &x in v {
-            self.u32(x);
-        }
+        self.seq(v, Self::u32);
     }
     pub fn bools(&mut self, v: &[bool]) {
         self.len(v.len());
@@ -167,21 +165,27 @@ impl<'a> Decoder<'a> {
         }
         Ok(n as usize)
     }
+    /// A length (checked against `elem` bytes per value), then that many values as
+    /// `read` reads them.
+    fn seq<T>(
+        &mut self,
+        elem: usize,
+        read: fn(&mut Self) -> Result<T, CodecError>,
+    ) -> Result<Vec<T>, CodecError> {
+        let n = self.len(elem)?;
+        (0..n).map(|_| read(self)).collect()
+    }
     pub fn vec3s(&mut self) -> Result<Vec<DVec3>, CodecError> {
-        let n = self.len(24)?;
-        (0..n).map(|_| self.vec3()).collect()
+        self.seq(24, Self::vec3)
     }
     pub fn f64s(&mut self) -> Result<Vec<f64>, CodecError> {
-        let n = self.len(8)?;
-        (0..n).map(|_| self.f64()).collect()
+        self.seq(8, Self::f64)
     }
     pub fn u32s(&mut self) -> Result<Vec<u32>, CodecError> {
-        let n = self.len(4)?;
-        (0..n).map(|_| self.u32()).collect()
+        self.seq(4, Self::u32)
     }
     pub fn bools(&mut self) -> Result<Vec<bool>, CodecError> {
-        let n = self.len(1)?;
-        (0..n).map(|_| self.bool()).collect()
+        self.seq(1, Self::bool)
     }
     pub fn bytes(&mut self) -> Result<Vec<u8>, CodecError> {
         let n = self.len(1)?;
