@@ -4,7 +4,7 @@
 //! A state file is a [`frame`](super::frame) whose magic names the kind of state
 //! (e.g. `\x89SPLIMP\n`) and whose payload is written with
 //! [`Encoder`](super::Encoder). Files are replaced atomically
-//! ([`write_atomic`](super::write_atomic)), so a reader sees the old state or the new.
+//! ([`write_atomic`]), so a reader sees the old state or the new.
 
 use std::io;
 use std::path::{Path, PathBuf};
