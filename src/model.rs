@@ -7,7 +7,7 @@
 //! grain-wall) so the force kernel does no parameter arithmetic per contact.
 
 use serde::{Deserialize, Serialize};
-use std::fmt;
+use thiserror::Error;
 
 /// The model's parameters. `Params::default()` is the paper's Table 1 plus the
 /// restitution coefficient of Sect. 2.2 and the integration settings we use.
@@ -52,24 +52,13 @@ impl Default for Params {
 }
 
 /// A parameter outside its allowed range: names the field, the value and the range.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Error)]
+#[error("parameter `{field}` = {value} is outside its allowed range {allowed}")]
 pub struct ParamError {
     pub field: &'static str,
     pub value: f64,
     pub allowed: &'static str,
 }
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "parameter `{}` = {} is outside its allowed range {}",
-            self.field, self.value, self.allowed
-        )
-    }
-}
-
-impl std::error::Error for ParamError {}
 
 impl Params {
     /// Checks every field's range; the first bad one is reported.

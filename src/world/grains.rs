@@ -1,0 +1,222 @@
+//! Per-grain state, structure-of-arrays by slot, and the map between stable grain ids
+//! and slots.
+
+use super::snapshot::SnapshotError;
+use crate::snapshot::{Decoder, Encoder};
+use glam::DVec3;
+
+/// What a grain is doing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Status {
+    /// Integrated every step.
+    Active = 0,
+    /// Held fixed at rest; a fixed obstacle to its neighbours.
+    Asleep = 1,
+    /// Left the scene; takes part in nothing.
+    Gone = 2,
+}
+
+impl Status {
+    /// The status a snapshot byte names (see [`Status`]'s discriminants).
+    fn from_byte(b: u8) -> Option<Status> {
+        match b {
+            0 => Some(Status::Active),
+            1 => Some(Status::Asleep),
+            2 => Some(Status::Gone),
+            _ => None,
+        }
+    }
+}
+
+/// The state of every grain, by slot. Slots `0..n_active` are the active grains; the
+/// neighbour-list build orders the rest (asleep, then gone).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(super) struct Grains {
+    pub(super) pos: Vec<DVec3>,
+    pub(super) vel: Vec<DVec3>,
+    /// Acceleration at the last force evaluation (zero for grains not active).
+    pub(super) acc: Vec<DVec3>,
+    /// Predicted velocity v + dt/2 a at which the damping force is evaluated.
+    pub(super) vpred: Vec<DVec3>,
+    /// Dissipative force (Eq. 4/5 damping plus preparation drag) on each grain at the
+    /// last force evaluation; kept only while energy is tracked.
+    pub(super) fdiss: Vec<DVec3>,
+    pub(super) status: Vec<Status>,
+    pub(super) n_active: usize,
+    /// The grain id in each slot, and the slot of each grain id.
+    pub(super) ids: Vec<u32>,
+    pub(super) slot_of: Vec<u32>,
+}
+
+/// Working memory of [`Grains::permute`], kept to stay allocation-free in the step.
+#[derive(Clone, Debug, Default)]
+pub(super) struct PermuteScratch {
+    v3: Vec<DVec3>,
+    status: Vec<Status>,
+    ids: Vec<u32>,
+}
+
+impl Grains {
+    /// Grains at `positions` with `velocities`, ids in the given order, all active.
+    pub(super) fn new(positions: Vec<DVec3>, velocities: Vec<DVec3>) -> Grains {
+        let n = positions.len();
+        Grains {
+            acc: vec![DVec3::ZERO; n],
+            vpred: velocities.clone(),
+            fdiss: vec![DVec3::ZERO; n],
+            pos: positions,
+            vel: velocities,
+            status: vec![Status::Active; n],
+            n_active: n,
+            ids: (0..n as u32).collect(),
+            slot_of: (0..n as u32).collect(),
+        }
+    }
+
+    /// Appends an active grain in the last slot; returns its id.
+    pub(super) fn push(&mut self, position: DVec3, velocity: DVec3) -> usize {
+        let id = self.pos.len();
+        self.pos.push(position);
+        self.vel.push(velocity);
+        self.vpred.push(velocity);
+        self.acc.push(DVec3::ZERO);
+        self.fdiss.push(DVec3::ZERO);
+        self.status.push(Status::Active);
+        self.ids.push(id as u32);
+        self.slot_of.push(id as u32);
+        id
+    }
+
+    pub(super) fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    #[inline]
+    pub(super) fn slot(&self, id: usize) -> usize {
+        self.slot_of[id] as usize
+    }
+
+    /// Swaps everything two slots hold (state and id).
+    pub(super) fn swap(&mut self, a: usize, b: usize) {
+        for arr in [
+            &mut self.pos,
+            &mut self.vel,
+            &mut self.acc,
+            &mut self.vpred,
+            &mut self.fdiss,
+        ] {
+            arr.swap(a, b);
+        }
+        self.status.swap(a, b);
+        self.ids.swap(a, b);
+        self.slot_of[self.ids[a] as usize] = a as u32;
+        self.slot_of[self.ids[b] as usize] = b as u32;
+    }
+
+    /// Permutes every per-slot array so slot k holds what slot `order[k]` held.
+    pub(super) fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
+        for arr in [
+            &mut self.pos,
+            &mut self.vel,
+            &mut self.acc,
+            &mut self.vpred,
+            &mut self.fdiss,
+        ] {
+            scratch.v3.clear();
+            scratch.v3.extend(order.iter().map(|&o| arr[o as usize]));
+            std::mem::swap(arr, &mut scratch.v3);
+        }
+        scratch.status.clear();
+        scratch
+            .status
+            .extend(order.iter().map(|&o| self.status[o as usize]));
+        std::mem::swap(&mut self.status, &mut scratch.status);
+        scratch.ids.clear();
+        scratch
+            .ids
+            .extend(order.iter().map(|&o| self.ids[o as usize]));
+        std::mem::swap(&mut self.ids, &mut scratch.ids);
+        self.index_ids();
+    }
+
+    /// Rebuilds `slot_of` from `ids`.
+    pub(super) fn index_ids(&mut self) {
+        self.slot_of.resize(self.ids.len(), 0);
+        for (s, &id) in self.ids.iter().enumerate() {
+            self.slot_of[id as usize] = s as u32;
+        }
+    }
+
+    /// The lengths of the per-slot state arrays (all equal to the grain count).
+    fn lens(&self) -> [usize; 6] {
+        [
+            self.status.len(),
+            self.pos.len(),
+            self.vel.len(),
+            self.acc.len(),
+            self.vpred.len(),
+            self.fdiss.len(),
+        ]
+    }
+
+    pub(super) fn encode(&self, e: &mut Encoder) {
+        e.len(self.n_active);
+        e.u32s(&self.ids);
+        let status: Vec<u8> = self.status.iter().map(|&s| s as u8).collect();
+        e.bytes(&status);
+        for v in [&self.pos, &self.vel, &self.acc, &self.vpred, &self.fdiss] {
+            e.vec3s(v);
+        }
+    }
+
+    /// Reads what [`Grains::encode`] wrote and refuses arrays of unequal lengths,
+    /// repeated or out-of-range ids and unknown statuses.
+    pub(super) fn decode(d: &mut Decoder) -> Result<Grains, SnapshotError> {
+        let n_active = d.u64()? as usize;
+        let ids = d.u32s()?;
+        let status = d.bytes()?;
+        let mut g = Grains {
+            n_active,
+            ids,
+            pos: d.vec3s()?,
+            vel: d.vec3s()?,
+            acc: d.vec3s()?,
+            vpred: d.vec3s()?,
+            fdiss: d.vec3s()?,
+            ..Grains::default()
+        };
+        let n = g.ids.len();
+        let lens = [
+            status.len(),
+            g.pos.len(),
+            g.vel.len(),
+            g.acc.len(),
+            g.vpred.len(),
+            g.fdiss.len(),
+        ];
+        if lens.iter().any(|&l| l != n) || g.n_active > n {
+            return Err(SnapshotError::ArrayLengths { n, lens });
+        }
+        let mut seen = vec![false; n];
+        for &id in &g.ids {
+            if id as usize >= n || std::mem::replace(&mut seen[id as usize], true) {
+                return Err(SnapshotError::GrainId(id));
+            }
+        }
+        g.status = status
+            .iter()
+            .map(|&b| Status::from_byte(b))
+            .collect::<Option<_>>()
+            .ok_or(SnapshotError::UnknownStatus)?;
+        g.index_ids();
+        Ok(g)
+    }
+
+    /// The array-lengths error naming these grains' arrays.
+    pub(super) fn lengths_error(&self) -> SnapshotError {
+        SnapshotError::ArrayLengths {
+            n: self.ids.len(),
+            lens: self.lens(),
+        }
+    }
+}

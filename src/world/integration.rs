@@ -1,0 +1,112 @@
+//! Integration: the kick-drift pass of the velocity-Verlet step (the force-kick pass
+//! that closes it is in `forces`), and the chunked reductions whose bits do not depend
+//! on the thread count.
+
+use super::{World, CHUNK, SERIAL_BELOW};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// One result per chunk of a pass, combined serially in chunk order afterwards.
+#[derive(Clone, Debug, Default)]
+pub(super) struct ChunkResults {
+    /// Largest squared displacement from the build positions (kick-drift).
+    pub(super) moves: Vec<f64>,
+    /// Work of the dissipative forces in a half kick (both passes).
+    pub(super) work: Vec<f64>,
+    /// Squared live bound (force-kick).
+    pub(super) bound: Vec<f64>,
+}
+
+impl World {
+    /// Pass 1 over the active grains: half kick, drift, velocity prediction. Returns
+    /// the largest squared displacement since the last list build.
+    pub(super) fn kick_drift(&mut self, dt: f64) -> f64 {
+        let na = self.grains.n_active;
+        let nchunks = na.div_ceil(CHUNK);
+        let chunks = &mut self.scratch.chunks;
+        chunks.moves.resize(nchunks, 0.0);
+        chunks.work.resize(nchunks, 0.0);
+        let half = 0.5 * dt;
+        let anchor = &self.lists.anchor;
+        let fdiss = &self.grains.fdiss;
+        let track = self.books.track_energy;
+        let body = |c: usize,
+                    pos: &mut [DVec3],
+                    vel: &mut [DVec3],
+                    vpred: &mut [DVec3],
+                    acc: &[DVec3]|
+         -> (f64, f64) {
+            let mut m = 0.0_f64;
+            let mut work = 0.0;
+            for k in 0..pos.len() {
+                let v = vel[k] + half * acc[k];
+                if track {
+                    // This half kick's share of the dissipative work (see force_kick).
+                    work += 0.5 * half * fdiss[c * CHUNK + k].dot(vel[k] + v);
+                }
+                let x = pos[k] + dt * v;
+                vel[k] = v;
+                pos[k] = x;
+                vpred[k] = v + half * acc[k];
+                m = m.max((x - anchor[c * CHUNK + k]).length_squared());
+            }
+            (m, work)
+        };
+        let (pos, vel, vpred, acc) = (
+            &mut self.grains.pos[..na],
+            &mut self.grains.vel[..na],
+            &mut self.grains.vpred[..na],
+            &self.grains.acc[..na],
+        );
+        if na <= SERIAL_BELOW {
+            for (c, (((((pos, vel), vpred), acc), out), wk)) in pos
+                .chunks_mut(CHUNK)
+                .zip(vel.chunks_mut(CHUNK))
+                .zip(vpred.chunks_mut(CHUNK))
+                .zip(acc.chunks(CHUNK))
+                .zip(chunks.moves.iter_mut())
+                .zip(chunks.work.iter_mut())
+                .enumerate()
+            {
+                (*out, *wk) = body(c, pos, vel, vpred, acc);
+            }
+        } else {
+            pos.par_chunks_mut(CHUNK)
+                .zip(vel.par_chunks_mut(CHUNK))
+                .zip(vpred.par_chunks_mut(CHUNK))
+                .zip(acc.par_chunks(CHUNK))
+                .zip(chunks.moves.par_iter_mut())
+                .zip(chunks.work.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, (((((pos, vel), vpred), acc), out), wk))| {
+                    (*out, *wk) = body(c, pos, vel, vpred, acc);
+                });
+        }
+        if track {
+            self.books.dissipated -= chunks.work.iter().sum::<f64>();
+        }
+        chunks.moves.iter().fold(0.0, |a, &b| a.max(b))
+    }
+}
+
+/// The sum of `f(slot)` over the first `n` slots, taken per chunk and the chunks'
+/// sums added in chunk order.
+pub(super) fn chunked_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    let parts: Vec<f64> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum())
+        .collect();
+    parts.iter().sum()
+}
+
+/// The largest `f(slot)` (at least 0) over the first `n` slots.
+pub(super) fn chunked_max(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            (c * CHUNK..((c + 1) * CHUNK).min(n))
+                .map(&f)
+                .fold(0.0, f64::max)
+        })
+        .reduce(|| 0.0, f64::max)
+}

@@ -1,0 +1,89 @@
+//! The uniform cell grid the neighbour search runs on.
+
+use glam::DVec3;
+
+/// Uniform cell grid over the box (edge >= the list cutoff), with grains outside the
+/// box clamped into the edge cells. Clamping is monotonic and never separates
+/// neighbouring cells, so a search of the 27 surrounding cells stays complete.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(in crate::world) struct Grid {
+    pub(super) ncx: usize,
+    pub(super) ncz: usize,
+    pub(super) edge: f64,
+    pub(super) zmin: f64,
+}
+
+impl Default for Grid {
+    fn default() -> Grid {
+        Grid {
+            ncx: 1,
+            ncz: 1,
+            edge: 1.0,
+            zmin: 0.0,
+        }
+    }
+}
+
+impl Grid {
+    pub(in crate::world) fn new(side: f64, cutoff: f64, zmin: f64, zmax: f64) -> Grid {
+        let ncx = ((side / cutoff).floor() as usize).max(1);
+        let edge = side / ncx as f64;
+        let ncz = ((((zmax - zmin) / edge).floor() as usize) + 1).max(1);
+        Grid {
+            ncx,
+            ncz,
+            edge,
+            zmin,
+        }
+    }
+    pub(in crate::world) fn cells(&self) -> usize {
+        self.ncx * self.ncx * self.ncz
+    }
+    #[inline]
+    fn coords(&self, p: DVec3) -> (usize, usize, usize) {
+        let cx = ((p.x / self.edge).floor().max(0.0) as usize).min(self.ncx - 1);
+        let cy = ((p.y / self.edge).floor().max(0.0) as usize).min(self.ncx - 1);
+        let cz = (((p.z - self.zmin) / self.edge).floor().max(0.0) as usize).min(self.ncz - 1);
+        (cx, cy, cz)
+    }
+    #[inline]
+    pub(in crate::world) fn index(&self, p: DVec3) -> usize {
+        let (cx, cy, cz) = self.coords(p);
+        (cz * self.ncx + cy) * self.ncx + cx
+    }
+    /// Calls `f(start, end)` for the ranges of `cell_start` covering the 27 cells
+    /// around `p` (the x-neighbours of one row are contiguous).
+    #[inline]
+    pub(in crate::world) fn for_each_near(
+        &self,
+        p: DVec3,
+        cell_start: &[u32],
+        mut f: impl FnMut(usize, usize),
+    ) {
+        let (cx, cy, cz) = self.coords(p);
+        let n = self.ncx;
+        for z in cz.saturating_sub(1)..=(cz + 1).min(self.ncz - 1) {
+            for y in cy.saturating_sub(1)..=(cy + 1).min(n - 1) {
+                let base = (z * n + y) * n;
+                let lo = base + cx.saturating_sub(1);
+                let hi = base + (cx + 1).min(n - 1);
+                f(cell_start[lo] as usize, cell_start[hi + 1] as usize);
+            }
+        }
+    }
+
+    /// The grid as a snapshot stores it: cells across, cells up, edge, bottom.
+    pub(in crate::world) fn to_numbers(self) -> [f64; 4] {
+        [self.ncx as f64, self.ncz as f64, self.edge, self.zmin]
+    }
+
+    /// The grid [`Grid::to_numbers`] gave (checked by the caller).
+    pub(super) fn from_numbers([ncx, ncz, edge, zmin]: [f64; 4]) -> Grid {
+        Grid {
+            ncx: ncx as usize,
+            ncz: ncz as usize,
+            edge,
+            zmin,
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! Snapshot: the whole dynamical state of a world between steps, part by part, each
+//! part written and read by its own code in the order below (the layout of the bytes
+//! in a state file).
+
+use super::books::Books;
+use super::forces::{ForceSettings, Forces};
+use super::grains::Grains;
+use super::neighbours::NeighbourList;
+use super::step_limit::LiveBound;
+use super::{Scratch, World};
+use crate::model::{ParamError, Params};
+use crate::snapshot::{Decoder, Encoder};
+use thiserror::Error;
+
+/// Why a world snapshot was refused.
+#[derive(Debug, Error)]
+pub enum SnapshotError {
+    /// The payload ended early or held a malformed value (the decoder's message).
+    #[error("{0}")]
+    Payload(String),
+    #[error(transparent)]
+    Params(#[from] ParamError),
+    #[error("world snapshot of {n} grains has arrays of lengths {lens:?}")]
+    ArrayLengths { n: usize, lens: [usize; 6] },
+    #[error("world snapshot: grain id {0} repeated or out of range")]
+    GrainId(u32),
+    #[error("world snapshot: unknown grain status")]
+    UnknownStatus,
+    #[error("world snapshot: a grid of other than 4 numbers")]
+    GridSize,
+    #[error("world snapshot: neighbour lists: {0}")]
+    Lists(&'static str),
+    /// A world builds its lists at once, so every snapshot it writes says they are built.
+    #[error("world snapshot: neighbour lists marked as not built")]
+    ListsNotBuilt,
+}
+
+impl From<String> for SnapshotError {
+    fn from(why: String) -> SnapshotError {
+        SnapshotError::Payload(why)
+    }
+}
+
+/// For callers whose errors are still text.
+impl From<SnapshotError> for String {
+    fn from(e: SnapshotError) -> String {
+        e.to_string()
+    }
+}
+
+/// The whole dynamical state of a [`World`], taken between steps: restoring it with
+/// [`World::restore`] continues the run bit for bit (same slot order, same neighbour
+/// lists, same accelerations), so a killed run resumed from a snapshot equals one that
+/// never stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldSnapshot {
+    pub params: Params,
+    forces: ForceSettings,
+    books: Books,
+    grains: Grains,
+    /// The neighbour lists and cell grid as they stand (after in-place wakes they are
+    /// not what a fresh build would give, so they are kept, not rebuilt).
+    lists: NeighbourList,
+    bound: LiveBound,
+}
+
+impl WorldSnapshot {
+    pub fn encode(&self, e: &mut Encoder) {
+        e.params(&self.params);
+        self.forces.encode(e);
+        self.books.encode(e);
+        // The lists are built: a world builds them at once.
+        e.bool(true);
+        self.grains.encode(e);
+        self.lists.encode(e);
+        self.bound.encode(e);
+    }
+
+    pub fn decode(d: &mut Decoder) -> Result<WorldSnapshot, SnapshotError> {
+        let params = d.params()?;
+        let forces = ForceSettings::decode(d)?;
+        let books = Books::decode(d)?;
+        if !d.bool()? {
+            return Err(SnapshotError::ListsNotBuilt);
+        }
+        let grains = Grains::decode(d)?;
+        let lists = NeighbourList::decode(d, &grains)?;
+        let bound = LiveBound::decode(d)?;
+        Ok(WorldSnapshot {
+            params,
+            forces,
+            books,
+            grains,
+            lists,
+            bound,
+        })
+    }
+}
+
+impl World {
+    /// The state now (see [`WorldSnapshot`]).
+    pub fn snapshot(&self) -> WorldSnapshot {
+        WorldSnapshot {
+            params: self.params.clone(),
+            forces: self.forces.settings(&self.params),
+            books: self.books,
+            grains: self.grains.clone(),
+            lists: self.lists.clone(),
+            bound: self.bound,
+        }
+    }
+
+    /// The world a snapshot was taken of, lists and slot order included, so it steps
+    /// on exactly as the world it was taken of would have.
+    pub fn restore(s: WorldSnapshot) -> Result<World, SnapshotError> {
+        s.params.validate()?;
+        let (mut grains, mut lists) = (s.grains, s.lists);
+        lists.check(lists.grid.to_numbers(), grains.ids.len(), grains.n_active)?;
+        grains.index_ids();
+        lists.index(grains.len(), grains.n_active);
+        Ok(World {
+            forces: Forces::new(&s.params, s.forces),
+            params: s.params,
+            books: s.books,
+            grains,
+            lists,
+            bound: s.bound,
+            scratch: Scratch::default(),
+        })
+    }
+}

@@ -1,0 +1,305 @@
+//! The world's own tests: ids across re-sorting, momentum, the step check, the live
+//! bound, in-place list patches, and the snapshot round trip.
+
+use super::neighbours::list_cutoff;
+use super::*;
+
+fn two_grains(v: f64) -> World {
+    let p = Params {
+        gravity: 0.0,
+        ..Params::default()
+    };
+    let r = p.radius;
+    let c = DVec3::new(0.175, 0.175, 0.1);
+    World::new(
+        p,
+        vec![c - DVec3::X * (r + 1e-4), c + DVec3::X * (r + 1e-4)],
+        vec![DVec3::X * v / 2.0, -DVec3::X * v / 2.0],
+    )
+    .unwrap()
+}
+
+#[test]
+fn ids_survive_resorting() {
+    let mut w = two_grains(2.0);
+    let before = w.position(0);
+    w.run(10);
+    assert!(w.position(0).x > before.x);
+    assert!(w.position(0).x < w.position(1).x);
+}
+
+#[test]
+fn momentum_is_conserved_in_a_pair_collision() {
+    let mut w = two_grains(10.0);
+    w.run(400);
+    let p = w.velocity(0) + w.velocity(1);
+    // Pair forces are equal and opposite up to rounding of ~1e-16 relative.
+    assert!(p.length() < 1e-12, "{p}");
+}
+
+#[test]
+fn step_check_names_step_limit_and_speed() {
+    let mut w = two_grains(40.0);
+    let mut p = w.params().clone();
+    p.dt = 5e-6;
+    w.set_params(p).unwrap();
+    let e = w.check_step().unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("5.000e-6") && msg.contains("m/s"), "{msg}");
+    assert!(e.limit < 1e-6 && e.speed >= 40.0);
+}
+
+/// A crowded box of grains flying at a few m/s in every direction, some asleep,
+/// energy tracked: every code path a snapshot must carry.
+fn busy_world() -> World {
+    let p = Params {
+        box_side: 0.06,
+        ..Params::default()
+    };
+    let pos = crate::bed::random_positions(300, p.box_side, p.radius, 0.35, 7);
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut unit = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let vel = pos
+        .iter()
+        .map(|_| DVec3::new(unit(), unit(), unit()) * 6.0)
+        .collect();
+    let mut w = World::new(p, pos, vel).unwrap();
+    w.track_energy(true);
+    w.track_live_bound(true);
+    w.set_statuses(&[
+        (3, Status::Asleep),
+        (50, Status::Asleep),
+        (200, Status::Gone),
+    ]);
+    w
+}
+
+fn bits(w: &World) -> Vec<u64> {
+    let mut out: Vec<u64> = (0..w.len())
+        .flat_map(|id| {
+            let (x, v, a) = (w.position(id), w.velocity(id), w.acceleration(id));
+            [x, v, a]
+                .into_iter()
+                .flat_map(|q| q.to_array().map(f64::to_bits))
+        })
+        .collect();
+    let e = w.energy();
+    out.extend([
+        w.time().to_bits(),
+        e.dissipated.to_bits(),
+        e.removed.to_bits(),
+    ]);
+    out
+}
+
+/// Steps `w` up to absolute step `to`, waking grains 3 and 50 (asleep in
+/// [`busy_world`]) at steps 400 and 1500 and putting grain 7 to sleep at 900: these
+/// patch the lists in place.
+/// Steps to `to` with the impact's adaptive step (so the live bound shapes the
+/// trajectory), waking and sleeping a few grains on the way.
+fn run_with_wakes(w: &mut World, to: u64) {
+    while w.counters().steps < to {
+        match w.counters().steps {
+            400 => w.set_statuses(&[(3, Status::Active)]),
+            900 => w.set_statuses(&[(7, Status::Asleep)]),
+            1500 => w.set_statuses(&[(50, Status::Active)]),
+            _ => {}
+        }
+        let v = w.live_approach_speed_bound().max(1e-3);
+        w.set_dt((w.grain_grain_law().hertz_contact_time(v) / MIN_STEPS_PER_CONTACT).min(2e-6));
+        w.step();
+    }
+}
+
+/// The same bound from the step's end velocities (what the bound was before the
+/// force pass took it on the way).
+fn end_velocity_bound(w: &World) -> f64 {
+    let (r, near, side) = (
+        w.params.radius,
+        w.params.radius + w.params.skin,
+        w.params.box_side,
+    );
+    let mut m2 = 0.0_f64;
+    for s in 0..w.grains.n_active {
+        let (x, v) = (w.grains.pos[s], w.grains.vel[s]);
+        if x.z < near
+            || (x.z < w.params.wall_height + r
+                && (x.x < near || x.y < near || side - x.x < near || side - x.y < near))
+        {
+            m2 = m2.max(v.length_squared());
+        }
+        for &t in &w.lists.list[s * w.lists.stride..s * w.lists.stride + w.lists.count[s] as usize]
+        {
+            m2 = m2.max((v - w.grains.vel[t as usize]).length_squared());
+        }
+    }
+    m2.sqrt()
+}
+
+#[test]
+fn the_force_pass_takes_the_live_bound_a_pass_of_its_own_gives() {
+    let mut w = busy_world();
+    let mut worst = 0.0_f64;
+    for step in 0..1200 {
+        if step == 400 {
+            w.set_statuses(&[(3, Status::Active)]);
+        }
+        run_with_wakes(&mut w, step + 1);
+        // Bit for bit: the max is exact in any order.
+        assert_eq!(
+            w.bound.bound2.to_bits(),
+            w.bound2_pass().to_bits(),
+            "step {step}"
+        );
+        let end = end_velocity_bound(&w);
+        worst = worst.max((w.live_approach_speed_bound() - end).abs() / end);
+    }
+    // v_pred and the end velocity differ by dt/2 times the change in acceleration
+    // over a step; with at least 30 steps per contact a step changes a contact's
+    // relative velocity by at most about pi/30 of it (a half period of a stiff
+    // spring over 30 steps), so the two bounds differ by less than pi/60 = 5.2 %.
+    assert!(
+        worst < 0.053,
+        "predicted and end-velocity bounds differ by {worst}"
+    );
+    assert!(worst > 0.0, "the two bounds cannot be the same number");
+}
+
+/// Every active row names exactly the live grains within the cutoff of the row's
+/// grain at the build positions, every sleeper is within half the skin of its build
+/// position, and every contact of an active grain is in its row.
+fn assert_lists_are_a_build(w: &World) {
+    let cutoff = list_cutoff(&w.params);
+    let built = |t: usize| w.lists.anchor[t];
+    for t in w.grains.n_active..w.lists.members.len() {
+        assert_eq!(w.grains.status[t], Status::Asleep);
+        assert!((w.grains.pos[t] - built(t)).length() <= 0.5 * w.params.skin);
+    }
+    for s in 0..w.grains.n_active {
+        let row = &w.lists.list[s * w.lists.stride..s * w.lists.stride + w.lists.count[s] as usize];
+        let mut got: Vec<u32> = row.iter().map(|&t| w.grains.ids[t as usize]).collect();
+        got.sort_unstable();
+        let want: Vec<u32> = (0..w.len())
+            .filter(|&t| {
+                t != s
+                    && w.grains.status[t] != Status::Gone
+                    && (built(t) - built(s)).length_squared() < cutoff * cutoff
+            })
+            .map(|t| w.grains.ids[t])
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        assert_eq!(got, want, "row of grain {}", w.grains.ids[s]);
+        let asleep = row
+            .iter()
+            .filter(|&&t| w.grains.status[t as usize] == Status::Asleep);
+        assert_eq!(
+            w.lists.sleepers[s] as usize,
+            asleep.count(),
+            "sleepers of {}",
+            w.grains.ids[s]
+        );
+    }
+    for c in w.contacts() {
+        let Some(b) = c.partner else { continue };
+        for (a, b) in [(c.grain, b), (b, c.grain)] {
+            let s = w.slot(a);
+            if s < w.grains.n_active {
+                let row = &w.lists.list[s * w.lists.stride..][..w.lists.count[s] as usize];
+                assert!(
+                    row.contains(&(w.slot(b) as u32)),
+                    "contact {a}-{b} not listed"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn wakes_patch_the_lists_in_place_into_what_a_build_gives() {
+    let mut w = busy_world();
+    let sleepers: Vec<(usize, Status)> = (0..300)
+        .filter(|&i| i % 3 == 0 && i != 200)
+        .map(|i| (i, Status::Asleep))
+        .collect();
+    w.set_statuses(&sleepers);
+    w.run(40);
+    let builds = w.counters().list_builds;
+    // One at a time, then a batch; a wake can swap with a sleeper in its own row.
+    w.set_statuses(&[(3, Status::Active)]);
+    assert_lists_are_a_build(&w);
+    w.set_statuses(&[
+        (30, Status::Active),
+        (60, Status::Active),
+        (93, Status::Active),
+    ]);
+    assert_lists_are_a_build(&w);
+    // The woken grain's slot partner (the first sleeper) is in its own row.
+    let q = w.grains.n_active;
+    let cutoff = list_cutoff(&w.params);
+    let beside = (q + 1..w.len())
+        .find(|&t| {
+            w.grains.status[t] == Status::Asleep
+                && (w.grains.pos[t] - w.grains.pos[q]).length() < cutoff
+        })
+        .expect("a sleeper beside the first sleeper");
+    w.set_statuses(&[(w.grains.ids[beside] as usize, Status::Active)]);
+    assert_lists_are_a_build(&w);
+    assert_eq!(w.counters().list_builds, builds, "a wake must not rebuild");
+    for id in [3, 30, 60, 93] {
+        assert_eq!(w.status(id), Status::Active);
+    }
+    // Sleeps: the last active grain, one in the middle, a batch mixing both kinds.
+    let last = w.grains.ids[w.grains.n_active - 1] as usize;
+    w.set_statuses(&[(last, Status::Asleep)]);
+    assert_lists_are_a_build(&w);
+    let mid = w.grains.ids[w.grains.n_active / 2] as usize;
+    w.set_statuses(&[(mid, Status::Asleep)]);
+    assert_lists_are_a_build(&w);
+    w.set_statuses(&[
+        (1, Status::Asleep),
+        (3, Status::Asleep),
+        (9, Status::Active),
+    ]);
+    assert_lists_are_a_build(&w);
+    assert_eq!(w.counters().list_builds, builds, "a sleep must not rebuild");
+    // The skin criterion still holds: keep stepping, waking and putting to sleep,
+    // sleepers waking again from where they fell asleep.
+    for k in 0..20 {
+        w.run(25);
+        w.set_statuses(&[(6 + 9 * k, Status::Active), (2 + 3 * k, Status::Asleep)]);
+        assert_lists_are_a_build(&w);
+        w.run(5);
+        w.set_statuses(&[(2 + 3 * k, Status::Active)]);
+        assert_lists_are_a_build(&w);
+    }
+}
+
+#[test]
+fn a_restored_snapshot_continues_bit_for_bit() {
+    let total = 3000;
+    let mut straight = busy_world();
+    run_with_wakes(&mut straight, total);
+    let builds = straight.counters().list_builds;
+    assert!(builds > 5, "the scene must rebuild its lists ({builds})");
+    // Cut at the start, mid-way between list builds, after a wake or a sleep, late.
+    for cut in [0, 401, 777, 901, 2001] {
+        let mut w = busy_world();
+        run_with_wakes(&mut w, cut);
+        let mut e = crate::snapshot::Encoder::default();
+        w.snapshot().encode(&mut e);
+        drop(w);
+        let mut d = crate::snapshot::Decoder::new(&e.buf);
+        let snap = WorldSnapshot::decode(&mut d).unwrap();
+        d.finish().unwrap();
+        let mut resumed = World::restore(snap).unwrap();
+        run_with_wakes(&mut resumed, total);
+        assert_eq!(bits(&resumed), bits(&straight), "cut at step {cut}");
+        assert_eq!(resumed.counters(), straight.counters(), "cut at step {cut}");
+    }
+}
