@@ -131,47 +131,15 @@ impl World {
             &self.params,
             &self.forces,
         );
-        let half = 0.5 * dt;
-        let track = self.books.track_energy;
-        let bound = self.bound.track;
-        // With tracking, the work of the dissipative force in each half kick is taken
-        // exactly as the kick applies it: dt/2 F_d . (v_before + v_after) / 2. (The
-        // first half kick's share is taken in `kick_drift`.)
-        let body =
-            |c: usize, acc: &mut [DVec3], vel: &mut [DVec3], fdiss: &mut [DVec3]| -> (f64, f64) {
-                let mut work = 0.0;
-                let mut bound2 = 0.0_f64;
-                for k in 0..acc.len() {
-                    let s = c * CHUNK + k;
-                    if track {
-                        let (a, fd, b2) = if bound {
-                            ctx.acceleration::<true, true>(s)
-                        } else {
-                            ctx.acceleration::<true, false>(s)
-                        };
-                        bound2 = bound2.max(b2);
-                        if kick {
-                            let v_new = vel[k] + half * a;
-                            work += 0.5 * half * fd.dot(vel[k] + v_new);
-                            vel[k] = v_new;
-                        }
-                        fdiss[k] = fd;
-                        acc[k] = a;
-                    } else {
-                        let (a, _, b2) = if bound {
-                            ctx.acceleration::<false, true>(s)
-                        } else {
-                            ctx.acceleration::<false, false>(s)
-                        };
-                        bound2 = bound2.max(b2);
-                        acc[k] = a;
-                        if kick {
-                            vel[k] += half * a;
-                        }
-                    }
-                }
-                (work, bound2)
-            };
+        let pass = KickPass {
+            half: 0.5 * dt,
+            track: self.books.track_energy,
+            bound: self.bound.track,
+            kick,
+        };
+        let body = |c: usize, acc: &mut [DVec3], vel: &mut [DVec3], fdiss: &mut [DVec3]| {
+            ctx.kick_chunk(pass, c, acc, vel, fdiss)
+        };
         let (acc, vel, fdiss) = (
             &mut self.grains.acc[..na],
             &mut self.grains.vel[..na],
@@ -199,10 +167,10 @@ impl World {
                     (*out, *b2) = body(c, acc, vel, fdiss);
                 });
         }
-        if bound {
+        if pass.bound {
             self.bound.bound2 = chunks.bound.iter().fold(0.0, |a, &b| a.max(b));
         }
-        if track && kick {
+        if pass.track && kick {
             // The work is negative: energy leaves through the dissipative forces.
             self.books.dissipated -= chunks.work.iter().sum::<f64>();
         }
@@ -210,6 +178,19 @@ impl World {
             self.books.counters.grain_steps += na as u64;
         }
     }
+}
+
+/// The settings of one force-kick pass.
+#[derive(Clone, Copy)]
+struct KickPass {
+    /// dt / 2.
+    half: f64,
+    /// Whether the dissipative force and its work are taken.
+    track: bool,
+    /// Whether the live bound is taken on the way.
+    bound: bool,
+    /// Whether the pass applies the second half kick (else it only evaluates).
+    kick: bool,
 }
 
 /// Read-only view the force kernel needs.
@@ -261,6 +242,61 @@ impl<'a> ForceCtx<'a> {
         }
     }
 
+    /// The force-kick pass over chunk `c` of the active slots (`acc`, `vel`, `fdiss`
+    /// are that chunk's): accelerations, dissipative forces when tracked, and the half
+    /// kick. Returns the chunk's dissipative work and squared live bound. With
+    /// tracking, the work of the dissipative force in each half kick is taken exactly
+    /// as the kick applies it: dt/2 F_d . (v_before + v_after) / 2. (The first half
+    /// kick's share is taken in `kick_drift`.)
+    #[inline(always)]
+    fn kick_chunk(
+        &self,
+        pass: KickPass,
+        c: usize,
+        acc: &mut [DVec3],
+        vel: &mut [DVec3],
+        fdiss: &mut [DVec3],
+    ) -> (f64, f64) {
+        let KickPass {
+            half,
+            track,
+            bound,
+            kick,
+        } = pass;
+        let mut work = 0.0;
+        let mut bound2 = 0.0_f64;
+        for k in 0..acc.len() {
+            let s = c * CHUNK + k;
+            if track {
+                let (a, fd, b2) = if bound {
+                    self.acceleration::<true, true>(s)
+                } else {
+                    self.acceleration::<true, false>(s)
+                };
+                bound2 = bound2.max(b2);
+                if kick {
+                    let v_new = vel[k] + half * a;
+                    work += 0.5 * half * fd.dot(vel[k] + v_new);
+                    vel[k] = v_new;
+                }
+                fdiss[k] = fd;
+                acc[k] = a;
+            } else {
+                let (a, _, b2) = if bound {
+                    self.acceleration::<false, true>(s)
+                } else {
+                    self.acceleration::<false, false>(s)
+                };
+                bound2 = bound2.max(b2);
+                acc[k] = a;
+                if kick {
+                    vel[k] += half * a;
+                }
+            }
+        }
+        (work, bound2)
+    }
+
     /// The squared speed slot s adds to the live bound on its own, near the floor or
     /// a wall (see [`World::live_approach_speed_bound`]).
     #[inline(always)]
@@ -284,6 +320,35 @@ impl<'a> ForceCtx<'a> {
         row.iter().fold(self.own_bound2(s), |m2, &t| {
             m2.max((vi - self.vpred[t as usize]).length_squared())
         })
+    }
+
+    /// Adds to `f` the forces of Eq. (5) at the floor and walls (the r_j -> infinity
+    /// limit) and the preparation drag on a grain at `xi` moving at `vi`; with TRACK,
+    /// their dissipative parts to `fd`.
+    #[inline(always)]
+    fn add_walls_and_drag<const TRACK: bool>(
+        &self,
+        xi: DVec3,
+        vi: DVec3,
+        f: &mut DVec3,
+        fd: &mut DVec3,
+    ) {
+        let gw = self.gw;
+        for_each_wall(xi, self.radius, self.side, self.wall_height, |n, delta| {
+            let sd = delta.sqrt();
+            let damp = gw.damping * sd.sqrt() * vi.dot(n);
+            *f += n * (gw.hertz * delta * sd - damp);
+            if TRACK {
+                *fd -= n * damp;
+            }
+        });
+        if self.drag > 0.0 {
+            let drag = self.drag * self.mass * vi;
+            *f -= drag;
+            if TRACK {
+                *fd -= drag;
+            }
+        }
     }
 
     /// Acceleration of slot s: Eq. (1) with the contact forces of Eqs. (2), (4), (5).
@@ -335,23 +400,7 @@ impl<'a> ForceCtx<'a> {
             }
             nhit = 0;
         }
-        // Eq. (5): floor and walls, the r_j -> infinity limit.
-        let gw = self.gw;
-        for_each_wall(xi, self.radius, self.side, self.wall_height, |n, delta| {
-            let sd = delta.sqrt();
-            let damp = gw.damping * sd.sqrt() * vi.dot(n);
-            f += n * (gw.hertz * delta * sd - damp);
-            if TRACK {
-                fd -= n * damp;
-            }
-        });
-        if self.drag > 0.0 {
-            let drag = self.drag * self.mass * vi;
-            f -= drag;
-            if TRACK {
-                fd -= drag;
-            }
-        }
+        self.add_walls_and_drag::<TRACK>(xi, vi, &mut f, &mut fd);
         (
             f * self.inv_mass - DVec3::new(0.0, 0.0, self.gravity),
             fd,

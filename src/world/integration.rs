@@ -26,32 +26,17 @@ impl World {
         let chunks = &mut self.scratch.chunks;
         chunks.moves.resize(nchunks, 0.0);
         chunks.work.resize(nchunks, 0.0);
-        let half = 0.5 * dt;
-        let anchor = &self.lists.anchor;
-        let fdiss = &self.grains.fdiss;
-        let track = self.books.track_energy;
-        let body = |c: usize,
-                    pos: &mut [DVec3],
-                    vel: &mut [DVec3],
-                    vpred: &mut [DVec3],
-                    acc: &[DVec3]|
-         -> (f64, f64) {
-            let mut m = 0.0_f64;
-            let mut work = 0.0;
-            for k in 0..pos.len() {
-                let v = vel[k] + half * acc[k];
-                if track {
-                    // This half kick's share of the dissipative work (see force_kick).
-                    work += 0.5 * half * fdiss[c * CHUNK + k].dot(vel[k] + v);
-                }
-                let x = pos[k] + dt * v;
-                vel[k] = v;
-                pos[k] = x;
-                vpred[k] = v + half * acc[k];
-                m = m.max((x - anchor[c * CHUNK + k]).length_squared());
-            }
-            (m, work)
+        let drift = Drift {
+            dt,
+            half: 0.5 * dt,
+            track: self.books.track_energy,
+            anchor: &self.lists.anchor,
+            fdiss: &self.grains.fdiss,
         };
+        let body =
+            |c: usize, pos: &mut [DVec3], vel: &mut [DVec3], vpred: &mut [DVec3], acc: &[DVec3]| {
+                drift.chunk(c, pos, vel, vpred, acc)
+            };
         let (pos, vel, vpred, acc) = (
             &mut self.grains.pos[..na],
             &mut self.grains.vel[..na],
@@ -82,10 +67,54 @@ impl World {
                     (*out, *wk) = body(c, pos, vel, vpred, acc);
                 });
         }
-        if track {
+        if drift.track {
             self.books.dissipated -= chunks.work.iter().sum::<f64>();
         }
         chunks.moves.iter().fold(0.0, |a, &b| a.max(b))
+    }
+}
+
+/// The settings and read-only inputs of one kick-drift pass.
+struct Drift<'a> {
+    dt: f64,
+    half: f64,
+    /// Whether the dissipative work of the half kick is taken.
+    track: bool,
+    /// Build positions (the skin criterion measures moves from here).
+    anchor: &'a [DVec3],
+    /// Dissipative forces of the last force evaluation.
+    fdiss: &'a [DVec3],
+}
+
+impl Drift<'_> {
+    /// The kick-drift pass over chunk `c` of the active slots (`pos`, `vel`, `vpred`,
+    /// `acc` are that chunk's). Returns the chunk's largest squared displacement from
+    /// the build positions and its share of the dissipative work.
+    #[inline(always)]
+    fn chunk(
+        &self,
+        c: usize,
+        pos: &mut [DVec3],
+        vel: &mut [DVec3],
+        vpred: &mut [DVec3],
+        acc: &[DVec3],
+    ) -> (f64, f64) {
+        let (dt, half) = (self.dt, self.half);
+        let mut m = 0.0_f64;
+        let mut work = 0.0;
+        for k in 0..pos.len() {
+            let v = vel[k] + half * acc[k];
+            if self.track {
+                // This half kick's share of the dissipative work (see force_kick).
+                work += 0.5 * half * self.fdiss[c * CHUNK + k].dot(vel[k] + v);
+            }
+            let x = pos[k] + dt * v;
+            vel[k] = v;
+            pos[k] = x;
+            vpred[k] = v + half * acc[k];
+            m = m.max((x - self.anchor[c * CHUNK + k]).length_squared());
+        }
+        (m, work)
     }
 }
 
