@@ -6,10 +6,11 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use splash_tools::data::Source;
 use splash_tools::replay::{replay, ReplayOptions};
 use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
+use splash_tools::BadInput;
 
 #[derive(Parser)]
 #[command(
@@ -42,34 +43,49 @@ enum Cmd {
     },
     /// Observables, fits and the paper's values for a run directory (or MCAP files).
     Report {
-        /// A run directory, or one or more MCAP shard logs.
-        #[arg(required = true)]
-        inputs: Vec<PathBuf>,
+        #[command(flatten)]
+        logs: Logs,
         /// Write the figures (PNG, SVG), report.md and report.json here.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the JSON document instead of the Markdown report.
         #[arg(long)]
         json: bool,
-        /// Recompute ejection from the trajectories at this height above the surface (m).
-        #[arg(long, value_name = "H")]
-        z_th_above_surface: Option<f64>,
-        /// Read damaged logs up to the damage instead of refusing them.
-        #[arg(long)]
-        salvage: bool,
     },
     /// Write the fitted splash function as JSON (schema in the README).
     SplashFunction {
-        /// A run directory, or one or more MCAP shard logs.
-        #[arg(required = true)]
-        inputs: Vec<PathBuf>,
+        #[command(flatten)]
+        logs: Logs,
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, value_name = "H")]
-        z_th_above_surface: Option<f64>,
-        #[arg(long)]
-        salvage: bool,
     },
+}
+
+/// The logs `report` and `splash-function` read, and how.
+#[derive(Args)]
+struct Logs {
+    /// A run directory, or one or more MCAP shard logs.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Recompute ejection from the trajectories at this height above the surface (m).
+    #[arg(long, value_name = "H")]
+    z_th_above_surface: Option<f64>,
+    /// Read damaged logs up to the damage instead of refusing them.
+    #[arg(long)]
+    salvage: bool,
+}
+
+impl Logs {
+    /// The inputs, checked, and the load options.
+    fn source(&self) -> Result<(Source, LoadOptions), ExitCode> {
+        check_height(self.z_th_above_surface).map_err(bad)?;
+        let source = Source::from_args(&self.inputs).map_err(bad)?;
+        let opts = LoadOptions {
+            salvage: self.salvage,
+            z_th_above_surface: self.z_th_above_surface,
+        };
+        Ok((source, opts))
+    }
 }
 
 const EXIT_FAILED: u8 = 1;
@@ -80,19 +96,13 @@ fn bad(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(EXIT_BAD_INPUT)
 }
 
-fn check_height(h: Option<f64>) -> Result<(), String> {
+fn check_height(h: Option<f64>) -> Result<(), BadInput> {
     match h {
-        Some(h) if !(h.is_finite() && h > 0.0) => Err(format!(
+        Some(h) if !(h.is_finite() && h > 0.0) => Err(BadInput(format!(
             "--z-th-above-surface {h} is outside the allowed range (0, inf) m"
-        )),
+        ))),
         _ => Ok(()),
     }
-}
-
-/// The inputs of `report` and `splash-function`, checked.
-fn source(inputs: &[PathBuf], height: Option<f64>) -> Result<Source, ExitCode> {
-    check_height(height).map_err(bad)?;
-    Source::from_args(inputs).map_err(bad)
 }
 
 fn main() -> ExitCode {
@@ -139,25 +149,12 @@ fn main() -> ExitCode {
                 Err(e) => bad(e),
             }
         }
-        Cmd::Report {
-            inputs,
-            out,
-            json,
-            z_th_above_surface,
-            salvage,
-        } => {
-            let source = match source(&inputs, z_th_above_surface) {
+        Cmd::Report { logs, out, json } => {
+            let (source, load) = match logs.source() {
                 Ok(s) => s,
                 Err(code) => return code,
             };
-            let opts = ReportOptions {
-                load: LoadOptions {
-                    salvage,
-                    z_th_above_surface,
-                },
-                out,
-                json,
-            };
+            let opts = ReportOptions { load, out, json };
             match report(&source, &opts) {
                 Ok(r) => {
                     let _ = std::io::stdout().write_all(r.stdout.as_bytes());
@@ -179,23 +176,12 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Cmd::SplashFunction {
-            inputs,
-            out,
-            z_th_above_surface,
-            salvage,
-        } => {
-            let source = match source(&inputs, z_th_above_surface) {
+        Cmd::SplashFunction { logs, out } => {
+            let (source, load) = match logs.source() {
                 Ok(s) => s,
                 Err(code) => return code,
             };
-            let (loaded, o) = match splash_tools::report::observables_of(
-                &source,
-                &LoadOptions {
-                    salvage,
-                    z_th_above_surface,
-                },
-            ) {
+            let (loaded, o) = match splash_tools::report::observables_of(&source, &load) {
                 Ok(x) => x,
                 Err(e) => return bad(e),
             };

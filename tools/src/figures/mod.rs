@@ -1,0 +1,45 @@
+//! The paper's Figs. 2-10 from the observables, as PNG and SVG.
+//!
+//! The paper draws each figure at chosen settings (for example Fig. 2a at V_I = 25 m/s,
+//! Fig. 7b at theta_I = 10 degrees). A run may not hold those settings, so every figure
+//! draws what the run has: the "versus theta_I" panels draw one series per (bed, V_I),
+//! the "versus V_I" panels one per (bed, theta_I), and the distribution figures use, for
+//! each bed, the ensemble nearest the paper's setting (named in the panel title). RP is
+//! drawn with filled circles and FCC with open squares, as in the paper; the paper's
+//! values are dashed grey.
+
+mod angles;
+mod energy;
+mod laws;
+mod series;
+mod velocities;
+
+use std::path::{Path, PathBuf};
+
+use crate::observables::{Ensemble, Observables};
+use crate::plot::{self, Figure};
+
+/// Every figure of the report.
+pub fn figures(ens: &[Ensemble], o: &Observables) -> Vec<Figure> {
+    vec![
+        laws::fig2(o),
+        laws::fig3(o),
+        laws::fig4(o),
+        angles::fig5(ens),
+        angles::fig6(ens, o),
+        velocities::fig7(o),
+        velocities::fig8(ens, o),
+        velocities::fig9(ens, o),
+        energy::fig10(o),
+    ]
+}
+
+/// Draws every figure under `dir` (created if needed); returns the files written.
+pub fn write_all(ens: &[Ensemble], o: &Observables, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+    let mut out = Vec::new();
+    for f in figures(ens, o) {
+        out.extend(plot::write(&f, dir)?);
+    }
+    Ok(out)
+}

@@ -1,0 +1,280 @@
+//! Figs. 7-9: mean ejection speeds and the distributions of the velocity components,
+//! with Gaussian, log-normal and power-law fits.
+
+use plotters::style::RGBColor;
+
+use super::series::{
+    bed_names, beds, comp, curve, distinct, hist_series, kind_label, log_curve, marker_of, nearest,
+    positive_range, reference, setting, sym_range, Getter, GROUP_COLORS,
+};
+use crate::observables::{Ensemble, EnsembleStats, Observables};
+use crate::plot::{Figure, Legend, Line, Panel, Series, PALETTE};
+use crate::stats::{self, Histogram};
+
+pub(super) fn fig7(o: &Observables) -> Figure {
+    let st = &o.ensembles;
+    let comps: [(&str, Getter); 4] = [
+        ("|V_E|", |s| s.speed_norm_mean),
+        ("|V_E,x|", |s| s.vx_abs_norm_mean),
+        ("|V_E,y|", |s| s.vy_abs_norm_mean),
+        ("|V_E,z|", |s| s.vz_abs_norm_mean),
+    ];
+    let speeds = distinct(st, |s| s.speed_m_s);
+    let angles = distinct(st, |s| s.angle_deg);
+    let v_ref = nearest(&speeds, 25.0).unwrap_or(25.0);
+    let th_ref = nearest(&angles, 10.0).unwrap_or(10.0);
+    let mut a = Panel {
+        title: format!("(a) versus theta_I at V_I = {v_ref} m/s"),
+        x_label: "incident angle theta_I (deg)".into(),
+        y_label: "mean speed / sqrt(2 g H)".into(),
+        x_range: Some((0.0, 95.0)),
+        ..Default::default()
+    };
+    let mut b = Panel {
+        title: format!("(b) versus V_I at theta_I = {th_ref} deg"),
+        x_label: "incident speed V_I (m/s)".into(),
+        y_label: "mean speed / sqrt(2 g H)".into(),
+        ..Default::default()
+    };
+    for (bed, kind) in beds(st) {
+        let (m, filled) = marker_of(&kind);
+        for (k, (name, f)) in comps.iter().enumerate() {
+            for (panel, fixed_ok, x) in [
+                (
+                    &mut a,
+                    Box::new(|s: &EnsembleStats| s.speed_m_s == v_ref)
+                        as Box<dyn Fn(&EnsembleStats) -> bool>,
+                    (|s: &EnsembleStats| s.angle_deg) as fn(&EnsembleStats) -> f64,
+                ),
+                (
+                    &mut b,
+                    Box::new(|s: &EnsembleStats| s.angle_deg == th_ref),
+                    |s: &EnsembleStats| s.speed_m_s,
+                ),
+            ] {
+                let mut s = Series::markers(
+                    format!("{} {name}", kind_label(&kind)),
+                    PALETTE[k],
+                    m,
+                    filled,
+                );
+                s.line = Line::Solid;
+                let mut sel: Vec<&EnsembleStats> =
+                    st.iter().filter(|s| s.bed == bed && fixed_ok(s)).collect();
+                sel.sort_by(|p, q| x(p).total_cmp(&x(q)));
+                s.points = sel.iter().filter_map(|e| f(e).map(|y| (x(e), y))).collect();
+                if !s.points.is_empty() {
+                    panel.series.push(s);
+                }
+            }
+        }
+    }
+    Figure {
+        name: "fig07_ejection_speed_mean".into(),
+        title: format!(
+            "Fig. 7: mean ejection speed and components over sqrt(2 g H) = {:.3} m/s",
+            o.scales.velocity_m_s
+        ),
+        panels: vec![a, b],
+        columns: 2,
+    }
+}
+
+pub(super) fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
+    let vs = o.scales.velocity_m_s;
+    let mut panels = Vec::new();
+    let refs = reference(ens, 25.0, 90.0);
+    for b in bed_names(ens) {
+        let sel: Vec<&Ensemble> = ens.iter().filter(|e| e.bed == b).collect();
+        let kind = sel[0].bed_kind.clone();
+        let r = refs.iter().find(|e| e.bed == b).copied();
+        for (k, name) in ["V_E,x", "V_E,y", "V_E,z"].iter().enumerate() {
+            let all: Vec<f64> = sel.iter().flat_map(|e| comp(e, k, vs, None)).collect();
+            let mut p = Panel {
+                title: format!("{} bed `{b}`: P({name} / sqrt(2 g H))", kind_label(&kind)),
+                x_label: format!("{name} / sqrt(2 g H)"),
+                y_label: "probability density".into(),
+                y_log: true,
+                x_log: k == 2,
+                legend: if k == 2 {
+                    Legend::LowerLeft
+                } else {
+                    Legend::UpperRight
+                },
+                headroom: if k == 2 { 0.0 } else { 30.0 },
+                ..Default::default()
+            };
+            let (lo, hi) = if k == 2 {
+                positive_range(&all)
+            } else {
+                let w = sym_range(&all);
+                (-w, w)
+            };
+            p.x_range = Some((lo, hi));
+            for (i, e) in sel.iter().enumerate() {
+                let x = comp(e, k, vs, None);
+                let h = if k == 2 {
+                    Histogram::log_bins(&x, lo, hi, 16)
+                } else {
+                    Histogram::new(&x, lo, hi, 24)
+                };
+                p.series.push(hist_series(
+                    &format!("V_I {} m/s, theta_I {} deg", e.speed_m_s, e.angle_deg),
+                    PALETTE[i % 8],
+                    &kind,
+                    &h,
+                    true,
+                ));
+            }
+            if let Some(r) = r {
+                let x = comp(r, k, vs, None);
+                let label = format!("fit, V_I {} m/s, theta_I {} deg", r.speed_m_s, r.angle_deg);
+                if k < 2 {
+                    if let Some(g) = stats::fit_gaussian(&x) {
+                        p.series.push(curve(
+                            &format!("Gaussian {label}: mean {:.2}, sigma {:.2}", g.mean, g.sigma),
+                            RGBColor(0, 0, 0),
+                            Line::Dashed,
+                            (lo, hi),
+                            |v| g.pdf(v),
+                        ));
+                    }
+                } else if let Some(l) = stats::fit_lognormal(&x) {
+                    p.series.push(log_curve(
+                        &format!("log-normal {label}: mu {:.2}, sigma {:.2}", l.mu, l.sigma),
+                        RGBColor(0, 0, 0),
+                        Line::Dashed,
+                        (lo, hi),
+                        |v| l.pdf(v),
+                    ));
+                }
+            }
+            panels.push(p);
+        }
+    }
+    Figure {
+        name: "fig08_ejection_velocity_distribution".into(),
+        title:
+            "Fig. 8: ejection velocity distributions; x, y Gaussian, z log-normal (dashed: fits)"
+                .into(),
+        panels,
+        columns: 3,
+    }
+}
+
+pub(super) fn fig9(ens: &[Ensemble], o: &Observables) -> Figure {
+    let vs = o.scales.velocity_m_s;
+    // The paper's Fig. 9 is the RP bed at V_I = 25 m/s, theta_I = 10 and 90 degrees.
+    let rp: Vec<Ensemble> = {
+        let any_rp = ens.iter().any(|e| e.bed_kind == "rp");
+        let first = ens.first().map(|e| e.bed.clone()).unwrap_or_default();
+        ens.iter()
+            .filter(|e| {
+                if any_rp {
+                    e.bed_kind == "rp"
+                } else {
+                    e.bed == first
+                }
+            })
+            .cloned()
+            .collect()
+    };
+    let mut picks: Vec<&Ensemble> = Vec::new();
+    for th in [10.0, 90.0] {
+        if let Some(e) = reference(&rp, 25.0, th).into_iter().next() {
+            if !picks
+                .iter()
+                .any(|p| p.angle_deg == e.angle_deg && p.speed_m_s == e.speed_m_s)
+            {
+                picks.push(e);
+            }
+        }
+    }
+    let mut panels = Vec::new();
+    for (k, name) in ["V_E,x", "V_E,y"].iter().enumerate() {
+        let all: Vec<f64> = picks.iter().flat_map(|e| comp(e, k, vs, None)).collect();
+        let w = sym_range(&all);
+        let mut p = Panel {
+            title: format!("P({name}^alpha / sqrt(2 g H))"),
+            x_label: format!("{name} / sqrt(2 g H)"),
+            y_label: "probability density".into(),
+            y_log: true,
+            x_range: Some((-w, w)),
+            headroom: 30.0,
+            ..Default::default()
+        };
+        for (i, e) in picks.iter().enumerate() {
+            for g in 1..=3u8 {
+                let h = Histogram::new(&comp(e, k, vs, Some(g)), -w, w, 16);
+                let mut s = hist_series(
+                    &format!("G{g}, theta_I {} deg", e.angle_deg),
+                    GROUP_COLORS[usize::from(g) - 1],
+                    if i == 0 { "fcc" } else { "rp" },
+                    &h,
+                    true,
+                );
+                s.filled = i > 0;
+                p.series.push(s);
+            }
+        }
+        panels.push(p);
+    }
+    for e in &picks {
+        let all = comp(e, 2, vs, None);
+        let (lo, hi) = positive_range(&all);
+        let mut p = Panel {
+            title: format!("P(V_E,z^alpha / sqrt(2 g H)), {}", setting(e)),
+            x_label: "V_E,z / sqrt(2 g H)".into(),
+            y_label: "probability density".into(),
+            x_log: true,
+            y_log: true,
+            x_range: Some((lo, hi)),
+            legend: Legend::LowerLeft,
+            ..Default::default()
+        };
+        for g in 1..=3u8 {
+            let x = comp(e, 2, vs, Some(g));
+            let h = Histogram::log_bins(&x, lo, hi, 14);
+            let color = GROUP_COLORS[usize::from(g) - 1];
+            p.series.push(hist_series(
+                &format!("G{g} (n = {})", x.len()),
+                color,
+                &e.bed_kind,
+                &h,
+                true,
+            ));
+            if let Some(l) = stats::fit_lognormal(&x) {
+                p.series.push(log_curve(
+                    &format!("G{g} log-normal: mu {:.2}, sigma {:.2}", l.mu, l.sigma),
+                    color,
+                    Line::Dashed,
+                    (lo, hi),
+                    |v| l.pdf(v),
+                ));
+            }
+            if g == 1 {
+                if let Some(pl) =
+                    stats::fit_power_law_tail(&x, crate::observables::POWER_LAW_MIN_TAIL)
+                {
+                    p.series.push(log_curve(
+                        &format!(
+                            "G1 power-law tail: alpha {:.2} +- {:.2} above {:.2}",
+                            pl.alpha, pl.alpha_stderr, pl.x_min
+                        ),
+                        RGBColor(0, 0, 0),
+                        Line::Solid,
+                        (pl.x_min, hi),
+                        |v| pl.pdf(v),
+                    ));
+                }
+            }
+        }
+        panels.push(p);
+    }
+    Figure {
+        name: "fig09_velocity_by_group".into(),
+        title: "Fig. 9: ejection velocity by timing group (open: smaller theta_I); G1's V_z tail: power law".into(),
+        panels,
+        columns: 2,
+    }
+}

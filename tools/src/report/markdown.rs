@@ -1,0 +1,307 @@
+//! The Markdown report.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use super::compare::Comparison;
+use super::load::Loaded;
+use crate::data::ShardState;
+use crate::observables::{Fit, Observables, BOOTSTRAP_SEED};
+use crate::rethreshold::Agreement;
+use crate::stats::GaussianFit;
+
+pub(super) fn fmt_opt(x: Option<f64>, d: usize) -> String {
+    x.map_or_else(|| "-".into(), |v| format!("{v:.d$}"))
+}
+
+pub(super) fn pm(x: Option<f64>, e: Option<f64>, d: usize) -> String {
+    match (x, e) {
+        (Some(x), Some(e)) => format!("{x:.d$} ± {e:.d$}"),
+        (Some(x), None) => format!("{x:.d$}"),
+        _ => "-".into(),
+    }
+}
+
+/// The Markdown report.
+pub fn markdown(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[PathBuf]) -> String {
+    let mut s = String::new();
+    summary(&mut s, l);
+    units(&mut s, l, o);
+    if let Some(c) = &l.check {
+        rethreshold_check(&mut s, l, c);
+    }
+    ensembles_table(&mut s, o);
+    velocities_table(&mut s, o);
+    fits_table(&mut s, o);
+    comparison_table(&mut s, cmp);
+    figure_links(&mut s, figures);
+    s
+}
+
+/// The title, what was read, and the state of every shard that is not complete.
+fn summary(s: &mut String, l: &Loaded) {
+    let _ = writeln!(s, "# Splash report: {}\n", l.source);
+    let _ = writeln!(
+        s,
+        "{} impacts in {} ensembles from {} shard logs ({:.1} MB, read in {:.2} s); job fingerprint {}.",
+        l.impacts(),
+        l.ensembles.len(),
+        l.shards.iter().filter(|x| x.state != ShardState::Missing).count(),
+        l.bytes() as f64 / 1e6,
+        l.read_seconds,
+        l.job_fingerprint.as_deref().unwrap_or("?")
+    );
+    for sh in &l.shards {
+        match sh.state {
+            ShardState::Complete => {}
+            ShardState::Partial => {
+                let _ = writeln!(
+                    s,
+                    "- {}: partial log, {} complete impacts{} read.",
+                    sh.path.display(),
+                    sh.impacts,
+                    sh.planned.map_or(String::new(), |p| format!(" of {p}"))
+                );
+            }
+            ShardState::Salvaged => {
+                let _ = writeln!(
+                    s,
+                    "- {}: damaged, {} impacts before the damage read: {}",
+                    sh.path.display(),
+                    sh.impacts,
+                    sh.damage.as_deref().unwrap_or("")
+                );
+            }
+            ShardState::Missing => {
+                let _ = writeln!(
+                    s,
+                    "- {}: not written yet ({} impacts planned).",
+                    sh.path.display(),
+                    sh.planned.unwrap_or(0)
+                );
+            }
+        }
+    }
+}
+
+/// The grain, the threshold and the units of the normalised values.
+fn units(s: &mut String, l: &Loaded, o: &Observables) {
+    let p = &o.physics;
+    let _ = writeln!(
+        s,
+        "\nGrain: m = {} kg, d = {} m, g = {} m/s^2. Ejection threshold H = {:.4} m above the surface ({}). \
+         Velocities are normalised by sqrt(2 g H) = {:.4} m/s and energies by m g H = {:.4e} J (MODEL.md's reading of the paper's z_th).",
+        p.mass_kg,
+        p.diameter_m(),
+        p.gravity_m_s2,
+        l.threshold_height_m,
+        if l.rethresholded { "recomputed from the logged trajectories" } else { "the runner's, from the logged events" },
+        o.scales.velocity_m_s,
+        o.scales.energy_j
+    );
+    let _ = writeln!(s, "\nTrapped impacts (the incident grain never rose back through the threshold) are left out of e_R and E_b and counted in the `trapped` column; the mean n counts every impact. \
+        E_E (paper) = m mean(n) mean(|V_E|)^2 / 2; E_E (exact) = the mean of each impact's sum of m |V_E|^2 / 2. Shares E_R^alpha use the paper's E_E^alpha; the exact-sum shares follow in brackets.");
+}
+
+/// Ejection recomputed at the runner's own height against the logged events.
+fn rethreshold_check(s: &mut String, l: &Loaded, c: &Agreement) {
+    let _ = writeln!(s, "\n## Re-threshold check at the runner's own height\n");
+    let _ = writeln!(s, "Ejection recomputed from the trajectories at the runner's threshold, against the logged events ({} impacts): \
+        {} of {} logged ejections found (missed: {}, extra: {}); {} extrapolated from a first sample above the threshold; {} unresolved.",
+        c.impacts, c.matched, c.logged, c.missed.len(), c.extra.len(), c.extrapolated, c.unresolved);
+    let _ = writeln!(
+        s,
+        "\n| | largest difference | largest error estimate |\n|---|---|---|"
+    );
+    let _ = writeln!(
+        s,
+        "| crossing time, interpolated (s) | {:.3e} | {:.3e} |",
+        c.max_time_diff_s, c.max_time_error_s
+    );
+    let _ = writeln!(
+        s,
+        "| crossing velocity, interpolated (m/s) | {:.3e} | {:.3e} |",
+        c.max_velocity_diff_m_s, c.max_velocity_error_m_s
+    );
+    let _ = writeln!(
+        s,
+        "| crossing time, extrapolated (s) | {:.3e} | not bounded |",
+        c.max_time_diff_extrapolated_s
+    );
+    let _ = writeln!(
+        s,
+        "| crossing velocity, extrapolated (m/s) | {:.3e} | not bounded |",
+        c.max_velocity_diff_extrapolated_m_s
+    );
+    let _ = writeln!(
+        s,
+        "| rebound time (s) / velocity (m/s) | {:.3e} / {:.3e} | ({} of {} rebounds found) |",
+        c.rebound_max_time_diff_s,
+        c.rebound_max_velocity_diff_m_s,
+        c.rebounds_matched,
+        c.rebounds_logged
+    );
+    let _ = writeln!(
+        s,
+        "| free-flight crossings ({}): time (s) / velocity (m/s) | {:.3e} / {:.3e} | 0 (rounding) |",
+        c.free_flight, c.free_flight_max_time_diff_s, c.free_flight_max_velocity_diff_m_s
+    );
+    let _ = writeln!(
+        s,
+        "\n{} interpolated crossings differ from the logged ones by more than their estimate. \
+         The estimate is the velocity change that gravity does not explain over the sampling \
+         interval (contacts), and the height error it can cause over the interval divided by \
+         the rising speed; in free flight it is zero and the cubic interpolation is exact.",
+        c.outside_estimate
+    );
+    if l.unresolved + l.extrapolated > 0 {
+        let _ = writeln!(
+            s,
+            "\nAt H = {} m: {} crossings extrapolated, {} grains unresolved.",
+            l.threshold_height_m, l.extrapolated, l.unresolved
+        );
+    }
+}
+
+fn ensembles_table(s: &mut String, o: &Observables) {
+    let _ = writeln!(s, "\n## Ensembles\n");
+    let _ = writeln!(s, "| ensemble | bed | V_I (m/s) | theta_I (deg) | impacts | trapped | e_R | n | theta_E (deg) | E_b/mgH | E_E/mgH (paper) | E_E/mgH (exact) | G1 / G2 / G3 energy share |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for e in &o.ensembles {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} / {} / {} ({} / {} / {}) |",
+            e.id, e.bed_kind, e.speed_m_s, e.angle_deg, e.impacts, e.trapped,
+            pm(e.e_r_mean, e.e_r_std, 3),
+            pm(Some(e.n_mean), e.n_std, 1),
+            pm(e.theta_e_mean_deg, e.theta_e_std_deg, 1),
+            fmt_opt(e.e_b_norm, 1), e.e_e_norm, e.e_e_exact_norm,
+            fmt_opt(e.g1_energy_share, 2), fmt_opt(e.g2_energy_share, 2), fmt_opt(e.g3_energy_share, 2),
+            fmt_opt(e.g1_energy_share_exact, 2), fmt_opt(e.g2_energy_share_exact, 2), fmt_opt(e.g3_energy_share_exact, 2),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n(± : standard deviation over impacts; for theta_E over the splashes' means.)\n"
+    );
+    let _ = writeln!(s, "### Ejection velocities (normalised by sqrt(2 g H); fits by maximum likelihood ± standard errors)\n");
+    let _ = writeln!(s, "| ensemble | ejecta | mean abs V (V_x / V_y / V_z / speed) | V_x Gaussian mean, sigma | V_y Gaussian mean, sigma | V_z log-normal mu, sigma | G1 V_z power-law alpha (x_min, tail) |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+}
+
+fn velocities_table(s: &mut String, o: &Observables) {
+    for e in &o.ensembles {
+        let g = |f: &Option<GaussianFit>| {
+            f.map_or("-".into(), |f| {
+                format!(
+                    "{} , {}",
+                    pm(Some(f.mean), Some(f.mean_stderr), 3),
+                    pm(Some(f.sigma), Some(f.sigma_stderr), 3)
+                )
+            })
+        };
+        let ln = e.vz_norm_lognormal.map_or("-".into(), |f| {
+            format!(
+                "{} , {}",
+                pm(Some(f.mu), Some(f.mu_stderr), 3),
+                pm(Some(f.sigma), Some(f.sigma_stderr), 3)
+            )
+        });
+        let pl = e.g1_vz_norm_power_law.map_or("-".into(), |f| {
+            format!(
+                "{} ({:.2}, {} of {})",
+                pm(Some(f.alpha), Some(f.alpha_stderr), 2),
+                f.x_min,
+                f.tail_samples,
+                f.samples
+            )
+        });
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} / {} / {} / {} | {} | {} | {} | {} |",
+            e.id,
+            e.ejected_total,
+            fmt_opt(e.vx_abs_norm_mean, 2),
+            fmt_opt(e.vy_abs_norm_mean, 2),
+            fmt_opt(e.vz_abs_norm_mean, 2),
+            fmt_opt(e.speed_norm_mean, 2),
+            g(&e.vx_norm_gaussian),
+            g(&e.vy_norm_gaussian),
+            ln,
+            pl
+        );
+    }
+}
+
+fn fits_table(s: &mut String, o: &Observables) {
+    let _ = writeln!(s, "\n## Fits across ensembles\n");
+    let _ = writeln!(s, "| bed | fit | value | how |\n|---|---|---|---|");
+    for b in &o.beds {
+        for f in &b.restitution_by_speed {
+            fit_row(s, &b.bed, "e_R = a - b sin theta_I", f, |f| {
+                format!("| {} | e_R = a - b sin theta_I at V_I = {} m/s | a = {}, b = {} ({} impacts, {} angles) | {} |", b.bed,
+                fmt_opt(f.speed_m_s, 0), pm(Some(f.a.value), f.a.stderr, 3), pm(Some(f.b.value), f.b.stderr, 3), f.impacts, f.angles, f.method)
+            });
+        }
+        fit_row(s, &b.bed, "ejection-number law", &b.ejection_number, |f| {
+            format!("| {} | n = n0 (1 - e_R^2)(V_I/(zeta sqrt(g d)) - 1) | n0 = {}, zeta = {} ({} ensembles, {} speeds) | {} ({} replicates, seed {}) |", b.bed,
+            pm(Some(f.n0.value), f.n0.stderr, 1), pm(Some(f.zeta.value), f.zeta.stderr, 1), f.ensembles, f.speeds, f.method, f.bootstrap_replicates_used, BOOTSTRAP_SEED)
+        });
+        fit_row(s, &b.bed, "E_E = r E_b", &b.energy_ratio, |f| {
+            format!(
+                "| {} | E_E = r E_b | r = {} (paper's E_E), {} (exact sums) | {} ({} replicates) |",
+                b.bed,
+                pm(Some(f.r.value), f.r.stderr, 3),
+                pm(Some(f.r_exact.value), f.r_exact.stderr, 3),
+                f.method,
+                f.bootstrap_replicates_used
+            )
+        });
+    }
+}
+
+/// One row of the fits table: the fit's own row, or the law and why it was not fitted.
+fn fit_row<T>(s: &mut String, bed: &str, law: &str, fit: &Fit<T>, done: impl Fn(&T) -> String) {
+    let _ = match fit {
+        Fit::Done(f) => writeln!(s, "{}", done(f)),
+        Fit::NotFitted { not_fitted } => {
+            writeln!(s, "| {bed} | {law} | not fitted: {not_fitted} | |")
+        }
+    };
+}
+
+fn comparison_table(s: &mut String, cmp: &[Comparison]) {
+    let _ = writeln!(s, "\n## Against the paper (MODEL.md)\n");
+    let _ = writeln!(
+        s,
+        "| figure | observable | bed | this run | paper | verdict |\n|---|---|---|---|---|---|"
+    );
+    for c in cmp {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} |",
+            c.figure,
+            c.observable,
+            c.bed,
+            pm(c.ours, c.ours_stderr, 3),
+            c.paper,
+            c.verdict
+        );
+    }
+}
+
+fn figure_links(s: &mut String, figures: &[PathBuf]) {
+    if !figures.is_empty() {
+        let _ = writeln!(s, "\n## Figures\n");
+        for f in figures
+            .iter()
+            .filter(|f| f.extension().is_some_and(|e| e == "png"))
+        {
+            let name = f
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            let _ = writeln!(s, "![{name}]({name})");
+        }
+    }
+}

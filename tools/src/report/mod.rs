@@ -1,0 +1,108 @@
+//! `splash-tools report RUN_DIR`: the observables of every ensemble, the fits, the
+//! paper's values beside ours, and the figures.
+
+mod compare;
+mod load;
+mod markdown;
+
+use std::path::{Path, PathBuf};
+
+use serde_json::{json, Value};
+
+pub use compare::{compare, Comparison};
+pub use load::{load, LoadOptions, Loaded};
+pub use markdown::markdown;
+
+use crate::data::Source;
+use crate::observables::{self, Observables, Scales};
+use crate::BadInput;
+
+/// The `--json` document.
+pub fn json_doc(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[PathBuf]) -> Value {
+    json!({
+        "source": l.source,
+        "job_fingerprint": l.job_fingerprint,
+        "impacts": l.impacts(),
+        "bytes": l.bytes(),
+        "read_seconds": l.read_seconds,
+        "shards": l.shards,
+        "threshold_height_above_surface_m": l.threshold_height_m,
+        "rethresholded": l.rethresholded,
+        "rethreshold_check": l.check,
+        "rethreshold_extrapolated": l.extrapolated,
+        "rethreshold_unresolved": l.unresolved,
+        "physics": o.physics,
+        "scales": o.scales,
+        "bootstrap": {"seed": observables::BOOTSTRAP_SEED, "replicates": observables::BOOTSTRAP_REPLICATES},
+        "ensembles": o.ensembles,
+        "beds": o.beds,
+        "paper_comparison": cmp,
+        "figures": figures,
+    })
+}
+
+/// Options of `splash-tools report`.
+#[derive(Clone, Debug, Default)]
+pub struct ReportOptions {
+    pub load: LoadOptions,
+    pub out: Option<PathBuf>,
+    pub json: bool,
+}
+
+/// What the report produced.
+pub struct ReportOutput {
+    pub stdout: String,
+    pub files: Vec<PathBuf>,
+    pub loaded: Loaded,
+}
+
+/// Errors writing the report's files (exit 1), apart from bad input (exit 2).
+#[derive(Debug)]
+pub enum ReportError {
+    Input(BadInput),
+    Output(String),
+}
+
+/// Loads, analyses and compares; writes the figures and both documents under `opts.out`.
+pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, ReportError> {
+    let (loaded, o) = observables_of(source, &opts.load).map_err(ReportError::Input)?;
+    let cmp = compare(&o, &loaded.ensembles);
+    let mut files = Vec::new();
+    if let Some(dir) = &opts.out {
+        files =
+            crate::figures::write_all(&loaded.ensembles, &o, dir).map_err(ReportError::Output)?;
+    }
+    let md = markdown(&loaded, &o, &cmp, &files);
+    let doc = json_doc(&loaded, &o, &cmp, &files);
+    let mut json_text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
+    json_text.push('\n');
+    if let Some(dir) = &opts.out {
+        for (name, text) in [("report.md", &md), ("report.json", &json_text)] {
+            let p = dir.join(name);
+            std::fs::write(&p, text)
+                .map_err(|e| ReportError::Output(format!("{}: cannot write: {e}", p.display())))?;
+            files.push(p);
+        }
+    }
+    Ok(ReportOutput {
+        stdout: if opts.json { json_text } else { md },
+        files,
+        loaded,
+    })
+}
+
+/// Convenience for tests and the splash function: load and compute.
+pub fn observables_of(
+    source: &Source,
+    opts: &LoadOptions,
+) -> Result<(Loaded, Observables), BadInput> {
+    let loaded = load(source, opts)?;
+    let sc = Scales::new(&loaded.physics, loaded.threshold_height_m);
+    let o = observables::observables(&loaded.ensembles, &loaded.physics, &sc);
+    Ok((loaded, o))
+}
+
+/// Whether `p` looks like a run directory (has a manifest).
+pub fn is_run_dir(p: &Path) -> bool {
+    p.join(splash::rundir::MANIFEST_FILE).exists()
+}
