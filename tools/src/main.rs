@@ -3,7 +3,7 @@
 //! could not be written), 2 bad input (a missing or damaged file, a bad argument).
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
@@ -121,84 +121,93 @@ fn main() -> ExitCode {
             json,
             salvage,
             frames,
-        } => {
-            match replay(
-                &file,
-                &ReplayOptions {
-                    impact,
-                    json,
-                    salvage,
-                    frames,
-                },
-            ) {
-                Ok(out) => {
-                    if let Some(w) = &out.warning {
-                        eprintln!("splash-tools: warning: {w}");
-                    }
-                    let _ = std::io::stdout().write_all(out.stdout.as_bytes());
-                    let mb = out.bytes as f64 / 1e6;
-                    eprintln!(
-                        "splash-tools: read {} impacts ({mb:.2} MB) in {:.3} s: {:.0} impacts/s, {:.1} MB/s",
-                        out.impacts,
-                        out.read_seconds,
-                        out.impacts as f64 / out.read_seconds.max(1e-9),
-                        mb / out.read_seconds.max(1e-9)
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(e) => bad(e),
+        } => run_replay(
+            &file,
+            &ReplayOptions {
+                impact,
+                json,
+                salvage,
+                frames,
+            },
+        ),
+        Cmd::Report { logs, out, json } => run_report(&logs, out, json),
+        Cmd::SplashFunction { logs, out } => run_splash_function(&logs, &out),
+    }
+}
+
+/// `replay`: the listing on stdout, the read rate on stderr.
+fn run_replay(file: &Path, opts: &ReplayOptions) -> ExitCode {
+    match replay(file, opts) {
+        Ok(out) => {
+            if let Some(w) = &out.warning {
+                eprintln!("splash-tools: warning: {w}");
             }
-        }
-        Cmd::Report { logs, out, json } => {
-            let (source, load) = match logs.source() {
-                Ok(s) => s,
-                Err(code) => return code,
-            };
-            let opts = ReportOptions { load, out, json };
-            match report(&source, &opts) {
-                Ok(r) => {
-                    let _ = std::io::stdout().write_all(r.stdout.as_bytes());
-                    for f in &r.files {
-                        eprintln!("splash-tools: wrote {}", f.display());
-                    }
-                    eprintln!(
-                        "splash-tools: {} impacts ({:.2} MB) read and analysed in {:.2} s",
-                        r.loaded.impacts(),
-                        r.loaded.bytes() as f64 / 1e6,
-                        r.loaded.read_seconds
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(ReportError::Input(e)) => bad(e),
-                Err(ReportError::Output(e)) => {
-                    eprintln!("splash-tools: error: {e}");
-                    ExitCode::from(EXIT_FAILED)
-                }
-            }
-        }
-        Cmd::SplashFunction { logs, out } => {
-            let (source, load) = match logs.source() {
-                Ok(s) => s,
-                Err(code) => return code,
-            };
-            let (loaded, o) = match splash_tools::report::observables_of(&source, &load) {
-                Ok(x) => x,
-                Err(e) => return bad(e),
-            };
-            let doc = splash_tools::splash_function::document(&loaded, &o);
-            let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
-            text.push('\n');
-            if let Err(e) = std::fs::write(&out, text) {
-                eprintln!("splash-tools: error: {}: cannot write: {e}", out.display());
-                return ExitCode::from(EXIT_FAILED);
-            }
+            let _ = std::io::stdout().write_all(out.stdout.as_bytes());
+            let mb = out.bytes as f64 / 1e6;
             eprintln!(
-                "splash-tools: wrote {} ({} impacts, {} beds)",
-                out.display(),
-                loaded.impacts(),
-                o.beds.len()
+                "splash-tools: read {} impacts ({mb:.2} MB) in {:.3} s: {:.0} impacts/s, {:.1} MB/s",
+                out.impacts,
+                out.read_seconds,
+                out.impacts as f64 / out.read_seconds.max(1e-9),
+                mb / out.read_seconds.max(1e-9)
             );
             ExitCode::SUCCESS
         }
+        Err(e) => bad(e),
     }
+}
+
+/// `report`: the report on stdout, the files written and the read time on stderr.
+fn run_report(logs: &Logs, out: Option<PathBuf>, json: bool) -> ExitCode {
+    let (source, load) = match logs.source() {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let opts = ReportOptions { load, out, json };
+    match report(&source, &opts) {
+        Ok(r) => {
+            let _ = std::io::stdout().write_all(r.stdout.as_bytes());
+            for f in &r.files {
+                eprintln!("splash-tools: wrote {}", f.display());
+            }
+            eprintln!(
+                "splash-tools: {} impacts ({:.2} MB) read and analysed in {:.2} s",
+                r.loaded.impacts(),
+                r.loaded.bytes() as f64 / 1e6,
+                r.loaded.read_seconds
+            );
+            ExitCode::SUCCESS
+        }
+        Err(ReportError::Input(e)) => bad(e),
+        Err(ReportError::Output(e)) => {
+            eprintln!("splash-tools: error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// `splash-function`: the document written to `out`.
+fn run_splash_function(logs: &Logs, out: &Path) -> ExitCode {
+    let (source, load) = match logs.source() {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let (loaded, o) = match splash_tools::report::observables_of(&source, &load) {
+        Ok(x) => x,
+        Err(e) => return bad(e),
+    };
+    let doc = splash_tools::splash_function::document(&loaded, &o);
+    let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
+    text.push('\n');
+    if let Err(e) = std::fs::write(out, text) {
+        eprintln!("splash-tools: error: {}: cannot write: {e}", out.display());
+        return ExitCode::from(EXIT_FAILED);
+    }
+    eprintln!(
+        "splash-tools: wrote {} ({} impacts, {} beds)",
+        out.display(),
+        loaded.impacts(),
+        o.beds.len()
+    );
+    ExitCode::SUCCESS
 }

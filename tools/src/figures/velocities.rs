@@ -164,24 +164,44 @@ pub(super) fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
 
 pub(super) fn fig9(ens: &[Ensemble], o: &Observables) -> Figure {
     let vs = o.scales.velocity_m_s;
-    // The paper's Fig. 9 is the RP bed at V_I = 25 m/s, theta_I = 10 and 90 degrees.
-    let rp: Vec<Ensemble> = {
-        let any_rp = ens.iter().any(|e| e.bed_kind == "rp");
-        let first = ens.first().map(|e| e.bed.clone()).unwrap_or_default();
-        ens.iter()
-            .filter(|e| {
-                if any_rp {
-                    e.bed_kind == "rp"
-                } else {
-                    e.bed == first
-                }
-            })
-            .cloned()
-            .collect()
-    };
+    let rp = fig9_bed(ens);
+    let picks = fig9_picks(&rp);
+    let mut panels: Vec<Panel> = ["V_E,x", "V_E,y"]
+        .iter()
+        .enumerate()
+        .map(|(k, name)| horizontal_by_group(&picks, k, name, vs))
+        .collect();
+    panels.extend(picks.iter().map(|e| vertical_by_group(e, vs)));
+    Figure {
+        name: "fig09_velocity_by_group".into(),
+        title: "Fig. 9: ejection velocity by timing group (open: smaller theta_I); G1's V_z tail: power law".into(),
+        panels,
+        columns: 2,
+    }
+}
+
+/// The paper's Fig. 9 is the RP bed: the RP ensembles, or the first bed's if there is no
+/// RP bed.
+fn fig9_bed(ens: &[Ensemble]) -> Vec<Ensemble> {
+    let any_rp = ens.iter().any(|e| e.bed_kind == "rp");
+    let first = ens.first().map(|e| e.bed.clone()).unwrap_or_default();
+    ens.iter()
+        .filter(|e| {
+            if any_rp {
+                e.bed_kind == "rp"
+            } else {
+                e.bed == first
+            }
+        })
+        .cloned()
+        .collect()
+}
+
+/// The ensembles nearest V_I = 25 m/s at theta_I = 10 and 90 degrees, each once.
+fn fig9_picks(rp: &[Ensemble]) -> Vec<&Ensemble> {
     let mut picks: Vec<&Ensemble> = Vec::new();
     for th in [10.0, 90.0] {
-        if let Some(e) = reference(&rp, 25.0, th).into_iter().next() {
+        if let Some(e) = reference(rp, 25.0, th).into_iter().next() {
             if !picks
                 .iter()
                 .any(|p| p.angle_deg == e.angle_deg && p.speed_m_s == e.speed_m_s)
@@ -190,91 +210,89 @@ pub(super) fn fig9(ens: &[Ensemble], o: &Observables) -> Figure {
             }
         }
     }
-    let mut panels = Vec::new();
-    for (k, name) in ["V_E,x", "V_E,y"].iter().enumerate() {
-        let all: Vec<f64> = picks.iter().flat_map(|e| comp(e, k, vs, None)).collect();
-        let w = sym_range(&all);
-        let mut p = Panel {
-            title: format!("P({name}^alpha / sqrt(2 g H))"),
-            x_label: format!("{name} / sqrt(2 g H)"),
-            y_label: "probability density".into(),
-            y_log: true,
-            x_range: Some((-w, w)),
-            headroom: 30.0,
-            ..Default::default()
-        };
-        for (i, e) in picks.iter().enumerate() {
-            for g in 1..=3u8 {
-                let h = Histogram::new(&comp(e, k, vs, Some(g)), -w, w, 16);
-                let mut s = hist_series(
-                    &format!("G{g}, theta_I {} deg", e.angle_deg),
-                    GROUP_COLORS[usize::from(g) - 1],
-                    if i == 0 { "fcc" } else { "rp" },
-                    &h,
-                    true,
-                );
-                s.filled = i > 0;
-                p.series.push(s);
-            }
-        }
-        panels.push(p);
-    }
-    for e in &picks {
-        let all = comp(e, 2, vs, None);
-        let (lo, hi) = positive_range(&all);
-        let mut p = Panel {
-            title: format!("P(V_E,z^alpha / sqrt(2 g H)), {}", setting(e)),
-            x_label: "V_E,z / sqrt(2 g H)".into(),
-            y_label: "probability density".into(),
-            x_log: true,
-            y_log: true,
-            x_range: Some((lo, hi)),
-            legend: Legend::LowerLeft,
-            ..Default::default()
-        };
+    picks
+}
+
+/// P(V_E,k^alpha) for k = x (0) or y (1), by group, for each picked ensemble (open
+/// markers: the first, the smaller theta_I).
+fn horizontal_by_group(picks: &[&Ensemble], k: usize, name: &str, vs: f64) -> Panel {
+    let all: Vec<f64> = picks.iter().flat_map(|e| comp(e, k, vs, None)).collect();
+    let w = sym_range(&all);
+    let mut p = Panel {
+        title: format!("P({name}^alpha / sqrt(2 g H))"),
+        x_label: format!("{name} / sqrt(2 g H)"),
+        y_label: "probability density".into(),
+        y_log: true,
+        x_range: Some((-w, w)),
+        headroom: 30.0,
+        ..Default::default()
+    };
+    for (i, e) in picks.iter().enumerate() {
         for g in 1..=3u8 {
-            let x = comp(e, 2, vs, Some(g));
-            let h = Histogram::log_bins(&x, lo, hi, 14);
-            let color = GROUP_COLORS[usize::from(g) - 1];
-            p.series.push(hist_series(
-                &format!("G{g} (n = {})", x.len()),
-                color,
-                &e.bed_kind,
+            let h = Histogram::new(&comp(e, k, vs, Some(g)), -w, w, 16);
+            let mut s = hist_series(
+                &format!("G{g}, theta_I {} deg", e.angle_deg),
+                GROUP_COLORS[usize::from(g) - 1],
+                if i == 0 { "fcc" } else { "rp" },
                 &h,
                 true,
+            );
+            s.filled = i > 0;
+            p.series.push(s);
+        }
+    }
+    p
+}
+
+/// P(V_E,z^alpha) of one ensemble by group, with log-normal fits and G1's power-law tail.
+fn vertical_by_group(e: &Ensemble, vs: f64) -> Panel {
+    let all = comp(e, 2, vs, None);
+    let (lo, hi) = positive_range(&all);
+    let mut p = Panel {
+        title: format!("P(V_E,z^alpha / sqrt(2 g H)), {}", setting(e)),
+        x_label: "V_E,z / sqrt(2 g H)".into(),
+        y_label: "probability density".into(),
+        x_log: true,
+        y_log: true,
+        x_range: Some((lo, hi)),
+        legend: Legend::LowerLeft,
+        ..Default::default()
+    };
+    for g in 1..=3u8 {
+        let x = comp(e, 2, vs, Some(g));
+        let h = Histogram::log_bins(&x, lo, hi, 14);
+        let color = GROUP_COLORS[usize::from(g) - 1];
+        p.series.push(hist_series(
+            &format!("G{g} (n = {})", x.len()),
+            color,
+            &e.bed_kind,
+            &h,
+            true,
+        ));
+        if let Some(l) = stats::fit_lognormal(&x) {
+            p.series.push(log_curve(
+                &format!("G{g} log-normal: mu {:.2}, sigma {:.2}", l.mu, l.sigma),
+                color,
+                Line::Dashed,
+                (lo, hi),
+                |v| l.pdf(v),
             ));
-            if let Some(l) = stats::fit_lognormal(&x) {
+        }
+        if g == 1 {
+            if let Some(pl) = stats::fit_power_law_tail(&x, crate::observables::POWER_LAW_MIN_TAIL)
+            {
                 p.series.push(log_curve(
-                    &format!("G{g} log-normal: mu {:.2}, sigma {:.2}", l.mu, l.sigma),
-                    color,
-                    Line::Dashed,
-                    (lo, hi),
-                    |v| l.pdf(v),
+                    &format!(
+                        "G1 power-law tail: alpha {:.2} +- {:.2} above {:.2}",
+                        pl.alpha, pl.alpha_stderr, pl.x_min
+                    ),
+                    RGBColor(0, 0, 0),
+                    Line::Solid,
+                    (pl.x_min, hi),
+                    |v| pl.pdf(v),
                 ));
             }
-            if g == 1 {
-                if let Some(pl) =
-                    stats::fit_power_law_tail(&x, crate::observables::POWER_LAW_MIN_TAIL)
-                {
-                    p.series.push(log_curve(
-                        &format!(
-                            "G1 power-law tail: alpha {:.2} +- {:.2} above {:.2}",
-                            pl.alpha, pl.alpha_stderr, pl.x_min
-                        ),
-                        RGBColor(0, 0, 0),
-                        Line::Solid,
-                        (pl.x_min, hi),
-                        |v| pl.pdf(v),
-                    ));
-                }
-            }
         }
-        panels.push(p);
     }
-    Figure {
-        name: "fig09_velocity_by_group".into(),
-        title: "Fig. 9: ejection velocity by timing group (open: smaller theta_I); G1's V_z tail: power law".into(),
-        panels,
-        columns: 2,
-    }
+    p
 }
