@@ -3,13 +3,14 @@
 //! could not be written), 2 bad input (a missing or damaged file, a bad argument).
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use splash_tools::data::Source;
 use splash_tools::replay::{replay, ReplayOptions};
 use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
+use splash_tools::BadInput;
 
 #[derive(Parser)]
 #[command(
@@ -42,34 +43,49 @@ enum Cmd {
     },
     /// Observables, fits and the paper's values for a run directory (or MCAP files).
     Report {
-        /// A run directory, or one or more MCAP shard logs.
-        #[arg(required = true)]
-        inputs: Vec<PathBuf>,
+        #[command(flatten)]
+        logs: Logs,
         /// Write the figures (PNG, SVG), report.md and report.json here.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the JSON document instead of the Markdown report.
         #[arg(long)]
         json: bool,
-        /// Recompute ejection from the trajectories at this height above the surface (m).
-        #[arg(long, value_name = "H")]
-        z_th_above_surface: Option<f64>,
-        /// Read damaged logs up to the damage instead of refusing them.
-        #[arg(long)]
-        salvage: bool,
     },
     /// Write the fitted splash function as JSON (schema in the README).
     SplashFunction {
-        /// A run directory, or one or more MCAP shard logs.
-        #[arg(required = true)]
-        inputs: Vec<PathBuf>,
+        #[command(flatten)]
+        logs: Logs,
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, value_name = "H")]
-        z_th_above_surface: Option<f64>,
-        #[arg(long)]
-        salvage: bool,
     },
+}
+
+/// The logs `report` and `splash-function` read, and how.
+#[derive(Args)]
+struct Logs {
+    /// A run directory, or one or more MCAP shard logs.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Recompute ejection from the trajectories at this height above the surface (m).
+    #[arg(long, value_name = "H")]
+    z_th_above_surface: Option<f64>,
+    /// Read damaged logs up to the damage instead of refusing them.
+    #[arg(long)]
+    salvage: bool,
+}
+
+impl Logs {
+    /// The inputs, checked, and the load options.
+    fn source(&self) -> Result<(Source, LoadOptions), ExitCode> {
+        check_height(self.z_th_above_surface).map_err(bad)?;
+        let source = Source::from_args(&self.inputs).map_err(bad)?;
+        let opts = LoadOptions {
+            salvage: self.salvage,
+            z_th_above_surface: self.z_th_above_surface,
+        };
+        Ok((source, opts))
+    }
 }
 
 const EXIT_FAILED: u8 = 1;
@@ -80,19 +96,13 @@ fn bad(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(EXIT_BAD_INPUT)
 }
 
-fn check_height(h: Option<f64>) -> Result<(), String> {
+fn check_height(h: Option<f64>) -> Result<(), BadInput> {
     match h {
-        Some(h) if !(h.is_finite() && h > 0.0) => Err(format!(
+        Some(h) if !(h.is_finite() && h > 0.0) => Err(BadInput(format!(
             "--z-th-above-surface {h} is outside the allowed range (0, inf) m"
-        )),
+        ))),
         _ => Ok(()),
     }
-}
-
-/// The inputs of `report` and `splash-function`, checked.
-fn source(inputs: &[PathBuf], height: Option<f64>) -> Result<Source, ExitCode> {
-    check_height(height).map_err(bad)?;
-    Source::from_args(inputs).map_err(bad)
 }
 
 fn main() -> ExitCode {
@@ -111,108 +121,93 @@ fn main() -> ExitCode {
             json,
             salvage,
             frames,
-        } => {
-            match replay(
-                &file,
-                &ReplayOptions {
-                    impact,
-                    json,
-                    salvage,
-                    frames,
-                },
-            ) {
-                Ok(out) => {
-                    if let Some(w) = &out.warning {
-                        eprintln!("splash-tools: warning: {w}");
-                    }
-                    let _ = std::io::stdout().write_all(out.stdout.as_bytes());
-                    let mb = out.bytes as f64 / 1e6;
-                    eprintln!(
-                        "splash-tools: read {} impacts ({mb:.2} MB) in {:.3} s: {:.0} impacts/s, {:.1} MB/s",
-                        out.impacts,
-                        out.read_seconds,
-                        out.impacts as f64 / out.read_seconds.max(1e-9),
-                        mb / out.read_seconds.max(1e-9)
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(e) => bad(e),
-            }
-        }
-        Cmd::Report {
-            inputs,
-            out,
-            json,
-            z_th_above_surface,
-            salvage,
-        } => {
-            let source = match source(&inputs, z_th_above_surface) {
-                Ok(s) => s,
-                Err(code) => return code,
-            };
-            let opts = ReportOptions {
-                load: LoadOptions {
-                    salvage,
-                    z_th_above_surface,
-                },
-                out,
+        } => run_replay(
+            &file,
+            &ReplayOptions {
+                impact,
                 json,
-            };
-            match report(&source, &opts) {
-                Ok(r) => {
-                    let _ = std::io::stdout().write_all(r.stdout.as_bytes());
-                    for f in &r.files {
-                        eprintln!("splash-tools: wrote {}", f.display());
-                    }
-                    eprintln!(
-                        "splash-tools: {} impacts ({:.2} MB) read and analysed in {:.2} s",
-                        r.loaded.impacts(),
-                        r.loaded.bytes() as f64 / 1e6,
-                        r.loaded.read_seconds
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(ReportError::Input(e)) => bad(e),
-                Err(ReportError::Output(e)) => {
-                    eprintln!("splash-tools: error: {e}");
-                    ExitCode::from(EXIT_FAILED)
-                }
+                salvage,
+                frames,
+            },
+        ),
+        Cmd::Report { logs, out, json } => run_report(&logs, out, json),
+        Cmd::SplashFunction { logs, out } => run_splash_function(&logs, &out),
+    }
+}
+
+/// `replay`: the listing on stdout, the read rate on stderr.
+fn run_replay(file: &Path, opts: &ReplayOptions) -> ExitCode {
+    match replay(file, opts) {
+        Ok(out) => {
+            if let Some(w) = &out.warning {
+                eprintln!("splash-tools: warning: {w}");
             }
-        }
-        Cmd::SplashFunction {
-            inputs,
-            out,
-            z_th_above_surface,
-            salvage,
-        } => {
-            let source = match source(&inputs, z_th_above_surface) {
-                Ok(s) => s,
-                Err(code) => return code,
-            };
-            let (loaded, o) = match splash_tools::report::observables_of(
-                &source,
-                &LoadOptions {
-                    salvage,
-                    z_th_above_surface,
-                },
-            ) {
-                Ok(x) => x,
-                Err(e) => return bad(e),
-            };
-            let doc = splash_tools::splash_function::document(&loaded, &o);
-            let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
-            text.push('\n');
-            if let Err(e) = std::fs::write(&out, text) {
-                eprintln!("splash-tools: error: {}: cannot write: {e}", out.display());
-                return ExitCode::from(EXIT_FAILED);
-            }
+            let _ = std::io::stdout().write_all(out.stdout.as_bytes());
+            let mb = out.bytes as f64 / 1e6;
             eprintln!(
-                "splash-tools: wrote {} ({} impacts, {} beds)",
-                out.display(),
-                loaded.impacts(),
-                o.beds.len()
+                "splash-tools: read {} impacts ({mb:.2} MB) in {:.3} s: {:.0} impacts/s, {:.1} MB/s",
+                out.impacts,
+                out.read_seconds,
+                out.impacts as f64 / out.read_seconds.max(1e-9),
+                mb / out.read_seconds.max(1e-9)
             );
             ExitCode::SUCCESS
         }
+        Err(e) => bad(e),
     }
+}
+
+/// `report`: the report on stdout, the files written and the read time on stderr.
+fn run_report(logs: &Logs, out: Option<PathBuf>, json: bool) -> ExitCode {
+    let (source, load) = match logs.source() {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let opts = ReportOptions { load, out, json };
+    match report(&source, &opts) {
+        Ok(r) => {
+            let _ = std::io::stdout().write_all(r.stdout.as_bytes());
+            for f in &r.files {
+                eprintln!("splash-tools: wrote {}", f.display());
+            }
+            eprintln!(
+                "splash-tools: {} impacts ({:.2} MB) read and analysed in {:.2} s",
+                r.loaded.impacts(),
+                r.loaded.bytes() as f64 / 1e6,
+                r.loaded.read_seconds
+            );
+            ExitCode::SUCCESS
+        }
+        Err(ReportError::Input(e)) => bad(e),
+        Err(ReportError::Output(e)) => {
+            eprintln!("splash-tools: error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// `splash-function`: the document written to `out`.
+fn run_splash_function(logs: &Logs, out: &Path) -> ExitCode {
+    let (source, load) = match logs.source() {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let (loaded, o) = match splash_tools::report::observables_of(&source, &load) {
+        Ok(x) => x,
+        Err(e) => return bad(e),
+    };
+    let doc = splash_tools::splash_function::document(&loaded, &o);
+    let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
+    text.push('\n');
+    if let Err(e) = std::fs::write(out, text) {
+        eprintln!("splash-tools: error: {}: cannot write: {e}", out.display());
+        return ExitCode::from(EXIT_FAILED);
+    }
+    eprintln!(
+        "splash-tools: wrote {} ({} impacts, {} beds)",
+        out.display(),
+        loaded.impacts(),
+        o.beds.len()
+    );
+    ExitCode::SUCCESS
 }
