@@ -104,10 +104,6 @@ enum Command {
         /// Hard time cap (s).
         #[arg(long, default_value_t = 0.2)]
         max_time: f64,
-        /// Hold grains farther than this (cm) from the collision point fixed (domain
-        /// truncation; default: the whole bed is live).
-        #[arg(long)]
-        freeze_radius_cm: Option<f64>,
         /// Sleep speed (m/s) of the active set.
         #[arg(long)]
         sleep_speed: Option<f64>,
@@ -428,7 +424,6 @@ fn run(cli: Cli) -> Result<ExitCode> {
             seed,
             reference,
             max_time,
-            freeze_radius_cm,
             sleep_speed,
             steps_per_contact,
             audit,
@@ -450,21 +445,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
             opts.max_time = max_time;
             opts.bed_name = path.display().to_string();
             if reference {
-                opts.acceleration = splash::impact::Shortcuts::reference();
-            }
-            if let Some(rf) = freeze_radius_cm {
-                if !(rf > 0.0 && rf.is_finite()) {
-                    anyhow::bail!(
-                        "--freeze-radius-cm {rf} is outside the allowed range (0, inf) cm"
-                    );
-                }
-                opts.acceleration.freeze_radius = Some(rf / 100.0);
+                opts.shortcuts = splash::impact::Shortcuts::reference();
             }
             if let Some(v) = sleep_speed {
                 if !(v > 0.0 && v.is_finite()) {
                     anyhow::bail!("--sleep-speed {v} is outside the allowed range (0, inf) m/s");
                 }
-                opts.acceleration.sleep_speed = v;
+                opts.shortcuts.sleep_speed = v;
             }
             if let Some(n) = steps_per_contact {
                 if !(10.0..=1000.0).contains(&n) {
@@ -477,7 +464,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                         "--steps-per-contact sets the adaptive step; --reference has a fixed one"
                     );
                 }
-                opts.acceleration.steps_per_contact = n;
+                opts.shortcuts.steps_per_contact = n;
             }
             let mut run = splash::impact::ImpactRun::new(&b, &opts);
             if audit {

@@ -50,8 +50,8 @@ fn a_head_on_impact_ejects_and_records_consistently() {
     let b = small_bed();
     let mut opts = ImpactOptions::new(25.0, 90.0, 2);
     opts.max_time = 0.02;
-    for acceleration in [Shortcuts::default_mode(), Shortcuts::reference()] {
-        opts.acceleration = acceleration;
+    for shortcuts in [Shortcuts::default_mode(), Shortcuts::reference()] {
+        opts.shortcuts = shortcuts;
         let (rec, frames, _) = impact::run_impact(&b, &opts);
         assert!(
             rec.impact_time.is_some(),
@@ -132,7 +132,10 @@ fn an_impact_saved_and_resumed_anywhere_is_bit_identical() {
     // A state saved for other options is refused, naming the options.
     let run = ImpactRun::new(&b, &opts);
     let other = ImpactOptions::new(25.0, 40.0, 4);
-    let err = ImpactRun::resume(&b, &other, &run.save()).err().unwrap();
+    let err = ImpactRun::resume(&b, &other, &run.save())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(err.contains("other options"), "{err}");
 }
 

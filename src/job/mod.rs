@@ -958,7 +958,7 @@ impl Job {
             for &v in &self.speeds_m_s {
                 for &a in &self.angles_deg {
                     crate::impact::check_launch_fits(&bp, v, a)
-                        .map_err(|m| c.invalid(format!("bed[{i}].box_cm"), m))?;
+                        .map_err(|m| c.invalid(format!("bed[{i}].box_cm"), m.to_string()))?;
                 }
             }
         }

@@ -17,7 +17,7 @@ use std::path::Path;
 #[derive(Clone, Debug)]
 pub struct Setting {
     pub name: &'static str,
-    pub acceleration: Shortcuts,
+    pub shortcuts: Shortcuts,
 }
 
 /// The settings compared: the reference, the default, and each lever on its own.
@@ -26,40 +26,39 @@ pub fn settings() -> Vec<Setting> {
     vec![
         Setting {
             name: "reference",
-            acceleration: Shortcuts::reference(),
+            shortcuts: Shortcuts::reference(),
         },
         Setting {
             name: "default",
-            acceleration: d(),
+            shortcuts: d(),
         },
         Setting {
             name: "no active set",
-            acceleration: Shortcuts {
+            shortcuts: Shortcuts {
                 active_set: false,
                 ..d()
             },
         },
         Setting {
             name: "sleep 1 cm/s",
-            acceleration: Shortcuts {
+            shortcuts: Shortcuts {
                 sleep_speed: 0.01,
                 ..d()
             },
         },
         Setting {
             name: "sleep 5 cm/s",
-            acceleration: Shortcuts {
+            shortcuts: Shortcuts {
                 sleep_speed: 0.05,
                 ..d()
             },
         },
         // A fixed step is the reference's (impact::ImpactRun's params: t_c/100 of a
         // 40 m/s contact, 2.44e-7 s for the paper's grains), with the active set and the
-        // early stop kept: the adaptive step's share of a difference, alone. (Sessions 2-4
-        // called it "fixed dt 5e-7", wrongly: their rows ran at 2.44e-7 s too.)
+        // early stop kept: the adaptive step's share of a difference, alone.
         Setting {
             name: "fixed reference dt",
-            acceleration: Shortcuts {
+            shortcuts: Shortcuts {
                 adaptive_dt: false,
                 ..d()
             },
@@ -69,38 +68,24 @@ pub fn settings() -> Vec<Setting> {
         // scheme's restitution error is below 3e-4 at 30 steps per contact).
         Setting {
             name: "100 steps per contact",
-            acceleration: Shortcuts {
+            shortcuts: Shortcuts {
                 steps_per_contact: 100.0,
                 ..d()
             },
         },
         Setting {
             name: "35 steps per contact",
-            acceleration: Shortcuts {
+            shortcuts: Shortcuts {
                 steps_per_contact: 35.0,
                 ..d()
             },
         },
-        // The default of sessions 1-5 (the default is 40 since session 6; the rows of
-        // those sessions' "default" are this setting's in the archived files).
+        // Finer than the default by a quarter: whether the paired differences to the
+        // default stay within noise.
         Setting {
             name: "50 steps per contact",
-            acceleration: Shortcuts {
+            shortcuts: Shortcuts {
                 steps_per_contact: 50.0,
-                ..d()
-            },
-        },
-        Setting {
-            name: "freeze beyond 8 cm",
-            acceleration: Shortcuts {
-                freeze_radius: Some(0.08),
-                ..d()
-            },
-        },
-        Setting {
-            name: "freeze beyond 12 cm",
-            acceleration: Shortcuts {
-                freeze_radius: Some(0.12),
                 ..d()
             },
         },
@@ -114,9 +99,8 @@ pub fn setting_names() -> Vec<&'static str> {
 
 /// One finished impact of one setting.
 ///
-/// The cost fields after `wall_seconds` were added in session 3; rows written before
-/// lack them (serde reads a missing `Option` as `None`): their observables still count,
-/// their cost does not.
+/// Rows of older files lack the cost fields after `wall_seconds` (serde reads a missing
+/// `Option` as `None`): their observables still count, their cost does not.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     pub setting: String,
@@ -216,8 +200,8 @@ pub struct Ensemble {
     pub speed_m_s: f64,
     pub max_time_s: f64,
     pub seed: u64,
-    /// What each setting's name meant when its rows were run (a folder from before
-    /// session 6 has none: its rows are taken to be of this splash's settings). A row is
+    /// What each setting's name meant when its rows were run (an older folder has none:
+    /// its rows are taken to be of this splash's settings). A row is
     /// found by its setting's name, so a splash whose `default` (or any setting) means
     /// something else would otherwise add rows of another model under the same name.
     #[serde(default)]
@@ -239,7 +223,7 @@ impl Ensemble {
             seed,
             settings: settings()
                 .into_iter()
-                .map(|s| (s.name.to_string(), s.acceleration))
+                .map(|s| (s.name.to_string(), s.shortcuts))
                 .collect(),
         }
     }
@@ -412,7 +396,7 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
                 );
                 opts.impact_index = index;
                 opts.max_time = plan.max_time;
-                opts.acceleration = setting.acceleration.clone();
+                opts.shortcuts = setting.shortcuts.clone();
                 let cpu_start = process_cpu_seconds();
                 let (record, _, cost) = run_impact(bed, &opts);
                 let cpu = cpu_start.and_then(|a| Some(process_cpu_seconds()? - a));
@@ -731,15 +715,15 @@ mod tests {
         let rows = vec![
             r("default", 0, 0.30, 10, 100.0, 1000),
             r("default", 1, 0.50, 20, 120.0, 1000),
-            r("freeze beyond 8 cm", 0, 0.30, 14, 10.0, 100),
-            r("freeze beyond 8 cm", 1, 0.50, 26, 12.0, 100),
+            r("35 steps per contact", 0, 0.30, 14, 10.0, 100),
+            r("35 steps per contact", 1, 0.50, 26, 12.0, 100),
         ];
         // No reference rows: nothing to compare.
         assert!(table(&rows).is_empty());
         let lines = table_against(&rows, "default");
         let f = lines
             .iter()
-            .find(|l| l.setting == "freeze beyond 8 cm")
+            .find(|l| l.setting == "35 steps per contact")
             .unwrap();
         // n: differences 4 and 6 -> mean 5 (exact in f64).
         assert_eq!((f.impacts, f.n.mean), (2, 5.0));

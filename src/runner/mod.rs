@@ -139,7 +139,7 @@ pub fn impact_options(job: &Job, planned: &PlannedImpact) -> impact::ImpactOptio
     o.sample_interval = job.sample_interval_s;
     o.max_time = job.impact.max_time_s;
     o.ke_stop_fraction = job.impact.ke_stop_fraction;
-    o.acceleration = mode_settings(job);
+    o.shortcuts = mode_settings(job);
     o
 }
 

@@ -1,0 +1,91 @@
+//! The shortcuts an impact takes against the reference integration.
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// The shortcuts an impact takes against the reference integration (every grain at a
+/// fixed fine step to the time cap): which grains are integrated, how the step adapts,
+/// when the impact may end. Serialized in run directories, logs and states; the logs
+/// name it `acceleration`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Shortcuts {
+    /// Sleeping grains (not integrated until a contact wakes them).
+    pub active_set: bool,
+    /// A grain sleeps when its speed stays below this (m/s) at every check for
+    /// `sleep_window` seconds and its mean acceleration over that window stays below
+    /// `sleep_accel`; an active grain faster than this wakes the sleepers it touches.
+    pub sleep_speed: f64,
+    /// Largest mean acceleration over the window (m/s^2): |v(t) - v(t - window)| /
+    /// window. A mean, not the instantaneous value: a grain resting in a packing
+    /// rings at its contacts' frequency (~1.4e4 rad/s at the static overlap), so its
+    /// instantaneous acceleration is far above g for speeds of 1 mm/s, while a grain in
+    /// flight (mean g) or being pushed keeps a large mean.
+    pub sleep_accel: f64,
+    /// Length of the quiet window (s): longer than a contact's ringing period (0.45 ms).
+    pub sleep_window: f64,
+    /// Time step following the fastest live contact (else the fixed `dt` of Params).
+    pub adaptive_dt: bool,
+    /// Steps per contact of the fastest possible approach when adaptive.
+    pub steps_per_contact: f64,
+    /// Largest adaptive step (s).
+    pub dt_max: f64,
+    /// Stop early by the stop rule (else run to the time cap).
+    pub early_stop: bool,
+}
+
+impl Shortcuts {
+    /// The default accelerated setting.
+    pub fn default_mode() -> Shortcuts {
+        Shortcuts {
+            active_set: true,
+            sleep_speed: 0.02,
+            sleep_accel: 5.0,
+            sleep_window: 1e-3,
+            adaptive_dt: true,
+            // 40: on the 9.4k ensemble (30 pairs per angle) every difference from the
+            // reference stays inside two reference standard errors, and the paired
+            // differences to 50 are within noise; the hard cases close their energy
+            // budgets to 6.6e-4 (FCC 90 deg) and 5.1e-4 (RP 10 deg) of E_I against the
+            // 1e-3 required (35 reaches 9.8e-4: too close).
+            steps_per_contact: 40.0,
+            dt_max: 2e-6,
+            early_stop: true,
+        }
+    }
+
+    /// The reference: every grain integrated, fixed step t_c/100 of a 40 m/s
+    /// grain-grain contact, run to the time cap.
+    pub fn reference() -> Shortcuts {
+        Shortcuts {
+            active_set: false,
+            sleep_speed: 0.0,
+            sleep_accel: 0.0,
+            sleep_window: 0.0,
+            adaptive_dt: false,
+            steps_per_contact: 100.0,
+            dt_max: 0.0,
+            early_stop: false,
+        }
+    }
+}
+
+/// Fields that [`Shortcuts`] no longer has, each with the only value ever recorded for
+/// it in run directories, logs and impact states: a record carrying the field with that
+/// value means what the record without it means.
+const RETIRED: [&str; 1] = [
+    // `freeze_radius` (grains beyond it held fixed) is retired; its only recorded value
+    // was null (the whole bed live).
+    "freeze_radius",
+];
+
+/// Removes the retired fields holding their only recorded value from serialized
+/// settings, so that they compare equal to these settings' serialization.
+pub(crate) fn drop_retired(settings: &mut Value) {
+    if let Some(fields) = settings.as_object_mut() {
+        for name in RETIRED {
+            if fields.get(name) == Some(&Value::Null) {
+                fields.remove(name);
+            }
+        }
+    }
+}

@@ -1,0 +1,197 @@
+//! An impact's state file: its options, its world, then each observer's part, so that
+//! [`ImpactRun::resume`] continues bit for bit where [`ImpactRun::save`] stopped.
+
+use super::shortcuts::drop_retired;
+use super::{ImpactError, ImpactOptions, ImpactRun};
+use crate::bed::Bed;
+use crate::impact::record::{Crossing, TrajectoryFrame};
+use crate::model::Params;
+use crate::snapshot::{Decoder, Encoder, StateKind};
+use crate::world::{World, WorldSnapshot};
+use glam::DVec3;
+use std::time::Instant;
+
+/// Kind of the state file an impact in progress is saved to.
+pub const IMPACT_STATE: StateKind = StateKind {
+    name: "impact",
+    magic: *b"\x89SPLIMP\n",
+    // 4: the world carries the live bound its force pass took.
+    version: 4,
+};
+
+/// A part of an impact in progress that keeps state between steps, in the state file.
+pub(crate) trait Saved {
+    /// Appends the part's state.
+    fn save(&self, e: &mut Encoder);
+    /// Reads back what [`Saved::save`] wrote, for an impact of `grains` grains.
+    fn restore(&mut self, d: &mut Decoder, grains: usize) -> Result<(), ImpactError>;
+}
+
+impl ImpactRun<'_> {
+    /// The observers' parts in the order of the state file.
+    fn parts(&self) -> [&dyn Saved; 7] {
+        [
+            &self.detector.tracks,
+            &self.active_set,
+            &self.detector.crossings,
+            &self.recorder,
+            &self.stop,
+            &self.tally,
+            &self.audit,
+        ]
+    }
+
+    /// The same parts, in the same order, to restore.
+    fn parts_mut(&mut self) -> [&mut dyn Saved; 7] {
+        [
+            &mut self.detector.tracks,
+            &mut self.active_set,
+            &mut self.detector.crossings,
+            &mut self.recorder,
+            &mut self.stop,
+            &mut self.tally,
+            &mut self.audit,
+        ]
+    }
+}
+
+impl<'b> ImpactRun<'b> {
+    /// Everything needed to continue this impact exactly (see [`ImpactRun::resume`]):
+    /// the payload of an [`IMPACT_STATE`] file.
+    pub fn save(&self) -> Vec<u8> {
+        let mut e = Encoder::default();
+        e.str(&serde_json::to_string(&self.opts).expect("options serialize"));
+        self.world.snapshot().encode(&mut e);
+        for part in self.parts() {
+            part.save(&mut e);
+        }
+        e.buf
+    }
+
+    /// The impact index a saved state belongs to (to tell a spent state from the
+    /// next impact's).
+    pub fn saved_impact_index(payload: &[u8]) -> Result<u32, ImpactError> {
+        let opts = Decoder::new(payload).str()?;
+        let v: serde_json::Value = serde_json::from_str(&opts)?;
+        v.get("impact_index")
+            .and_then(|i| i.as_u64())
+            .and_then(|i| u32::try_from(i).ok())
+            .ok_or(ImpactError::NoImpactIndex)
+    }
+
+    /// Continues an impact saved by [`ImpactRun::save`] on the same bed with the same
+    /// options; a state of other options or a damaged payload is an error.
+    pub fn resume(
+        bed: &'b Bed,
+        opts: &ImpactOptions,
+        payload: &[u8],
+    ) -> Result<ImpactRun<'b>, ImpactError> {
+        let started = Instant::now();
+        let mut d = Decoder::new(payload);
+        check_options(&d.str()?, opts)?;
+        let world = restore_world(&mut d, bed, opts)?;
+        let grains = world.len();
+        let mut run = ImpactRun::assemble(bed, opts, world, started);
+        for part in run.parts_mut() {
+            part.restore(&mut d, grains)?;
+        }
+        d.finish()?;
+        Ok(run)
+    }
+}
+
+/// Refuses a state saved with other options than `opts`. The options are compared as
+/// JSON once the retired fields of their shortcuts are dropped (see
+/// [`drop_retired`]); a state whose text is not JSON has other options.
+fn check_options(saved: &str, opts: &ImpactOptions) -> Result<(), ImpactError> {
+    let ours = serde_json::to_string(opts).expect("options serialize");
+    if saved == ours {
+        return Ok(());
+    }
+    let same = serde_json::from_str::<serde_json::Value>(saved).is_ok_and(|mut v| {
+        if let Some(shortcuts) = v.get_mut("acceleration") {
+            drop_retired(shortcuts);
+        }
+        v == serde_json::to_value(opts).expect("options serialize")
+    });
+    if same {
+        return Ok(());
+    }
+    Err(ImpactError::OtherOptions {
+        saved: saved.to_string(),
+        ours,
+    })
+}
+
+/// The saved world, checked against the bed: the bed's parameters (the step aside)
+/// and its grains with the incident grain.
+fn restore_world(d: &mut Decoder, bed: &Bed, opts: &ImpactOptions) -> Result<World, ImpactError> {
+    let snap = WorldSnapshot::decode(d)?;
+    let expect = super::step::world_params(bed, &opts.shortcuts);
+    let p = &snap.params;
+    if (Params {
+        dt: expect.dt,
+        ..p.clone()
+    }) != expect
+    {
+        return Err(ImpactError::OtherParams);
+    }
+    let world = World::restore(snap)?;
+    let expected = bed.positions.len() + 1;
+    if world.len() != expected {
+        return Err(ImpactError::OtherGrainCount {
+            saved: world.len(),
+            expected,
+        });
+    }
+    Ok(world)
+}
+
+pub(crate) fn encode_crossing(e: &mut Encoder, c: &Crossing) {
+    e.u32(c.grain);
+    e.f64(c.time);
+    e.vec3(DVec3::from(c.position));
+    e.vec3(DVec3::from(c.velocity));
+}
+
+pub(crate) fn decode_crossing(d: &mut Decoder) -> Result<Crossing, ImpactError> {
+    Ok(Crossing {
+        grain: d.u32()?,
+        time: d.f64()?,
+        position: d.vec3()?.to_array(),
+        velocity: d.vec3()?.to_array(),
+    })
+}
+
+pub(crate) fn encode_frame(e: &mut Encoder, f: &TrajectoryFrame) {
+    e.f64(f.time);
+    e.u32s(&f.grains);
+    for q in [&f.positions, &f.velocities] {
+        e.len(q.len());
+        for p in q.iter() {
+            e.vec3(DVec3::from(*p));
+        }
+    }
+}
+
+pub(crate) fn decode_frame(d: &mut Decoder) -> Result<TrajectoryFrame, ImpactError> {
+    let time = d.f64()?;
+    let grains = d.u32s()?;
+    let mut q = [Vec::new(), Vec::new()];
+    for v in q.iter_mut() {
+        let k = d.len(24)?;
+        *v = (0..k)
+            .map(|_| d.vec3().map(|x| x.to_array()))
+            .collect::<Result<_, _>>()?;
+    }
+    let [positions, velocities] = q;
+    if positions.len() != grains.len() || velocities.len() != grains.len() {
+        return Err(ImpactError::FrameLengths);
+    }
+    Ok(TrajectoryFrame {
+        time,
+        grains,
+        positions,
+        velocities,
+    })
+}
