@@ -32,7 +32,7 @@ mod summary;
 pub use audit::Audit;
 pub use error::ImpactError;
 pub use launch::{check_launch_fits, ejection_threshold, launch, INCIDENT_CIRCLE_D};
-pub use shortcuts::Shortcuts;
+pub use shortcuts::{records_match, Shortcuts};
 pub use state::IMPACT_STATE;
 pub use summary::{summarize, timing_groups, ImpactSummary};
 

@@ -78,14 +78,46 @@ const RETIRED: [&str; 1] = [
     "freeze_radius",
 ];
 
+/// Whether a record read back (`recorded`: impact options, a shard log's job meta; a
+/// JSON object holding [`Shortcuts`] under `acceleration`) is `ours`, once the retired
+/// fields holding their only recorded value are dropped from its settings.
+pub fn records_match(recorded: &Value, ours: &Value) -> bool {
+    if recorded == ours {
+        return true;
+    }
+    let mut recorded = recorded.clone();
+    if let Some(settings) = recorded.get_mut("acceleration") {
+        drop_retired(settings);
+    }
+    &recorded == ours
+}
+
 /// Removes the retired fields holding their only recorded value from serialized
-/// settings, so that they compare equal to these settings' serialization.
-pub(crate) fn drop_retired(settings: &mut Value) {
+/// settings.
+fn drop_retired(settings: &mut Value) {
     if let Some(fields) = settings.as_object_mut() {
         for name in RETIRED {
             if fields.get(name) == Some(&Value::Null) {
                 fields.remove(name);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_with_the_retired_null_matches_and_one_with_a_value_does_not() {
+        let ours = serde_json::json!({"acceleration": Shortcuts::default_mode(), "seed": 1});
+        let mut recorded = ours.clone();
+        recorded["acceleration"]["freeze_radius"] = Value::Null;
+        assert!(records_match(&recorded, &ours));
+        recorded["acceleration"]["freeze_radius"] = serde_json::json!(0.08);
+        assert!(!records_match(&recorded, &ours));
+        let mut other = ours.clone();
+        other["seed"] = serde_json::json!(2);
+        assert!(!records_match(&other, &ours));
     }
 }

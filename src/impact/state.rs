@@ -1,7 +1,7 @@
 //! An impact's state file: its options, its world, then each observer's part, so that
 //! [`ImpactRun::resume`] continues bit for bit where [`ImpactRun::save`] stopped.
 
-use super::shortcuts::drop_retired;
+use super::shortcuts::records_match;
 use super::{ImpactError, ImpactOptions, ImpactRun};
 use crate::bed::Bed;
 use crate::impact::record::{Crossing, TrajectoryFrame};
@@ -100,20 +100,14 @@ impl<'b> ImpactRun<'b> {
     }
 }
 
-/// Refuses a state saved with other options than `opts`. The options are compared as
-/// JSON once the retired fields of their shortcuts are dropped (see
-/// [`drop_retired`]); a state whose text is not JSON has other options.
+/// Refuses a state saved with other options than `opts`: the same text, or the same
+/// JSON by [`records_match`] (a state whose text is not JSON has other options).
 fn check_options(saved: &str, opts: &ImpactOptions) -> Result<(), ImpactError> {
     let ours = serde_json::to_string(opts).expect("options serialize");
-    if saved == ours {
-        return Ok(());
-    }
-    let same = serde_json::from_str::<serde_json::Value>(saved).is_ok_and(|mut v| {
-        if let Some(shortcuts) = v.get_mut("acceleration") {
-            drop_retired(shortcuts);
-        }
-        v == serde_json::to_value(opts).expect("options serialize")
-    });
+    let same = saved == ours
+        || serde_json::from_str(saved).is_ok_and(|v| {
+            records_match(&v, &serde_json::to_value(opts).expect("options serialize"))
+        });
     if same {
         return Ok(());
     }
@@ -194,4 +188,26 @@ pub(crate) fn decode_frame(d: &mut Decoder) -> Result<TrajectoryFrame, ImpactErr
         positions,
         velocities,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_saved_with_the_retired_null_field_are_these_options() {
+        let opts = ImpactOptions::new(25.0, 40.0, 3);
+        let ours = serde_json::to_string(&opts).unwrap();
+        // The options text as a state of settings with `freeze_radius` holds it.
+        let saved = ours.replacen(
+            "\"early_stop\":true",
+            "\"early_stop\":true,\"freeze_radius\":null",
+            1,
+        );
+        assert_ne!(saved, ours);
+        check_options(&saved, &opts).unwrap();
+        let frozen = saved.replace("null", "0.08");
+        let err = check_options(&frozen, &opts).unwrap_err().to_string();
+        assert!(err.contains("other options"), "{err}");
+    }
 }

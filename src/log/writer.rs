@@ -149,7 +149,10 @@ impl ShardWriter {
         } else {
             Vec::new()
         };
-        if let Some(other) = recovered.iter().find(|i| &i.job_meta != job_meta) {
+        if let Some(other) = recovered
+            .iter()
+            .find(|i| !crate::impact::records_match(&i.job_meta, job_meta))
+        {
             return Err(LogError::Input {
                 path: partial,
                 reason: format!(
