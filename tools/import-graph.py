@@ -50,7 +50,7 @@ def strip_comments_and_strings(text):
                 else:
                     out.append("\n" if text[i] == "\n" else "")
                     i += 1
-        elif c == "r" and re.match(r'r#*"', text[i:]) and not (i and re.match(r"\w", text[i - 1])):
+        elif c == "r" and re.match(r'r#*"', text[i:]) and not re.match(r"[^\Wb]", text[i - 1 : i] or " "):
             hashes = re.match(r"r(#*)\"", text[i:]).group(1)
             end = text.find('"' + hashes, i + 2 + len(hashes))
             end = n if end < 0 else end + 1 + len(hashes)
