@@ -56,6 +56,7 @@ enum Cmd {
     SplashFunction {
         #[command(flatten)]
         logs: Logs,
+        /// Write the splash function here.
         #[arg(long)]
         out: PathBuf,
     },

@@ -94,49 +94,58 @@ pub(super) fn series_by(
     out
 }
 
-/// `f` sampled at 121 points evenly spaced over `xs`, where finite.
+/// Where a curve is sampled: evenly in x, or evenly in log x (for log axes).
+#[derive(Clone, Copy)]
+pub(super) enum Span {
+    Linear(f64, f64),
+    Log(f64, f64),
+}
+
+/// A pair of bounds spans linearly.
+impl From<(f64, f64)> for Span {
+    fn from((lo, hi): (f64, f64)) -> Span {
+        Span::Linear(lo, hi)
+    }
+}
+
+impl Span {
+    /// The i-th of n + 1 sample points.
+    fn at(self, i: usize, n: usize) -> f64 {
+        match self {
+            Span::Linear(lo, hi) => lo + (hi - lo) * i as f64 / n as f64,
+            Span::Log(lo, hi) => {
+                let (a, b) = (lo.ln(), hi.ln());
+                (a + (b - a) * i as f64 / n as f64).exp()
+            }
+        }
+    }
+
+    /// Whether a value can be drawn: finite, and on a log span positive.
+    fn keeps(self, y: f64) -> bool {
+        match self {
+            Span::Linear(..) => y.is_finite(),
+            Span::Log(..) => y.is_finite() && y > 0.0,
+        }
+    }
+}
+
+/// `f` sampled at 121 points over `span`, where it can be drawn.
 pub(super) fn curve(
     label: &str,
     color: RGBColor,
     line: Line,
-    xs: (f64, f64),
+    span: impl Into<Span>,
     f: impl Fn(f64) -> f64,
 ) -> Series {
-    let x = |i: usize, n: usize| xs.0 + (xs.1 - xs.0) * i as f64 / n as f64;
-    sampled(label, color, line, x, f, f64::is_finite)
-}
-
-/// `f` sampled at 121 points evenly spaced in log x over `xs`, where finite and positive
-/// (for log axes).
-pub(super) fn log_curve(
-    label: &str,
-    color: RGBColor,
-    line: Line,
-    xs: (f64, f64),
-    f: impl Fn(f64) -> f64,
-) -> Series {
-    let (a, b) = (xs.0.ln(), xs.1.ln());
-    let x = |i: usize, n: usize| (a + (b - a) * i as f64 / n as f64).exp();
-    sampled(label, color, line, x, f, |y| y.is_finite() && y > 0.0)
-}
-
-/// A line through (x(i, n), f(x)) for i in 0..=n, keeping the points whose y passes `keep`.
-fn sampled(
-    label: &str,
-    color: RGBColor,
-    line: Line,
-    x: impl Fn(usize, usize) -> f64,
-    f: impl Fn(f64) -> f64,
-    keep: impl Fn(f64) -> bool,
-) -> Series {
+    let span = span.into();
     let mut s = Series::line(label, color, line);
     let n = 120;
     s.points = (0..=n)
         .map(|i| {
-            let x = x(i, n);
+            let x = span.at(i, n);
             (x, f(x))
         })
-        .filter(|p| keep(p.1))
+        .filter(|p| span.keeps(p.1))
         .collect();
     s
 }

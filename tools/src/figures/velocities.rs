@@ -4,8 +4,8 @@
 use plotters::style::RGBColor;
 
 use super::series::{
-    bed_names, beds, comp, curve, distinct, hist_series, kind_label, log_curve, marker_of, nearest,
-    positive_range, reference, setting, sym_range, Getter, GROUP_COLORS,
+    bed_names, beds, comp, curve, distinct, hist_series, kind_label, marker_of, nearest,
+    positive_range, reference, setting, sym_range, Getter, Span, GROUP_COLORS,
 };
 use crate::observables::{Ensemble, EnsembleStats, Observables};
 use crate::plot::{Figure, Legend, Line, Panel, Series, PALETTE};
@@ -127,27 +127,7 @@ pub(super) fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
                 ));
             }
             if let Some(r) = r {
-                let x = comp(r, k, vs, None);
-                let label = format!("fit, V_I {} m/s, theta_I {} deg", r.speed_m_s, r.angle_deg);
-                if k < 2 {
-                    if let Some(g) = stats::fit_gaussian(&x) {
-                        p.series.push(curve(
-                            &format!("Gaussian {label}: mean {:.2}, sigma {:.2}", g.mean, g.sigma),
-                            RGBColor(0, 0, 0),
-                            Line::Dashed,
-                            (lo, hi),
-                            |v| g.pdf(v),
-                        ));
-                    }
-                } else if let Some(l) = stats::fit_lognormal(&x) {
-                    p.series.push(log_curve(
-                        &format!("log-normal {label}: mu {:.2}, sigma {:.2}", l.mu, l.sigma),
-                        RGBColor(0, 0, 0),
-                        Line::Dashed,
-                        (lo, hi),
-                        |v| l.pdf(v),
-                    ));
-                }
+                p.series.extend(component_fit(r, k, vs, (lo, hi)));
             }
             panels.push(p);
         }
@@ -159,6 +139,25 @@ pub(super) fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
                 .into(),
         panels,
         columns: 3,
+    }
+}
+
+/// The fit of component k (Gaussian for x and y, log-normal for z) to the reference
+/// ensemble `r`, drawn over `(lo, hi)`.
+fn component_fit(r: &Ensemble, k: usize, vs: f64, (lo, hi): (f64, f64)) -> Option<Series> {
+    let x = comp(r, k, vs, None);
+    let label = format!("fit, V_I {} m/s, theta_I {} deg", r.speed_m_s, r.angle_deg);
+    let black = RGBColor(0, 0, 0);
+    if k < 2 {
+        let g = stats::fit_gaussian(&x)?;
+        let label = format!("Gaussian {label}: mean {:.2}, sigma {:.2}", g.mean, g.sigma);
+        Some(curve(&label, black, Line::Dashed, (lo, hi), |v| g.pdf(v)))
+    } else {
+        let l = stats::fit_lognormal(&x)?;
+        let label = format!("log-normal {label}: mu {:.2}, sigma {:.2}", l.mu, l.sigma);
+        Some(curve(&label, black, Line::Dashed, Span::Log(lo, hi), |v| {
+            l.pdf(v)
+        }))
     }
 }
 
@@ -270,25 +269,25 @@ fn vertical_by_group(e: &Ensemble, vs: f64) -> Panel {
             true,
         ));
         if let Some(l) = stats::fit_lognormal(&x) {
-            p.series.push(log_curve(
+            p.series.push(curve(
                 &format!("G{g} log-normal: mu {:.2}, sigma {:.2}", l.mu, l.sigma),
                 color,
                 Line::Dashed,
-                (lo, hi),
+                Span::Log(lo, hi),
                 |v| l.pdf(v),
             ));
         }
         if g == 1 {
             if let Some(pl) = stats::fit_power_law_tail(&x, crate::observables::POWER_LAW_MIN_TAIL)
             {
-                p.series.push(log_curve(
+                p.series.push(curve(
                     &format!(
                         "G1 power-law tail: alpha {:.2} +- {:.2} above {:.2}",
                         pl.alpha, pl.alpha_stderr, pl.x_min
                     ),
                     RGBColor(0, 0, 0),
                     Line::Solid,
-                    (pl.x_min, hi),
+                    Span::Log(pl.x_min, hi),
                     |v| pl.pdf(v),
                 ));
             }
