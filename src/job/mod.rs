@@ -62,6 +62,7 @@
 
 mod location;
 pub mod plan;
+pub mod ranges;
 
 pub use plan::{
     ensemble_id, impact_seed, name_hash, splitmix64, Ensemble, ImpactId, Plan, PlanError,
@@ -69,6 +70,7 @@ pub use plan::{
 };
 
 use crate::model::Params;
+use ranges::{num, End, IntRange, OutOfRange, Range};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -76,13 +78,8 @@ use std::path::{Path, PathBuf};
 /// Version tag of the normalised form the fingerprint hashes.
 const FINGERPRINT_VERSION: &str = "splash-job-v1";
 
-const MAX_IMPACTS: u32 = 100_000;
 const MAX_LIST: usize = 64;
 const MAX_BEDS: usize = 16;
-const MAX_SPEED: f64 = 100.0;
-const MAX_GRAINS: u32 = 4_000_000;
-const MAX_LAYERS: u32 = 200;
-const MAX_BOX_CM: f64 = 200.0;
 const DEFAULT_BOX_CM: f64 = 35.0;
 const DEFAULT_RP_SEED: u64 = 1;
 const DEFAULT_CHECKPOINT_EVERY_S: f64 = 60.0;
@@ -393,18 +390,6 @@ impl JobError {
     }
 }
 
-/// A number as a user wrote it: integers plainly, small and large values in
-/// exponent form (`5e-7`), others in shortest decimal form.
-fn num(v: f64) -> String {
-    if v.is_finite() && v == v.trunc() && v.abs() < 1e15 {
-        format!("{v}")
-    } else if v.is_finite() && v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e15) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
 /// `x` rounded down to 3 significant digits (for limits derived from the model, so
 /// that the limit shown is the limit checked).
 fn round_down_3(x: f64) -> f64 {
@@ -422,76 +407,42 @@ fn round_down_3(x: f64) -> f64 {
     }
 }
 
-/// One end of an interval.
-#[derive(Clone, Copy)]
-enum End {
-    Open(f64),
-    Closed(f64),
-}
-
 /// Range checks against one file.
 struct Check<'a> {
     file: &'a Path,
 }
 
 impl Check<'_> {
-    fn range(
-        &self,
-        field: &str,
-        value: f64,
-        lo: End,
-        hi: End,
-        unit: &str,
-        why: &str,
-    ) -> Result<(), JobError> {
-        let ok_lo = match lo {
-            End::Open(a) => value > a,
-            End::Closed(a) => value >= a,
-        };
-        let ok_hi = match hi {
-            End::Open(b) => value < b,
-            End::Closed(b) => value <= b,
-        };
-        if ok_lo && ok_hi && !value.is_nan() {
-            return Ok(());
-        }
-        let mut allowed = match lo {
-            End::Open(a) => format!("({}, ", num(a)),
-            End::Closed(a) => format!("[{}, ", num(a)),
-        };
-        allowed += &match hi {
-            End::Open(b) => format!("{})", num(b)),
-            End::Closed(b) => format!("{}]", num(b)),
-        };
-        if !unit.is_empty() {
-            allowed += " ";
-            allowed += unit;
-        }
-        if !why.is_empty() {
-            allowed += &format!(" ({why})");
-        }
-        Err(JobError::OutOfRange {
+    /// Places a refusal of [`ranges`] in this file.
+    fn in_file(&self, e: OutOfRange) -> JobError {
+        JobError::OutOfRange {
             file: self.file.to_path_buf(),
-            field: field.to_string(),
-            value: num(value),
-            allowed,
-        })
+            field: e.field,
+            value: e.value,
+            allowed: e.allowed,
+        }
     }
 
-    fn int(&self, field: &str, value: u64, lo: u64, hi: u64, why: &str) -> Result<(), JobError> {
-        if (lo..=hi).contains(&value) {
-            return Ok(());
-        }
-        Err(JobError::OutOfRange {
-            file: self.file.to_path_buf(),
-            field: field.to_string(),
-            value: value.to_string(),
-            allowed: if why.is_empty() {
-                format!("[{lo}, {hi}]")
-            } else {
-                format!("[{lo}, {hi}] ({why})")
-            },
-        })
+    fn range(&self, range: &Range, field: &str, value: f64) -> Result<(), JobError> {
+        self.range_because(range, field, value, "")
+    }
+
+    fn range_because(
+        &self,
+        range: &Range,
+        field: &str,
+        value: f64,
+        why: &str,
+    ) -> Result<(), JobError> {
+        range
+            .check_because(field, value, why)
+            .map_err(|e| self.in_file(e))
+    }
+
+    fn int(&self, range: &IntRange, field: &str, value: u64, why: &str) -> Result<(), JobError> {
+        range
+            .check_because(field, value, why)
+            .map_err(|e| self.in_file(e))
     }
 
     fn invalid(&self, field: impl Into<String>, message: impl Into<String>) -> JobError {
@@ -522,8 +473,8 @@ impl Check<'_> {
         }
     }
 
-    /// A non-empty list of distinct values in (lo, hi].
-    fn list(&self, field: &str, values: &[f64], hi: f64, unit: &str) -> Result<(), JobError> {
+    /// A non-empty list of distinct values in `range`.
+    fn list(&self, field: &str, values: &[f64], range: &Range) -> Result<(), JobError> {
         if values.is_empty() || values.len() > MAX_LIST {
             return Err(self.invalid(
                 field,
@@ -534,14 +485,7 @@ impl Check<'_> {
             ));
         }
         for (i, &v) in values.iter().enumerate() {
-            self.range(
-                &format!("{field}[{i}]"),
-                v,
-                End::Open(0.0),
-                End::Closed(hi),
-                unit,
-                "",
-            )?;
+            self.range(range, &format!("{field}[{i}]"), v)?;
             if let Some(j) = values[..i].iter().position(|&w| w == v) {
                 return Err(self.invalid(
                     format!("{field}[{i}]"),
@@ -745,30 +689,24 @@ impl Job {
     /// returned, naming `self.source`, the field, the value and the allowed range.
     pub fn validate(&self) -> Result<(), JobError> {
         let c = Check { file: &self.source };
-        let int_max = i64::MAX as u64;
         c.name("name", &self.name, 64)?;
-        c.int("seed", self.seed, 0, int_max, "")?;
+        c.int(&ranges::SEED, "seed", self.seed, "")?;
         c.int(
+            &ranges::IMPACTS_PER_ENSEMBLE,
             "impacts_per_ensemble",
             self.impacts_per_ensemble.into(),
-            1,
-            MAX_IMPACTS.into(),
             "",
         )?;
         c.int(
+            &ranges::SHARD_SIZE,
             "shard_size",
             self.shard_size.into(),
-            1,
-            MAX_IMPACTS.into(),
             "",
         )?;
         c.range(
+            &ranges::CHECKPOINT_EVERY_S,
             "checkpoint_every_s",
             self.checkpoint_every_s,
-            End::Open(0.0),
-            End::Closed(86_400.0),
-            "s",
-            "",
         )?;
 
         // The model first: other ranges depend on r and dt.
@@ -780,20 +718,18 @@ impl Job {
             allowed: e.allowed.to_string(),
         })?;
 
-        c.list("speeds_m_s", &self.speeds_m_s, MAX_SPEED, "m/s")?;
-        c.list("angles_deg", &self.angles_deg, 90.0, "deg")?;
+        c.list("speeds_m_s", &self.speeds_m_s, &ranges::SPEED_M_S)?;
+        c.list("angles_deg", &self.angles_deg, &ranges::ANGLE_DEG)?;
 
         // The step must resolve the fastest contact the sweep makes (the world
         // refuses it later, but only after a bed was prepared).
         let v_max = self.speeds_m_s.iter().copied().fold(0.0, f64::max);
         let t_c = p.grain_grain().hertz_contact_time(v_max);
         let dt_max = round_down_3(t_c / STEPS_PER_CONTACT);
-        c.range(
+        c.range_because(
+            &Range::new(End::Open(0.0), End::Closed(dt_max), "s"),
             "params.dt",
             p.dt,
-            End::Open(0.0),
-            End::Closed(dt_max),
-            "s",
             &format!(
                 "at most 1/{STEPS_PER_CONTACT} of the {} s grain-grain contact at the fastest speed, {} m/s",
                 num(round_down_3(t_c)),
@@ -802,20 +738,14 @@ impl Job {
         )?;
 
         c.range(
+            &ranges::MAX_TIME_S,
             "impact.max_time_s",
             self.impact.max_time_s,
-            End::Open(0.0),
-            End::Closed(10.0),
-            "s",
-            "",
         )?;
         c.range(
+            &ranges::KE_STOP_FRACTION,
             "impact.ke_stop_fraction",
             self.impact.ke_stop_fraction,
-            End::Open(0.0),
-            End::Open(1.0),
-            "",
-            "",
         )?;
         // The accelerated mode's pins (the settings `splash speed-vs-error` measures).
         let pins = [
@@ -833,39 +763,21 @@ impl Job {
             }
         }
         if let Some(n) = self.impact.steps_per_contact {
-            c.range(
-                "impact.steps_per_contact",
-                n,
-                End::Closed(10.0),
-                End::Closed(1000.0),
-                "",
-                "",
-            )?;
+            c.range(&ranges::STEPS_PER_CONTACT, "impact.steps_per_contact", n)?;
         }
         if let Some(v) = self.impact.sleep_speed_m_s {
-            c.range(
-                "impact.sleep_speed_m_s",
-                v,
-                End::Open(0.0),
-                End::Closed(1.0),
-                "m/s",
-                "",
-            )?;
+            c.range(&ranges::SLEEP_SPEED_M_S, "impact.sleep_speed_m_s", v)?;
         }
-        c.range(
+        c.range_because(
+            &Range::new(End::Closed(p.dt), End::Closed(self.impact.max_time_s), "s"),
             "sample_interval_s",
             self.sample_interval_s,
-            End::Closed(p.dt),
-            End::Closed(self.impact.max_time_s),
-            "s",
             "from params.dt to impact.max_time_s",
         )?;
-        c.range(
+        c.range_because(
+            &Range::new(End::Open(0.0), End::Closed(2.0 * p.radius), "m"),
             "capture_height_above_surface_m",
             self.capture_height_above_surface_m,
-            End::Open(0.0),
-            End::Closed(2.0 * p.radius),
-            "m",
             "at most the paper's threshold 2r above the surface, so every ejected grain is logged",
         )?;
 
@@ -900,20 +812,19 @@ impl Job {
                     self.check_box(&c, i, *box_cm)?;
                     let layer = (((box_cm / d_cm).powi(2) + 1e-9).floor() as u64).max(1);
                     c.int(
+                        &IntRange::new(layer, ranges::MAX_RP_GRAINS),
                         &f("grains"),
                         (*grains).into(),
-                        layer,
-                        MAX_GRAINS.into(),
                         &format!(
                             "at least one layer of grains, (box / d)^2, in the {} cm box",
                             num(*box_cm)
                         ),
                     )?;
-                    c.int(&f("seed"), *seed, 0, int_max, "")?;
+                    c.int(&ranges::SEED, &f("seed"), *seed, "")?;
                 }
                 BedSource::Fcc { layers, box_cm } => {
                     self.check_box(&c, i, *box_cm)?;
-                    c.int(&f("layers"), (*layers).into(), 1, MAX_LAYERS.into(), "")?;
+                    c.int(&ranges::FCC_LAYERS, &f("layers"), (*layers).into(), "")?;
                 }
                 BedSource::File { path } => {
                     if path.trim().is_empty() {
@@ -930,12 +841,10 @@ impl Job {
     fn check_box(&self, c: &Check, i: usize, box_cm: f64) -> Result<(), JobError> {
         // Rounded to 1e-9 cm so that 14 x 0.005 m reads as the 7 cm it means.
         let lo = (14.0 * self.params.radius * 100.0 * 1e9).round() / 1e9;
-        c.range(
+        c.range_because(
+            &Range::new(End::Closed(lo), End::Closed(ranges::MAX_BOX_CM), "cm"),
             &format!("bed[{i}].box_cm"),
             box_cm,
-            End::Closed(lo),
-            End::Closed(MAX_BOX_CM),
-            "cm",
             "the incident circle, radius 3 grain diameters, must fit with a grain radius to spare",
         )?;
         let bp = self.bed_params_for(box_cm / 100.0);
@@ -1263,11 +1172,6 @@ box_cm = 10
 
     #[test]
     fn numbers_read_as_written() {
-        assert_eq!(num(-5.0), "-5");
-        assert_eq!(num(5e-7), "5e-7");
-        assert_eq!(num(0.2), "0.2");
-        assert_eq!(num(1.5), "1.5");
-        assert_eq!(num(f64::NAN), "NaN");
         assert_eq!(round_down_3(8.930702400394243e-7), 8.93e-7);
         assert_eq!(round_down_3(2.679e-5), 2.67e-5);
         assert_eq!(num(round_down_3(123456.0)), "123000");
