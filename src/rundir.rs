@@ -19,7 +19,7 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
 use crate::impact::Shortcuts;
-use crate::job::{Job, Plan, Shard};
+use crate::job::{Job, Shard, SweepPlan};
 use crate::runner::fsutil::write_atomic;
 
 pub const JOB_FILE: &str = "job.toml";
@@ -200,7 +200,7 @@ pub struct ShardLayout {
 }
 
 impl Layout {
-    pub fn of(plan: &Plan) -> Layout {
+    pub fn of(plan: &SweepPlan) -> Layout {
         Layout {
             ensembles: plan
                 .ensembles

@@ -3,7 +3,7 @@
 //! (`# expect: ...`), and the plan is deterministic, independent of the shard size
 //! and split exactly once across array tasks.
 
-use splash::job::{impact_seed, BedSource, ImpactId, Job, Plan};
+use splash::job::{impact_seed, BedSource, ImpactId, Job, SweepPlan};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
@@ -27,7 +27,7 @@ fn load(rel: &str) -> Job {
     Job::load(&p).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn seed_map(plan: &Plan) -> HashMap<ImpactId, u64> {
+fn seed_map(plan: &SweepPlan) -> HashMap<ImpactId, u64> {
     plan.impacts().map(|i| (i.id.clone(), i.seed)).collect()
 }
 
@@ -377,4 +377,15 @@ fn array_tasks_cover_every_shard_exactly_once() {
     let ensembles: HashSet<usize> = task0.iter().map(|r| r.ensemble).collect();
     assert_eq!(task0.len(), 10);
     assert_eq!(ensembles.len(), 10);
+}
+
+/// The fingerprint a run directory of `jobs/quick.toml` records: a change of the
+/// normalised form that altered it would make existing run directories refuse their
+/// own job on resume.
+#[test]
+fn the_quick_job_keeps_its_fingerprint() {
+    assert_eq!(
+        load("jobs/quick.toml").fingerprint(),
+        "04141b96d96dc27120718237edf31ed6"
+    );
 }

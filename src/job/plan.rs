@@ -12,6 +12,9 @@
 
 use serde::Serialize;
 use std::fmt;
+
+use super::ImpactSettings;
+use crate::impact::ImpactOptions;
 use std::hash::{Hash, Hasher};
 use std::ops::Range;
 
@@ -131,7 +134,7 @@ pub struct PlannedImpact {
 pub struct Shard {
     /// `rp_v25_a90/shard-003`: the ensemble's folder and the shard's file stem.
     pub id: String,
-    /// Index of the ensemble in [`Plan::ensembles`].
+    /// Index of the ensemble in [`SweepPlan::ensembles`].
     pub ensemble: usize,
     /// Index of the shard inside its ensemble.
     pub index: u32,
@@ -154,7 +157,7 @@ impl Shard {
 
 /// One (bed, speed, angle) cell of the sweep.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Ensemble {
+pub struct PlannedEnsemble {
     /// `rp_v25_a90` ([`ensemble_id`]): the ensemble's folder name.
     pub id: String,
     /// Name of the bed spec, and its index in the job's beds.
@@ -184,16 +187,24 @@ pub enum PlanError {
     IndexOutOfRange { index: u32, count: u32 },
 }
 
-/// Everything a job runs, in the fixed order of the module docs.
+/// Everything a job runs, in the fixed order of the module docs, with the impact
+/// settings every impact shares.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Plan {
+pub struct SweepPlan {
     /// The job's name and fingerprint ([`crate::job::Job::fingerprint`]).
     pub job: String,
     pub fingerprint: String,
-    pub ensembles: Vec<Ensemble>,
+    pub ensembles: Vec<PlannedEnsemble>,
+    /// The resolved settings of every impact ([`SweepPlan::impact_options`]).
+    pub impact: ImpactSettings,
 }
 
-impl Plan {
+impl SweepPlan {
+    /// The complete engine options of one planned impact.
+    pub fn impact_options(&self, planned: &PlannedImpact) -> ImpactOptions {
+        self.impact.options_for(planned)
+    }
+
     /// The shard `r` points at.
     pub fn shard(&self, r: ShardRef) -> &Shard {
         &self.ensembles[r.ensemble].shards[r.shard]
@@ -265,7 +276,8 @@ pub(crate) fn build(
     angles: &[f64],
     impacts: u32,
     shard_size: u32,
-) -> Plan {
+    impact: ImpactSettings,
+) -> SweepPlan {
     let size = shard_size.max(1);
     let mut ensembles = Vec::new();
     for (bed_index, &bed) in beds.iter().enumerate() {
@@ -298,7 +310,7 @@ pub(crate) fn build(
                         }
                     })
                     .collect();
-                ensembles.push(Ensemble {
+                ensembles.push(PlannedEnsemble {
                     id,
                     bed: bed.to_string(),
                     bed_index,
@@ -310,10 +322,11 @@ pub(crate) fn build(
             }
         }
     }
-    Plan {
+    SweepPlan {
         job: job_name.to_string(),
         fingerprint,
         ensembles,
+        impact,
     }
 }
 
@@ -351,7 +364,24 @@ mod tests {
 
     #[test]
     fn array_task_arguments_are_checked() {
-        let p = build("j", String::new(), 1, &["rp"], &[10.0], &[90.0], 10, 3);
+        let impact = ImpactSettings {
+            capture_height_above_surface_m: 0.005,
+            sample_interval_s: 5e-4,
+            max_time_s: 0.2,
+            ke_stop_fraction: 1e-3,
+            shortcuts: crate::impact::Shortcuts::reference(),
+        };
+        let p = build(
+            "j",
+            String::new(),
+            1,
+            &["rp"],
+            &[10.0],
+            &[90.0],
+            10,
+            3,
+            impact,
+        );
         assert_eq!(p.for_array_task(0, 0), Err(PlanError::NoTasks));
         let e = p.for_array_task(3, 3).unwrap_err();
         assert!(e.to_string().contains("allowed range [0, 2]"), "{e}");

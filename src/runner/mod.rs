@@ -49,8 +49,8 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::bed::{self, Bed, FccOptions, PourOptions};
-use crate::impact::{self, record::ImpactCost, Shortcuts};
-use crate::job::{BedSource, ImpactMode, Job, Plan, PlannedImpact, ShardRef};
+use crate::impact::{self, record::ImpactCost};
+use crate::job::{BedSource, Job, PlannedImpact, ShardRef, SweepPlan};
 use crate::log::{Container, ShardOptions, ShardWriter};
 use crate::rundir::{self, Invocation, Layout, Manifest, RunDir};
 use crate::snapshot::{read_state, write_state};
@@ -105,42 +105,9 @@ pub fn job_meta(job: &Job) -> Value {
     json!({
         "job": job.to_json(),
         "fingerprint": job.fingerprint(),
-        "acceleration": mode_settings(job),
+        "acceleration": job.impact.shortcuts(),
         "splash_version": env!("CARGO_PKG_VERSION"),
     })
-}
-
-/// What the job's mode (accelerated or reference) means in this splash: the model
-/// settings every impact of the job runs with (recorded in the run directory and in
-/// each shard log, since the job file names only the mode).
-pub fn mode_settings(job: &Job) -> Shortcuts {
-    match job.impact.mode {
-        ImpactMode::Accelerated => {
-            let mut a = Shortcuts::default_mode();
-            if let Some(n) = job.impact.steps_per_contact {
-                a.steps_per_contact = n;
-            }
-            if let Some(v) = job.impact.sleep_speed_m_s {
-                a.sleep_speed = v;
-            }
-            a
-        }
-        ImpactMode::Reference => Shortcuts::reference(),
-    }
-}
-
-/// The engine options of one planned impact of `job` on bed spec `bed_name`.
-pub fn impact_options(job: &Job, planned: &PlannedImpact) -> impact::ImpactOptions {
-    let id = &planned.id;
-    let mut o = impact::ImpactOptions::new(id.speed, id.angle_deg, planned.seed);
-    o.bed_name = id.bed.clone();
-    o.impact_index = id.index;
-    o.capture_height_above_surface = job.capture_height_above_surface_m;
-    o.sample_interval = job.sample_interval_s;
-    o.max_time = job.impact.max_time_s;
-    o.ke_stop_fraction = job.impact.ke_stop_fraction;
-    o.acceleration = mode_settings(job);
-    o
 }
 
 /// Errors that mean "bad input" (exit 2) rather than "the run failed" (exit 1).
@@ -164,7 +131,7 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
     if opts.threads == 0 {
         return Err(BadInput("--threads 0 is outside the allowed range [1, inf)".into()).into());
     }
-    let dir = RunDir::open_for(&opts.dir, job, &mode_settings(job))
+    let dir = RunDir::open_for(&opts.dir, job, &plan.impact.shortcuts)
         .map_err(|e| BadInput(format!("{e:#}")))?;
     let keys: Vec<(String, String)> = job
         .beds
@@ -329,7 +296,7 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
 
 struct Ctx<'a> {
     job: &'a Job,
-    plan: &'a Plan,
+    plan: &'a SweepPlan,
     dir: &'a RunDir,
     meta: Value,
     stop: &'a Stop,
@@ -626,7 +593,7 @@ fn fsync_dir_of(path: &Path) -> Result<()> {
 }
 
 /// Writes the finished checkpoint of a shard whose log is already under its final name.
-fn finished_checkpoint(dir: &RunDir, job: &Job, plan: &Plan, r: ShardRef) -> Result<()> {
+fn finished_checkpoint(dir: &RunDir, job: &Job, plan: &SweepPlan, r: ShardRef) -> Result<()> {
     let shard = plan.shard(r);
     let log = dir.shard_log(&shard.id);
     let impacts = crate::log::read_shard(&log)?;
@@ -729,7 +696,7 @@ fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd> {
             ctx.progress.shard_finished(bar);
             return Ok(ShardEnd::Stopped);
         }
-        let opts = impact_options(ctx.job, planned);
+        let opts = ctx.plan.impact_options(planned);
         let Some((record, frames, cost)) = run_one_impact(ctx, &shard.id, planned, bed, &opts)?
         else {
             ctx.progress.shard_finished(bar);
