@@ -15,11 +15,10 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
 use crate::impact::Shortcuts;
-use crate::job::{Job, Shard, SweepPlan};
+use crate::job::{Job, JobError, Shard, SweepPlan};
 use crate::runner::fsutil::write_atomic;
 
 pub const JOB_FILE: &str = "job.toml";
@@ -28,6 +27,81 @@ pub const MANIFEST_FILE: &str = "manifest.json";
 pub const MODE_FILE: &str = "mode.json";
 pub const MANIFEST_FORMAT: &str = "splash.manifest";
 pub const MANIFEST_VERSION: u32 = 1;
+
+/// Why a run directory cannot be opened, checked or written. Each message names the
+/// file and says what to do; the display is the whole of it.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// A file of the run directory cannot be read, written or created.
+    #[error("{context}: {cause}")]
+    Io {
+        context: String,
+        cause: std::io::Error,
+    },
+    /// A JSON file of the run directory (manifest, model settings) does not parse.
+    #[error("{context}: {cause}")]
+    Damaged {
+        context: String,
+        cause: serde_json::Error,
+    },
+    /// `job.toml` of the run directory does not read back as a job.
+    #[error("{} holds a job that cannot be read back: {error}", path.display())]
+    UnreadableJob { path: PathBuf, error: Box<JobError> },
+    /// The directory holds another job.
+    #[error(
+        "{} was run with another job ({}); the job file {} differs in:\n  {}\n\
+         Run the changed job in a new directory (--dir), or restore the job file.",
+        root.display(),
+        job_file.display(),
+        new_job_file.display(),
+        changes.join("\n  ")
+    )]
+    OtherJob {
+        root: PathBuf,
+        job_file: PathBuf,
+        new_job_file: PathBuf,
+        changes: Vec<String>,
+    },
+    /// The directory has a job but no record of the model settings it ran with.
+    #[error(
+        "{} has no {MODE_FILE}: it was started by a splash from before the model \
+         settings were recorded, so which settings its impacts ran with cannot be \
+         checked. Finish it with the splash that started it, or run the job in a new \
+         directory (--dir).",
+        root.display()
+    )]
+    NoModeFile { root: PathBuf },
+    /// The directory's impacts ran with other model settings for the job's mode.
+    #[error(
+        "{}: its impacts ran with other model settings than this splash's for the job's \
+         mode ({}):\n  {}\nFinish it with the splash that started it, or run the job in \
+         a new directory (--dir).",
+        root.display(),
+        mode_file.display(),
+        changes.join("\n  ")
+    )]
+    OtherMode {
+        root: PathBuf,
+        mode_file: PathBuf,
+        changes: Vec<String>,
+    },
+    /// A manifest of another format or version.
+    #[error(
+        "{}: manifest format {format} version {version}, this splash reads \
+         {MANIFEST_FORMAT} version {MANIFEST_VERSION}",
+        path.display()
+    )]
+    ManifestVersion {
+        path: PathBuf,
+        format: String,
+        version: u32,
+    },
+}
+
+/// `context` for an I/O error.
+fn io(context: String) -> impl FnOnce(std::io::Error) -> RunDirError {
+    move |cause| RunDirError::Io { context, cause }
+}
 
 /// Paths inside one run directory.
 #[derive(Clone, Debug)]
@@ -79,14 +153,16 @@ impl RunDir {
     /// accelerated or reference, resolves to in this splash). The job file names only
     /// the mode, so a splash whose default mode changed would otherwise mix two models in
     /// one ensemble on resume.
-    pub fn open_for(root: &Path, job: &Job, mode: &Shortcuts) -> Result<RunDir> {
+    pub fn open_for(root: &Path, job: &Job, mode: &Shortcuts) -> Result<RunDir, RunDirError> {
         let dir = RunDir::new(root);
         let mode_file = root.join(MODE_FILE);
         let fingerprint = job.fingerprint();
         let job_file = dir.job_file();
         if job_file.exists() {
-            let text = std::fs::read_to_string(&job_file)
-                .with_context(|| format!("{}: cannot read the job as run", job_file.display()))?;
+            let text = std::fs::read_to_string(&job_file).map_err(io(format!(
+                "{}: cannot read the job as run",
+                job_file.display()
+            )))?;
             let recorded = std::fs::read_to_string(root.join(FINGERPRINT_FILE))
                 .unwrap_or_default()
                 .trim()
@@ -94,61 +170,64 @@ impl RunDir {
             if recorded != fingerprint {
                 // Read the job as run against the new job's file, so that relative bed
                 // paths resolve the same way.
-                let old = Job::parse(&text, &job.source).with_context(|| {
-                    format!(
-                        "{} holds a job that cannot be read back",
-                        job_file.display()
-                    )
-                })?;
+                let old =
+                    Job::parse(&text, &job.source).map_err(|e| RunDirError::UnreadableJob {
+                        path: job_file.clone(),
+                        error: Box::new(e),
+                    })?;
                 let changes = old.diff(job);
                 if !changes.is_empty() || old.fingerprint() != fingerprint {
-                    bail!(
-                        "{} was run with another job ({}); the job file {} differs in:\n  {}\n\
-                         Run the changed job in a new directory (--dir), or restore the job file.",
-                        root.display(),
-                        job_file.display(),
-                        job.source.display(),
-                        changes.join("\n  ")
-                    );
+                    return Err(RunDirError::OtherJob {
+                        root: root.to_path_buf(),
+                        job_file,
+                        new_job_file: job.source.clone(),
+                        changes,
+                    });
                 }
             }
             check_mode(root, &mode_file, mode)?;
         } else {
-            std::fs::create_dir_all(root)
-                .with_context(|| format!("cannot create the run directory {}", root.display()))?;
+            std::fs::create_dir_all(root).map_err(io(format!(
+                "cannot create the run directory {}",
+                root.display()
+            )))?;
             // Before the job file: a directory with a job file always has its mode.
             let mut text = serde_json::to_string_pretty(mode).expect("settings serialise");
             text.push('\n');
             write_atomic(&mode_file, text.as_bytes())
-                .with_context(|| format!("cannot write {}", mode_file.display()))?;
+                .map_err(io(format!("cannot write {}", mode_file.display())))?;
             write_atomic(&job_file, job.to_toml().as_bytes())
-                .with_context(|| format!("cannot write {}", job_file.display()))?;
+                .map_err(io(format!("cannot write {}", job_file.display())))?;
         }
         write_atomic(
             &root.join(FINGERPRINT_FILE),
             format!("{fingerprint}\n").as_bytes(),
         )
-        .with_context(|| format!("cannot write in the run directory {}", root.display()))?;
+        .map_err(io(format!(
+            "cannot write in the run directory {}",
+            root.display()
+        )))?;
         Ok(dir)
     }
 }
 
 /// Refuses a run directory whose recorded model settings differ from `mode`, naming
 /// each changed field, or that has none (made by a splash from before they were kept).
-fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<()> {
+fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<(), RunDirError> {
     let text = match std::fs::read_to_string(mode_file) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => bail!(
-            "{} has no {MODE_FILE}: it was started by a splash from before the model \
-             settings were recorded, so which settings its impacts ran with cannot be \
-             checked. Finish it with the splash that started it, or run the job in a new \
-             directory (--dir).",
-            root.display()
-        ),
-        Err(e) => return Err(e).with_context(|| format!("cannot read {}", mode_file.display())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(RunDirError::NoModeFile {
+                root: root.to_path_buf(),
+            })
+        }
+        Err(e) => return Err(io(format!("cannot read {}", mode_file.display()))(e)),
     };
-    let recorded: Shortcuts = serde_json::from_str(&text)
-        .with_context(|| format!("{}: damaged model settings", mode_file.display()))?;
+    let recorded: Shortcuts =
+        serde_json::from_str(&text).map_err(|cause| RunDirError::Damaged {
+            context: format!("{}: damaged model settings", mode_file.display()),
+            cause,
+        })?;
     if &recorded == mode {
         return Ok(());
     }
@@ -163,14 +242,11 @@ fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<()> {
         .filter(|(k, v)| old.get(k.as_str()) != Some(v))
         .map(|(k, v)| format!("{k}: {} in the run, {v} in this splash", old[k.as_str()]))
         .collect();
-    bail!(
-        "{}: its impacts ran with other model settings than this splash's for the job's \
-         mode ({}):\n  {}\nFinish it with the splash that started it, or run the job in \
-         a new directory (--dir).",
-        root.display(),
-        mode_file.display(),
-        changes.join("\n  ")
-    )
+    Err(RunDirError::OtherMode {
+        root: root.to_path_buf(),
+        mode_file: mode_file.to_path_buf(),
+        changes,
+    })
 }
 
 /// The plan's layout as the manifest records it, so `splash status` needs only the
@@ -254,8 +330,11 @@ pub struct Invocation {
     pub array_task: Option<(u32, u32)>,
     pub started_utc: String,
     pub updated_utc: String,
-    /// `running`, `complete`, `interrupted by SIGTERM`, `failed`.
+    /// How the invocation ended, or `running` ([`InvocationState`]).
     pub state: String,
+    /// Why it was refused or failed, when it was (the whole message).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
     /// Impacts done in the whole run directory when this was written.
     pub impacts_done: usize,
     pub impacts_total: usize,
@@ -263,32 +342,80 @@ pub struct Invocation {
     pub impact_wall_seconds: f64,
 }
 
+/// What an invocation is doing or how it ended, as the manifest's `state` says it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InvocationState {
+    /// Running now, or killed without a chance to say (SIGKILL, a crash).
+    Running,
+    /// Its share is complete.
+    Complete,
+    /// A shard failed, or the run failed after it had started.
+    Failed,
+    /// Stopped by this signal, every finished impact checkpointed.
+    Interrupted(&'static str),
+    /// Refused before anything ran: bad input (a damaged checkpoint, another job).
+    Refused,
+}
+
+impl std::fmt::Display for InvocationState {
+    /// `running`, `complete`, `failed`, `interrupted by SIGTERM`, `refused (bad input)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InvocationState::Running => write!(f, "running"),
+            InvocationState::Complete => write!(f, "complete"),
+            InvocationState::Failed => write!(f, "failed"),
+            InvocationState::Interrupted(signal) => write!(f, "interrupted by {signal}"),
+            InvocationState::Refused => write!(f, "refused (bad input)"),
+        }
+    }
+}
+
+impl Invocation {
+    /// Records how the invocation ended, and why where it was refused or failed.
+    pub fn end(&mut self, state: InvocationState, error: Option<String>) {
+        self.state = state.to_string();
+        self.error = error;
+        self.updated_utc = utc_now();
+    }
+
+    /// The lines `splash status` shows: the state, host, pid and times, and the error
+    /// of a refused or failed invocation.
+    pub fn describe(&self) -> String {
+        let mut out = format!(
+            "last invocation: {} on {} (pid {}), started {}, updated {}",
+            self.state, self.host, self.pid, self.started_utc, self.updated_utc
+        );
+        if let Some(e) = &self.error {
+            out += &format!("\n  {}", e.replace('\n', "\n  "));
+        }
+        out
+    }
+}
+
 impl Manifest {
-    pub fn write(&self, dir: &RunDir) -> Result<()> {
+    pub fn write(&self, dir: &RunDir) -> Result<(), RunDirError> {
         let path = dir.manifest_file();
         let mut text = serde_json::to_string_pretty(self).expect("a manifest serialises");
         text.push('\n');
-        write_atomic(&path, text.as_bytes())
-            .with_context(|| format!("cannot write {}", path.display()))
+        write_atomic(&path, text.as_bytes()).map_err(io(format!("cannot write {}", path.display())))
     }
 
-    pub fn read(dir: &RunDir) -> Result<Manifest> {
+    pub fn read(dir: &RunDir) -> Result<Manifest, RunDirError> {
         let path = dir.manifest_file();
-        let text = std::fs::read_to_string(&path).with_context(|| {
-            format!(
-                "{}: not a run directory (no readable {MANIFEST_FILE})",
-                dir.root.display()
-            )
+        let text = std::fs::read_to_string(&path).map_err(io(format!(
+            "{}: not a run directory (no readable {MANIFEST_FILE})",
+            dir.root.display()
+        )))?;
+        let m: Manifest = serde_json::from_str(&text).map_err(|cause| RunDirError::Damaged {
+            context: format!("{}: damaged manifest", path.display()),
+            cause,
         })?;
-        let m: Manifest = serde_json::from_str(&text)
-            .with_context(|| format!("{}: damaged manifest", path.display()))?;
         if m.format != MANIFEST_FORMAT || m.version != MANIFEST_VERSION {
-            bail!(
-                "{}: manifest format {} version {}, this splash reads {MANIFEST_FORMAT} version {MANIFEST_VERSION}",
-                path.display(),
-                m.format,
-                m.version
-            );
+            return Err(RunDirError::ManifestVersion {
+                path,
+                format: m.format,
+                version: m.version,
+            });
         }
         Ok(m)
     }

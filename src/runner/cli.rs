@@ -88,10 +88,11 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         Ok(r) => r,
         // Refused input exits 2 (nothing ran); anything else failed a run that had
         // started (an unwritable or full disk while preparing a bed): exit 1.
-        Err(e) if e.downcast_ref::<super::BadInput>().is_some() => return Err(e),
+        Err(e) if e.is_bad_input() => return Err(e.into()),
         Err(e) => {
             eprintln!(
-                "splash: error: {e:#}\nRe-run the same command to resume once the cause is fixed."
+                "splash: error: {}\nRe-run the same command to resume once the cause is fixed.",
+                super::chain(&e)
             );
             return Ok(ExitCode::from(1));
         }
@@ -175,14 +176,7 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
             manifest.fingerprint,
             args.dir.display()
         );
-        println!(
-            "last invocation: {} on {} (pid {}), started {}, updated {}",
-            manifest.last_invocation.state,
-            manifest.last_invocation.host,
-            manifest.last_invocation.pid,
-            manifest.last_invocation.started_utc,
-            manifest.last_invocation.updated_utc
-        );
+        println!("{}", manifest.last_invocation.describe());
         print!("{}", status::table(&ens));
         for s in ens.iter().flat_map(|e| &e.shards) {
             if s.state == status::ShardState::Partial {

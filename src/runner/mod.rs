@@ -5,7 +5,8 @@
 //! another job ([`crate::rundir`]); check every checkpoint of the shards to run, refusing a
 //! damaged one ([`checkpoint`]); prepare each bed once per bed spec, cached under
 //! `beds/` by [`Job::bed_key`]; run the shards in a rayon pool of `threads` threads,
-//! impacts one after another inside a shard; write the manifest.
+//! impacts one after another inside a shard; write the manifest, which records how the
+//! invocation ended whatever the path ([`crate::rundir::InvocationState`]).
 //!
 //! # Granularity of resuming
 //! An impact in flight saves its whole state ([`impact::ImpactRun::save`]: world,
@@ -16,8 +17,8 @@
 //! atomically, and only then is the impact's state file removed (a state left behind
 //! by a kill between those steps belongs to an earlier impact and is discarded). A
 //! damaged state file stops the shard with an error naming it; it is never silently
-//! replaced by a fresh start. Bed preparation is not checkpointed yet: a kill during
-//! it redoes it. A shard resumes with [`ShardWriter::resume`] from the complete
+//! replaced by a fresh start. A bed preparation saves its state the same way
+//! (`beds/KEY.prep-state`) and resumes from it. A shard resumes with [`ShardWriter::resume`] from the complete
 //! impacts of its `.partial` log, so nothing is lost or logged twice; payloads depend
 //! only on the job, so a resumed shard is message for message the shard an
 //! uninterrupted run writes.
@@ -32,29 +33,30 @@
 
 pub mod checkpoint;
 pub mod cli;
+mod error;
 pub(crate) mod fsutil;
 pub mod progress;
+mod shard;
 
 pub mod signals;
 pub mod slurm;
 pub mod status;
+
+pub use error::{chain, RunError};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::bed::{self, Bed, FccOptions, PourOptions};
-use crate::impact::{self, record::ImpactCost};
-use crate::job::{BedSource, Job, PlannedImpact, ShardRef, SweepPlan};
-use crate::log::{Container, ShardOptions, ShardWriter};
-use crate::rundir::{self, Invocation, Layout, Manifest, RunDir};
+use crate::job::{BedSource, BedSpec, Job, ShardRef, SweepPlan};
+use crate::rundir::{self, Invocation, InvocationState, Layout, Manifest, RunDir};
 use crate::snapshot::{read_state, write_state};
-use checkpoint::{Checkpoint, ImpactDone};
+use checkpoint::Checkpoint;
 use progress::Progress;
 use signals::Stop;
 
@@ -110,42 +112,78 @@ pub fn job_meta(job: &Job) -> Value {
     })
 }
 
-/// Errors that mean "bad input" (exit 2) rather than "the run failed" (exit 1).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(pub String);
-
 /// Runs `job` (its share, with `opts.array_task`) in `opts.dir`. Errors before any
 /// impact runs (a changed job, a damaged checkpoint, an unwritable directory) are
-/// returned; failures of single shards are reported in [`RunReport::failures`].
-pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
+/// returned; failures of single shards are reported in [`RunReport::failures`]. Once
+/// the run directory is open, its manifest records how this invocation ended.
+pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport, RunError> {
     let started = Instant::now();
-    let started_utc = rundir::utc_now();
     let plan = job.plan();
     let share: Vec<ShardRef> = match opts.array_task {
-        Some((i, n)) => plan
-            .for_array_task(i, n)
-            .map_err(|e| BadInput(e.to_string()))?,
+        Some((i, n)) => plan.for_array_task(i, n)?,
         None => plan.shards().map(|(r, _)| r).collect(),
     };
     if opts.threads == 0 {
-        return Err(BadInput("--threads 0 is outside the allowed range [1, inf)".into()).into());
+        return Err(RunError::NoThreads);
     }
-    let dir = RunDir::open_for(&opts.dir, job, &plan.impact.shortcuts)
-        .map_err(|e| BadInput(format!("{e:#}")))?;
-    let keys: Vec<(String, String)> = job
-        .beds
-        .iter()
-        .map(|b| (b.name.clone(), job.bed_key(b)))
-        .collect();
-    let mut manifest = Manifest {
+    let dir = RunDir::open_for(&opts.dir, job, &plan.impact.shortcuts)?;
+    let mut manifest = new_manifest(job, &plan, opts);
+    manifest.write(&dir)?;
+    let outcome = run_share(job, opts, &plan, &share, &dir);
+    let statuses = status::collect(&dir, &manifest);
+    let inv = &mut manifest.last_invocation;
+    inv.impacts_done = statuses.iter().map(|e| e.impacts_done as usize).sum();
+    let mut outcome = match outcome {
+        Err(e) => {
+            let state = if e.is_bad_input() {
+                InvocationState::Refused
+            } else {
+                InvocationState::Failed
+            };
+            inv.end(state, Some(chain(&e)));
+            // The error returned says more than a failed write of its record would.
+            let _ = manifest.write(&dir);
+            return Err(e);
+        }
+        Ok(o) => o,
+    };
+    inv.impact_wall_seconds = outcome.impact_wall_seconds;
+    let interrupted = opts.stop.requested();
+    let state = match (interrupted, outcome.failures.is_empty()) {
+        (Some(sig), _) => InvocationState::Interrupted(signals::signal_name(sig)),
+        (None, true) => InvocationState::Complete,
+        (None, false) => InvocationState::Failed,
+    };
+    inv.end(state, None);
+    if let Err(e) = manifest.write(&dir) {
+        outcome.failures.push(("manifest".into(), chain(&e)));
+    }
+    Ok(RunReport {
+        dir: dir.root.clone(),
+        shards: share.len(),
+        shards_skipped: outcome.shards_skipped,
+        impacts_run: outcome.impacts_run,
+        failures: outcome.failures,
+        interrupted,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The manifest of this invocation as it starts: `running`.
+fn new_manifest(job: &Job, plan: &SweepPlan, opts: &RunOptions) -> Manifest {
+    let started_utc = rundir::utc_now();
+    Manifest {
         format: rundir::MANIFEST_FORMAT.into(),
         version: rundir::MANIFEST_VERSION,
         job: job.name.clone(),
-        fingerprint: job.fingerprint(),
+        fingerprint: plan.fingerprint.clone(),
         splash_version: env!("CARGO_PKG_VERSION").into(),
-        beds: keys.clone(),
-        layout: Layout::of(&plan),
+        beds: job
+            .beds
+            .iter()
+            .map(|b| (b.name.clone(), job.bed_key(b)))
+            .collect(),
+        layout: Layout::of(plan),
         last_invocation: Invocation {
             host: rundir::host_name(),
             pid: std::process::id(),
@@ -153,65 +191,64 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
             array_task: opts.array_task,
             started_utc: started_utc.clone(),
             updated_utc: started_utc,
-            state: "running".into(),
+            state: InvocationState::Running.to_string(),
+            error: None,
             impacts_done: 0,
             impacts_total: plan.impact_count(),
             impact_wall_seconds: 0.0,
         },
-    };
-    manifest
-        .write(&dir)
-        .map_err(|e| BadInput(format!("{e:#}")))?;
+    }
+}
 
-    // Every checkpoint of the share must be readable and of this job before anything
-    // runs: a damaged one is reported, never replaced by a fresh start.
+/// What running a share did, for the report and the manifest.
+struct Outcome {
+    shards_skipped: usize,
+    impacts_run: usize,
+    impact_wall_seconds: f64,
+    failures: Vec<(String, String)>,
+}
+
+/// Every checkpoint of the share, which must be readable and of this job before
+/// anything runs: a damaged one is reported, never replaced by a fresh start.
+fn read_checkpoints(
+    plan: &SweepPlan,
+    share: &[ShardRef],
+    dir: &RunDir,
+) -> Result<BTreeMap<ShardRef, Option<Checkpoint>>, RunError> {
     let mut checkpoints = BTreeMap::new();
-    for &r in &share {
+    for &r in share {
         let shard = plan.shard(r);
         let path = dir.shard_checkpoint(&shard.id);
-        let c = Checkpoint::read(&path).map_err(|e| {
-            BadInput(format!(
-                "{e}\nThe shard's log is untouched. Move the checkpoint away to rebuild it from the log ({}.partial or .mcap), then re-run.",
-                dir.shard_log(&shard.id).display()
-            ))
+        let c = Checkpoint::read(&path).map_err(|error| RunError::DamagedCheckpoint {
+            error,
+            log: dir.shard_log(&shard.id),
         })?;
         if let Some(c) = &c {
             if c.job_fingerprint != plan.fingerprint || c.shard != shard.id {
-                return Err(BadInput(format!(
-                    "{}: checkpoint of shard {} of job {}, not of shard {} of this job ({})",
-                    path.display(),
-                    c.shard,
-                    c.job_fingerprint,
-                    shard.id,
-                    plan.fingerprint
-                ))
-                .into());
+                return Err(RunError::ForeignCheckpoint {
+                    path,
+                    found_shard: c.shard.clone(),
+                    found_job: c.job_fingerprint.clone(),
+                    shard: shard.id.clone(),
+                    job: plan.fingerprint.clone(),
+                });
             }
         }
         checkpoints.insert(r, c);
     }
+    Ok(checkpoints)
+}
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .thread_name(|i| format!("splash-{i}"))
-        .build()
-        .context("cannot start the thread pool")?;
-
-    let todo: Vec<ShardRef> = share
-        .iter()
-        .copied()
-        .filter(|r| !dir.shard_log(&plan.shard(*r).id).exists())
-        .collect();
-    let skipped = share.len() - todo.len();
-    // Finished shards whose checkpoint missed the last word (killed after the rename).
-    for r in share.iter().filter(|r| !todo.contains(r)) {
-        let c = checkpoints.get(r).cloned().flatten();
-        if !c.as_ref().is_some_and(|c| c.finished) {
-            finished_checkpoint(&dir, job, &plan, *r)?;
-        }
-    }
-    let impacts_total: usize = share.iter().map(|&r| plan.shard(r).impacts.len()).sum();
-    let impacts_done: usize = share
+/// Impacts of the share, and how many of them are done (finished shards whole, the
+/// others as their checkpoints say).
+fn impact_counts(
+    plan: &SweepPlan,
+    share: &[ShardRef],
+    todo: &[ShardRef],
+    checkpoints: &BTreeMap<ShardRef, Option<Checkpoint>>,
+) -> (usize, usize) {
+    let total = share.iter().map(|&r| plan.shard(r).impacts.len()).sum();
+    let done = share
         .iter()
         .map(|r| {
             if todo.contains(r) {
@@ -224,6 +261,37 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
             }
         })
         .sum();
+    (total, done)
+}
+
+/// Runs the shards of `share` not yet finished, in a pool of `opts.threads`.
+fn run_share(
+    job: &Job,
+    opts: &RunOptions,
+    plan: &SweepPlan,
+    share: &[ShardRef],
+    dir: &RunDir,
+) -> Result<Outcome, RunError> {
+    let checkpoints = read_checkpoints(plan, share, dir)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .thread_name(|i| format!("splash-{i}"))
+        .build()
+        .map_err(RunError::step("cannot start the thread pool".into()))?;
+    let todo: Vec<ShardRef> = share
+        .iter()
+        .copied()
+        .filter(|r| !dir.shard_log(&plan.shard(*r).id).exists())
+        .collect();
+    let skipped = share.len() - todo.len();
+    // Finished shards whose checkpoint missed the last word (killed after the rename).
+    for r in share.iter().filter(|r| !todo.contains(r)) {
+        let c = checkpoints.get(r).cloned().flatten();
+        if !c.as_ref().is_some_and(|c| c.finished) {
+            shard::finished_checkpoint(dir, job, plan, *r)?;
+        }
+    }
+    let (impacts_total, impacts_done) = impact_counts(plan, share, &todo, &checkpoints);
     let progress = Progress::new(impacts_total, impacts_done);
     progress.line(&format!(
         "job {} in {}: {} of {} shards to run ({} finished), {} of {} impacts left, {} threads",
@@ -236,62 +304,50 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport> {
         impacts_total,
         opts.threads
     ));
-
     let ctx = Ctx {
         job,
-        plan: &plan,
-        dir: &dir,
+        plan,
+        dir,
         meta: job_meta(job),
         stop: &opts.stop,
         progress: &progress,
         wall: Mutex::new((0, 0.0)),
     };
-    let results: Vec<(ShardRef, Result<ShardEnd>)> = pool.install(|| {
-        let Some(beds) = prepare_beds(&ctx, &todo)? else {
-            return Ok(Vec::new());
-        };
-        Ok::<_, anyhow::Error>(
-            todo.par_iter()
-                .map(|&r| {
-                    let shard = plan.shard(r);
-                    let bed = &beds[&plan.ensembles[shard.ensemble].bed_index];
-                    (r, run_shard(&ctx, r, bed))
-                })
-                .collect(),
-        )
-    })?;
+    let results = pool.install(|| run_shards(&ctx, &todo))?;
     progress.finish();
-
-    let mut failures = Vec::new();
-    for (r, res) in &results {
-        if let Err(e) = res {
-            let id = plan.shard(*r).id.clone();
-            failures.push((id, format!("{e:#}")));
-        }
-    }
-    let interrupted = opts.stop.requested();
+    let failures = results
+        .iter()
+        .filter_map(|(r, res)| {
+            res.as_ref()
+                .err()
+                .map(|e| (plan.shard(*r).id.clone(), chain(e)))
+        })
+        .collect();
     let (impacts_run, wall) = *ctx.wall.lock().expect("wall lock");
-    let statuses = status::collect(&dir, &manifest);
-    manifest.last_invocation.updated_utc = rundir::utc_now();
-    manifest.last_invocation.impacts_done = statuses.iter().map(|e| e.impacts_done as usize).sum();
-    manifest.last_invocation.impact_wall_seconds = wall;
-    manifest.last_invocation.state = match (interrupted, failures.is_empty()) {
-        (Some(sig), _) => format!("interrupted by {}", signals::signal_name(sig)),
-        (None, true) => "complete".into(),
-        (None, false) => "failed".into(),
-    };
-    if let Err(e) = manifest.write(&dir) {
-        failures.push(("manifest".into(), format!("{e:#}")));
-    }
-    Ok(RunReport {
-        dir: dir.root.clone(),
-        shards: share.len(),
+    Ok(Outcome {
         shards_skipped: skipped,
         impacts_run,
+        impact_wall_seconds: wall,
         failures,
-        interrupted,
-        wall_seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+type ShardResults = Vec<(ShardRef, Result<ShardEnd, RunError>)>;
+
+/// Prepares the beds `todo` needs, then runs its shards in parallel; empty when a
+/// signal stopped a bed preparation.
+fn run_shards(ctx: &Ctx, todo: &[ShardRef]) -> Result<ShardResults, RunError> {
+    let Some(beds) = prepare_beds(ctx, todo)? else {
+        return Ok(Vec::new());
+    };
+    Ok(todo
+        .par_iter()
+        .map(|&r| {
+            let shard = ctx.plan.shard(r);
+            let bed = &beds[&ctx.plan.ensembles[shard.ensemble].bed_index];
+            (r, shard::run_shard(ctx, r, bed))
+        })
+        .collect())
 }
 
 struct Ctx<'a> {
@@ -313,7 +369,7 @@ enum ShardEnd {
 
 /// Loads or prepares (and caches) the beds the shards `todo` need, keyed by bed index;
 /// `None` when a signal stopped a preparation.
-fn prepare_beds(ctx: &Ctx, todo: &[ShardRef]) -> Result<Option<BTreeMap<usize, Bed>>> {
+fn prepare_beds(ctx: &Ctx, todo: &[ShardRef]) -> Result<Option<BTreeMap<usize, Bed>>, RunError> {
     let mut needed: Vec<usize> = todo
         .iter()
         .map(|&r| ctx.plan.ensembles[ctx.plan.shard(r).ensemble].bed_index)
@@ -323,43 +379,99 @@ fn prepare_beds(ctx: &Ctx, todo: &[ShardRef]) -> Result<Option<BTreeMap<usize, B
     needed
         .par_iter()
         .map(|&i| Ok(prepare_bed(ctx, i)?.map(|b| (i, b))))
-        .collect::<Result<Option<BTreeMap<_, _>>>>()
+        .collect::<Result<Option<BTreeMap<_, _>>, RunError>>()
 }
 
 /// The bed of bed spec `index`, or `None` when a signal stopped its preparation.
-fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>> {
-    let job = ctx.job;
-    let spec = &job.beds[index];
-    let key = job.bed_key(spec);
+fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>, RunError> {
+    let spec = &ctx.job.beds[index];
+    let key = ctx.job.bed_key(spec);
     let path = ctx.dir.bed_file(&key);
     if path.exists() {
-        return bed::file::read_bed(&path).map(Some).with_context(|| {
-            format!(
+        return bed::file::read_bed(&path)
+            .map(Some)
+            .map_err(RunError::step(format!(
                 "cached bed {} of bed `{}` cannot be read; move it away to prepare it again",
                 path.display(),
                 spec.name
-            )
-        });
+            )));
     }
     if ctx.stop.requested().is_some() {
         return Ok(None);
     }
     let started = Instant::now();
-    // Checkpoints of the preparation: its state every `checkpoint_every_s` and on a
-    // signal, resumed from on the next run.
-    let state_path = ctx.dir.bed_prep_state(&key);
-    let moved = |e: &dyn std::fmt::Display| {
-        anyhow::anyhow!(
-            "{e}\nNothing was changed. Move {} away to prepare bed `{}` from its start, then re-run.",
-            state_path.display(),
-            spec.name
-        )
-    };
-    let saved = read_state(&state_path, bed::BED_PREP_STATE).map_err(|e| moved(&e))?;
     let beds_dir = path.parent().expect("bed files live in beds/");
-    std::fs::create_dir_all(beds_dir)
-        .with_context(|| format!("cannot create {}", beds_dir.display()))?;
-    let every = std::time::Duration::from_secs_f64(job.checkpoint_every_s);
+    std::fs::create_dir_all(beds_dir).map_err(RunError::io(format!(
+        "cannot create {}",
+        beds_dir.display()
+    )))?;
+    let Some((b, report)) = build_or_read(ctx, spec, &key)? else {
+        return Ok(None);
+    };
+    if let Some(r) = &report {
+        let text = serde_json::to_string_pretty(&json!({
+            "bed": spec.name, "key": key, "stats": b.stats(), "settling": r
+        }))
+        .expect("a bed report serialises");
+        fsutil::write_atomic(&path.with_extension("json"), text.as_bytes()).map_err(
+            RunError::io(format!("cannot write the report of bed `{}`", spec.name)),
+        )?;
+    }
+    // A temporary unique to this process, then a rename: array tasks preparing the same
+    // bed at once each write a whole file.
+    let tmp = fsutil::temp_path(&path);
+    bed::file::write_bed(&tmp, &b)
+        .map_err(RunError::step(format!("cannot cache bed `{}`", spec.name)))?;
+    std::fs::rename(&tmp, &path)
+        .and_then(|()| fsutil::sync_dir(&path))
+        .map_err(RunError::io(format!(
+            "cannot cache bed `{}` at {}",
+            spec.name,
+            path.display()
+        )))?;
+    // The bed is cached: its preparation state is spent.
+    remove_spent(&ctx.dir.bed_prep_state(&key))?;
+    ctx.progress.line(&format!(
+        "bed `{}` ready ({} grains, {:.1} s): {}",
+        spec.name,
+        b.positions.len(),
+        started.elapsed().as_secs_f64(),
+        path.display()
+    ));
+    Ok(Some(b))
+}
+
+/// A built bed (with its settling report) or a file bed read as it is; `None` when a
+/// signal stopped the preparation, its state saved.
+fn build_or_read(
+    ctx: &Ctx,
+    spec: &BedSpec,
+    key: &str,
+) -> Result<Option<(Bed, Option<bed::SettleReport>)>, RunError> {
+    if let BedSource::File { .. } = spec.source {
+        let src = ctx.job.bed_file_path(spec).expect("file beds have a path");
+        let b = bed::file::read_bed(&src)
+            .map_err(RunError::step(format!("reading bed `{}`", spec.name)))?;
+        return Ok(Some((b, None)));
+    }
+    let Some(p) = build_bed(ctx, spec, key)? else {
+        return Ok(None);
+    };
+    Ok(Some((p.bed, Some(p.report))))
+}
+
+/// Builds an RP or FCC bed, saving the preparation's state every
+/// `checkpoint_every_s` and on a signal, and resuming from a saved one.
+fn build_bed(ctx: &Ctx, spec: &BedSpec, key: &str) -> Result<Option<bed::Prepared>, RunError> {
+    let state_path = ctx.dir.bed_prep_state(key);
+    let unusable = |reason: String| RunError::UnusableState {
+        path: state_path.clone(),
+        reason,
+        redo: format!("prepare bed `{}` from its start", spec.name),
+    };
+    let saved =
+        read_state(&state_path, bed::BED_PREP_STATE).map_err(|e| unusable(e.to_string()))?;
+    let every = std::time::Duration::from_secs_f64(ctx.job.checkpoint_every_s);
     let mut last_save = Instant::now();
     let mut save_error = None;
     let mut hook = |save: &dyn Fn() -> Vec<u8>| {
@@ -377,98 +489,71 @@ fn prepare_bed(ctx: &Ctx, index: usize) -> Result<Option<Bed>> {
         resume: saved.as_deref(),
         hook: Some(&mut hook),
     };
-    let resuming = if saved.is_some() {
+    let outcome = start_preparation(ctx, spec, saved.is_some(), &mut ctl)
+        .map_err(|e| unusable(format!("{}: {e}", state_path.display())))?;
+    match outcome {
+        bed::PrepOutcome::Done(r) => r
+            .map(Some)
+            .map_err(RunError::step(format!("preparing bed `{}`", spec.name))),
+        bed::PrepOutcome::Stopped => stopped_preparing(ctx, spec, &state_path, save_error),
+    }
+}
+
+/// Runs the preparation of a built bed (RP pour or FCC lattice) under `ctl`.
+fn start_preparation(
+    ctx: &Ctx,
+    spec: &BedSpec,
+    resuming: bool,
+    ctl: &mut bed::PrepControl,
+) -> Result<bed::PrepOutcome, String> {
+    let resuming = if resuming {
         ", resuming from its saved state"
     } else {
         ""
     };
-    // A built bed's preparation, or a file bed read as it is.
-    let outcome = match &spec.source {
+    let params = ctx.job.bed_params(spec).expect("built beds have params");
+    match &spec.source {
         BedSource::Rp { grains, seed, .. } => {
             ctx.progress.line(&format!(
                 "preparing bed `{}`: RP pour of {grains} grains{resuming}",
                 spec.name
             ));
-            Some(bed::pour_rp_with(
-                &PourOptions {
-                    grains: *grains as usize,
-                    params: job.bed_params(spec).expect("built beds have params"),
-                    seed: *seed,
-                    ..PourOptions::default()
-                },
-                &mut ctl,
-            ))
+            let opts = PourOptions {
+                grains: *grains as usize,
+                params,
+                seed: *seed,
+                ..PourOptions::default()
+            };
+            bed::pour_rp_with(&opts, ctl).map_err(|e| e.to_string())
         }
         BedSource::Fcc { layers, .. } => {
             ctx.progress.line(&format!(
                 "preparing bed `{}`: {layers} FCC layers{resuming}",
                 spec.name
             ));
-            Some(bed::build_fcc_with(
-                &FccOptions {
-                    layers: *layers as usize,
-                    params: job.bed_params(spec).expect("built beds have params"),
-                    ..FccOptions::default()
-                },
-                &mut ctl,
-            ))
+            let opts = FccOptions {
+                layers: *layers as usize,
+                params,
+                ..FccOptions::default()
+            };
+            bed::build_fcc_with(&opts, ctl).map_err(|e| e.to_string())
         }
-        BedSource::File { .. } => None,
-    };
-    let (b, report) = match outcome {
-        Some(o) => match o.map_err(|e| moved(&format!("{}: {e}", state_path.display())))? {
-            bed::PrepOutcome::Done(r) => {
-                let p = r.with_context(|| format!("preparing bed `{}`", spec.name))?;
-                (p.bed, Some(p.report))
-            }
-            bed::PrepOutcome::Stopped => {
-                return stopped_preparing(ctx, spec, &state_path, save_error)
-            }
-        },
-        None => {
-            let src = job.bed_file_path(spec).expect("file beds have a path");
-            let b = bed::file::read_bed(&src)
-                .with_context(|| format!("reading bed `{}`", spec.name))?;
-            (b, None)
-        }
-    };
-    if let Some(r) = &report {
-        let text = serde_json::to_string_pretty(&json!({
-            "bed": spec.name, "key": key, "stats": b.stats(), "settling": r
-        }))?;
-        fsutil::write_atomic(&path.with_extension("json"), text.as_bytes())
-            .with_context(|| format!("cannot write the report of bed `{}`", spec.name))?;
+        BedSource::File { .. } => unreachable!("a file bed is read, not prepared"),
     }
-    // A temporary unique to this process, then a rename: array tasks preparing the same
-    // bed at once each write a whole file.
-    let tmp = fsutil::temp_path(&path);
-    bed::file::write_bed(&tmp, &b).with_context(|| format!("cannot cache bed `{}`", spec.name))?;
-    std::fs::rename(&tmp, &path)
-        .and_then(|()| fsutil::sync_dir(&path))
-        .with_context(|| format!("cannot cache bed `{}` at {}", spec.name, path.display()))?;
-    // The bed is cached: its preparation state is spent.
-    remove_spent(&state_path)?;
-    ctx.progress.line(&format!(
-        "bed `{}` ready ({} grains, {:.1} s): {}",
-        spec.name,
-        b.positions.len(),
-        started.elapsed().as_secs_f64(),
-        path.display()
-    ));
-    Ok(Some(b))
 }
 
 /// A preparation stopped by a signal (its state saved), or by a failed save.
 fn stopped_preparing(
     ctx: &Ctx,
-    spec: &crate::job::BedSpec,
+    spec: &BedSpec,
     state_path: &Path,
     save_error: Option<crate::snapshot::StateFileError>,
-) -> Result<Option<Bed>> {
+) -> Result<Option<bed::Prepared>, RunError> {
     if let Some(e) = save_error {
-        return Err(
-            anyhow::Error::new(e).context(format!("saving the preparation of bed `{}`", spec.name))
-        );
+        return Err(RunError::step(format!(
+            "saving the preparation of bed `{}`",
+            spec.name
+        ))(e));
     }
     ctx.progress.line(&format!(
         "bed `{}`: preparation saved to {}",
@@ -478,248 +563,18 @@ fn stopped_preparing(
     Ok(None)
 }
 
-fn shard_options(bed: &Bed) -> ShardOptions {
-    ShardOptions {
-        container: Some(Container {
-            side: bed.params.box_side,
-            wall_height: bed.params.wall_height,
-        }),
-    }
-}
-
-fn done_of(planned: &PlannedImpact, s: &impact::ImpactSummary) -> ImpactDone {
-    ImpactDone {
-        index: planned.id.index,
-        seed: planned.seed,
-        e_r: s.e_r,
-        n_ejected: s.n_ejected,
-        theta_e_mean_deg: s.theta_e_mean_deg,
-    }
-}
-
-/// Steps between looks at the signal flag and the checkpoint clock inside an impact:
-/// small enough that a 32,768-grain impact answers a signal well inside the grace
-/// period (256 steps of it take about 0.5 s on 2 cores), large enough to cost nothing.
-const STEPS_PER_LOOK: u64 = 256;
-
-/// Runs (or resumes from its state file) one impact of a shard, saving its state every
-/// `checkpoint_every_s` wall seconds. `None` when a signal stopped it, after saving.
-fn run_one_impact(
-    ctx: &Ctx,
-    shard_id: &str,
-    planned: &PlannedImpact,
-    bed: &Bed,
-    opts: &impact::ImpactOptions,
-) -> Result<
-    Option<(
-        impact::record::ImpactRecord,
-        Vec<impact::record::TrajectoryFrame>,
-        ImpactCost,
-    )>,
-> {
-    use impact::{ImpactRun, IMPACT_STATE};
-    let state_path = ctx.dir.impact_state(shard_id);
-    let moved = |e: &dyn std::fmt::Display| {
-        anyhow::anyhow!(
-            "{e}\nNothing was changed. Move {} away to redo impact {} of shard {shard_id} from its start, then re-run.",
-            state_path.display(),
-            planned.id.index
-        )
-    };
-    let mut run = None;
-    if let Some(payload) = read_state(&state_path, IMPACT_STATE).map_err(|e| moved(&e))? {
-        let saved = ImpactRun::saved_impact_index(&payload).map_err(|e| moved(&e))?;
-        if saved < planned.id.index {
-            // Left by an impact that finished after its last save.
-            remove_spent(&state_path)?;
-        } else if saved > planned.id.index {
-            return Err(moved(&format!(
-                "{}: holds impact {saved}, but the shard's next impact is {}",
-                state_path.display(),
-                planned.id.index
-            )));
-        } else {
-            let r = ImpactRun::resume(bed, opts, &payload)
-                .map_err(|e| moved(&format!("{}: {e}", state_path.display())))?;
-            ctx.progress.line(&format!(
-                "{shard_id}: resuming impact {} at t = {:.4} s ({} steps done)",
-                planned.id.index,
-                r.time(),
-                r.steps()
-            ));
-            run = Some(r);
-        }
-    }
-    let mut run = run.unwrap_or_else(|| ImpactRun::new(bed, opts));
-    let every = std::time::Duration::from_secs_f64(ctx.job.checkpoint_every_s);
-    let mut last_save = Instant::now();
-    let rule = loop {
-        if let Some(rule) = run.advance() {
-            break rule;
-        }
-        if run.steps() % STEPS_PER_LOOK != 0 {
-            continue;
-        }
-        let stopping = ctx.stop.requested().is_some();
-        if stopping || last_save.elapsed() >= every {
-            write_state(&state_path, IMPACT_STATE, &run.save()).with_context(|| {
-                format!("saving impact {} of shard {shard_id}", planned.id.index)
-            })?;
-            last_save = Instant::now();
-        }
-        if stopping {
-            ctx.progress.line(&format!(
-                "{shard_id}: impact {} saved at t = {:.4} s",
-                planned.id.index,
-                run.time()
-            ));
-            return Ok(None);
-        }
-    };
-    Ok(Some(run.finish(rule)))
-}
-
 /// Removes a state file whose work is safely elsewhere (absent is fine).
-fn remove_spent(path: &Path) -> Result<()> {
+fn remove_spent(path: &Path) -> Result<(), RunError> {
     match std::fs::remove_file(path) {
         Ok(()) => fsync_dir_of(path),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(e).with_context(|| format!("cannot remove {}", path.display())),
+        Err(e) => Err(RunError::io(format!("cannot remove {}", path.display()))(e)),
     }
 }
 
-fn fsync_dir_of(path: &Path) -> Result<()> {
-    fsutil::sync_dir(path).with_context(|| format!("cannot fsync the folder of {}", path.display()))
-}
-
-/// Writes the finished checkpoint of a shard whose log is already under its final name.
-fn finished_checkpoint(dir: &RunDir, job: &Job, plan: &SweepPlan, r: ShardRef) -> Result<()> {
-    let shard = plan.shard(r);
-    let log = dir.shard_log(&shard.id);
-    let impacts = crate::log::read_shard(&log)?;
-    let mass = job
-        .bed_params(&job.beds[plan.ensembles[shard.ensemble].bed_index])
-        .map_or(job.params.mass, |p| p.mass);
-    let done = shard
-        .impacts
-        .iter()
-        .zip(&impacts)
-        .map(|(p, i)| {
-            done_of(
-                p,
-                &impact::summarize(&i.record, &ImpactCost::default(), mass),
-            )
-        })
-        .collect();
-    Checkpoint {
-        job_fingerprint: plan.fingerprint.clone(),
-        shard: shard.id.clone(),
-        impacts_total: shard.impacts.len() as u32,
-        done,
-        finished: true,
-    }
-    .write(&dir.shard_checkpoint(&shard.id))?;
-    Ok(())
-}
-
-/// Fsyncs a file by path (the shard's `.partial` log after an impact), so that a
-/// checkpoint written after it never claims more than the disk holds.
-fn fsync_path(path: &Path) -> Result<()> {
-    std::fs::File::open(path)
-        .and_then(|f| f.sync_all())
-        .with_context(|| format!("{}: fsync", path.display()))
-}
-
-fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd> {
-    let shard = ctx.plan.shard(r);
-    let log = ctx.dir.shard_log(&shard.id);
-    let ckpt_path = ctx.dir.shard_checkpoint(&shard.id);
-    if ctx.stop.requested().is_some() {
-        return Ok(ShardEnd::Stopped);
-    }
-    let folder = log.parent().expect("shard logs live in ensemble folders");
-    std::fs::create_dir_all(folder)
-        .with_context(|| format!("cannot create {}", folder.display()))?;
-    let previous = Checkpoint::read(&ckpt_path)?;
-    let (mut writer, recovered) = ShardWriter::resume(&log, &ctx.meta, &shard_options(bed))?;
-    if recovered.len() > shard.impacts.len() {
-        bail!(
-            "{}: holds {} impacts, the shard has {}",
-            writer.partial_path().display(),
-            recovered.len(),
-            shard.impacts.len()
-        );
-    }
-    let mass = bed.params.mass;
-    let mut done = Vec::with_capacity(shard.impacts.len());
-    for (planned, got) in shard.impacts.iter().zip(&recovered) {
-        let s = &got.record.setup;
-        if s.impact_index != planned.id.index || s.seed != planned.seed {
-            bail!(
-                "{}: slot {} holds impact {} (seed {}), the plan says impact {} (seed {})",
-                writer.partial_path().display(),
-                done.len(),
-                s.impact_index,
-                s.seed,
-                planned.id.index,
-                planned.seed
-            );
-        }
-        done.push(done_of(
-            planned,
-            &impact::summarize(&got.record, &ImpactCost::default(), mass),
-        ));
-    }
-    if let Some(p) = &previous {
-        if p.done.len() > recovered.len() {
-            ctx.progress.line(&format!(
-                "{}: checkpoint lists {} impacts, the partial log holds {} complete; redoing the rest",
-                shard.id,
-                p.done.len(),
-                recovered.len()
-            ));
-        }
-    }
-    let mut ckpt = Checkpoint {
-        job_fingerprint: ctx.plan.fingerprint.clone(),
-        shard: shard.id.clone(),
-        impacts_total: shard.impacts.len() as u32,
-        done,
-        finished: false,
-    };
-    fsync_path(writer.partial_path())?;
-    ckpt.write(&ckpt_path)?;
-    let n = shard.impacts.len();
-    let bar = ctx.progress.shard(&shard.id, n, ckpt.done.len());
-    for planned in &shard.impacts[recovered.len()..] {
-        if ctx.stop.requested().is_some() {
-            ctx.progress.shard_finished(bar);
-            return Ok(ShardEnd::Stopped);
-        }
-        let opts = ctx.plan.impact_options(planned);
-        let Some((record, frames, cost)) = run_one_impact(ctx, &shard.id, planned, bed, &opts)?
-        else {
-            ctx.progress.shard_finished(bar);
-            return Ok(ShardEnd::Stopped);
-        };
-        writer.write_impact(&record, &frames, ctx.job.sample_interval_s)?;
-        fsync_path(writer.partial_path())?;
-        ckpt.done
-            .push(done_of(planned, &impact::summarize(&record, &cost, mass)));
-        ckpt.write(&ckpt_path)?;
-        // The impact is in the log and the checkpoint: its state file is spent.
-        remove_spent(&ctx.dir.impact_state(&shard.id))?;
-        {
-            let mut w = ctx.wall.lock().expect("wall lock");
-            w.0 += 1;
-            w.1 += cost.wall_seconds;
-        }
-        ctx.progress
-            .impact_done(&bar, &shard.id, ckpt.done.len(), n, cost.wall_seconds);
-    }
-    writer.finish()?;
-    ckpt.finished = true;
-    ckpt.write(&ckpt_path)?;
-    ctx.progress.shard_finished(bar);
-    Ok(ShardEnd::Finished)
+fn fsync_dir_of(path: &Path) -> Result<(), RunError> {
+    fsutil::sync_dir(path).map_err(RunError::io(format!(
+        "cannot fsync the folder of {}",
+        path.display()
+    )))
 }

@@ -153,7 +153,7 @@ fn planned_shards(source: &Source) -> Result<(Vec<Planned>, Option<Manifest>), B
         )),
         Source::RunDir(dir) => {
             let rd = RunDir::new(dir);
-            let manifest = Manifest::read(&rd).map_err(|e| BadInput(format!("{e:#}")))?;
+            let manifest = Manifest::read(&rd).map_err(|e| BadInput(e.to_string()))?;
             let shards = manifest
                 .layout
                 .ensembles
