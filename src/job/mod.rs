@@ -9,6 +9,12 @@
 //! key order and `25` against `25.0` do not matter but any value does; [`Job::diff`]
 //! names the fields two jobs differ in.
 //!
+//! The parts: `file` (the raw form, reading, defaults, the normalised form's struct),
+//! `validate` (every range of [`ranges`] and the rules across fields), `bed` (bed specs,
+//! their model and cache key), `impact_section` (the `[impact]` section and the
+//! [`ImpactSettings`] it resolves to), `normal` (fingerprint and diff), `error`, and
+//! [`plan`].
+//!
 //! # Schema
 //! | field | type | allowed | default |
 //! |---|---|---|---|
@@ -82,6 +88,7 @@ use crate::model::Params;
 use std::fmt;
 use std::path::PathBuf;
 
+/// A validated job. Obtain one from [`Job::load`] or [`Job::parse`]; its fields are
 /// public for reading (and for tests that vary one), and [`Job::validate`] re-checks
 /// a job built or changed by hand.
 #[derive(Clone, Debug, PartialEq)]

@@ -9,18 +9,19 @@
 //! invocation ended whatever the path ([`crate::rundir::InvocationState`]).
 //!
 //! # Granularity of resuming
-//! An impact in flight saves its whole state ([`impact::ImpactRun::save`]: world,
-//! detector, frames so far) to `SHARD.impact-state` every `checkpoint_every_s` wall
-//! seconds and when a signal comes, so a kill loses at most that much of it; a resume
-//! continues it bit for bit. After each impact the shard's `.partial` log holds it in
-//! a chunk of its own, the log is fsynced, the shard's checkpoint is replaced
+//! An impact in flight saves its whole state ([`crate::impact::ImpactRun::save`]:
+//! world, detector, frames so far) to `SHARD.impact-state` every `checkpoint_every_s`
+//! wall seconds and when a signal comes, so a kill loses at most that much of it; a
+//! resume continues it bit for bit. After each impact the shard's `.partial` log holds
+//! it in a chunk of its own, the log is fsynced, the shard's checkpoint is replaced
 //! atomically, and only then is the impact's state file removed (a state left behind
 //! by a kill between those steps belongs to an earlier impact and is discarded). A
 //! damaged state file stops the shard with an error naming it; it is never silently
 //! replaced by a fresh start. A bed preparation saves its state the same way
-//! (`beds/KEY.prep-state`) and resumes from it. A shard resumes with [`ShardWriter::resume`] from the complete
-//! impacts of its `.partial` log, so nothing is lost or logged twice; payloads depend
-//! only on the job, so a resumed shard is message for message the shard an
+//! (`beds/KEY.prep-state`) and resumes from it. A shard resumes with
+//! [`crate::log::ShardWriter::resume`] from the complete impacts of its `.partial` log,
+//! so nothing is lost or logged twice; payloads depend only on the job, so a resumed
+//! shard is message for message the shard an
 //! uninterrupted run writes.
 //!
 //! # Example
