@@ -244,3 +244,63 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
     let default = lines.iter().find(|l| l.setting == "default").unwrap();
     assert!(default.speedup_work > 1.0, "{default:?}");
 }
+
+/// Exit 2 is for bad input only, with one error line naming the flag, the value and the
+/// allowed range; an output that cannot be written after the work is done is a failure
+/// of the run (exit 1), naming the path.
+#[test]
+fn a_bad_flag_exits_2_and_an_unwritable_output_exits_1() {
+    let dir = temp_dir("exit");
+    let bed = dir.join("small.bed");
+    let st = splash()
+        .args(["bed", "fcc", "--layers", "3", "--box", "8", "--out"])
+        .arg(&bed)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let stderr = |out: &std::process::Output| String::from_utf8_lossy(&out.stderr).to_string();
+    for (flags, want) in [
+        (&["--speed", "0", "--angle", "90"][..], "--speed 0 m/s"),
+        (&["--speed", "25", "--angle", "91"], "--angle 91 deg"),
+        (
+            &["--speed", "25", "--angle", "90", "--steps-per-contact", "5"],
+            "--steps-per-contact 5",
+        ),
+    ] {
+        let out = splash()
+            .args(["impact", "--bed"])
+            .arg(&bed)
+            .args(flags)
+            .output()
+            .unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {err}");
+        assert!(
+            err.contains(want) && err.contains("allowed range"),
+            "{flags:?}: {err}"
+        );
+        assert_eq!(err.matches("splash: error:").count(), 1, "{err}");
+    }
+    // A folder that was never prepared is bad input to `crosscheck run`.
+    let out = splash()
+        .args(["crosscheck", "run"])
+        .arg(dir.join("never-prepared"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("setup.json"), "{}", stderr(&out));
+    // The output's folder is a file: the data file cannot be written.
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let out = splash()
+        .args(["bed", "export-lammps"])
+        .arg(&bed)
+        .arg("--out")
+        .arg(file.join("small.data"))
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("a-file/small.data"), "{err}");
+    assert_eq!(err.matches("splash: error:").count(), 1, "{err}");
+}

@@ -31,7 +31,6 @@
 //! ```
 
 pub mod checkpoint;
-pub mod cli;
 pub(crate) mod fsutil;
 pub mod progress;
 

@@ -1,61 +1,62 @@
-//! The `run`, `status` and `slurm` subcommands (`src/main.rs` only dispatches here).
+//! `splash run`, `status` and `slurm`: the sweep runner's commands.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
+use splash::job::Job;
+use splash::rundir::{Manifest, RunDir};
+use splash::runner::signals::{self, Stop, EXIT_INTERRUPTED};
+use splash::runner::slurm::{self, SlurmOptions};
+use splash::runner::{self, progress, status, RunOptions};
 
-use super::signals::{self, Stop, EXIT_INTERRUPTED};
-use super::slurm::{self, SlurmOptions};
-use super::{status, RunOptions};
-use crate::job::Job;
-use crate::rundir::{Manifest, RunDir};
+use super::{refuse, OrBadInput};
 
 /// `splash run`.
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args)]
 pub struct RunArgs {
     /// The job file.
-    pub job: PathBuf,
+    job: PathBuf,
     /// Run directory (default: runs/JOB_NAME, from the job's `name`).
     #[arg(long)]
-    pub dir: Option<PathBuf>,
+    dir: Option<PathBuf>,
     /// Threads (default: every core).
     #[arg(long)]
-    pub threads: Option<usize>,
+    threads: Option<usize>,
     /// Array task index, from 0 (SLURM: $SLURM_ARRAY_TASK_ID).
     #[arg(long, requires = "shard_count")]
-    pub shard_index: Option<u32>,
+    shard_index: Option<u32>,
     /// Array task count: run only shards k with k mod N = I.
     #[arg(long, requires = "shard_index")]
-    pub shard_count: Option<u32>,
+    shard_count: Option<u32>,
 }
 
 /// `splash status`.
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args)]
 pub struct StatusArgs {
     /// The run directory.
-    pub dir: PathBuf,
+    dir: PathBuf,
     #[arg(long)]
-    pub json: bool,
+    json: bool,
 }
 
 /// `splash slurm`.
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args)]
 pub struct SlurmArgs {
     /// The job file.
-    pub job: PathBuf,
+    job: PathBuf,
     /// Run directory (default: runs/JOB_NAME, from the job's `name`).
     #[arg(long)]
-    pub dir: Option<PathBuf>,
+    dir: Option<PathBuf>,
     /// Array tasks (default: one per shard, at most 1000).
     #[arg(long)]
-    pub tasks: Option<u32>,
+    tasks: Option<u32>,
     /// CPUs per task.
     #[arg(long, default_value_t = 2)]
-    pub cpus_per_task: u32,
+    cpus_per_task: u32,
     /// Time limit of each task.
     #[arg(long, default_value = "24:00:00")]
-    pub time: String,
+    time: String,
 }
 
 fn default_dir(job: &Job) -> PathBuf {
@@ -65,7 +66,7 @@ fn default_dir(job: &Job) -> PathBuf {
 /// `splash run`: exit 0 when the share is complete, 1 when a shard failed, 2 on bad
 /// input (nothing run), 3 when a signal stopped it (checkpointed; re-run to resume).
 pub fn run(args: RunArgs) -> Result<ExitCode> {
-    let job = Job::load(&args.job)?;
+    let job = Job::load(&args.job).or_bad_input()?;
     let dir = args.dir.clone().unwrap_or_else(|| default_dir(&job));
     let stop = Stop::install().context("cannot install signal handlers")?;
     stop.watchdog(|sig| {
@@ -84,16 +85,16 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         array_task: args.shard_index.zip(args.shard_count),
         stop,
     };
-    let report = match super::run(&job, &opts) {
+    let report = match runner::run(&job, &opts) {
         Ok(r) => r,
         // Refused input exits 2 (nothing ran); anything else failed a run that had
         // started (an unwritable or full disk while preparing a bed): exit 1.
-        Err(e) if e.downcast_ref::<super::BadInput>().is_some() => return Err(e),
+        Err(e) if e.downcast_ref::<runner::BadInput>().is_some() => return Err(e).or_bad_input(),
         Err(e) => {
             eprintln!(
                 "splash: error: {e:#}\nRe-run the same command to resume once the cause is fixed."
             );
-            return Ok(ExitCode::from(1));
+            return Ok(super::failed());
         }
     };
     let manifest = Manifest::read(&RunDir::new(&report.dir))?;
@@ -137,7 +138,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             "splash: {shards_failed} of {} shards failed{others}; re-run the same command to resume them",
             report.shards
         );
-        Ok(ExitCode::from(1))
+        Ok(super::failed())
     }
 }
 
@@ -145,7 +146,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
 /// when a checkpoint is damaged.
 pub fn status(args: StatusArgs) -> Result<ExitCode> {
     let dir = RunDir::new(&args.dir);
-    let manifest = Manifest::read(&dir)?;
+    let manifest = Manifest::read(&dir).or_bad_input()?;
     let ens = status::collect(&dir, &manifest);
     let damaged: Vec<&status::ShardStatus> = ens
         .iter()
@@ -192,7 +193,7 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
                     s.impacts_done,
                     s.impacts,
                     s.checkpoint_age_s
-                        .map_or_else(|| "-".into(), super::progress::human_seconds)
+                        .map_or_else(|| "-".into(), progress::human_seconds)
                 );
             }
         }
@@ -203,25 +204,23 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
             s.error.as_deref().unwrap_or("damaged checkpoint")
         );
     }
-    Ok(if damaged.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(super::success_if(damaged.is_empty()))
 }
 
 /// `splash slurm`: prints the sbatch script.
 pub fn slurm(args: SlurmArgs) -> Result<ExitCode> {
-    let job = Job::load(&args.job)?;
-    let abs = |p: &std::path::Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let job = Job::load(&args.job).or_bad_input()?;
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let dir = args.dir.clone().unwrap_or_else(|| default_dir(&job));
     let shards = job.plan().shard_count() as u32;
     let tasks = args.tasks.unwrap_or(shards.min(1000));
     if tasks == 0 {
-        anyhow::bail!("--tasks 0 is outside the allowed range [1, inf)");
+        return Err(refuse("--tasks 0 is outside the allowed range [1, inf)"));
     }
     if args.cpus_per_task == 0 {
-        anyhow::bail!("--cpus-per-task 0 is outside the allowed range [1, inf)");
+        return Err(refuse(
+            "--cpus-per-task 0 is outside the allowed range [1, inf)",
+        ));
     }
     let exe = std::env::current_exe().context("cannot find the splash binary")?;
     print!(

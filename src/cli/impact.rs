@@ -1,0 +1,180 @@
+//! `splash impact`: one impact on a bed, its observables printed.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use splash::impact::{self, ImpactOptions, ImpactRun, ImpactSummary, Shortcuts};
+
+use super::{refuse, OrBadInput};
+
+/// `splash impact`.
+#[derive(clap::Args)]
+pub struct ImpactArgs {
+    #[arg(long)]
+    bed: PathBuf,
+    /// Incident speed V_I (m/s), in (0, 100].
+    #[arg(long)]
+    speed: f64,
+    /// Incident angle theta_I (deg) above the horizontal, in (0, 90].
+    #[arg(long)]
+    angle: f64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Reference mode: every grain integrated, fixed step t_c/100 of a 40 m/s
+    /// contact, no early stop.
+    #[arg(long)]
+    reference: bool,
+    /// Hard time cap (s).
+    #[arg(long, default_value_t = 0.2)]
+    max_time: f64,
+    /// Hold grains farther than this (cm) from the collision point fixed (domain
+    /// truncation; default: the whole bed is live).
+    #[arg(long)]
+    freeze_radius_cm: Option<f64>,
+    /// Sleep speed (m/s) of the active set (default: the accelerated mode's, 0.02).
+    #[arg(long)]
+    sleep_speed: Option<f64>,
+    /// Steps per contact of the fastest live approach (the adaptive step's
+    /// resolution; the accelerated mode's is 40), in [10, 1000].
+    #[arg(long)]
+    steps_per_contact: Option<f64>,
+    /// Hard-case checks: energy budget (relative to E_I), largest overlap over r,
+    /// grains tunnelled through the floor or a wall (in --json under "audit").
+    #[arg(long)]
+    audit: bool,
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `splash impact`.
+pub fn impact(args: ImpactArgs) -> Result<ExitCode> {
+    check_flags(&args)?;
+    let b = super::bed::read_bed(&args.bed)?;
+    impact::check_launch_fits(&b.params, args.speed, args.angle)
+        .map_err(anyhow::Error::msg)
+        .or_bad_input()?;
+    let opts = options(&args)?;
+    let mut run = ImpactRun::new(&b, &opts);
+    if args.audit {
+        run.enable_audit();
+    }
+    let rule = run.run_to_end();
+    let checks = run.audit().cloned();
+    let (record, _frames, cost) = run.finish(rule);
+    let s = impact::summarize(&record, &cost, b.params.mass);
+    if args.json {
+        let mut v = serde_json::to_value(&s)?;
+        if let Some(a) = &checks {
+            v["audit"] = serde_json::to_value(a)?;
+        }
+        super::print_json(&v)?;
+    } else {
+        print_summary(&s, record.rebound.is_some());
+        if let Some(a) = &checks {
+            println!(
+                "audit              energy error {:.2e} E_I, max overlap {:.4} r, {} tunnelled, {} checks",
+                a.energy_error_max, a.max_overlap_over_r, a.tunnelled, a.checks
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The flags' ranges, checked before the bed is read.
+fn check_flags(args: &ImpactArgs) -> Result<()> {
+    let (speed, angle, max_time) = (args.speed, args.angle, args.max_time);
+    if !(speed > 0.0 && speed <= 100.0) {
+        return Err(refuse(format!(
+            "--speed {speed} m/s is outside the allowed range (0, 100] m/s"
+        )));
+    }
+    if !(angle > 0.0 && angle <= 90.0) {
+        return Err(refuse(format!(
+            "--angle {angle} deg is outside the allowed range (0, 90] deg"
+        )));
+    }
+    if !(max_time > 0.0 && max_time.is_finite()) {
+        return Err(refuse(format!(
+            "--max-time {max_time} s is outside the allowed range (0, inf) s"
+        )));
+    }
+    Ok(())
+}
+
+/// The impact's settings from the flags, each optional one checked.
+fn options(args: &ImpactArgs) -> Result<ImpactOptions> {
+    let mut opts = ImpactOptions::new(args.speed, args.angle, args.seed);
+    opts.max_time = args.max_time;
+    opts.bed_name = args.bed.display().to_string();
+    if args.reference {
+        opts.acceleration = Shortcuts::reference();
+    }
+    if let Some(rf) = args.freeze_radius_cm {
+        if !(rf > 0.0 && rf.is_finite()) {
+            return Err(refuse(format!(
+                "--freeze-radius-cm {rf} is outside the allowed range (0, inf) cm"
+            )));
+        }
+        opts.acceleration.freeze_radius = Some(rf / 100.0);
+    }
+    if let Some(v) = args.sleep_speed {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(refuse(format!(
+                "--sleep-speed {v} is outside the allowed range (0, inf) m/s"
+            )));
+        }
+        opts.acceleration.sleep_speed = v;
+    }
+    if let Some(n) = args.steps_per_contact {
+        if !(10.0..=1000.0).contains(&n) {
+            return Err(refuse(format!(
+                "--steps-per-contact {n} is outside the allowed range [10, 1000]"
+            )));
+        }
+        if args.reference {
+            return Err(refuse(
+                "--steps-per-contact sets the adaptive step; --reference has a fixed one",
+            ));
+        }
+        opts.acceleration.steps_per_contact = n;
+    }
+    Ok(opts)
+}
+
+fn print_summary(s: &ImpactSummary, rebounded: bool) {
+    let opt = |x: Option<f64>| x.map(|v| format!("{v:.4}")).unwrap_or_else(|| "-".into());
+    println!(
+        "e_R                {} (rebound {})",
+        opt(s.e_r),
+        if rebounded {
+            "crossed z_th"
+        } else {
+            "trapped: never crossed z_th"
+        }
+    );
+    println!("ejected            {}", s.n_ejected);
+    println!("mean theta_E       {} deg", opt(s.theta_e_mean_deg));
+    println!("E_E (exact sum)    {:.4e} J", s.e_e);
+    println!(
+        "E_b                {} J",
+        s.e_b
+            .map(|v| format!("{v:.4e}"))
+            .unwrap_or_else(|| "-".into())
+    );
+    println!("G1/G2/G3 counts    {:?}", s.group_counts);
+    println!(
+        "G1/G2/G3 E shares  {:.3} / {:.3} / {:.3}",
+        s.group_energy_shares[0], s.group_energy_shares[1], s.group_energy_shares[2]
+    );
+    println!("z_th               {:.4} m", s.z_th);
+    println!(
+        "simulated time     {:.4} s ({:?})",
+        s.simulated_time, s.stop_rule
+    );
+    println!("steps              {}", s.steps);
+    println!("list builds        {}", s.list_builds);
+    println!("wall time          {:.2} s", s.wall_seconds);
+    println!("mean active grains {:.0}", s.mean_active_grains);
+    println!("grains left scene  {}", s.grains_left);
+}

@@ -1,0 +1,438 @@
+//! The lab's commands: `splash speed-vs-error`, `bench`, `bench-logging` and
+//! `crosscheck` (the harnesses of [`splash::lab`]).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use splash::bed::{self, Bed, PourOptions};
+use splash::impact::{self, ImpactOptions};
+use splash::lab::{bench as harness, crosscheck as cross, speed_vs_error as sve};
+
+use super::{check_threads, refuse, OrBadInput};
+
+/// `splash speed-vs-error`.
+#[derive(clap::Args)]
+pub struct SpeedVsErrorArgs {
+    #[arg(long)]
+    bed: PathBuf,
+    /// Results folder (results.jsonl is appended; a re-run resumes).
+    #[arg(long, default_value = "runs/speed-vs-error")]
+    dir: PathBuf,
+    #[arg(long, default_value_t = 25.0)]
+    speed: f64,
+    #[arg(long, value_delimiter = ',', default_value = "10,90")]
+    angles: Vec<f64>,
+    /// Impacts per angle.
+    #[arg(long, default_value_t = 30)]
+    impacts: u32,
+    /// Start at this impact index (run FIRST..IMPACTS-1): a second process can take
+    /// the last impacts of the same setting and angle while the first works upward;
+    /// each skips the impacts the other has finished (where they meet, a few may run
+    /// twice: the table counts each once).
+    #[arg(long, default_value_t = 0)]
+    first_impact: u32,
+    #[arg(long, default_value_t = 0.2)]
+    max_time: f64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Run only these settings (comma-separated names, as in the table; default all).
+    /// Two processes may share --dir when their angles or settings do not overlap.
+    #[arg(long, value_delimiter = ',')]
+    settings: Vec<String>,
+    /// Worker threads per impact (default: every core). One per process, with one
+    /// process per core, gives the most impacts per hour.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print the table of what is in --dir and run nothing.
+    #[arg(long)]
+    table_only: bool,
+    /// Compare with this setting instead of the reference (its name, as in the table).
+    #[arg(long, default_value = "reference")]
+    baseline: String,
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs (or resumes) the paired ensemble and prints the table against the baseline.
+pub fn speed_vs_error(args: SpeedVsErrorArgs) -> Result<ExitCode> {
+    check_speed_vs_error(&args)?;
+    let rows = if args.table_only {
+        sve::read_rows(&args.dir)
+            .with_context(|| format!("reading {}", args.dir.display()))
+            .or_bad_input()?
+    } else {
+        run_speed_vs_error(&args)?
+    };
+    let lines = sve::table_against(&rows, &args.baseline);
+    if args.json {
+        super::print_json(&serde_json::json!({ "rows": lines }))?;
+    } else {
+        print!("{}", sve::format_against(&lines, &args.baseline));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn check_speed_vs_error(args: &SpeedVsErrorArgs) -> Result<()> {
+    let speed = args.speed;
+    if !(speed > 0.0 && speed <= 100.0) {
+        return Err(refuse(format!(
+            "--speed {speed} m/s is outside the allowed range (0, 100] m/s"
+        )));
+    }
+    if let Some(a) = args.angles.iter().find(|a| !(**a > 0.0 && **a <= 90.0)) {
+        return Err(refuse(format!(
+            "--angles {a} deg is outside the allowed range (0, 90] deg"
+        )));
+    }
+    let known = sve::setting_names();
+    if !known.contains(&args.baseline.as_str()) {
+        return Err(refuse(format!(
+            "--baseline {:?} is not a setting; allowed: {}",
+            args.baseline,
+            known.join(", ")
+        )));
+    }
+    if let Some(s) = args.settings.iter().find(|s| !known.contains(&s.as_str())) {
+        return Err(refuse(format!(
+            "--settings {s:?} is not a setting; allowed: {}",
+            known.join(", ")
+        )));
+    }
+    check_threads("--threads", args.threads)?;
+    let (first, impacts) = (args.first_impact, args.impacts);
+    if first >= impacts {
+        return Err(refuse(format!(
+            "--first-impact {first} is outside the allowed range [0, {}] (--impacts {impacts})",
+            impacts.saturating_sub(1)
+        )));
+    }
+    Ok(())
+}
+
+/// Pins the ensemble in `--dir` (refusing a folder of another one) and runs what is left.
+fn run_speed_vs_error(args: &SpeedVsErrorArgs) -> Result<Vec<sve::Row>> {
+    let path = &args.bed;
+    let b = super::bed::read_bed(path)?;
+    // Refuse, before anything runs, an angle whose start falls outside the box.
+    for &a in &args.angles {
+        impact::check_launch_fits(&b.params, args.speed, a)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+            .or_bad_input()?;
+    }
+    let bytes = std::fs::read(path)
+        .with_context(|| path.display().to_string())
+        .or_bad_input()?;
+    let ensemble = sve::Ensemble::with_these_settings(
+        crc32fast::hash(&bytes),
+        args.speed,
+        args.max_time,
+        args.seed,
+    );
+    sve::pin_ensemble(&args.dir, &ensemble)
+        .map_err(|e| anyhow::anyhow!(e))
+        .or_bad_input()?;
+    let plan = sve::Plan {
+        speed: args.speed,
+        angles: &args.angles,
+        first_impact: args.first_impact,
+        impacts: args.impacts,
+        max_time: args.max_time,
+        seed: args.seed,
+        only: &args.settings,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .context("starting the worker threads")?;
+    pool.install(|| sve::run(&b, &args.dir, &plan))
+        .with_context(|| format!("writing {}", args.dir.display()))
+}
+
+/// `splash bench`.
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    #[arg(long)]
+    json: bool,
+    /// Bed files to run on (default: Splash's RP beds of 8000 and 32768 grains
+    /// under --beds, prepared once if missing).
+    #[arg(long)]
+    bed: Vec<PathBuf>,
+    /// Steps to time per row.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Timings per row; the median is reported.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Thread counts to measure.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Directory of cached bed files.
+    #[arg(long, default_value = "target/splash-beds")]
+    beds: PathBuf,
+}
+
+/// Times the impact phase on each bed and thread count.
+pub fn bench(args: BenchArgs) -> Result<ExitCode> {
+    if let Some(&t) = args.threads.iter().find(|&&t| t == 0) {
+        check_threads("--threads", Some(t))?;
+    }
+    let inputs: Vec<(PathBuf, Bed)> = if args.bed.is_empty() {
+        vec![
+            cached_rp_bed(&args.beds, 8000)?,
+            cached_rp_bed(&args.beds, 32_768)?,
+        ]
+    } else {
+        args.bed
+            .iter()
+            .map(|p| Ok((p.clone(), super::bed::read_bed(p)?)))
+            .collect::<Result<_>>()?
+    };
+    let mut rows = Vec::new();
+    for (path, b) in &inputs {
+        for &t in &args.threads {
+            eprintln!("splash: bench {} on {t} thread(s)", path.display());
+            rows.push(harness::bench_impact(b, t, args.steps, 200, args.repeats));
+        }
+    }
+    if args.json {
+        super::print_json(&serde_json::json!({ "rows": rows }))?;
+    } else {
+        print!("{}", harness::table(&rows));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A cached RP bed of `grains` grains under `dir`, prepared (and saved) if missing.
+fn cached_rp_bed(dir: &Path, grains: usize) -> Result<(PathBuf, Bed)> {
+    let path = dir.join(format!("rp-{grains}.bed"));
+    if path.exists() {
+        return Ok((path.clone(), super::bed::read_bed(&path)?));
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    eprintln!(
+        "splash: preparing {} (once; minutes for 32768 grains)",
+        path.display()
+    );
+    let prepared = bed::pour_rp(&PourOptions {
+        grains,
+        ..PourOptions::default()
+    })?;
+    bed::file::write_bed(&path, &prepared.bed)?;
+    Ok((path, prepared.bed))
+}
+
+/// `splash bench-logging`.
+#[derive(clap::Args)]
+pub struct BenchLoggingArgs {
+    #[arg(long)]
+    bed: PathBuf,
+    #[arg(long, default_value_t = 6)]
+    impacts: usize,
+    #[arg(long, default_value_t = 25.0)]
+    speed: f64,
+    #[arg(long, default_value_t = 40.0)]
+    angle: f64,
+    /// Simulated time cap per impact (s).
+    #[arg(long, default_value_t = 0.05)]
+    max_time: f64,
+    /// Trajectory sampling interval (s) (the job files' default).
+    #[arg(long, default_value_t = 5e-4)]
+    sample_interval: f64,
+    #[arg(long)]
+    json: bool,
+}
+
+/// Times impacts bare, sampled, and sampled and logged.
+pub fn bench_logging(args: BenchLoggingArgs) -> Result<ExitCode> {
+    let b = super::bed::read_bed(&args.bed)?;
+    let mut opts = ImpactOptions::new(args.speed, args.angle, 1);
+    opts.max_time = args.max_time;
+    opts.sample_interval = args.sample_interval;
+    let scratch = std::env::temp_dir();
+    let rows = harness::logging_overhead(&b, &opts, args.impacts, &scratch)?;
+    if args.json {
+        super::print_json(&serde_json::json!({ "rows": rows }))?;
+    } else {
+        print!("{}", harness::logging_table(&rows));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `splash crosscheck`: the Splash half of `tools/crosscheck-lammps.sh`.
+#[derive(clap::Subcommand)]
+pub enum CrossCommand {
+    /// Place the incident grain and write the exact initial state (LAMMPS data file),
+    /// setup.json and setup.env into an impact folder.
+    Prepare(PrepareArgs),
+    /// Run Splash (every grain, fixed step) on a prepared impact folder.
+    Run {
+        dir: PathBuf,
+        /// Threads (default: every core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Compare both codes' traces in impact folders; exits 1 outside the tolerances.
+    Compare(CompareArgs),
+}
+
+/// `splash crosscheck prepare`.
+#[derive(clap::Args)]
+pub struct PrepareArgs {
+    /// Bed file, or a LAMMPS data file (`.data`) of this model's grains.
+    #[arg(long)]
+    bed: PathBuf,
+    /// Impact folder to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// V_I (m/s).
+    #[arg(long, default_value_t = 25.0)]
+    speed: f64,
+    /// theta_I (deg) above the horizontal.
+    #[arg(long, default_value_t = 90.0)]
+    angle: f64,
+    /// Seed of the paper's launch (draws the collision point).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Collision point `X,Y` (m) instead of the drawn one.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    point: Option<Vec<f64>>,
+    /// Fixed time step (s) of both codes.
+    #[arg(long, default_value_t = 5e-7)]
+    dt: f64,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 2e-3)]
+    t_end: f64,
+    /// Probe interval (steps): kinetic energy and grains above z_th.
+    #[arg(long, default_value_t = 20)]
+    every: u64,
+    /// Box side in cm (for a `.data` bed).
+    #[arg(long = "box", default_value_t = 35.0)]
+    box_cm: f64,
+    /// Switch the damping off in both codes (a diagnostic).
+    #[arg(long)]
+    undamped: bool,
+}
+
+/// `splash crosscheck compare`.
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    dirs: Vec<PathBuf>,
+    /// Times (s) of the side-by-side tables.
+    #[arg(long, value_delimiter = ',', default_value = "5e-4,1e-3,2e-3")]
+    times: Vec<f64>,
+    /// Times (s) of the ensemble's kinetic-energy rows.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "5e-4,1e-3,2e-3,5e-3,1e-2,2e-2"
+    )]
+    ke_times: Vec<f64>,
+    /// Largest relative difference allowed in the side-by-side rows.
+    #[arg(long, default_value_t = f64::INFINITY)]
+    tolerance: f64,
+    /// Largest difference allowed in the number of grains above z_th.
+    #[arg(long, default_value_t = f64::INFINITY)]
+    count_tolerance: f64,
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs a `splash crosscheck` command.
+pub fn crosscheck(cmd: CrossCommand) -> Result<ExitCode> {
+    match cmd {
+        CrossCommand::Prepare(args) => crosscheck_prepare(args),
+        CrossCommand::Run { dir, threads } => crosscheck_run(&dir, threads),
+        CrossCommand::Compare(args) => crosscheck_compare(args),
+    }
+}
+
+fn crosscheck_prepare(args: PrepareArgs) -> Result<ExitCode> {
+    let b = if args.bed.extension().is_some_and(|e| e == "data") {
+        let params = super::bed::params_in_box(args.box_cm)?;
+        bed::lammps::read_lammps_data(&args.bed, &params).or_bad_input()?
+    } else {
+        super::bed::read_bed(&args.bed)?
+    };
+    let point = match args.point.as_deref() {
+        None => None,
+        Some(&[x, y]) => Some([x, y]),
+        Some(p) => {
+            return Err(refuse(format!(
+                "--point takes X,Y (two numbers, m), got {p:?}"
+            )))
+        }
+    };
+    let opts = cross::PrepareOptions {
+        speed: args.speed,
+        angle_deg: args.angle,
+        seed: args.seed,
+        point,
+        dt: args.dt,
+        t_end: args.t_end,
+        every: args.every,
+        undamped: args.undamped,
+    };
+    let bed_name = args.bed.display().to_string();
+    let (s, initial) = cross::place(&b, &bed_name, &opts).or_bad_input()?;
+    cross::write_impact_folder(&args.out, &s, &initial)?;
+    println!(
+        "prepared {}: {} bed grains + incident grain (id {}) at ({:.6}, {:.6}, {:.6}) m, \
+         collision point ({:.6}, {:.6}) m, z_th {:.6} m, {} steps of {:e} s, \
+         LAMMPS tsuji input {:e} (alpha {:e})",
+        args.out.display(),
+        s.bed_grains,
+        s.incident_id(),
+        s.start_position[0],
+        s.start_position[1],
+        s.start_position[2],
+        s.collision_point[0],
+        s.collision_point[1],
+        s.z_th,
+        s.steps,
+        s.dt(),
+        s.lammps_tsuji_input,
+        s.alpha
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn crosscheck_run(dir: &Path, threads: Option<usize>) -> Result<ExitCode> {
+    let started = std::time::Instant::now();
+    check_threads("--threads", threads)?;
+    let run = || -> Result<()> {
+        let (setup, world) = cross::load(dir).or_bad_input()?;
+        cross::write_traces(dir, &setup, world)
+    };
+    match threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()?
+            .install(run)?,
+        None => run()?,
+    }
+    println!(
+        "splash ran {} in {:.1} s",
+        dir.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn crosscheck_compare(args: CompareArgs) -> Result<ExitCode> {
+    let (tolerance, count_tolerance) = (args.tolerance, args.count_tolerance);
+    let r = cross::compare(
+        &args.dirs,
+        &args.times,
+        &args.ke_times,
+        tolerance,
+        count_tolerance,
+    )
+    .or_bad_input()?;
+    if args.json {
+        super::print_json(&r)?;
+    } else {
+        print!("{}", cross::format_report(&r, tolerance, count_tolerance));
+    }
+    Ok(super::success_if(r.pass))
+}
