@@ -12,7 +12,7 @@ fn main() -> ExitCode {
     match cli::dispatch(cli::Cli::parse()) {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("splash: error: {err:#}");
+            eprintln!("splash: error: {}", cli::error_text(&err));
             cli::exit_code(&err)
         }
     }

@@ -266,6 +266,15 @@ fn a_bad_flag_exits_2_and_an_unwritable_output_exits_1() {
             &["--speed", "25", "--angle", "90", "--steps-per-contact", "5"],
             "--steps-per-contact 5",
         ),
+        // The job files' ranges: `impact.max_time_s` (0, 10] s, `sleep_speed_m_s` (0, 1].
+        (
+            &["--speed", "25", "--angle", "90", "--max-time", "20"],
+            "--max-time 20 s is outside the allowed range (0, 10] s",
+        ),
+        (
+            &["--speed", "25", "--angle", "90", "--sleep-speed", "2"],
+            "--sleep-speed 2 m/s is outside the allowed range (0, 1] m/s",
+        ),
     ] {
         let out = splash()
             .args(["impact", "--bed"])
@@ -303,4 +312,19 @@ fn a_bad_flag_exits_2_and_an_unwritable_output_exits_1() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("a-file/small.data"), "{err}");
     assert_eq!(err.matches("splash: error:").count(), 1, "{err}");
+}
+
+/// Help states today's defaults: the numbers it names are the code's.
+#[test]
+fn impact_help_names_the_accelerated_modes_defaults() {
+    let out = splash().args(["impact", "--help"]).output().unwrap();
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout);
+    let mode = splash::impact::Shortcuts::default_mode();
+    for want in [
+        format!("the accelerated mode's is {}", mode.steps_per_contact),
+        format!("the accelerated mode's, {}", mode.sleep_speed),
+    ] {
+        assert!(help.contains(&want), "help lacks {want:?}:\n{help}");
+    }
 }

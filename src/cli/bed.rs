@@ -7,7 +7,12 @@ use anyhow::Result;
 use splash::bed::{self, Bed, FccOptions, PourOptions};
 use splash::model::Params;
 
-use super::{box_side, refuse, OrBadInput};
+use splash::job::ranges::{self, IntRange};
+
+use super::{box_side, check_int_flag, OrBadInput};
+
+/// Grains of an RP bed: up to the job files' most (a job file also asks for one layer).
+const RP_GRAINS: IntRange = IntRange::new(1, ranges::MAX_RP_GRAINS);
 
 #[derive(clap::Subcommand)]
 pub enum BedCommand {
@@ -72,9 +77,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
             seed,
             json,
         } => {
-            if grains == 0 {
-                return Err(refuse("--grains 0 is outside the allowed range [1, inf)"));
-            }
+            check_int_flag("--grains", &RP_GRAINS, grains as u64)?;
             let opts = PourOptions {
                 grains,
                 params: params_in_box(box_cm)?,
@@ -89,9 +92,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
             box_cm,
             json,
         } => {
-            if layers == 0 {
-                return Err(refuse("--layers 0 is outside the allowed range [1, inf)"));
-            }
+            check_int_flag("--layers", &ranges::FCC_LAYERS, layers as u64)?;
             let opts = FccOptions {
                 layers,
                 params: params_in_box(box_cm)?,

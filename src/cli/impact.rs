@@ -6,17 +6,19 @@ use std::process::ExitCode;
 use anyhow::Result;
 use splash::impact::{self, ImpactOptions, ImpactRun, ImpactSummary, Shortcuts};
 
-use super::{refuse, OrBadInput};
+use splash::job::ranges;
+
+use super::{check_flag, refuse, OrBadInput};
 
 /// `splash impact`.
 #[derive(clap::Args)]
 pub struct ImpactArgs {
     #[arg(long)]
     bed: PathBuf,
-    /// Incident speed V_I (m/s), in (0, 100].
+    /// Incident speed V_I (m/s), in (0, 100] (as the job files' `speeds_m_s`).
     #[arg(long)]
     speed: f64,
-    /// Incident angle theta_I (deg) above the horizontal, in (0, 90].
+    /// Incident angle theta_I (deg) above the horizontal, in (0, 90] (as `angles_deg`).
     #[arg(long)]
     angle: f64,
     #[arg(long, default_value_t = 1)]
@@ -25,18 +27,20 @@ pub struct ImpactArgs {
     /// contact, no early stop.
     #[arg(long)]
     reference: bool,
-    /// Hard time cap (s).
+    /// Hard time cap (s), in (0, 10] (as `impact.max_time_s`).
     #[arg(long, default_value_t = 0.2)]
     max_time: f64,
     /// Hold grains farther than this (cm) from the collision point fixed (domain
     /// truncation; default: the whole bed is live).
     #[arg(long)]
     freeze_radius_cm: Option<f64>,
-    /// Sleep speed (m/s) of the active set (default: the accelerated mode's, 0.02).
+    /// Sleep speed (m/s) of the active set, in (0, 1] (as `impact.sleep_speed_m_s`;
+    /// default: the accelerated mode's, 0.02).
     #[arg(long)]
     sleep_speed: Option<f64>,
     /// Steps per contact of the fastest live approach (the adaptive step's
-    /// resolution; the accelerated mode's is 40), in [10, 1000].
+    /// resolution; the accelerated mode's is 40), in [10, 1000] (as
+    /// `impact.steps_per_contact`).
     #[arg(long)]
     steps_per_contact: Option<f64>,
     /// Hard-case checks: energy budget (relative to E_I), largest overlap over r,
@@ -83,23 +87,9 @@ pub fn impact(args: ImpactArgs) -> Result<ExitCode> {
 
 /// The flags' ranges, checked before the bed is read.
 fn check_flags(args: &ImpactArgs) -> Result<()> {
-    let (speed, angle, max_time) = (args.speed, args.angle, args.max_time);
-    if !(speed > 0.0 && speed <= 100.0) {
-        return Err(refuse(format!(
-            "--speed {speed} m/s is outside the allowed range (0, 100] m/s"
-        )));
-    }
-    if !(angle > 0.0 && angle <= 90.0) {
-        return Err(refuse(format!(
-            "--angle {angle} deg is outside the allowed range (0, 90] deg"
-        )));
-    }
-    if !(max_time > 0.0 && max_time.is_finite()) {
-        return Err(refuse(format!(
-            "--max-time {max_time} s is outside the allowed range (0, inf) s"
-        )));
-    }
-    Ok(())
+    check_flag("--speed", &ranges::SPEED_M_S, args.speed)?;
+    check_flag("--angle", &ranges::ANGLE_DEG, args.angle)?;
+    check_flag("--max-time", &ranges::MAX_TIME_S, args.max_time)
 }
 
 /// The impact's settings from the flags, each optional one checked.
@@ -119,19 +109,11 @@ fn options(args: &ImpactArgs) -> Result<ImpactOptions> {
         opts.acceleration.freeze_radius = Some(rf / 100.0);
     }
     if let Some(v) = args.sleep_speed {
-        if !(v > 0.0 && v.is_finite()) {
-            return Err(refuse(format!(
-                "--sleep-speed {v} is outside the allowed range (0, inf) m/s"
-            )));
-        }
+        check_flag("--sleep-speed", &ranges::SLEEP_SPEED_M_S, v)?;
         opts.acceleration.sleep_speed = v;
     }
     if let Some(n) = args.steps_per_contact {
-        if !(10.0..=1000.0).contains(&n) {
-            return Err(refuse(format!(
-                "--steps-per-contact {n} is outside the allowed range [10, 1000]"
-            )));
-        }
+        check_flag("--steps-per-contact", &ranges::STEPS_PER_CONTACT, n)?;
         if args.reference {
             return Err(refuse(
                 "--steps-per-contact sets the adaptive step; --reference has a fixed one",

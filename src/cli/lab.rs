@@ -9,7 +9,9 @@ use splash::bed::{self, Bed, PourOptions};
 use splash::impact::{self, ImpactOptions};
 use splash::lab::{bench as harness, crosscheck as cross, speed_vs_error as sve};
 
-use super::{check_threads, refuse, OrBadInput};
+use splash::job::ranges::{self, End, Range};
+
+use super::{check_flag, check_int_flag, check_threads, refuse, OrBadInput};
 
 /// `splash speed-vs-error`.
 #[derive(clap::Args)]
@@ -23,7 +25,7 @@ pub struct SpeedVsErrorArgs {
     speed: f64,
     #[arg(long, value_delimiter = ',', default_value = "10,90")]
     angles: Vec<f64>,
-    /// Impacts per angle.
+    /// Impacts per angle, in [1, 100000] (as `impacts_per_ensemble`).
     #[arg(long, default_value_t = 30)]
     impacts: u32,
     /// Start at this impact index (run FIRST..IMPACTS-1): a second process can take
@@ -74,17 +76,16 @@ pub fn speed_vs_error(args: SpeedVsErrorArgs) -> Result<ExitCode> {
 }
 
 fn check_speed_vs_error(args: &SpeedVsErrorArgs) -> Result<()> {
-    let speed = args.speed;
-    if !(speed > 0.0 && speed <= 100.0) {
-        return Err(refuse(format!(
-            "--speed {speed} m/s is outside the allowed range (0, 100] m/s"
-        )));
+    check_flag("--speed", &ranges::SPEED_M_S, args.speed)?;
+    for &a in &args.angles {
+        check_flag("--angles", &ranges::ANGLE_DEG, a)?;
     }
-    if let Some(a) = args.angles.iter().find(|a| !(**a > 0.0 && **a <= 90.0)) {
-        return Err(refuse(format!(
-            "--angles {a} deg is outside the allowed range (0, 90] deg"
-        )));
-    }
+    check_flag("--max-time", &ranges::MAX_TIME_S, args.max_time)?;
+    check_int_flag(
+        "--impacts",
+        &ranges::IMPACTS_PER_ENSEMBLE,
+        args.impacts.into(),
+    )?;
     let known = sve::setting_names();
     if !known.contains(&args.baseline.as_str()) {
         return Err(refuse(format!(
@@ -245,7 +246,16 @@ pub struct BenchLoggingArgs {
 
 /// Times impacts bare, sampled, and sampled and logged.
 pub fn bench_logging(args: BenchLoggingArgs) -> Result<ExitCode> {
+    check_flag("--speed", &ranges::SPEED_M_S, args.speed)?;
+    check_flag("--angle", &ranges::ANGLE_DEG, args.angle)?;
+    check_flag("--max-time", &ranges::MAX_TIME_S, args.max_time)?;
     let b = super::bed::read_bed(&args.bed)?;
+    // As the job files' `sample_interval_s`: from the model's step to the time cap.
+    let interval = Range::new(End::Closed(b.params.dt), End::Closed(args.max_time), "s");
+    check_flag("--sample-interval", &interval, args.sample_interval)?;
+    impact::check_launch_fits(&b.params, args.speed, args.angle)
+        .map_err(anyhow::Error::msg)
+        .or_bad_input()?;
     let mut opts = ImpactOptions::new(args.speed, args.angle, 1);
     opts.max_time = args.max_time;
     opts.sample_interval = args.sample_interval;
@@ -402,7 +412,7 @@ fn crosscheck_run(dir: &Path, threads: Option<usize>) -> Result<ExitCode> {
     check_threads("--threads", threads)?;
     let run = || -> Result<()> {
         let (setup, world) = cross::load(dir).or_bad_input()?;
-        cross::write_traces(dir, &setup, world)
+        Ok(cross::write_traces(dir, &setup, world)?)
     };
     match threads {
         Some(n) => rayon::ThreadPoolBuilder::new()

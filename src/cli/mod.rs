@@ -19,6 +19,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use splash::job::ranges::{self, End, IntRange, OutOfRange, Range};
 
 /// Exit code of a refused input.
 const EXIT_BAD_INPUT: u8 = 2;
@@ -80,6 +81,20 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Slurm(args) => run::slurm(args),
         Command::Crosscheck(cmd) => lab::crosscheck(cmd),
     }
+}
+
+/// An error and its causes on one line, each cause once: a cause whose text an outer
+/// message already shows (a message that embeds its source) is not repeated.
+pub fn error_text(err: &anyhow::Error) -> String {
+    let mut text = err.to_string();
+    for cause in err.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text += ": ";
+            text += &cause;
+        }
+    }
+    text
 }
 
 /// The exit code of an error [`dispatch`] returned: 2 for a refused input, 1 otherwise.
@@ -144,13 +159,41 @@ fn print_json(value: &impl serde::Serialize) -> Result<()> {
     Ok(())
 }
 
-/// A box side in m from `--box` in cm, checked: (2, inf) cm.
+/// Refuses a flag's value outside `range`, the range of the job-file field the flag
+/// sets ([`ranges`]): "--speed 150 m/s is outside the allowed range (0, 100] m/s".
+fn check_flag(flag: &str, range: &Range, value: f64) -> Result<()> {
+    range
+        .check(flag, value)
+        .map_err(|e| refuse_flag(flag, &e, range.unit))
+}
+
+/// As [`check_flag`], for an integer flag.
+fn check_int_flag(flag: &str, range: &IntRange, value: u64) -> Result<()> {
+    range
+        .check(flag, value)
+        .map_err(|e| refuse_flag(flag, &e, ""))
+}
+
+fn refuse_flag(flag: &str, e: &OutOfRange, unit: &str) -> anyhow::Error {
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    refuse(format!(
+        "{flag} {}{unit} is outside the allowed range {}",
+        e.value, e.allowed
+    ))
+}
+
+/// The box side of a bed the `bed` commands build or import, in cm: up to the job
+/// files' largest, and from 2 cm (a bed for impacts needs 14 r, which the job validator
+/// and the launch check ask for; small test beds need less).
+const BOX_CM: Range = Range::new(End::Open(2.0), End::Closed(ranges::MAX_BOX_CM), "cm");
+
+/// A box side in m from `--box` in cm, checked against [`BOX_CM`].
 fn box_side(box_cm: f64) -> Result<f64> {
-    if !(box_cm.is_finite() && box_cm > 2.0) {
-        return Err(refuse(format!(
-            "--box {box_cm} cm is outside the allowed range (2, inf) cm"
-        )));
-    }
+    check_flag("--box", &BOX_CM, box_cm)?;
     Ok(box_cm / 100.0)
 }
 
@@ -162,4 +205,40 @@ fn check_threads(flag: &str, threads: Option<usize>) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read x.bed: {source}")]
+    struct Embeds {
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn each_cause_is_printed_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let err = anyhow::Error::new(Embeds { source: io }).context("reading the bed");
+        assert_eq!(
+            error_text(&err),
+            "reading the bed: cannot read x.bed: no such file"
+        );
+    }
+
+    #[test]
+    fn only_a_refused_input_exits_2() {
+        let refused = refuse("--speed 0 m/s is outside the allowed range (0, 100] m/s");
+        assert_eq!(exit_code(&refused), ExitCode::from(EXIT_BAD_INPUT));
+        let wrapped = refused.context("splash impact");
+        assert_eq!(exit_code(&wrapped), ExitCode::from(EXIT_BAD_INPUT));
+        let failed = anyhow::anyhow!("writing out.bed: disk full");
+        assert_eq!(exit_code(&failed), ExitCode::from(EXIT_FAILED));
+        let read: std::result::Result<(), _> = Err(anyhow::anyhow!("damaged"));
+        assert_eq!(
+            exit_code(&read.or_bad_input().unwrap_err()),
+            ExitCode::from(EXIT_BAD_INPUT)
+        );
+    }
 }

@@ -8,7 +8,8 @@ use splash::job::Job;
 use splash::rundir::{Manifest, RunDir};
 use splash::runner::signals::{self, Stop, EXIT_INTERRUPTED};
 use splash::runner::slurm::{self, SlurmOptions};
-use splash::runner::{self, progress, status, RunOptions};
+use splash::runner::status::{EnsembleStatus, ShardState, ShardStatus};
+use splash::runner::{self, progress, status, RunOptions, RunReport};
 
 use super::{refuse, OrBadInput};
 
@@ -63,28 +64,12 @@ fn default_dir(job: &Job) -> PathBuf {
     PathBuf::from("runs").join(&job.name)
 }
 
-/// `splash run`: exit 0 when the share is complete, 1 when a shard failed, 2 on bad
-/// input (nothing run), 3 when a signal stopped it (checkpointed; re-run to resume).
+/// `splash run`: exit 0 when the share is complete, 1 when a shard or the run failed,
+/// 2 on bad input (nothing run), 3 when a signal stopped it (checkpointed; re-run to
+/// resume).
 pub fn run(args: RunArgs) -> Result<ExitCode> {
     let job = Job::load(&args.job).or_bad_input()?;
-    let dir = args.dir.clone().unwrap_or_else(|| default_dir(&job));
-    let stop = Stop::install().context("cannot install signal handlers")?;
-    stop.watchdog(|sig| {
-        eprintln!(
-            "splash: {}: the impacts in flight did not finish within {} s; exiting without them \
-             (every finished impact is checkpointed; they are redone on resume). Re-run the same command to resume.",
-            signals::signal_name(sig),
-            signals::GRACE.as_secs()
-        );
-    });
-    let opts = RunOptions {
-        dir,
-        threads: args
-            .threads
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
-        array_task: args.shard_index.zip(args.shard_count),
-        stop,
-    };
+    let opts = run_options(&args, &job)?;
     let report = match runner::run(&job, &opts) {
         Ok(r) => r,
         // Refused input exits 2 (nothing ran); anything else failed a run that had
@@ -92,13 +77,12 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         Err(e) if e.downcast_ref::<runner::BadInput>().is_some() => return Err(e).or_bad_input(),
         Err(e) => {
             eprintln!(
-                "splash: error: {e:#}\nRe-run the same command to resume once the cause is fixed."
+                "splash: error: {}\nRe-run the same command to resume once the cause is fixed.",
+                super::error_text(&e)
             );
             return Ok(super::failed());
         }
     };
-    let manifest = Manifest::read(&RunDir::new(&report.dir))?;
-    let statuses = status::collect(&RunDir::new(&report.dir), &manifest);
     for (shard, e) in &report.failures {
         eprintln!("splash: error: shard {shard} failed: {e}");
     }
@@ -112,6 +96,36 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::from(EXIT_INTERRUPTED));
     }
+    print_run_summary(&report)?;
+    Ok(report_failures(&report))
+}
+
+/// The runner's options from the flags, with the signal handlers installed.
+fn run_options(args: &RunArgs, job: &Job) -> Result<RunOptions> {
+    let stop = Stop::install().context("cannot install signal handlers")?;
+    stop.watchdog(|sig| {
+        eprintln!(
+            "splash: {}: the impacts in flight did not finish within {} s; exiting without them \
+             (every finished impact is checkpointed; they are redone on resume). Re-run the same command to resume.",
+            signals::signal_name(sig),
+            signals::GRACE.as_secs()
+        );
+    });
+    Ok(RunOptions {
+        dir: args.dir.clone().unwrap_or_else(|| default_dir(job)),
+        threads: args
+            .threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        array_task: args.shard_index.zip(args.shard_count),
+        stop,
+    })
+}
+
+/// The run directory's table and this run's counts, on stdout.
+fn print_run_summary(report: &RunReport) -> Result<()> {
+    let dir = RunDir::new(&report.dir);
+    let manifest = Manifest::read(&dir)?;
+    let statuses = status::collect(&dir, &manifest);
     print!("{}", status::table(&statuses));
     let done: u32 = statuses.iter().map(|e| e.impacts_done).sum();
     let total: u32 = statuses.iter().map(|e| e.impacts).sum();
@@ -120,26 +134,30 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         report.impacts_run, report.wall_seconds, report.shards_skipped, report.shards
     );
     println!("More results: splash-tools report {}", report.dir.display());
+    Ok(())
+}
+
+/// Exit 0 when no shard failed; else the count on stderr and exit 1.
+fn report_failures(report: &RunReport) -> ExitCode {
     if report.failures.is_empty() {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        // The manifest is reported with the shards' failures but is not a shard.
-        let shards_failed = report
-            .failures
-            .iter()
-            .filter(|(id, _)| id != "manifest")
-            .count();
-        let others = if shards_failed < report.shards {
-            "; the others are complete"
-        } else {
-            ""
-        };
-        eprintln!(
-            "splash: {shards_failed} of {} shards failed{others}; re-run the same command to resume them",
-            report.shards
-        );
-        Ok(super::failed())
+        return ExitCode::SUCCESS;
     }
+    // The manifest is reported with the shards' failures but is not a shard.
+    let shards_failed = report
+        .failures
+        .iter()
+        .filter(|(id, _)| id != "manifest")
+        .count();
+    let others = if shards_failed < report.shards {
+        "; the others are complete"
+    } else {
+        ""
+    };
+    eprintln!(
+        "splash: {shards_failed} of {} shards failed{others}; re-run the same command to resume them",
+        report.shards
+    );
+    super::failed()
 }
 
 /// `splash status`: what is done, running or interrupted, and left. Reads only; exit 1
@@ -148,56 +166,27 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
     let dir = RunDir::new(&args.dir);
     let manifest = Manifest::read(&dir).or_bad_input()?;
     let ens = status::collect(&dir, &manifest);
-    let damaged: Vec<&status::ShardStatus> = ens
+    if args.json {
+        let done: u32 = ens.iter().map(|e| e.impacts_done).sum();
+        let total: u32 = ens.iter().map(|e| e.impacts).sum();
+        super::print_json(&serde_json::json!({
+            "dir": args.dir,
+            "job": manifest.job,
+            "fingerprint": manifest.fingerprint,
+            "impacts": total,
+            "impacts_done": done,
+            "complete": done == total,
+            "ensembles": ens,
+            "last_invocation": manifest.last_invocation,
+        }))?;
+    } else {
+        print_status(&args.dir, &manifest, &ens);
+    }
+    let damaged: Vec<&ShardStatus> = ens
         .iter()
         .flat_map(|e| &e.shards)
-        .filter(|s| s.state == status::ShardState::Damaged)
+        .filter(|s| s.state == ShardState::Damaged)
         .collect();
-    let done: u32 = ens.iter().map(|e| e.impacts_done).sum();
-    let total: u32 = ens.iter().map(|e| e.impacts).sum();
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&serde_json::json!({
-                "dir": args.dir,
-                "job": manifest.job,
-                "fingerprint": manifest.fingerprint,
-                "impacts": total,
-                "impacts_done": done,
-                "complete": done == total,
-                "ensembles": ens,
-                "last_invocation": manifest.last_invocation,
-            }))?
-        );
-    } else {
-        println!(
-            "job {} ({}) in {}: {done}/{total} impacts done",
-            manifest.job,
-            manifest.fingerprint,
-            args.dir.display()
-        );
-        println!(
-            "last invocation: {} on {} (pid {}), started {}, updated {}",
-            manifest.last_invocation.state,
-            manifest.last_invocation.host,
-            manifest.last_invocation.pid,
-            manifest.last_invocation.started_utc,
-            manifest.last_invocation.updated_utc
-        );
-        print!("{}", status::table(&ens));
-        for s in ens.iter().flat_map(|e| &e.shards) {
-            if s.state == status::ShardState::Partial {
-                println!(
-                    "  {} partial: {}/{} impacts, checkpoint written {} ago",
-                    s.id,
-                    s.impacts_done,
-                    s.impacts,
-                    s.checkpoint_age_s
-                        .map_or_else(|| "-".into(), progress::human_seconds)
-                );
-            }
-        }
-    }
     for s in &damaged {
         eprintln!(
             "splash: error: {}",
@@ -205,6 +194,36 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
         );
     }
     Ok(super::success_if(damaged.is_empty()))
+}
+
+/// `splash status` as text: the job, the last invocation, the table, the partial shards.
+fn print_status(dir: &Path, manifest: &Manifest, ens: &[EnsembleStatus]) {
+    let done: u32 = ens.iter().map(|e| e.impacts_done).sum();
+    let total: u32 = ens.iter().map(|e| e.impacts).sum();
+    println!(
+        "job {} ({}) in {}: {done}/{total} impacts done",
+        manifest.job,
+        manifest.fingerprint,
+        dir.display()
+    );
+    let last = &manifest.last_invocation;
+    println!(
+        "last invocation: {} on {} (pid {}), started {}, updated {}",
+        last.state, last.host, last.pid, last.started_utc, last.updated_utc
+    );
+    print!("{}", status::table(ens));
+    for s in ens.iter().flat_map(|e| &e.shards) {
+        if s.state == ShardState::Partial {
+            println!(
+                "  {} partial: {}/{} impacts, checkpoint written {} ago",
+                s.id,
+                s.impacts_done,
+                s.impacts,
+                s.checkpoint_age_s
+                    .map_or_else(|| "-".into(), progress::human_seconds)
+            );
+        }
+    }
 }
 
 /// `splash slurm`: prints the sbatch script.

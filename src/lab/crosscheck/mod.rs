@@ -48,6 +48,56 @@ pub use side_by_side::{format_rows, side_by_side, Row};
 pub use trace_run::{load, run_splash, write_traces};
 pub use traces::{read_traces, Code, Traces};
 
+use std::path::PathBuf;
+
+/// Why a cross-check step failed. Every variant names the option or the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CrossError {
+    /// An option outside its range, a launch or collision point outside the box, a step
+    /// the engine refuses, a time off the probe grid.
+    #[error("{0}")]
+    Refused(String),
+    /// A file of an impact folder that does not read as its format says (named, with
+    /// the line), or traces that do not match the set-up.
+    #[error("{0}")]
+    Malformed(String),
+    /// A file or folder that could not be created, read or written.
+    #[error("{op} {}", path.display())]
+    Io {
+        op: &'static str,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// `setup.json` that does not parse (or a set-up that does not serialize).
+    #[error("{op} {}", path.display())]
+    Json {
+        op: &'static str,
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The bed's or the set-up's model parameters.
+    #[error("{what}")]
+    Params {
+        what: &'static str,
+        #[source]
+        source: crate::model::ParamError,
+    },
+    #[error(transparent)]
+    Lammps(#[from] crate::bed::lammps::LammpsError),
+}
+
+impl CrossError {
+    fn io(op: &'static str, path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> CrossError {
+        let path = path.into();
+        move |source| CrossError::Io { op, path, source }
+    }
+}
+
+/// A cross-check step's result.
+pub type Result<T, E = CrossError> = std::result::Result<T, E>;
+
 /// Subfolder of an impact folder holding Splash's traces.
 pub const SPLASH_DIR: &str = "splash";
 /// Subfolder of an impact folder holding LAMMPS's traces.

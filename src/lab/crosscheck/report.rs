@@ -2,9 +2,8 @@
 
 use super::{
     ensemble, format_ensemble, format_rows, metrics, read_setup, read_traces, side_by_side, Code,
-    CrossSetup, EnsembleRow, ImpactMetrics, Row,
+    CrossError, CrossSetup, EnsembleRow, ImpactMetrics, Result, Row,
 };
-use anyhow::{ensure, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -41,7 +40,9 @@ pub fn compare(
     tolerance: f64,
     count_tolerance: f64,
 ) -> Result<Report> {
-    ensure!(!dirs.is_empty(), "no impact folders given");
+    if dirs.is_empty() {
+        return Err(CrossError::Refused("no impact folders given".into()));
+    }
     let mut impacts = Vec::new();
     let (mut max_rel, mut max_count) = (0.0f64, 0.0f64);
     let mut dt = 0.0;

@@ -1,11 +1,13 @@
 //! The impact folder's set-up: the incident grain placed on the bed, the exact initial
 //! state as a LAMMPS data file, `setup.json` and `setup.env`.
 
+use super::{CrossError, Result};
 use crate::bed::{lammps, Bed, BedKind};
+use crate::impact::record::ImpactSetup;
 use crate::impact::{self, ImpactOptions};
+use crate::job::ranges::{ANGLE_DEG, SPEED_M_S};
 use crate::model::Params;
 use crate::world::World;
-use anyhow::{ensure, Context, Result};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::fs;
@@ -107,56 +109,77 @@ pub fn prepare(bed: &Bed, bed_name: &str, opts: &PrepareOptions, dir: &Path) -> 
     Ok(setup)
 }
 
+/// Refuses options out of range (the speed and the angle as the job files' ranges).
+fn check_options(opts: &PrepareOptions) -> Result<()> {
+    let refuse = |message: String| Err(CrossError::Refused(message));
+    if !SPEED_M_S.contains(opts.speed) {
+        return refuse(format!(
+            "--speed {} m/s is outside the allowed range {}",
+            opts.speed,
+            SPEED_M_S.allowed()
+        ));
+    }
+    if !ANGLE_DEG.contains(opts.angle_deg) {
+        return refuse(format!(
+            "--angle {} deg is outside the allowed range {}",
+            opts.angle_deg,
+            ANGLE_DEG.allowed()
+        ));
+    }
+    if !(opts.dt > 0.0 && opts.dt.is_finite()) {
+        return refuse(format!(
+            "--dt {} s is outside the allowed range (0, inf) s",
+            opts.dt
+        ));
+    }
+    if !(opts.t_end > 0.0 && opts.t_end.is_finite()) {
+        return refuse(format!(
+            "--t-end {} s is outside the allowed range (0, inf) s",
+            opts.t_end
+        ));
+    }
+    if opts.every < 1 {
+        return refuse("--every 0 is outside the allowed range [1, inf)".into());
+    }
+    Ok(())
+}
+
+/// Moves the launch `s` to the collision point `[xc, yc]` (m), keeping its run-up, and
+/// takes the surface and z_th there.
+fn move_to_point(bed: &Bed, s: &mut ImpactSetup, [xc, yc]: [f64; 2]) -> Result<()> {
+    let side = bed.params.box_side;
+    if !((0.0..=side).contains(&xc) && (0.0..=side).contains(&yc)) {
+        return Err(CrossError::Refused(format!(
+            "--point {xc},{yc} m is outside the box [0, {side}] m"
+        )));
+    }
+    let run_up = s.collision_point[0] - s.start_position[0];
+    let (surface, z_th) = impact::ejection_threshold(bed, xc, yc);
+    s.collision_point = [xc, yc];
+    s.start_position = [xc - run_up, yc, s.start_position[2]];
+    s.surface = surface;
+    s.z_th = z_th;
+    if !(bed.params.radius..).contains(&s.start_position[0]) {
+        return Err(CrossError::Refused(format!(
+            "--point {xc},{yc}: the start x = {} m is outside the box",
+            s.start_position[0]
+        )));
+    }
+    Ok(())
+}
+
 /// Places the incident grain on `bed`: the set-up and the exact initial state, bed plus
 /// incident grain with velocities. Refuses options out of range, a launch outside the
 /// box and a step the engine refuses; writes nothing.
 pub fn place(bed: &Bed, bed_name: &str, opts: &PrepareOptions) -> Result<(CrossSetup, Bed)> {
-    ensure!(
-        opts.speed > 0.0 && opts.speed <= 100.0,
-        "--speed {} m/s is outside the allowed range (0, 100] m/s",
-        opts.speed
-    );
-    ensure!(
-        opts.angle_deg > 0.0 && opts.angle_deg <= 90.0,
-        "--angle {} deg is outside the allowed range (0, 90] deg",
-        opts.angle_deg
-    );
-    ensure!(
-        opts.dt > 0.0 && opts.dt.is_finite(),
-        "--dt {} s is outside the allowed range (0, inf) s",
-        opts.dt
-    );
-    ensure!(
-        opts.t_end > 0.0 && opts.t_end.is_finite(),
-        "--t-end {} s is outside the allowed range (0, inf) s",
-        opts.t_end
-    );
-    ensure!(
-        opts.every >= 1,
-        "--every 0 is outside the allowed range [1, inf)"
-    );
+    check_options(opts)?;
     impact::check_launch_fits(&bed.params, opts.speed, opts.angle_deg)
-        .map_err(anyhow::Error::msg)?;
+        .map_err(|e| CrossError::Refused(e.to_string()))?;
     let mut iopts = ImpactOptions::new(opts.speed, opts.angle_deg, opts.seed);
     iopts.bed_name = bed_name.to_string();
     let mut s = impact::launch(bed, &iopts, bed.positions.len() as u32);
-    if let Some([xc, yc]) = opts.point {
-        let side = bed.params.box_side;
-        ensure!(
-            (0.0..=side).contains(&xc) && (0.0..=side).contains(&yc),
-            "--point {xc},{yc} m is outside the box [0, {side}] m"
-        );
-        let run_up = s.collision_point[0] - s.start_position[0];
-        let (surface, z_th) = impact::ejection_threshold(bed, xc, yc);
-        s.collision_point = [xc, yc];
-        s.start_position = [xc - run_up, yc, s.start_position[2]];
-        s.surface = surface;
-        s.z_th = z_th;
-        ensure!(
-            s.start_position[0] >= bed.params.radius,
-            "--point {xc},{yc}: the start x = {} m is outside the box",
-            s.start_position[0]
-        );
+    if let Some(point) = opts.point {
+        move_to_point(bed, &mut s, point)?;
     }
     let params = Params {
         dt: opts.dt,
@@ -166,11 +189,16 @@ pub fn place(bed: &Bed, bed_name: &str, opts: &PrepareOptions) -> Result<(CrossS
     let mut velocities = bed.velocities.clone();
     positions.push(DVec3::from(s.start_position));
     velocities.push(DVec3::from(s.start_velocity));
-    let world = World::new(params.clone(), positions.clone(), velocities.clone())
-        .context("the bed's parameters")?;
+    let world =
+        World::new(params.clone(), positions.clone(), velocities.clone()).map_err(|source| {
+            CrossError::Params {
+                what: "the bed's parameters",
+                source,
+            }
+        })?;
     world
         .check_step()
-        .map_err(|e| anyhow::anyhow!("--dt {}: {e}", opts.dt))?;
+        .map_err(|e| CrossError::Refused(format!("--dt {}: {e}", opts.dt)))?;
     let alpha = params.alpha();
     let setup = CrossSetup {
         params: params.clone(),
@@ -208,10 +236,15 @@ pub fn place(bed: &Bed, bed_name: &str, opts: &PrepareOptions) -> Result<(CrossS
 /// Writes the impact folder `dir`: `initial.data` (the state `initial`), `setup.json`
 /// and `setup.env` (the LAMMPS variables of `setup`).
 pub fn write_impact_folder(dir: &Path, setup: &CrossSetup, initial: &Bed) -> Result<()> {
-    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    fs::create_dir_all(dir).map_err(CrossError::io("creating", dir))?;
     lammps::write_lammps_data(&dir.join("initial.data"), initial)?;
-    let json = serde_json::to_string_pretty(setup)?;
-    fs::write(dir.join("setup.json"), json + "\n")?;
+    let json_path = dir.join("setup.json");
+    let json = serde_json::to_string_pretty(setup).map_err(|source| CrossError::Json {
+        op: "writing",
+        path: json_path.clone(),
+        source,
+    })?;
+    fs::write(&json_path, json + "\n").map_err(CrossError::io("writing", &json_path))?;
     let p = &setup.params;
     let env = format!(
         "# LAMMPS variables of this impact (tools/crosscheck-lammps.in)\n\
@@ -232,13 +265,18 @@ pub fn write_impact_folder(dir: &Path, setup: &CrossSetup, initial: &Bed) -> Res
         p.box_side,
         p.skin
     );
-    fs::write(dir.join("setup.env"), env)?;
+    let env_path = dir.join("setup.env");
+    fs::write(&env_path, env).map_err(CrossError::io("writing", &env_path))?;
     Ok(())
 }
 
 /// Reads `dir/setup.json`.
 pub fn read_setup(dir: &Path) -> Result<CrossSetup> {
     let path = dir.join("setup.json");
-    let text = fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    let text = fs::read_to_string(&path).map_err(CrossError::io("reading", &path))?;
+    serde_json::from_str(&text).map_err(|source| CrossError::Json {
+        op: "parsing",
+        path,
+        source,
+    })
 }

@@ -1,7 +1,7 @@
 //! The two codes' traces side by side at chosen probe times.
 
+use super::{CrossError, Result};
 use super::{CrossSetup, Traces};
-use anyhow::{Context, Result};
 use glam::DVec3;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -40,18 +40,20 @@ pub fn side_by_side(setup: &CrossSetup, s: &Traces, l: &Traces, times: &[f64]) -
                 .iter()
                 .find(|e| e.0 == step)
                 .map(|e| e.1)
-                .with_context(|| format!("{code} trace has no step {step} (t = {time} s)"))
+                .ok_or_else(|| {
+                    CrossError::Refused(format!("{code} trace has no step {step} (t = {time} s)"))
+                })
         };
         let probe = |t: &Traces, code: &str| {
             t.probes
                 .iter()
                 .find(|e| e.0 == step)
                 .copied()
-                .with_context(|| {
-                    format!(
+                .ok_or_else(|| {
+                    CrossError::Refused(format!(
                         "{code} has no probe at step {step} (t = {time} s): probes are every {} steps",
                         setup.every
-                    )
+                    ))
                 })
         };
         let (a, b) = (inc(s, "splash")?, inc(l, "lammps")?);

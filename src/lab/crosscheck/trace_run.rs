@@ -2,11 +2,11 @@
 //! into the impact folder's `splash/`.
 
 use super::{read_setup, CrossSetup, SPLASH_DIR};
+use super::{CrossError, Result};
 use crate::bed::lammps;
 use crate::world::World;
-use anyhow::{ensure, Context, Result};
 use std::fs::{self, File};
-use std::io::{BufWriter, Write};
+use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 /// Runs Splash on `dir/initial.data`: every grain integrated at the fixed step, for
@@ -24,38 +24,62 @@ pub fn load(dir: &Path) -> Result<(CrossSetup, World)> {
     let setup = read_setup(dir)?;
     let bed = lammps::read_lammps_data(&dir.join("initial.data"), &setup.params)?;
     let n = bed.positions.len();
-    ensure!(
-        n == setup.bed_grains + 1,
-        "{}: {n} atoms, setup.json says {} bed grains + the incident grain",
-        dir.join("initial.data").display(),
-        setup.bed_grains
-    );
-    let mut world = World::new(setup.params.clone(), bed.positions, bed.velocities)?;
+    if n != setup.bed_grains + 1 {
+        return Err(CrossError::Malformed(format!(
+            "{}: {n} atoms, setup.json says {} bed grains + the incident grain",
+            dir.join("initial.data").display(),
+            setup.bed_grains
+        )));
+    }
+    let mut world =
+        World::new(setup.params.clone(), bed.positions, bed.velocities).map_err(|source| {
+            CrossError::Params {
+                what: "the parameters of setup.json",
+                source,
+            }
+        })?;
     if setup.undamped {
         world.set_damping(false);
     }
     world
         .check_step()
-        .map_err(|e| anyhow::anyhow!("dt {}: {e}", setup.dt()))?;
+        .map_err(|e| CrossError::Refused(format!("dt {}: {e}", setup.dt())))?;
     Ok((setup, world))
 }
 
 /// Integrates `world` (of [`load`]) for `setup.steps` steps, writing the traces into
 /// `dir/splash/`.
-pub fn write_traces(dir: &Path, setup: &CrossSetup, mut world: World) -> Result<()> {
+pub fn write_traces(dir: &Path, setup: &CrossSetup, world: World) -> Result<()> {
     let out = dir.join(SPLASH_DIR);
-    fs::create_dir_all(&out)?;
+    fs::create_dir_all(&out).map_err(CrossError::io("creating", &out))?;
     let create = |name: &str| -> Result<BufWriter<File>> {
         let p = out.join(name);
-        Ok(BufWriter::new(
-            File::create(&p).with_context(|| format!("creating {}", p.display()))?,
-        ))
+        let f = File::create(&p).map_err(CrossError::io("creating", &p))?;
+        Ok(BufWriter::new(f))
     };
-    let (mut inc, mut probe, mut above) = (
-        create("incident.txt")?,
-        create("probe.txt")?,
-        create("above.txt")?,
-    );
+    let files = Files {
+        incident: create("incident.txt")?,
+        probe: create("probe.txt")?,
+        above: create("above.txt")?,
+    };
+    trace(setup, world, files).map_err(CrossError::io("writing", &out))
+}
+
+/// The three trace files of `splash/`.
+struct Files {
+    incident: BufWriter<File>,
+    probe: BufWriter<File>,
+    above: BufWriter<File>,
+}
+
+/// Steps `world` and writes every step of the incident grain and every `setup.every`
+/// steps the kinetic energy and the bed grains above z_th.
+fn trace(setup: &CrossSetup, mut world: World, files: Files) -> io::Result<()> {
+    let Files {
+        incident: mut inc,
+        mut probe,
+        mut above,
+    } = files;
     writeln!(inc, "# step x y z vx vy vz (incident grain)")?;
     writeln!(probe, "# step kinetic_energy n_above_z_th")?;
     writeln!(above, "# step ids (LAMMPS ids of bed grains above z_th)")?;

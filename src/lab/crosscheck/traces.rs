@@ -1,7 +1,7 @@
 //! One code's traces of one impact, read back from its subfolder of the impact folder.
 
+use super::{CrossError, Result};
 use super::{LAMMPS_DIR, SPLASH_DIR};
-use anyhow::{bail, ensure, Context, Result};
 use std::fs::File;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -37,18 +37,26 @@ fn numbers<T: std::str::FromStr>(path: &Path, line_no: usize, line: &str) -> Res
     line.split_ascii_whitespace()
         .map(|t| {
             t.parse::<T>().map_err(|_| {
-                anyhow::anyhow!("{}, line {line_no}: bad number `{t}`", path.display())
+                CrossError::Malformed(format!(
+                    "{}, line {line_no}: bad number `{t}`",
+                    path.display()
+                ))
             })
         })
         .collect()
 }
 
+/// A malformed line of a trace file.
+fn malformed(path: &Path, line_no: usize, what: &str) -> CrossError {
+    CrossError::Malformed(format!("{}, line {line_no}: {what}", path.display()))
+}
+
 /// Data lines (not blank, not `#` comments) with their 1-based numbers.
 fn data_lines(path: &Path) -> Result<Vec<(usize, String)>> {
-    let f = File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let f = File::open(path).map_err(CrossError::io("opening", path))?;
     let mut out = Vec::new();
     for (i, line) in BufReader::new(f).lines().enumerate() {
-        let line = line.with_context(|| format!("reading {}", path.display()))?;
+        let line = line.map_err(CrossError::io("reading", path))?;
         let t = line.trim();
         if !t.is_empty() && !t.starts_with('#') {
             out.push((i + 1, t.to_string()));
@@ -65,9 +73,7 @@ fn read_dump(path: &Path) -> Result<Vec<(u64, Vec<u64>)>> {
     while let Some((n, line)) = it.next() {
         match line.as_str() {
             "ITEM: TIMESTEP" => {
-                let (n2, s) = it
-                    .next()
-                    .with_context(|| format!("{}, line {n}: no step", path.display()))?;
+                let (n2, s) = it.next().ok_or_else(|| malformed(path, *n, "no step"))?;
                 out.push((numbers::<u64>(path, *n2, s)?[0], Vec::new()));
             }
             "ITEM: NUMBER OF ATOMS" => {
@@ -85,15 +91,13 @@ fn read_dump(path: &Path) -> Result<Vec<(u64, Vec<u64>)>> {
                     }
                     let ids = numbers::<u64>(path, *n2, s)?;
                     out.last_mut()
-                        .with_context(|| {
-                            format!("{}, line {n2}: atoms before a step", path.display())
-                        })?
+                        .ok_or_else(|| malformed(path, *n2, "atoms before a step"))?
                         .1
                         .extend(ids);
                     it.next();
                 }
             }
-            _ => bail!("{}, line {n}: unexpected `{line}`", path.display()),
+            _ => return Err(malformed(path, *n, &format!("unexpected `{line}`"))),
         }
     }
     Ok(out)
@@ -106,22 +110,18 @@ pub fn read_traces(dir: &Path, code: Code) -> Result<Traces> {
     let p = d.join("incident.txt");
     for (n, line) in data_lines(&p)? {
         let f = numbers::<f64>(&p, n, &line)?;
-        ensure!(
-            f.len() == 7,
-            "{}, line {n}: expected 7 numbers",
-            p.display()
-        );
+        if f.len() != 7 {
+            return Err(malformed(&p, n, "expected 7 numbers"));
+        }
         t.incident
             .push((f[0] as u64, [f[1], f[2], f[3], f[4], f[5], f[6]]));
     }
     let p = d.join("probe.txt");
     for (n, line) in data_lines(&p)? {
         let f = numbers::<f64>(&p, n, &line)?;
-        ensure!(
-            f.len() == 3,
-            "{}, line {n}: expected 3 numbers",
-            p.display()
-        );
+        if f.len() != 3 {
+            return Err(malformed(&p, n, "expected 3 numbers"));
+        }
         t.probes.push((f[0] as u64, f[1], f[2] as u64));
     }
     t.above = match code {
