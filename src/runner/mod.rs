@@ -33,7 +33,6 @@
 //! ```
 
 pub mod checkpoint;
-pub mod cli;
 mod error;
 pub mod progress;
 mod shard;
