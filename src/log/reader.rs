@@ -7,11 +7,12 @@
 //! are then assembled from the messages; one is complete when the counts its meta payload
 //! announces have all arrived.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use mcap::read::{parse_record, ChunkReader};
-use mcap::records::{op, Record};
+use mcap::records::{op, ChunkHeader, DataEnd, Footer, MessageHeader, Record};
 use serde_json::Value;
 
 use super::json;
@@ -126,49 +127,105 @@ fn op_name(op: u8) -> &'static str {
 }
 
 fn scan(path: &Path, b: &[u8]) -> Scan {
-    let mut messages = Vec::new();
-    let error = scan_into(path, b, &mut messages).err();
-    Scan { messages, error }
+    let mut scanner = Scanner {
+        path,
+        b,
+        topics: HashMap::new(),
+        data_end: None,
+        messages: Vec::new(),
+    };
+    let error = scanner.run().err();
+    Scan {
+        messages: scanner.messages,
+        error,
+    }
 }
 
-fn scan_into(path: &Path, b: &[u8], out: &mut Vec<RawMessage>) -> Result<(), LogError> {
-    let len = b.len();
-    let corrupt = |offset: usize, reason: String| LogError::Corrupt {
-        path: path.to_path_buf(),
-        offset: offset as u64,
-        reason,
-    };
-    let magic = mcap::MAGIC;
-    if len < magic.len() || &b[..magic.len()] != magic {
-        return Err(corrupt(
-            0,
-            format!("not an MCAP file (no magic; {len} bytes)"),
-        ));
+/// Bytes of a record's opcode and length prefix.
+const RECORD_PREFIX: usize = 9;
+
+/// One linear walk over the records of a shard's bytes.
+struct Scanner<'a> {
+    path: &'a Path,
+    b: &'a [u8],
+    /// Topic of every channel seen so far, by channel id.
+    topics: HashMap<u16, String>,
+    /// End of the data end record, where the summary section starts.
+    data_end: Option<usize>,
+    /// Messages of every record that decoded whole, in file order.
+    messages: Vec<RawMessage>,
+}
+
+impl Scanner<'_> {
+    fn corrupt(&self, offset: usize, reason: String) -> LogError {
+        LogError::Corrupt {
+            path: self.path.to_path_buf(),
+            offset: offset as u64,
+            reason,
+        }
     }
-    let mut topics: HashMap<u16, String> = HashMap::new();
-    let mut pos = magic.len();
-    let mut data_end: Option<usize> = None;
-    loop {
+
+    /// Walks from the opening magic to the footer, stopping at the first damage.
+    fn run(&mut self) -> Result<(), LogError> {
+        self.check_magic()?;
+        let b = self.b;
+        let mut pos = mcap::MAGIC.len();
+        loop {
+            let (opcode, end) = self.record_bounds(pos)?;
+            let record = parse_record(opcode, &b[pos + RECORD_PREFIX..end])
+                .map_err(|e| self.corrupt(pos, format!("bad {} record: {e}", op_name(opcode))))?;
+            if pos == mcap::MAGIC.len() && !matches!(record, Record::Header(_)) {
+                return Err(self.corrupt(pos, "the first record is not a header".into()));
+            }
+            match record {
+                Record::Channel(c) => {
+                    self.topics.insert(c.id, c.topic);
+                }
+                Record::Message { header, data } => {
+                    let message = self.message(pos, &header, data, "message")?;
+                    self.messages.push(message);
+                }
+                Record::Chunk { header, data } => self.chunk(pos, header, &data)?,
+                Record::DataEnd(d) => self.data_end(pos, end, &d)?,
+                Record::Footer(f) => return self.footer(pos, end, &f),
+                _ => {}
+            }
+            pos = end;
+        }
+    }
+
+    fn check_magic(&self) -> Result<(), LogError> {
+        let (b, magic) = (self.b, mcap::MAGIC);
+        if b.len() < magic.len() || &b[..magic.len()] != magic {
+            let len = b.len();
+            return Err(self.corrupt(0, format!("not an MCAP file (no magic; {len} bytes)")));
+        }
+        Ok(())
+    }
+
+    /// The opcode and end of the record that starts at `pos`, checked to lie in the file.
+    fn record_bounds(&self, pos: usize) -> Result<(u8, usize), LogError> {
+        let (b, len) = (self.b, self.b.len());
         if pos == len {
-            return Err(corrupt(
+            return Err(self.corrupt(
                 pos,
                 "file ends without a footer: the writer did not finish (killed, or still writing)"
                     .into(),
             ));
         }
-        if len - pos < 9 {
-            return Err(corrupt(
+        if len - pos < RECORD_PREFIX {
+            return Err(self.corrupt(
                 pos,
                 format!("record header cut off: the file ends at byte {len}"),
             ));
         }
         let opcode = b[pos];
         let mut l = [0u8; 8];
-        l.copy_from_slice(&b[pos + 1..pos + 9]);
+        l.copy_from_slice(&b[pos + 1..pos + RECORD_PREFIX]);
         let rlen = u64::from_le_bytes(l);
-        let end = (pos as u64 + 9).saturating_add(rlen);
+        let end = (pos as u64 + RECORD_PREFIX as u64).saturating_add(rlen);
         if end > len as u64 {
-            return Err(corrupt(
+            return Err(self.corrupt(
                 pos,
                 format!(
                     "{} record of {rlen} bytes runs past the end of the file at byte {len} (truncated)",
@@ -176,108 +233,102 @@ fn scan_into(path: &Path, b: &[u8], out: &mut Vec<RawMessage>) -> Result<(), Log
                 ),
             ));
         }
-        let end = end as usize;
-        let body = &b[pos + 9..end];
-        let record = parse_record(opcode, body)
-            .map_err(|e| corrupt(pos, format!("bad {} record: {e}", op_name(opcode))))?;
-        if pos == magic.len() && !matches!(record, Record::Header(_)) {
-            return Err(corrupt(pos, "the first record is not a header".into()));
+        Ok((opcode, end as usize))
+    }
+
+    /// A message of the record at `pos` on a known channel; `what` names it in the error.
+    fn message(
+        &self,
+        pos: usize,
+        header: &MessageHeader,
+        data: Cow<'_, [u8]>,
+        what: &str,
+    ) -> Result<RawMessage, LogError> {
+        let topic = self
+            .topics
+            .get(&header.channel_id)
+            .cloned()
+            .ok_or_else(|| {
+                self.corrupt(
+                    pos,
+                    format!("{what} on unknown channel {}", header.channel_id),
+                )
+            })?;
+        Ok(RawMessage {
+            topic,
+            log_time: header.log_time,
+            data: data.into_owned(),
+            offset: pos as u64,
+        })
+    }
+
+    /// Commits the chunk's messages only when the whole chunk decoded.
+    fn chunk(&mut self, pos: usize, header: ChunkHeader, data: &[u8]) -> Result<(), LogError> {
+        let mut batch = Vec::new();
+        let reader = ChunkReader::new(header, data)
+            .map_err(|e| self.corrupt(pos, format!("bad chunk: {e}")))?;
+        for r in reader {
+            match r.map_err(|e| self.corrupt(pos, format!("bad chunk: {e}")))? {
+                Record::Channel(c) => {
+                    self.topics.insert(c.id, c.topic);
+                }
+                Record::Message { header, data } => {
+                    batch.push(self.message(pos, &header, data, "chunk holds a message")?);
+                }
+                _ => {}
+            }
         }
-        match record {
-            Record::Channel(c) => {
-                topics.insert(c.id, c.topic);
+        self.messages.append(&mut batch);
+        Ok(())
+    }
+
+    /// Checks the data-section CRC of the data end record at `pos`, which ends at `end`.
+    fn data_end(&mut self, pos: usize, end: usize, d: &DataEnd) -> Result<(), LogError> {
+        if d.data_section_crc != 0 {
+            let crc = crc32fast::hash(&self.b[..pos]);
+            if crc != d.data_section_crc {
+                return Err(self.corrupt(
+                    pos,
+                    format!(
+                        "data section CRC {crc:08x} does not match the recorded {:08x}",
+                        d.data_section_crc
+                    ),
+                ));
             }
-            Record::Message { header, data } => {
-                let topic = topics.get(&header.channel_id).cloned().ok_or_else(|| {
-                    corrupt(
-                        pos,
-                        format!("message on unknown channel {}", header.channel_id),
-                    )
-                })?;
-                out.push(RawMessage {
-                    topic,
-                    log_time: header.log_time,
-                    data: data.into_owned(),
-                    offset: pos as u64,
-                });
-            }
-            Record::Chunk { header, data } => {
-                let mut batch = Vec::new();
-                let reader = ChunkReader::new(header, &data)
-                    .map_err(|e| corrupt(pos, format!("bad chunk: {e}")))?;
-                for r in reader {
-                    match r.map_err(|e| corrupt(pos, format!("bad chunk: {e}")))? {
-                        Record::Channel(c) => {
-                            topics.insert(c.id, c.topic);
-                        }
-                        Record::Message { header, data } => {
-                            let topic =
-                                topics.get(&header.channel_id).cloned().ok_or_else(|| {
-                                    corrupt(
-                                        pos,
-                                        format!(
-                                            "chunk holds a message on unknown channel {}",
-                                            header.channel_id
-                                        ),
-                                    )
-                                })?;
-                            batch.push(RawMessage {
-                                topic,
-                                log_time: header.log_time,
-                                data: data.into_owned(),
-                                offset: pos as u64,
-                            });
-                        }
-                        _ => {}
-                    }
-                }
-                out.append(&mut batch);
-            }
-            Record::DataEnd(d) => {
-                if d.data_section_crc != 0 {
-                    let crc = crc32fast::hash(&b[..pos]);
-                    if crc != d.data_section_crc {
-                        return Err(corrupt(
-                            pos,
-                            format!(
-                                "data section CRC {crc:08x} does not match the recorded {:08x}",
-                                d.data_section_crc
-                            ),
-                        ));
-                    }
-                }
-                data_end = Some(end);
-            }
-            Record::Footer(f) => {
-                let summary_start = data_end
-                    .ok_or_else(|| corrupt(pos, "footer before the data end record".into()))?;
-                if f.summary_crc != 0 {
-                    // The CRC runs from the end of the data section through the footer's
-                    // summary_offset_start field (opcode, length and two u64s).
-                    let crc = crc32fast::hash(&b[summary_start..pos + 9 + 16]);
-                    if crc != f.summary_crc {
-                        return Err(corrupt(
-                            summary_start,
-                            format!(
-                                "summary section CRC {crc:08x} does not match the recorded {:08x}",
-                                f.summary_crc
-                            ),
-                        ));
-                    }
-                }
-                if b.len() - end != magic.len() || &b[end..] != magic {
-                    return Err(corrupt(
-                        end,
-                        format!(
-                            "expected the closing magic and the end of the file after the footer; file is {len} bytes"
-                        ),
-                    ));
-                }
-                return Ok(());
-            }
-            _ => {}
         }
-        pos = end;
+        self.data_end = Some(end);
+        Ok(())
+    }
+
+    /// Checks the summary CRC of the footer at `pos` and that the closing magic ends the file.
+    fn footer(&self, pos: usize, end: usize, f: &Footer) -> Result<(), LogError> {
+        let (b, magic, len) = (self.b, mcap::MAGIC, self.b.len());
+        let summary_start = self
+            .data_end
+            .ok_or_else(|| self.corrupt(pos, "footer before the data end record".into()))?;
+        if f.summary_crc != 0 {
+            // The CRC runs from the end of the data section through the footer's
+            // summary_offset_start field (opcode, length and two u64s).
+            let crc = crc32fast::hash(&b[summary_start..pos + RECORD_PREFIX + 16]);
+            if crc != f.summary_crc {
+                return Err(self.corrupt(
+                    summary_start,
+                    format!(
+                        "summary section CRC {crc:08x} does not match the recorded {:08x}",
+                        f.summary_crc
+                    ),
+                ));
+            }
+        }
+        if len - end != magic.len() || &b[end..] != magic {
+            return Err(self.corrupt(
+                end,
+                format!(
+                    "expected the closing magic and the end of the file after the footer; file is {len} bytes"
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -398,87 +449,46 @@ fn parse_json<T: serde::de::DeserializeOwned>(data: &[u8]) -> Result<T, PayloadE
     serde_json::from_value(v).map_err(PayloadError::Shape)
 }
 
+/// The error for damage found in message `m` of the shard at `path`.
+fn corrupt_at(path: &Path, m: &RawMessage, reason: String) -> LogError {
+    LogError::Corrupt {
+        path: PathBuf::from(path),
+        offset: m.offset,
+        reason,
+    }
+}
+
+/// Takes message `m` into the impact being built, and moves that impact to `impacts` once
+/// it is complete.
 fn accept(
     path: &Path,
     m: &RawMessage,
     current: &mut Option<Building>,
     impacts: &mut Vec<LoggedImpact>,
 ) -> Result<(), LogError> {
-    let corrupt = |reason: String| LogError::Corrupt {
-        path: PathBuf::from(path),
-        offset: m.offset,
-        reason,
-    };
     let topic = m.topic.as_str();
     if topic == TOPIC_META {
         if let Some(b) = current.as_ref() {
-            return Err(corrupt(format!(
-                "impact in slot {} ended before all its messages arrived",
-                b.meta.slot
-            )));
+            return Err(corrupt_at(
+                path,
+                m,
+                format!(
+                    "impact in slot {} ended before all its messages arrived",
+                    b.meta.slot
+                ),
+            ));
         }
-        let meta: MetaPayload =
-            parse_json(&m.data).map_err(|e| corrupt(format!("bad {TOPIC_META} payload: {e}")))?;
-        if meta.format != META_FORMAT {
-            return Err(corrupt(format!(
-                "meta format '{}' is not '{META_FORMAT}'",
-                meta.format
-            )));
-        }
-        if meta.slot as usize != impacts.len() {
-            return Err(corrupt(format!(
-                "meta of slot {} where slot {} was expected",
-                meta.slot,
-                impacts.len()
-            )));
-        }
-        *current = Some(Building {
-            meta,
-            offset: m.offset,
-            events: Vec::new(),
-            frames: Vec::new(),
-            scenes: 0,
-        });
+        *current = Some(Building::start(path, m, impacts.len())?);
     } else if [TOPIC_EVENTS, TOPIC_TRAJECTORIES, TOPIC_VIEWER].contains(&topic) {
         let b = current
             .as_mut()
-            .ok_or_else(|| corrupt(format!("{topic} message outside any impact")))?;
-        let slot = b.meta.slot;
+            .ok_or_else(|| corrupt_at(path, m, format!("{topic} message outside any impact")))?;
         if topic == TOPIC_EVENTS {
-            let e: EventPayload = parse_json(&m.data)
-                .map_err(|e| corrupt(format!("bad {TOPIC_EVENTS} payload: {e}")))?;
-            if e.slot != slot || b.events.len() >= b.expected_events() {
-                return Err(corrupt(format!(
-                    "unexpected event (slot {}) in the impact of slot {slot}",
-                    e.slot
-                )));
-            }
-            b.events.push(e);
+            b.add_event(path, m)?;
         } else if topic == TOPIC_TRAJECTORIES {
-            let (ts, mut frame) = payload::decode_cloud(&m.data)
-                .map_err(|e| corrupt(format!("bad {TOPIC_TRAJECTORIES} payload: {e}")))?;
-            let i = b.frames.len();
-            let time = *b.meta.frame_times.get(i).ok_or_else(|| {
-                corrupt(format!("slot {slot}: more frames than the meta announces"))
-            })?;
-            let expect = payload::log_time(slot, time);
-            if expect != Some(ts) || ts != m.log_time {
-                return Err(corrupt(format!(
-                    "slot {slot} frame {i}: timestamp {ts} / log time {} do not match frame time {time}",
-                    m.log_time
-                )));
-            }
-            frame.time = time;
-            b.frames.push(frame);
+            b.add_frame(path, m)?;
         } else {
-            payload::check_scene(&m.data)
-                .map_err(|e| corrupt(format!("bad {TOPIC_VIEWER} payload: {e}")))?;
-            if b.scenes >= b.meta.frame_times.len() {
-                return Err(corrupt(format!(
-                    "slot {slot}: more scenes than the meta announces"
-                )));
-            }
-            b.scenes += 1;
+            b.add_scene(path, m)?;
         }
     }
     if current.as_ref().is_some_and(Building::complete) {
@@ -487,4 +497,85 @@ fn accept(
         }
     }
     Ok(())
+}
+
+impl Building {
+    /// An impact opened by its meta message `m`, which must be of slot `slot`.
+    fn start(path: &Path, m: &RawMessage, slot: usize) -> Result<Self, LogError> {
+        let corrupt = |reason: String| corrupt_at(path, m, reason);
+        let meta: MetaPayload =
+            parse_json(&m.data).map_err(|e| corrupt(format!("bad {TOPIC_META} payload: {e}")))?;
+        if meta.format != META_FORMAT {
+            return Err(corrupt(format!(
+                "meta format '{}' is not '{META_FORMAT}'",
+                meta.format
+            )));
+        }
+        if meta.slot as usize != slot {
+            return Err(corrupt(format!(
+                "meta of slot {} where slot {slot} was expected",
+                meta.slot
+            )));
+        }
+        Ok(Building {
+            meta,
+            offset: m.offset,
+            events: Vec::new(),
+            frames: Vec::new(),
+            scenes: 0,
+        })
+    }
+
+    fn add_event(&mut self, path: &Path, m: &RawMessage) -> Result<(), LogError> {
+        let corrupt = |reason: String| corrupt_at(path, m, reason);
+        let slot = self.meta.slot;
+        let e: EventPayload =
+            parse_json(&m.data).map_err(|e| corrupt(format!("bad {TOPIC_EVENTS} payload: {e}")))?;
+        if e.slot != slot || self.events.len() >= self.expected_events() {
+            return Err(corrupt(format!(
+                "unexpected event (slot {}) in the impact of slot {slot}",
+                e.slot
+            )));
+        }
+        self.events.push(e);
+        Ok(())
+    }
+
+    /// Adds a trajectory frame whose timestamps must match the frame time the meta announced.
+    fn add_frame(&mut self, path: &Path, m: &RawMessage) -> Result<(), LogError> {
+        let corrupt = |reason: String| corrupt_at(path, m, reason);
+        let slot = self.meta.slot;
+        let (ts, mut frame) = payload::decode_cloud(&m.data)
+            .map_err(|e| corrupt(format!("bad {TOPIC_TRAJECTORIES} payload: {e}")))?;
+        let i = self.frames.len();
+        let time =
+            *self.meta.frame_times.get(i).ok_or_else(|| {
+                corrupt(format!("slot {slot}: more frames than the meta announces"))
+            })?;
+        let expect = payload::log_time(slot, time);
+        if expect != Some(ts) || ts != m.log_time {
+            return Err(corrupt(format!(
+                "slot {slot} frame {i}: timestamp {ts} / log time {} do not match frame time {time}",
+                m.log_time
+            )));
+        }
+        frame.time = time;
+        self.frames.push(frame);
+        Ok(())
+    }
+
+    fn add_scene(&mut self, path: &Path, m: &RawMessage) -> Result<(), LogError> {
+        let slot = self.meta.slot;
+        payload::check_scene(&m.data)
+            .map_err(|e| corrupt_at(path, m, format!("bad {TOPIC_VIEWER} payload: {e}")))?;
+        if self.scenes >= self.meta.frame_times.len() {
+            return Err(corrupt_at(
+                path,
+                m,
+                format!("slot {slot}: more scenes than the meta announces"),
+            ));
+        }
+        self.scenes += 1;
+        Ok(())
+    }
 }
