@@ -437,8 +437,46 @@ pub(crate) fn scene(
     footprint: Footprint,
     container: Option<Container>,
 ) -> SceneUpdate {
-    let setup = &record.setup;
     let ts = Some(timestamp(log_time));
+    let mut entities = vec![
+        grains_entity(record, slot, frame, ts),
+        surface_entity(record.setup.surface, footprint, ts),
+    ];
+    if let Some(c) = container {
+        entities.push(container_entity(c, ts));
+    }
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities,
+    }
+}
+
+/// An empty scene entity `id` in the log frame at timestamp `ts`.
+fn scene_entity(id: &str, ts: Option<Timestamp>) -> SceneEntity {
+    SceneEntity {
+        timestamp: ts,
+        frame_id: FRAME_ID.to_string(),
+        id: id.to_string(),
+        ..Default::default()
+    }
+}
+
+fn key_value(key: &str, value: String) -> KeyValuePair {
+    KeyValuePair {
+        key: key.to_string(),
+        value,
+    }
+}
+
+/// Entity "grains": a sphere per logged grain, the incident grain in red, and the impact's
+/// setup as metadata.
+fn grains_entity(
+    record: &ImpactRecord,
+    slot: u32,
+    frame: &TrajectoryFrame,
+    ts: Option<Timestamp>,
+) -> SceneEntity {
+    let setup = &record.setup;
     let size = Some(Vector3 {
         x: SPHERE_DIAMETER,
         y: SPHERE_DIAMETER,
@@ -462,33 +500,28 @@ pub(crate) fn scene(
             }),
         })
         .collect();
-    let kv = |k: &str, v: String| KeyValuePair {
-        key: k.to_string(),
-        value: v,
-    };
-    let entity = |id: &str| SceneEntity {
-        timestamp: ts,
-        frame_id: FRAME_ID.to_string(),
-        id: id.to_string(),
-        ..Default::default()
-    };
-    let mut grains = entity("grains");
+    let mut grains = scene_entity("grains", ts);
     grains.spheres = spheres;
     grains.metadata = vec![
-        kv("slot", slot.to_string()),
-        kv("bed", setup.bed.clone()),
-        kv("speed", setup.speed.to_string()),
-        kv("angle_deg", setup.angle_deg.to_string()),
-        kv("impact_index", setup.impact_index.to_string()),
-        kv("time", frame.time.to_string()),
+        key_value("slot", slot.to_string()),
+        key_value("bed", setup.bed.clone()),
+        key_value("speed", setup.speed.to_string()),
+        key_value("angle_deg", setup.angle_deg.to_string()),
+        key_value("impact_index", setup.impact_index.to_string()),
+        key_value("time", frame.time.to_string()),
     ];
+    grains
+}
+
+/// Entity "surface": a thin slab over the footprint whose top is at height `surface`.
+fn surface_entity(surface: f64, footprint: Footprint, ts: Option<Timestamp>) -> SceneEntity {
     let slab = 0.002;
-    let mut surface = entity("surface");
-    surface.cubes = vec![CubePrimitive {
+    let mut entity = scene_entity("surface", ts);
+    entity.cubes = vec![CubePrimitive {
         pose: Some(identity_pose(Vector3 {
             x: 0.5 * (footprint.min[0] + footprint.max[0]),
             y: 0.5 * (footprint.min[1] + footprint.max[1]),
-            z: setup.surface - 0.5 * slab,
+            z: surface - 0.5 * slab,
         })),
         size: Some(Vector3 {
             x: footprint.max[0] - footprint.min[0],
@@ -497,53 +530,45 @@ pub(crate) fn scene(
         }),
         color: Some(SURFACE),
     }];
-    let mut entities = vec![grains, surface];
-    if let Some(c) = container {
-        let mut walls = entity("container");
-        let (s, h) = (c.side, c.wall_height);
-        let corners = [[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]];
-        let mut points = Vec::with_capacity(24);
-        for k in 0..4 {
-            let (a, b) = (corners[k], corners[(k + 1) % 4]);
-            for z in [0.0, h] {
-                points.push(Point3 {
-                    x: a[0],
-                    y: a[1],
-                    z,
-                });
-                points.push(Point3 {
-                    x: b[0],
-                    y: b[1],
-                    z,
-                });
-            }
-            points.push(Point3 {
-                x: a[0],
-                y: a[1],
-                z: 0.0,
-            });
-            points.push(Point3 {
-                x: a[0],
-                y: a[1],
-                z: h,
-            });
+    entity
+}
+
+/// Entity "container": the box's edges as a line list.
+fn container_entity(c: Container, ts: Option<Timestamp>) -> SceneEntity {
+    let mut walls = scene_entity("container", ts);
+    walls.lines = vec![LinePrimitive {
+        r#type: line_primitive::Type::LineList as i32,
+        pose: Some(identity_pose(Vector3::default())),
+        thickness: 0.002,
+        scale_invariant: false,
+        points: container_edges(c.side, c.wall_height),
+        color: Some(WALLS),
+        colors: Vec::new(),
+        indices: Vec::new(),
+    }];
+    walls
+}
+
+/// End points of the 12 edges of a box of square side `s` and height `h`: per corner, the
+/// bottom and top edges to the next corner, then the vertical edge.
+fn container_edges(s: f64, h: f64) -> Vec<Point3> {
+    let point = |xy: [f64; 2], z: f64| Point3 {
+        x: xy[0],
+        y: xy[1],
+        z,
+    };
+    let corners = [[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]];
+    let mut points = Vec::with_capacity(24);
+    for k in 0..4 {
+        let (a, b) = (corners[k], corners[(k + 1) % 4]);
+        for z in [0.0, h] {
+            points.push(point(a, z));
+            points.push(point(b, z));
         }
-        walls.lines = vec![LinePrimitive {
-            r#type: line_primitive::Type::LineList as i32,
-            pose: Some(identity_pose(Vector3::default())),
-            thickness: 0.002,
-            scale_invariant: false,
-            points,
-            color: Some(WALLS),
-            colors: Vec::new(),
-            indices: Vec::new(),
-        }];
-        entities.push(walls);
+        points.push(point(a, 0.0));
+        points.push(point(a, h));
     }
-    SceneUpdate {
-        deletions: Vec::new(),
-        entities,
-    }
+    points
 }
 
 /// Checks that a `/viewer/grains` payload decodes (the reader does not need its content).
