@@ -309,15 +309,45 @@ impl ShardWriter {
         frames: &[TrajectoryFrame],
         sample_interval: f64,
     ) -> Result<Vec<(usize, u64, Vec<u8>)>, LogError> {
-        let lt = |what: &str, t: f64| {
-            payload::log_time(slot, t).ok_or_else(|| {
-                self.input(format!(
-                    "{what} = {t} s is outside the impact's log window [0, {} s)",
-                    WINDOW_NS / 1_000_000_000
-                ))
-            })
-        };
-        let setup = &record.setup;
+        self.check_frames(frames)?;
+        let meta = self.meta_payload(slot, record, frames, sample_interval)?;
+        check_finite_meta(&meta).map_err(|e| self.input(e.to_string()))?;
+        let mut out: Vec<(usize, u64, Vec<u8>)> = Vec::with_capacity(2 + 2 * frames.len());
+        out.push((
+            0,
+            self.log_time(slot, "launch", 0.0)?,
+            self.json_bytes("meta", &meta)?,
+        ));
+        for e in &event_payloads(slot, record) {
+            let finite =
+                e.time.is_finite() && e.position.iter().chain(&e.velocity).all(|v| v.is_finite());
+            if !finite {
+                return Err(self.input(format!(
+                    "{:?} of grain {} holds a non-finite time, position or velocity",
+                    e.kind, e.grain
+                )));
+            }
+            out.push((
+                1,
+                self.log_time(slot, "event time", e.time)?,
+                self.json_bytes("event", e)?,
+            ));
+        }
+        let footprint = Footprint::of(record, frames, self.container);
+        for f in frames {
+            let t = self.log_time(slot, "frame time", f.time)?;
+            let cloud: PointCloud = payload::trajectory_cloud(f, t);
+            out.push((2, t, self.proto_bytes(&cloud)?));
+            let scene: SceneUpdate = payload::scene(record, slot, f, t, footprint, self.container);
+            out.push((3, t, self.proto_bytes(&scene)?));
+        }
+        // Stable sort: equal log times keep the push order above.
+        out.sort_by_key(|m| (m.1, m.0));
+        Ok(out)
+    }
+
+    /// Every frame holds a position and a velocity per grain.
+    fn check_frames(&self, frames: &[TrajectoryFrame]) -> Result<(), LogError> {
         for (i, f) in frames.iter().enumerate() {
             if f.positions.len() != f.grains.len() || f.velocities.len() != f.grains.len() {
                 return Err(self.input(format!(
@@ -328,10 +358,20 @@ impl ShardWriter {
                 )));
             }
         }
-        let meta = MetaPayload {
+        Ok(())
+    }
+
+    fn meta_payload(
+        &self,
+        slot: u32,
+        record: &ImpactRecord,
+        frames: &[TrajectoryFrame],
+        sample_interval: f64,
+    ) -> Result<MetaPayload, LogError> {
+        Ok(MetaPayload {
             format: META_FORMAT.to_string(),
             slot,
-            setup: setup.clone(),
+            setup: record.setup.clone(),
             impact_time: record.impact_time,
             stop_rule: record.stop_rule,
             end_time: record.end_time,
@@ -345,63 +385,45 @@ impl ShardWriter {
             frame_times: frames.iter().map(|f| f.time).collect(),
             time_mapping: TimeMapping::for_slot(slot),
             job: self.job_meta.clone(),
-        };
-        let json_bytes = |what: &str, v: &dyn ErasedJson| -> Result<Vec<u8>, LogError> {
-            v.to_json().map_err(|e| self.input(format!("{what}: {e}")))
-        };
-        check_finite_meta(&meta).map_err(|e| self.input(e.to_string()))?;
-        let mut out: Vec<(usize, u64, Vec<u8>)> = Vec::with_capacity(2 + 2 * frames.len());
-        out.push((0, lt("launch", 0.0)?, json_bytes("meta", &meta)?));
-        let mut events: Vec<EventPayload> = Vec::with_capacity(record.ejections.len() + 1);
-        if let Some(r) = &record.rebound {
-            events.push(EventPayload::new(
-                EventKind::Rebound,
-                slot,
-                setup.impact_index,
-                0,
-                r,
-            ));
-        }
-        for (i, c) in record.ejections.iter().enumerate() {
-            events.push(EventPayload::new(
-                EventKind::Ejection,
-                slot,
-                setup.impact_index,
-                i as u32,
-                c,
-            ));
-        }
-        for e in &events {
-            let finite =
-                e.time.is_finite() && e.position.iter().chain(&e.velocity).all(|v| v.is_finite());
-            if !finite {
-                return Err(self.input(format!(
-                    "{:?} of grain {} holds a non-finite time, position or velocity",
-                    e.kind, e.grain
-                )));
-            }
-            out.push((1, lt("event time", e.time)?, json_bytes("event", e)?));
-        }
-        let footprint = Footprint::of(record, frames, self.container);
-        for f in frames {
-            let t = lt("frame time", f.time)?;
-            let cloud: PointCloud = payload::trajectory_cloud(f, t);
-            out.push((
-                2,
-                t,
-                payload::encode(&cloud).map_err(|e| self.input(e.to_string()))?,
-            ));
-            let scene: SceneUpdate = payload::scene(record, slot, f, t, footprint, self.container);
-            out.push((
-                3,
-                t,
-                payload::encode(&scene).map_err(|e| self.input(e.to_string()))?,
-            ));
-        }
-        // Stable sort: equal log times keep the push order above.
-        out.sort_by_key(|m| (m.1, m.0));
-        Ok(out)
+        })
     }
+
+    /// The log time of `t` s after the launch of impact `slot`; `what` names `t` in the error.
+    fn log_time(&self, slot: u32, what: &str, t: f64) -> Result<u64, LogError> {
+        payload::log_time(slot, t).ok_or_else(|| {
+            self.input(format!(
+                "{what} = {t} s is outside the impact's log window [0, {} s)",
+                WINDOW_NS / 1_000_000_000
+            ))
+        })
+    }
+
+    fn json_bytes(&self, what: &str, v: &impl serde::Serialize) -> Result<Vec<u8>, LogError> {
+        serde_json::to_vec(v).map_err(|e| self.input(format!("{what}: {e}")))
+    }
+
+    fn proto_bytes<M: Encode>(&self, msg: &M) -> Result<Vec<u8>, LogError> {
+        payload::encode(msg).map_err(|e| self.input(e.to_string()))
+    }
+}
+
+/// The rebound (if any), then the ejections in order, as event payloads of impact `slot`.
+fn event_payloads(slot: u32, record: &ImpactRecord) -> Vec<EventPayload> {
+    let index = record.setup.impact_index;
+    let mut events: Vec<EventPayload> = Vec::with_capacity(record.ejections.len() + 1);
+    if let Some(r) = &record.rebound {
+        events.push(EventPayload::new(EventKind::Rebound, slot, index, 0, r));
+    }
+    for (i, c) in record.ejections.iter().enumerate() {
+        events.push(EventPayload::new(
+            EventKind::Ejection,
+            slot,
+            index,
+            i as u32,
+            c,
+        ));
+    }
+    events
 }
 
 /// The meta payload's floats must be finite: JSON has no NaN or infinities (serde_json
@@ -434,17 +456,6 @@ fn check_finite_meta(m: &MetaPayload) -> Result<(), PayloadError> {
         return Err(PayloadError::NonFiniteMetaArrays);
     }
     Ok(())
-}
-
-/// Object-safe JSON serialisation, so one closure serialises both payload types.
-trait ErasedJson {
-    fn to_json(&self) -> Result<Vec<u8>, serde_json::Error>;
-}
-
-impl<T: serde::Serialize> ErasedJson for T {
-    fn to_json(&self) -> Result<Vec<u8>, serde_json::Error> {
-        serde_json::to_vec(self)
-    }
 }
 
 fn add_channels<W: Write + std::io::Seek>(
