@@ -87,52 +87,54 @@ impl Parser<'_> {
     }
 
     fn object(&mut self, depth: usize) -> Result<Value, PayloadError> {
-        self.eat(b'{')?;
         let mut map = Map::new();
-        self.ws();
-        if self.s.get(self.i) == Some(&b'}') {
-            self.i += 1;
-            return Ok(Value::Object(map));
-        }
-        loop {
-            self.ws();
-            let key = self.string()?;
-            self.ws();
-            self.eat(b':')?;
-            self.ws();
-            let v = self.value(depth + 1)?;
+        self.sequence(b'{', b'}', "expected ',' or '}' in object", |p| {
+            let key = p.string()?;
+            p.ws();
+            p.eat(b':')?;
+            p.ws();
+            let v = p.value(depth + 1)?;
             map.insert(key, v);
-            self.ws();
-            match self.s.get(self.i) {
-                Some(b',') => self.i += 1,
-                Some(b'}') => {
-                    self.i += 1;
-                    return Ok(Value::Object(map));
-                }
-                _ => return Err(self.err("expected ',' or '}' in object")),
-            }
-        }
+            Ok(())
+        })?;
+        Ok(Value::Object(map))
     }
 
     fn array(&mut self, depth: usize) -> Result<Value, PayloadError> {
-        self.eat(b'[')?;
         let mut items = Vec::new();
+        self.sequence(b'[', b']', "expected ',' or ']' in array", |p| {
+            items.push(p.value(depth + 1)?);
+            Ok(())
+        })?;
+        Ok(Value::Array(items))
+    }
+
+    /// Reads `open`, then items separated by commas (each read by `item`), then `close`;
+    /// `expected` is the error when an item is followed by anything else.
+    fn sequence(
+        &mut self,
+        open: u8,
+        close: u8,
+        expected: &'static str,
+        mut item: impl FnMut(&mut Self) -> Result<(), PayloadError>,
+    ) -> Result<(), PayloadError> {
+        self.eat(open)?;
         self.ws();
-        if self.s.get(self.i) == Some(&b']') {
+        if self.s.get(self.i) == Some(&close) {
             self.i += 1;
-            return Ok(Value::Array(items));
+            return Ok(());
         }
         loop {
             self.ws();
-            items.push(self.value(depth + 1)?);
+            item(self)?;
             self.ws();
             match self.s.get(self.i) {
                 Some(b',') => self.i += 1,
-                Some(b']') => {
+                Some(&c) if c == close => {
                     self.i += 1;
-                    return Ok(Value::Array(items));
+                    return Ok(());
                 }
-                _ => return Err(self.err("expected ',' or ']' in array")),
+                _ => return Err(self.err(expected)),
             }
         }
     }
