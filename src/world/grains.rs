@@ -96,15 +96,21 @@ impl Grains {
         self.slot_of[id] as usize
     }
 
-    /// Swaps everything two slots hold (state and id).
-    pub(super) fn swap(&mut self, a: usize, b: usize) {
-        for arr in [
+    /// The per-slot vector arrays, each moved the same way by [`Grains::swap`] and
+    /// [`Grains::permute`].
+    fn vector_arrays(&mut self) -> [&mut Vec<DVec3>; 5] {
+        [
             &mut self.pos,
             &mut self.vel,
             &mut self.acc,
             &mut self.vpred,
             &mut self.fdiss,
-        ] {
+        ]
+    }
+
+    /// Swaps everything two slots hold (state and id).
+    pub(super) fn swap(&mut self, a: usize, b: usize) {
+        for arr in self.vector_arrays() {
             arr.swap(a, b);
         }
         self.status.swap(a, b);
@@ -115,13 +121,7 @@ impl Grains {
 
     /// Permutes every per-slot array so slot k holds what slot `order[k]` held.
     pub(super) fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
-        for arr in [
-            &mut self.pos,
-            &mut self.vel,
-            &mut self.acc,
-            &mut self.vpred,
-            &mut self.fdiss,
-        ] {
+        for arr in self.vector_arrays() {
             scratch.v3.clear();
             scratch.v3.extend(order.iter().map(|&o| arr[o as usize]));
             std::mem::swap(arr, &mut scratch.v3);
