@@ -503,12 +503,15 @@ fn start_preparation(
         ""
     };
     let params = ctx.job.bed_params(spec).expect("built beds have params");
+    let what = match &spec.source {
+        BedSource::Rp { grains, .. } => format!("RP pour of {grains} grains"),
+        BedSource::Fcc { layers, .. } => format!("{layers} FCC layers"),
+        BedSource::File { .. } => unreachable!("a file bed is read, not prepared"),
+    };
+    ctx.progress
+        .line(&format!("preparing bed `{}`: {what}{resuming}", spec.name));
     match &spec.source {
         BedSource::Rp { grains, seed, .. } => {
-            ctx.progress.line(&format!(
-                "preparing bed `{}`: RP pour of {grains} grains{resuming}",
-                spec.name
-            ));
             let opts = PourOptions {
                 grains: *grains as usize,
                 params,
@@ -518,10 +521,6 @@ fn start_preparation(
             bed::pour_rp_with(&opts, ctl).map_err(|e| e.to_string())
         }
         BedSource::Fcc { layers, .. } => {
-            ctx.progress.line(&format!(
-                "preparing bed `{}`: {layers} FCC layers{resuming}",
-                spec.name
-            ));
             let opts = FccOptions {
                 layers: *layers as usize,
                 params,
