@@ -89,17 +89,21 @@ pub fn bench_impact(
 
 /// The human table.
 pub fn table(rows: &[BenchRow]) -> String {
-    let mut s = format!(
+    let header = format!(
         "{:>8} {:>8} {:>8} {:>8} {:>10} {:>18} {:>8}\n",
         "grains", "threads", "steps", "repeats", "median s", "grain-steps/s", "rebuilds"
     );
-    for r in rows {
-        s += &format!(
+    with_lines(header, rows, |r| {
+        format!(
             "{:>8} {:>8} {:>8} {:>8} {:>10.3} {:>18.3e} {:>8}\n",
             r.grains, r.threads, r.steps, r.repeats, r.wall_s, r.grain_steps_per_s, r.list_builds
-        );
-    }
-    s
+        )
+    })
+}
+
+/// `header` followed by the line of each row.
+fn with_lines<R>(header: String, rows: &[R], line: impl Fn(&R) -> String) -> String {
+    rows.iter().fold(header, |s, r| s + &line(r))
 }
 
 /// Logging overhead, one impact measured three ways from the same seed.
@@ -184,16 +188,16 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The human table of [`logging_overhead`]: every impact, then the medians of the
 /// per-impact overheads (paired, so the machine's drift between impacts cancels).
 pub fn logging_table(rows: &[LoggingRow]) -> String {
-    let mut s = format!(
+    let header = format!(
         "{:>6} {:>9} {:>10} {:>9} {:>10} {:>7} {:>7}\n",
         "impact", "bare s", "sampled s", "logged s", "bytes", "frames", "grains"
     );
-    for r in rows {
-        s += &format!(
+    let mut s = with_lines(header, rows, |r| {
+        format!(
             "{:>6} {:>9.3} {:>10.3} {:>9.3} {:>10} {:>7} {:>7}\n",
             r.impact, r.bare_s, r.sampled_s, r.logged_s, r.bytes, r.frames, r.logged_grains
-        );
-    }
+        )
+    });
     let rel = |f: fn(&LoggingRow) -> f64| {
         median(
             rows.iter()
