@@ -645,6 +645,11 @@ mod tests {
         }
     }
 
+    /// The line of `setting` in a table.
+    fn line_of<'a>(lines: &'a [Line], setting: &str) -> &'a Line {
+        lines.iter().find(|l| l.setting == setting).unwrap()
+    }
+
     #[test]
     fn differences_are_paired_on_the_impacts_both_ran() {
         let rows = vec![
@@ -656,7 +661,7 @@ mod tests {
             r("default", 1, 0.51, 22, 12.0, 200),
         ];
         let lines = table(&rows);
-        let d = lines.iter().find(|l| l.setting == "default").unwrap();
+        let d = line_of(&lines, "default");
         assert_eq!(d.impacts, 2);
         // Exact arithmetic on two pairs: differences 0.01, 0.01 -> mean 0.01, paired se
         // 0; the reference over the same impacts (0.3, 0.5) has se 0.1. Tolerance: f64
@@ -688,7 +693,7 @@ mod tests {
             r("default", 1, 0.33, 13, 11.0, 100),
         ];
         let lines = table(&rows);
-        let d = lines.iter().find(|l| l.setting == "default").unwrap();
+        let d = line_of(&lines, "default");
         // Two impacts, each n one above its reference: mean 1, paired se 0 (exact).
         assert_eq!((d.impacts, d.n.mean, d.n.paired_se), (2, 1.0, 0.0));
     }
@@ -702,7 +707,7 @@ mod tests {
             r("default", 1, 0.42, 10, 10.0, 100),
         ];
         let lines = table(&rows);
-        let d = lines.iter().find(|l| l.setting == "default").unwrap();
+        let d = line_of(&lines, "default");
         // Reference se 0.01, difference 0.1: far outside.
         assert!(!d.e_r.within_two_se());
         assert!(format(&lines).contains(" *"));
@@ -719,10 +724,7 @@ mod tests {
         // No reference rows: nothing to compare.
         assert!(table(&rows).is_empty());
         let lines = table_against(&rows, "default");
-        let f = lines
-            .iter()
-            .find(|l| l.setting == "35 steps per contact")
-            .unwrap();
+        let f = line_of(&lines, "35 steps per contact");
         // n: differences 4 and 6 -> mean 5 (exact in f64).
         assert_eq!((f.impacts, f.n.mean), (2, 5.0));
     }
