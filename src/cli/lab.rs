@@ -237,7 +237,8 @@ pub struct BenchLoggingArgs {
     /// Simulated time cap per impact (s).
     #[arg(long, default_value_t = 0.05)]
     max_time: f64,
-    /// Trajectory sampling interval (s) (the job files' default).
+    /// Trajectory sampling interval (s), from the bed's step to --max-time (as
+    /// `sample_interval_s`; the default is the job files').
     #[arg(long, default_value_t = 5e-4)]
     sample_interval: f64,
     #[arg(long)]
