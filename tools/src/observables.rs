@@ -28,9 +28,10 @@
 use std::collections::BTreeMap;
 
 use serde::Serialize;
+use splash::impact::record::StopRule;
 
 use crate::data::Physics;
-use crate::impact::ImpactAnalysis;
+use crate::impact::{Ejecta, ImpactAnalysis};
 use crate::stats::{
     self, fit_gaussian, fit_lognormal, fit_power_law_tail, GaussianFit, Histogram, LogNormalFit,
     Moments, PowerLawFit,
@@ -246,78 +247,9 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
     let e_e = e_e.unwrap_or(0.0);
     let e_e_exact = mean_of(&e.impacts, |a| Some(a.energy_exact_j)).unwrap_or(0.0);
     let vs = sc.velocity_m_s;
-    let comp_mean = |k: Option<usize>| {
-        mean_of(&e.impacts, |a| {
-            let n = a.ejecta.len();
-            (n > 0).then(|| {
-                a.ejecta
-                    .iter()
-                    .map(|x| match k {
-                        Some(k) => x.velocity_m_s[k].abs(),
-                        None => x.speed_m_s,
-                    })
-                    .sum::<f64>()
-                    / n as f64
-                    / vs
-            })
-        })
-    };
-    let norm = |k: usize, group: Option<u8>| -> Vec<f64> {
-        e.velocities()
-            .filter(|(_, g)| group.is_none_or(|want| *g == want))
-            .map(|(v, _)| v[k] / vs)
-            .collect()
-    };
-    // Groups.
-    let impacts = e.impacts.len() as f64;
-    let mut groups: Vec<GroupStats> = (1..=3u8)
-        .map(|g| {
-            let speeds: Vec<f64> = e
-                .impacts
-                .iter()
-                .flat_map(|a| {
-                    a.ejecta
-                        .iter()
-                        .filter(|x| x.group == g)
-                        .map(|x| x.speed_m_s)
-                })
-                .collect();
-            let angles: Vec<f64> = e
-                .impacts
-                .iter()
-                .flat_map(|a| {
-                    a.ejecta
-                        .iter()
-                        .filter(|x| x.group == g)
-                        .map(|x| x.theta_e_deg)
-                })
-                .collect();
-            let n_mean = speeds.len() as f64 / impacts;
-            let speed_mean = stats::mean(&speeds);
-            GroupStats {
-                group: g,
-                n_mean,
-                theta_e_mean_deg: stats::mean(&angles),
-                speed_mean_m_s: speed_mean,
-                energy_paper_j: speed_mean.map_or(0.0, |s| 0.5 * m * n_mean * s * s),
-                energy_exact_j: mean_of(&e.impacts, |a| {
-                    Some(a.groups[usize::from(g) - 1].energy_exact_j)
-                })
-                .unwrap_or(0.0),
-                energy_share: None,
-                energy_share_exact: None,
-                vx_norm_gaussian: fit_gaussian(&norm(0, Some(g))),
-                vy_norm_gaussian: fit_gaussian(&norm(1, Some(g))),
-                vz_norm_lognormal: fit_lognormal(&norm(2, Some(g))),
-            }
-        })
-        .collect();
-    let tp: f64 = groups.iter().map(|g| g.energy_paper_j).sum();
-    let te: f64 = groups.iter().map(|g| g.energy_exact_j).sum();
-    for g in &mut groups {
-        g.energy_share = (tp > 0.0).then(|| g.energy_paper_j / tp);
-        g.energy_share_exact = (te > 0.0).then(|| g.energy_exact_j / te);
-    }
+    let comp_mean = |k: Option<usize>| component_norm_mean(e, k, vs);
+    let norm = |k: usize, group: Option<u8>| normalised_component(e, k, group, vs);
+    let groups = group_stats(e, m, vs);
     let share = |k: usize| groups[k].energy_share;
     let share_x = |k: usize| groups[k].energy_share_exact;
     EnsembleStats {
@@ -328,16 +260,8 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         angle_deg: e.angle_deg,
         impacts: e.impacts.len(),
         trapped: e.impacts.iter().filter(|a| a.e_r.is_none()).count(),
-        stopped_settled: e
-            .impacts
-            .iter()
-            .filter(|a| a.stop_rule == splash::impact::record::StopRule::Settled)
-            .count(),
-        stopped_time_cap: e
-            .impacts
-            .iter()
-            .filter(|a| a.stop_rule == splash::impact::record::StopRule::TimeCap)
-            .count(),
+        stopped_settled: stopped_by(e, StopRule::Settled),
+        stopped_time_cap: stopped_by(e, StopRule::TimeCap),
         e_r_mean: er.map(|x| x.mean),
         e_r_std: er.and_then(|x| x.std),
         e_r_sem: er.and_then(|x| x.sem),
@@ -371,6 +295,81 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         vz_norm_lognormal: fit_lognormal(&norm(2, None)),
         g1_vz_norm_power_law: fit_power_law_tail(&norm(2, Some(1)), POWER_LAW_MIN_TAIL),
         groups,
+    }
+}
+
+/// How many of the ensemble's impacts ended by `rule`.
+fn stopped_by(e: &Ensemble, rule: StopRule) -> usize {
+    e.impacts.iter().filter(|a| a.stop_rule == rule).count()
+}
+
+/// Mean over impacts of each splash's mean |V_E,k| (or |V_E| for `None`) divided by `vs`.
+fn component_norm_mean(e: &Ensemble, k: Option<usize>, vs: f64) -> Option<f64> {
+    mean_of(&e.impacts, |a| {
+        let n = a.ejecta.len();
+        (n > 0).then(|| {
+            a.ejecta
+                .iter()
+                .map(|x| match k {
+                    Some(k) => x.velocity_m_s[k].abs(),
+                    None => x.speed_m_s,
+                })
+                .sum::<f64>()
+                / n as f64
+                / vs
+        })
+    })
+}
+
+/// Velocity component `k` of every ejected grain (of `group`, or all) divided by `vs`.
+fn normalised_component(e: &Ensemble, k: usize, group: Option<u8>, vs: f64) -> Vec<f64> {
+    e.velocities()
+        .filter(|(_, g)| group.is_none_or(|want| *g == want))
+        .map(|(v, _)| v[k] / vs)
+        .collect()
+}
+
+/// The three timing groups' figures, with each group's share of the ejected energy.
+fn group_stats(e: &Ensemble, m: f64, vs: f64) -> Vec<GroupStats> {
+    let mut groups: Vec<GroupStats> = (1..=3u8).map(|g| one_group(e, g, m, vs)).collect();
+    let tp: f64 = groups.iter().map(|g| g.energy_paper_j).sum();
+    let te: f64 = groups.iter().map(|g| g.energy_exact_j).sum();
+    for g in &mut groups {
+        g.energy_share = (tp > 0.0).then(|| g.energy_paper_j / tp);
+        g.energy_share_exact = (te > 0.0).then(|| g.energy_exact_j / te);
+    }
+    groups
+}
+
+/// Group `g`'s figures; the energy shares are filled in by [`group_stats`].
+fn one_group(e: &Ensemble, g: u8, m: f64, vs: f64) -> GroupStats {
+    let impacts = e.impacts.len() as f64;
+    let of_group = |f: fn(&Ejecta) -> f64| -> Vec<f64> {
+        e.impacts
+            .iter()
+            .flat_map(|a| a.ejecta.iter().filter(|x| x.group == g).map(f))
+            .collect()
+    };
+    let speeds = of_group(|x| x.speed_m_s);
+    let angles = of_group(|x| x.theta_e_deg);
+    let n_mean = speeds.len() as f64 / impacts;
+    let speed_mean = stats::mean(&speeds);
+    let norm = |k: usize| normalised_component(e, k, Some(g), vs);
+    GroupStats {
+        group: g,
+        n_mean,
+        theta_e_mean_deg: stats::mean(&angles),
+        speed_mean_m_s: speed_mean,
+        energy_paper_j: speed_mean.map_or(0.0, |s| 0.5 * m * n_mean * s * s),
+        energy_exact_j: mean_of(&e.impacts, |a| {
+            Some(a.groups[usize::from(g) - 1].energy_exact_j)
+        })
+        .unwrap_or(0.0),
+        energy_share: None,
+        energy_share_exact: None,
+        vx_norm_gaussian: fit_gaussian(&norm(0)),
+        vy_norm_gaussian: fit_gaussian(&norm(1)),
+        vz_norm_lognormal: fit_lognormal(&norm(2)),
     }
 }
 

@@ -205,6 +205,10 @@ pub fn tick(v: f64, log: bool) -> String {
     }
 }
 
+fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> DrawErr {
+    format!("{e:?}")
+}
+
 fn draw_series<'a, DB, X, Y>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     p: &Panel,
@@ -216,7 +220,41 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
+    draw_mesh(chart, p)?;
+    let inside = |&(x, y): &(f64, f64)| {
+        x.is_finite()
+            && y.is_finite()
+            && x >= xlo
+            && x <= xhi
+            && y >= ylo
+            && y <= yhi
+            && (!p.x_log || x > 0.0)
+            && (!p.y_log || y > 0.0)
+    };
+    let mut labelled = false;
+    for s in &p.series {
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(inside).collect();
+        // Error bars first, so markers sit on top.
+        draw_error_bars(chart, p, s, &inside, (ylo, yhi))?;
+        labelled |= !s.label.is_empty();
+        draw_line(chart, s, &pts)?;
+        draw_markers(chart, s, &pts)?;
+    }
+    if labelled {
+        draw_legend(chart, p)?;
+    }
+    Ok(())
+}
+
+fn draw_mesh<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    p: &Panel,
+) -> Result<(), DrawErr>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     let fx = |v: &f64| tick(*v, p.x_log);
     let fy = |v: &f64| tick(*v, p.y_log);
     chart
@@ -230,124 +268,163 @@ where
         .light_line_style(RGBColor(235, 235, 235))
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()
-        .map_err(e)?;
-    let inside = |&(x, y): &(f64, f64)| {
-        x.is_finite()
-            && y.is_finite()
-            && x >= xlo
-            && x <= xhi
-            && y >= ylo
-            && y <= yhi
-            && (!p.x_log || x > 0.0)
-            && (!p.y_log || y > 0.0)
+        .map_err(draw_err)
+}
+
+/// One vertical bar per finite, positive error of a point inside the window, clipped to it.
+fn draw_error_bars<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    p: &Panel,
+    s: &Series,
+    inside: &impl Fn(&(f64, f64)) -> bool,
+    (ylo, yhi): (f64, f64),
+) -> Result<(), DrawErr>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let Some(errs) = &s.y_err else {
+        return Ok(());
     };
-    let mut labelled = false;
-    for s in &p.series {
-        let color = s.color;
-        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(inside).collect();
-        // Error bars first, so markers sit on top.
-        if let Some(errs) = &s.y_err {
-            for (&(x, y), &err) in s.points.iter().zip(errs) {
-                if !(inside(&(x, y)) && err.is_finite() && err > 0.0) {
-                    continue;
-                }
-                let lo = (y - err).max(if p.y_log { y * 1e-3 } else { ylo });
-                let hi = (y + err).min(yhi);
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        vec![(x, lo), (x, hi)],
-                        color.stroke_width(1),
-                    )))
-                    .map_err(e)?;
-            }
-        }
-        let label = !s.label.is_empty();
-        labelled |= label;
-        match s.line {
-            Line::None => {}
-            Line::Solid => {
-                let a = chart
-                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                    .map_err(e)?;
-                if label && s.marker == Marker::None {
-                    a.label(s.label.as_str()).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
-                }
-            }
-            Line::Dashed => {
-                let a = chart
-                    .draw_series(DashedLineSeries::new(
-                        pts.clone(),
-                        8,
-                        5,
-                        color.stroke_width(2),
-                    ))
-                    .map_err(e)?;
-                if label && s.marker == Marker::None {
-                    a.label(s.label.as_str()).legend(move |(x, y)| {
-                        plotters::element::DashedPathElement::new(
-                            vec![(x, y), (x + 20, y)],
-                            5,
-                            3,
-                            color.stroke_width(2),
-                        )
-                    });
-                }
-            }
-        }
-        if s.marker == Marker::None {
+    for (&(x, y), &err) in s.points.iter().zip(errs) {
+        if !(inside(&(x, y)) && err.is_finite() && err > 0.0) {
             continue;
         }
-        let filled = s.filled;
-        let st = move || {
-            if filled {
-                color.filled()
-            } else {
-                color.stroke_width(2)
-            }
-        };
-        let text = s.label.as_str();
-        // One arm per marker shape: each draws concrete element types.
-        macro_rules! markers {
-            ($at:expr, $legend:expr) => {{
-                let a = chart.draw_series(pts.iter().map($at)).map_err(e)?;
-                if label {
-                    a.label(text).legend($legend);
-                }
-            }};
-        }
-        match s.marker {
-            Marker::Square => markers!(
-                |&c| EmptyElement::at(c) + Rectangle::new([(-4, -4), (4, 4)], st()),
-                move |(x, y)| Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], st())
-            ),
-            Marker::Triangle => markers!(
-                |&c| EmptyElement::at(c) + TriangleMarker::new((0, 0), 6, st()),
-                move |(x, y)| TriangleMarker::new((x + 10, y), 6, st())
-            ),
-            _ => markers!(
-                |&c| EmptyElement::at(c) + Circle::new((0, 0), 4, st()),
-                move |(x, y)| Circle::new((x + 10, y), 4, st())
-            ),
-        }
-    }
-    if labelled {
+        let lo = (y - err).max(if p.y_log { y * 1e-3 } else { ylo });
+        let hi = (y + err).min(yhi);
         chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .label_font(("sans-serif", 13))
-            .position(match p.legend {
-                Legend::UpperRight => SeriesLabelPosition::UpperRight,
-                Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
-                Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
-                Legend::LowerRight => SeriesLabelPosition::LowerRight,
-            })
-            .draw()
-            .map_err(e)?;
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(x, lo), (x, hi)],
+                s.color.stroke_width(1),
+            )))
+            .map_err(draw_err)?;
     }
     Ok(())
+}
+
+/// The series' line; it carries the legend entry when the series has no markers.
+fn draw_line<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    s: &Series,
+    pts: &[(f64, f64)],
+) -> Result<(), DrawErr>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let color = s.color;
+    let legend = !s.label.is_empty() && s.marker == Marker::None;
+    match s.line {
+        Line::None => {}
+        Line::Solid => {
+            let a = chart
+                .draw_series(LineSeries::new(pts.to_vec(), color.stroke_width(2)))
+                .map_err(draw_err)?;
+            if legend {
+                a.label(s.label.as_str()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            }
+        }
+        Line::Dashed => {
+            let a = chart
+                .draw_series(DashedLineSeries::new(
+                    pts.to_vec(),
+                    8,
+                    5,
+                    color.stroke_width(2),
+                ))
+                .map_err(draw_err)?;
+            if legend {
+                a.label(s.label.as_str()).legend(move |(x, y)| {
+                    plotters::element::DashedPathElement::new(
+                        vec![(x, y), (x + 20, y)],
+                        5,
+                        3,
+                        color.stroke_width(2),
+                    )
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The series' markers with their legend entry.
+fn draw_markers<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    s: &Series,
+    pts: &[(f64, f64)],
+) -> Result<(), DrawErr>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    if s.marker == Marker::None {
+        return Ok(());
+    }
+    let color = s.color;
+    let filled = s.filled;
+    let st = move || {
+        if filled {
+            color.filled()
+        } else {
+            color.stroke_width(2)
+        }
+    };
+    let label = !s.label.is_empty();
+    let text = s.label.as_str();
+    // One arm per marker shape: each draws concrete element types.
+    macro_rules! markers {
+        ($at:expr, $legend:expr) => {{
+            let a = chart.draw_series(pts.iter().map($at)).map_err(draw_err)?;
+            if label {
+                a.label(text).legend($legend);
+            }
+        }};
+    }
+    match s.marker {
+        Marker::Square => markers!(
+            |&c| EmptyElement::at(c) + Rectangle::new([(-4, -4), (4, 4)], st()),
+            move |(x, y)| Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], st())
+        ),
+        Marker::Triangle => markers!(
+            |&c| EmptyElement::at(c) + TriangleMarker::new((0, 0), 6, st()),
+            move |(x, y)| TriangleMarker::new((x + 10, y), 6, st())
+        ),
+        _ => markers!(
+            |&c| EmptyElement::at(c) + Circle::new((0, 0), 4, st()),
+            move |(x, y)| Circle::new((x + 10, y), 4, st())
+        ),
+    }
+    Ok(())
+}
+
+fn draw_legend<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    p: &Panel,
+) -> Result<(), DrawErr>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 13))
+        .position(match p.legend {
+            Legend::UpperRight => SeriesLabelPosition::UpperRight,
+            Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+            Legend::LowerRight => SeriesLabelPosition::LowerRight,
+        })
+        .draw()
+        .map_err(draw_err)
 }
 
 fn draw_panel<DB: DrawingBackend>(

@@ -41,17 +41,40 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplayOutput, BadInpu
         .map_err(|e| BadInput(format!("{}: {e}", path.display())))?
         .len();
     let started = Instant::now();
-    let (impacts, warning) = if opts.salvage {
+    let (impacts, warning) = read_impacts(path, opts.salvage)?;
+    let analyses = analyze_all(path, &impacts)?;
+    let read_seconds = started.elapsed().as_secs_f64();
+    let selected = select(path, &impacts, opts.impact)?;
+    let stdout = if opts.json {
+        render_json(path, bytes, &impacts, &analyses, &selected, &warning, opts)
+    } else {
+        render_listing(path, bytes, &impacts, &analyses, &selected)
+    };
+    Ok(ReplayOutput {
+        stdout,
+        warning,
+        impacts: impacts.len(),
+        bytes,
+        read_seconds,
+    })
+}
+
+/// The impacts of the shard and, when salvaging a damaged file, the warning about the damage.
+fn read_impacts(
+    path: &Path,
+    salvage: bool,
+) -> Result<(Vec<LoggedImpact>, Option<String>), BadInput> {
+    if salvage {
         let (impacts, err) = read_shard_salvage(path);
         if impacts.is_empty() {
             if let Some(e) = err {
                 return Err(BadInput(format!("{e}; no complete impact precedes it")));
             }
         }
-        (
+        Ok((
             impacts,
             err.map(|e| format!("{e}; read the impacts before the damage (--salvage)")),
-        )
+        ))
     } else {
         let impacts = read_shard(path).map_err(|e| {
             BadInput(match e.offset() {
@@ -59,8 +82,12 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplayOutput, BadInpu
                 None => e.to_string(),
             })
         })?;
-        (impacts, None)
-    };
+        Ok((impacts, None))
+    }
+}
+
+/// Analyses every impact with the grain mass of the first one's job meta.
+fn analyze_all(path: &Path, impacts: &[LoggedImpact]) -> Result<Vec<ImpactAnalysis>, BadInput> {
     let physics = impacts
         .first()
         .map(|i| {
@@ -72,78 +99,95 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplayOutput, BadInpu
             })
         })
         .transpose()?;
-    let analyses: Vec<ImpactAnalysis> = match physics {
+    Ok(match physics {
         Some(p) => impacts
             .iter()
             .map(|i| analyze(&i.record, p.mass_kg))
             .collect(),
         None => Vec::new(),
-    };
-    let read_seconds = started.elapsed().as_secs_f64();
-    let selected: Vec<usize> = match opts.impact {
-        None => (0..impacts.len()).collect(),
-        Some(k) => {
-            let i = impacts
-                .iter()
-                .position(|i| i.record.setup.impact_index == k)
-                .ok_or_else(|| {
-                    let have: Vec<String> = impacts
-                        .iter()
-                        .map(|i| i.record.setup.impact_index.to_string())
-                        .collect();
-                    BadInput(format!(
-                        "{}: no impact {k}; the file holds impacts [{}]",
-                        path.display(),
-                        have.join(", ")
-                    ))
-                })?;
-            vec![i]
-        }
-    };
-    let stdout = if opts.json {
-        let docs: Vec<Value> = selected
-            .iter()
-            .map(|&i| impact_json(i, &impacts[i], &analyses[i], opts.frames))
-            .collect();
-        let doc = if opts.impact.is_some() {
-            docs.into_iter().next().unwrap_or(Value::Null)
-        } else {
-            json!({
-                "file": path,
-                "bytes": bytes,
-                "impacts": docs,
-                "damage": warning,
-                "job": impacts.first().map(|i| i.job_meta.clone()),
-            })
-        };
-        let mut s = serde_json::to_string_pretty(&doc).expect("JSON serialises");
-        s.push('\n');
-        s
-    } else {
-        let mut s = String::new();
-        let job = impacts.first().map(|i| &i.job_meta);
-        let _ = writeln!(
-            s,
-            "{}: {} impacts, {bytes} bytes; job {} ({}), splash {}",
-            path.display(),
-            impacts.len(),
-            job.and_then(|j| j["job"]["name"].as_str()).unwrap_or("?"),
-            job.and_then(|j| j["fingerprint"].as_str()).unwrap_or("?"),
-            job.and_then(|j| j["splash_version"].as_str())
-                .unwrap_or("?"),
-        );
-        for &i in &selected {
-            listing(&mut s, i, &impacts[i], &analyses[i]);
-        }
-        s
-    };
-    Ok(ReplayOutput {
-        stdout,
-        warning,
-        impacts: impacts.len(),
-        bytes,
-        read_seconds,
     })
+}
+
+/// The slots to show: all, or the one holding impact index `wanted`.
+fn select(
+    path: &Path,
+    impacts: &[LoggedImpact],
+    wanted: Option<u32>,
+) -> Result<Vec<usize>, BadInput> {
+    let Some(k) = wanted else {
+        return Ok((0..impacts.len()).collect());
+    };
+    let i = impacts
+        .iter()
+        .position(|i| i.record.setup.impact_index == k)
+        .ok_or_else(|| {
+            let have: Vec<String> = impacts
+                .iter()
+                .map(|i| i.record.setup.impact_index.to_string())
+                .collect();
+            BadInput(format!(
+                "{}: no impact {k}; the file holds impacts [{}]",
+                path.display(),
+                have.join(", ")
+            ))
+        })?;
+    Ok(vec![i])
+}
+
+/// The JSON dump: the one selected impact, or the file with all its impacts.
+fn render_json(
+    path: &Path,
+    bytes: u64,
+    impacts: &[LoggedImpact],
+    analyses: &[ImpactAnalysis],
+    selected: &[usize],
+    warning: &Option<String>,
+    opts: &ReplayOptions,
+) -> String {
+    let docs: Vec<Value> = selected
+        .iter()
+        .map(|&i| impact_json(i, &impacts[i], &analyses[i], opts.frames))
+        .collect();
+    let doc = if opts.impact.is_some() {
+        docs.into_iter().next().unwrap_or(Value::Null)
+    } else {
+        json!({
+            "file": path,
+            "bytes": bytes,
+            "impacts": docs,
+            "damage": warning,
+            "job": impacts.first().map(|i| i.job_meta.clone()),
+        })
+    };
+    let mut s = serde_json::to_string_pretty(&doc).expect("JSON serialises");
+    s.push('\n');
+    s
+}
+
+/// The text listing: a header line for the file, then each selected impact.
+fn render_listing(
+    path: &Path,
+    bytes: u64,
+    impacts: &[LoggedImpact],
+    analyses: &[ImpactAnalysis],
+    selected: &[usize],
+) -> String {
+    let mut s = String::new();
+    let job = impacts.first().map(|i| &i.job_meta);
+    let _ = writeln!(
+        s,
+        "{}: {} impacts, {bytes} bytes; job {} ({}), splash {}",
+        path.display(),
+        impacts.len(),
+        job.and_then(|j| j["job"]["name"].as_str()).unwrap_or("?"),
+        job.and_then(|j| j["fingerprint"].as_str()).unwrap_or("?"),
+        job.and_then(|j| j["splash_version"].as_str())
+            .unwrap_or("?"),
+    );
+    for &i in selected {
+        listing(&mut s, i, &impacts[i], &analyses[i]);
+    }
+    s
 }
 
 fn opt(x: Option<f64>, digits: usize) -> String {

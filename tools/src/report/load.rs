@@ -2,7 +2,11 @@
 //! ejection recomputed at another threshold height.
 
 use std::collections::HashMap;
+use std::path::Path;
 use std::time::Instant;
+
+use splash::impact::record::ImpactRecord;
+use splash::log::LoggedImpact;
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze, ImpactAnalysis};
@@ -52,78 +56,9 @@ impl Loaded {
 /// Reads the logs of `source` and analyses every impact.
 pub fn load(source: &Source, opts: &LoadOptions) -> Result<Loaded, BadInput> {
     let started = Instant::now();
-    let mut physics: Option<Physics> = None;
-    let mut kinds: HashMap<String, String> = HashMap::new();
-    let mut analyses: Vec<ImpactAnalysis> = Vec::new();
-    let mut check = opts.z_th_above_surface.map(|_| Agreement::default());
-    let mut heights: Vec<f64> = Vec::new();
-    let mut unresolved = 0;
-    let mut extrapolated = 0;
-    let mut fingerprint = None;
-    let (shards, _) = for_each_impact(source, opts.salvage, |path, li| {
-        let p = Physics::from_job_meta(&li.job_meta).ok_or_else(|| {
-            BadInput(format!(
-                "{}: the job meta lacks params.mass/radius/gravity",
-                path.display()
-            ))
-        })?;
-        match physics {
-            None => physics = Some(p),
-            Some(q) if q != p => {
-                return Err(BadInput(format!(
-                    "{}: grain parameters {p:?} differ from the other logs' {q:?}; report runs of one model together",
-                    path.display()
-                )))
-            }
-            _ => {}
-        }
-        if fingerprint.is_none() {
-            fingerprint = li.job_meta["fingerprint"].as_str().map(str::to_string);
-        }
-        let s = &li.record.setup;
-        kinds
-            .entry(s.bed.clone())
-            .or_insert_with(|| bed_kind(&li.job_meta, &s.bed));
-        let own = s.z_th - s.surface;
-        let record = match opts.z_th_above_surface {
-            None => {
-                heights.push(own);
-                li.record.clone()
-            }
-            Some(h) => {
-                let capture = s.capture_height - s.surface;
-                // 1e-12 m: rounding of the surface subtraction, far below any height.
-                if h < capture - 1e-12 {
-                    return Err(BadInput(format!(
-                        "{}: --z-th-above-surface {h} m is below the capture height of impact {} ({capture} m above the surface): grains below it are not logged; allowed range [{capture}, inf) m",
-                        path.display(),
-                        s.impact_index
-                    )));
-                }
-                heights.push(h);
-                let g = p.gravity_m_s2;
-                let at_own = rethreshold(&li.record, &li.frames, own, g);
-                if let Some(c) = check.as_mut() {
-                    c.add(&li.record, &at_own);
-                }
-                let re = if (h - own).abs() < 1e-12 {
-                    at_own
-                } else {
-                    rethreshold(&li.record, &li.frames, h, g)
-                };
-                unresolved += re.unresolved;
-                extrapolated += re
-                    .ejections
-                    .iter()
-                    .filter(|r| r.method == crate::rethreshold::Method::Extrapolated)
-                    .count();
-                re.record
-            }
-        };
-        analyses.push(analyze(&record, p.mass_kg));
-        Ok(())
-    })?;
-    let physics = physics.ok_or_else(|| {
+    let mut reading = Reading::new(opts);
+    let (shards, _) = for_each_impact(source, opts.salvage, |path, li| reading.add(path, &li))?;
+    let physics = reading.physics.ok_or_else(|| {
         BadInput(format!(
             "{}: no complete impact in the logs ({} shard files read)",
             source.describe(),
@@ -133,9 +68,11 @@ pub fn load(source: &Source, opts: &LoadOptions) -> Result<Loaded, BadInput> {
                 .count()
         ))
     })?;
+    let mut heights = reading.heights;
     heights.sort_by(f64::total_cmp);
     let h = heights[heights.len() / 2];
-    let ensembles = observables::ensembles(analyses, |b| {
+    let kinds = reading.kinds;
+    let ensembles = observables::ensembles(reading.analyses, |b| {
         kinds.get(b).cloned().unwrap_or_else(|| "file".into())
     });
     Ok(Loaded {
@@ -145,10 +82,121 @@ pub fn load(source: &Source, opts: &LoadOptions) -> Result<Loaded, BadInput> {
         ensembles,
         threshold_height_m: h,
         rethresholded: opts.z_th_above_surface.is_some(),
-        check,
-        unresolved,
-        extrapolated,
-        job_fingerprint: fingerprint,
+        check: reading.check,
+        unresolved: reading.unresolved,
+        extrapolated: reading.extrapolated,
+        job_fingerprint: reading.fingerprint,
         read_seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+/// What `load` gathers impact by impact.
+struct Reading<'o> {
+    opts: &'o LoadOptions,
+    physics: Option<Physics>,
+    kinds: HashMap<String, String>,
+    analyses: Vec<ImpactAnalysis>,
+    check: Option<Agreement>,
+    heights: Vec<f64>,
+    unresolved: usize,
+    extrapolated: usize,
+    fingerprint: Option<String>,
+}
+
+impl<'o> Reading<'o> {
+    fn new(opts: &'o LoadOptions) -> Self {
+        Reading {
+            opts,
+            physics: None,
+            kinds: HashMap::new(),
+            analyses: Vec::new(),
+            check: opts.z_th_above_surface.map(|_| Agreement::default()),
+            heights: Vec::new(),
+            unresolved: 0,
+            extrapolated: 0,
+            fingerprint: None,
+        }
+    }
+
+    /// Analyses one impact, at the logged threshold or the requested one.
+    fn add(&mut self, path: &Path, li: &LoggedImpact) -> Result<(), BadInput> {
+        let p = self.physics_of(path, li)?;
+        if self.fingerprint.is_none() {
+            self.fingerprint = li.job_meta["fingerprint"].as_str().map(str::to_string);
+        }
+        let s = &li.record.setup;
+        self.kinds
+            .entry(s.bed.clone())
+            .or_insert_with(|| bed_kind(&li.job_meta, &s.bed));
+        let own = s.z_th - s.surface;
+        let record = match self.opts.z_th_above_surface {
+            None => {
+                self.heights.push(own);
+                li.record.clone()
+            }
+            Some(h) => self.rethresholded(path, li, own, h, p.gravity_m_s2)?,
+        };
+        self.analyses.push(analyze(&record, p.mass_kg));
+        Ok(())
+    }
+
+    /// The grain parameters of `li`'s job, which every log must share.
+    fn physics_of(&mut self, path: &Path, li: &LoggedImpact) -> Result<Physics, BadInput> {
+        let p = Physics::from_job_meta(&li.job_meta).ok_or_else(|| {
+            BadInput(format!(
+                "{}: the job meta lacks params.mass/radius/gravity",
+                path.display()
+            ))
+        })?;
+        match self.physics {
+            None => self.physics = Some(p),
+            Some(q) if q != p => {
+                return Err(BadInput(format!(
+                    "{}: grain parameters {p:?} differ from the other logs' {q:?}; report runs of one model together",
+                    path.display()
+                )))
+            }
+            _ => {}
+        }
+        Ok(p)
+    }
+
+    /// `li`'s record with ejection recomputed at `h` above the surface; checks the
+    /// recomputation at the logged height `own` against the logged events.
+    fn rethresholded(
+        &mut self,
+        path: &Path,
+        li: &LoggedImpact,
+        own: f64,
+        h: f64,
+        g: f64,
+    ) -> Result<ImpactRecord, BadInput> {
+        let s = &li.record.setup;
+        let capture = s.capture_height - s.surface;
+        // 1e-12 m: rounding of the surface subtraction, far below any height.
+        if h < capture - 1e-12 {
+            return Err(BadInput(format!(
+                "{}: --z-th-above-surface {h} m is below the capture height of impact {} ({capture} m above the surface): grains below it are not logged; allowed range [{capture}, inf) m",
+                path.display(),
+                s.impact_index
+            )));
+        }
+        self.heights.push(h);
+        let at_own = rethreshold(&li.record, &li.frames, own, g);
+        if let Some(c) = self.check.as_mut() {
+            c.add(&li.record, &at_own);
+        }
+        let re = if (h - own).abs() < 1e-12 {
+            at_own
+        } else {
+            rethreshold(&li.record, &li.frames, h, g)
+        };
+        self.unresolved += re.unresolved;
+        self.extrapolated += re
+            .ejections
+            .iter()
+            .filter(|r| r.method == crate::rethreshold::Method::Extrapolated)
+            .count();
+        Ok(re.record)
+    }
 }
