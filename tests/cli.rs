@@ -13,6 +13,18 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// `splash bed fcc --layers 3 --box 8` written to `dir/name`.
+fn small_fcc_bed(dir: &Path, name: &str) -> std::path::PathBuf {
+    let bed = dir.join(name);
+    let st = splash()
+        .args(["bed", "fcc", "--layers", "3", "--box", "8", "--out"])
+        .arg(&bed)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    bed
+}
+
 #[test]
 fn validate_json_lists_cases() {
     let out = splash()
@@ -101,13 +113,7 @@ fn bad_input_is_named_and_exits_2() {
 #[test]
 fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
     let dir = temp_dir("sve");
-    let bed = dir.join("fcc.bed");
-    let st = splash()
-        .args(["bed", "fcc", "--layers", "3", "--box", "8", "--out"])
-        .arg(&bed)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    let bed = small_fcc_bed(&dir, "fcc.bed");
     let results = dir.join("sve");
     // One invocation on the small ensemble: 2 impacts at 90 deg, 2 ms each.
     let sve = |folder: &Path, settings: &str, extra: &[&str]| {
@@ -251,13 +257,7 @@ fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
 #[test]
 fn a_bad_flag_exits_2_and_an_unwritable_output_exits_1() {
     let dir = temp_dir("exit");
-    let bed = dir.join("small.bed");
-    let st = splash()
-        .args(["bed", "fcc", "--layers", "3", "--box", "8", "--out"])
-        .arg(&bed)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    let bed = small_fcc_bed(&dir, "small.bed");
     let stderr = |out: &std::process::Output| String::from_utf8_lossy(&out.stderr).to_string();
     for (flags, want) in [
         (&["--speed", "0", "--angle", "90"][..], "--speed 0 m/s"),

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 
 mod common;
-use common::{final_logs, temp_dir};
+use common::{final_logs, splash_run, temp_dir};
 
 /// The smoke job with 8 impacts per ensemble in shards of 3 (an uneven last shard):
 /// 16 impacts in 6 shards.
@@ -26,16 +26,7 @@ fn job_file(dir: &Path) -> PathBuf {
 }
 
 fn spawn(job: &Path, dir: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_splash"))
-        .arg("run")
-        .arg(job)
-        .arg("--dir")
-        .arg(dir)
-        .args(["--threads", "2"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+    splash_run(job, dir).stderr(Stdio::piped()).spawn().unwrap()
 }
 
 /// The uninterrupted run, once for the tests of this file, and its wall time.
@@ -116,13 +107,7 @@ fn sigkill_at_random_moments_loses_nothing_and_logs_nothing_twice() {
         kills >= 10,
         "only {kills} kills landed while the runner ran"
     );
-    let out = spawn(&job, &dir).wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_same_as_baseline(&dir);
+    resume_to_completion(&job, &dir);
 }
 
 #[test]
@@ -170,11 +155,16 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
     assert_eq!(status.code(), Some(3), "{err}");
     assert!(took < Duration::from_secs(5), "exit took {took:?}");
     assert!(err.contains("SIGTERM") && err.contains("resume"), "{err}");
-    let out = spawn(&job, &dir).wait_with_output().unwrap();
+    resume_to_completion(&job, &dir);
+}
+
+/// Runs `job` in `dir` to its end; its logs equal the uninterrupted run's.
+fn resume_to_completion(job: &Path, dir: &Path) {
+    let out = spawn(job, dir).wait_with_output().unwrap();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_same_as_baseline(&dir);
+    assert_same_as_baseline(dir);
 }

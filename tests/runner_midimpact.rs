@@ -4,13 +4,13 @@
 //! and exits 3.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
 mod common;
-use common::temp_dir;
+use common::{splash_run, temp_dir};
 
 /// The smoke job with impacts four times longer (20 ms cap) that save their state
 /// every 1 ms of wall time, i.e. every look at the clock (256 steps): every kill after
@@ -28,13 +28,7 @@ fn job_file(dir: &Path) -> PathBuf {
 }
 
 fn spawn(job: &Path, dir: &Path, stderr: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_splash"))
-        .arg("run")
-        .arg(job)
-        .arg("--dir")
-        .arg(dir)
-        .args(["--threads", "2"])
-        .stdout(Stdio::null())
+    splash_run(job, dir)
         .stderr(std::fs::File::create(stderr).unwrap())
         .spawn()
         .unwrap()

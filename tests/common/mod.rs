@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
 /// A fresh directory `$TMPDIR/splash-runner-PID-NAME`.
 pub fn temp_dir(name: &str) -> PathBuf {
@@ -10,6 +11,18 @@ pub fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// `splash run JOB --dir DIR --threads 2` with stdout discarded; the caller routes stderr.
+pub fn splash_run(job: &Path, dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_splash"));
+    c.arg("run")
+        .arg(job)
+        .arg("--dir")
+        .arg(dir)
+        .args(["--threads", "2"])
+        .stdout(Stdio::null());
+    c
 }
 
 /// Every final-named shard log under `dir` (`ENSEMBLE/shard-NNN.mcap`), sorted.
