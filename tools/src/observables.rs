@@ -233,16 +233,7 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
     let er = Moments::of(&e_r);
     let n: Vec<f64> = e.impacts.iter().map(|a| a.ejecta.len() as f64).collect();
     let nm = Moments::of(&n).expect("an ensemble has impacts");
-    let theta_means: Vec<f64> = e
-        .impacts
-        .iter()
-        .filter_map(|a| a.theta_e_mean_deg)
-        .collect();
-    let thetas: Vec<f64> = e
-        .impacts
-        .iter()
-        .flat_map(|a| a.ejecta.iter().map(|x| x.theta_e_deg))
-        .collect();
+    let (theta_means, thetas) = ejection_angles(e);
     let (e_b, e_e) = energies(&c, e.speed_m_s, m);
     let e_e = e_e.unwrap_or(0.0);
     let e_e_exact = mean_of(&e.impacts, |a| Some(a.energy_exact_j)).unwrap_or(0.0);
@@ -296,6 +287,21 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         g1_vz_norm_power_law: fit_power_law_tail(&norm(2, Some(1)), POWER_LAW_MIN_TAIL),
         groups,
     }
+}
+
+/// Each splash's mean ejection angle, and every ejected grain's angle (deg).
+fn ejection_angles(e: &Ensemble) -> (Vec<f64>, Vec<f64>) {
+    let theta_means: Vec<f64> = e
+        .impacts
+        .iter()
+        .filter_map(|a| a.theta_e_mean_deg)
+        .collect();
+    let thetas: Vec<f64> = e
+        .impacts
+        .iter()
+        .flat_map(|a| a.ejecta.iter().map(|x| x.theta_e_deg))
+        .collect();
+    (theta_means, thetas)
 }
 
 /// How many of the ensemble's impacts ended by `rule`.

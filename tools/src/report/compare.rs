@@ -22,6 +22,11 @@ pub struct Comparison {
     pub verdict: String,
 }
 
+/// The verdict on a value, or "not measured" where there is none.
+fn measured(x: Option<f64>, verdict: impl FnOnce(f64) -> String) -> String {
+    x.map_or("not measured".into(), verdict)
+}
+
 fn verdict_num(ours: Option<f64>, se: Option<f64>, paper: f64) -> String {
     match (ours, se) {
         (None, _) => "not measured".into(),
@@ -258,7 +263,7 @@ fn bed_pair_rows(rows: &mut Rows, o: &Observables, r: &str, f: &str) {
         format!("{r} / {f}"),
         m,
         "more than 2",
-        m.map_or("not measured".into(), |m| yes_no(m > 2.0)),
+        measured(m, |m| yes_no(m > 2.0)),
     );
 }
 
@@ -274,7 +279,7 @@ fn angle_rows(rows: &mut Rows, b: &BedFits, e: &[&EnsembleStats], ens: &[Ensembl
             b.bed.clone(),
             m,
             "about 60, constant",
-            m.map_or("not measured".into(), |m| {
+            measured(m, |m| {
                 format!("{:+.1} deg from 60", m - paper::THETA_E_RP_DEG)
             }),
         );
@@ -287,7 +292,7 @@ fn angle_rows(rows: &mut Rows, b: &BedFits, e: &[&EnsembleStats], ens: &[Ensembl
             b.bed.clone(),
             peak,
             "about 60",
-            peak.map_or("not measured".into(), |p| {
+            measured(peak, |p| {
                 format!("{:+.1} deg from 60", p - paper::THETA_E_RP_DEG)
             }),
         ),
@@ -297,9 +302,7 @@ fn angle_rows(rows: &mut Rows, b: &BedFits, e: &[&EnsembleStats], ens: &[Ensembl
             b.bed.clone(),
             peak,
             "above 80",
-            peak.map_or("not measured".into(), |p| {
-                yes_no(p > paper::THETA_E_PEAK_FCC_MIN_DEG)
-            }),
+            measured(peak, |p| yes_no(p > paper::THETA_E_PEAK_FCC_MIN_DEG)),
         ),
         _ => {}
     }
@@ -353,7 +356,7 @@ fn velocity_rows(rows: &mut Rows, b: &BedFits, e: &[&EnsembleStats]) {
         b.bed.clone(),
         f,
         "the vertical component dominates",
-        hm.map_or("not measured".into(), |h| {
+        measured(hm, |h| {
             format!(
                 "|V_z| is {h:.1} x the larger horizontal mean: {}",
                 yes_no(h > 1.0)
@@ -426,7 +429,7 @@ fn energy_share_rows(rows: &mut Rows, b: &BedFits, e: &[&EnsembleStats]) {
             b.bed.clone(),
             m,
             "more than 0.8",
-            m.map_or("not measured".into(), |m| {
+            measured(m, |m| {
                 format!(
                     "{} (lowest ensemble {mn:.2})",
                     yes_no(m > paper::G1_ENERGY_SHARE_MIN)
