@@ -205,21 +205,23 @@ pub fn tick(v: f64, log: bool) -> String {
     }
 }
 
+/// An axis of real values with tick labels.
+trait Axis: Ranged<ValueType = f64> + ValueFormatter<f64> {}
+impl<T: Ranged<ValueType = f64> + ValueFormatter<f64>> Axis for T {}
+
+/// The drawing area of one panel, in data coordinates.
+type Chart<'a, DB, X, Y> = ChartContext<'a, DB, Cartesian2d<X, Y>>;
+
 fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> DrawErr {
     format!("{e:?}")
 }
 
-fn draw_series<'a, DB, X, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+fn draw_series<'a, DB: DrawingBackend + 'a, X: Axis, Y: Axis>(
+    chart: &mut Chart<'a, DB, X, Y>,
     p: &Panel,
     (xlo, xhi): (f64, f64),
     (ylo, yhi): (f64, f64),
-) -> Result<(), DrawErr>
-where
-    DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
+) -> Result<(), DrawErr> {
     draw_mesh(chart, p)?;
     let inside = |&(x, y): &(f64, f64)| {
         x.is_finite()
@@ -246,15 +248,10 @@ where
     Ok(())
 }
 
-fn draw_mesh<'a, DB, X, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+fn draw_mesh<'a, DB: DrawingBackend + 'a, X: Axis, Y: Axis>(
+    chart: &mut Chart<'a, DB, X, Y>,
     p: &Panel,
-) -> Result<(), DrawErr>
-where
-    DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
+) -> Result<(), DrawErr> {
     let fx = |v: &f64| tick(*v, p.x_log);
     let fy = |v: &f64| tick(*v, p.y_log);
     chart
@@ -272,18 +269,13 @@ where
 }
 
 /// One vertical bar per finite, positive error of a point inside the window, clipped to it.
-fn draw_error_bars<'a, DB, X, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+fn draw_error_bars<'a, DB: DrawingBackend + 'a, X: Axis, Y: Axis>(
+    chart: &mut Chart<'a, DB, X, Y>,
     p: &Panel,
     s: &Series,
     inside: &impl Fn(&(f64, f64)) -> bool,
     (ylo, yhi): (f64, f64),
-) -> Result<(), DrawErr>
-where
-    DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
+) -> Result<(), DrawErr> {
     let Some(errs) = &s.y_err else {
         return Ok(());
     };
@@ -304,16 +296,11 @@ where
 }
 
 /// The series' line; it carries the legend entry when the series has no markers.
-fn draw_line<'a, DB, X, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+fn draw_line<'a, DB: DrawingBackend + 'a, X: Axis, Y: Axis>(
+    chart: &mut Chart<'a, DB, X, Y>,
     s: &Series,
     pts: &[(f64, f64)],
-) -> Result<(), DrawErr>
-where
-    DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
+) -> Result<(), DrawErr> {
     let color = s.color;
     let legend = !s.label.is_empty() && s.marker == Marker::None;
     match s.line {
@@ -353,16 +340,11 @@ where
 }
 
 /// The series' markers with their legend entry.
-fn draw_markers<'a, DB, X, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+fn draw_markers<'a, DB: DrawingBackend + 'a, X: Axis, Y: Axis>(
+    chart: &mut Chart<'a, DB, X, Y>,
     s: &Series,
     pts: &[(f64, f64)],
-) -> Result<(), DrawErr>
-where
-    DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
+) -> Result<(), DrawErr> {
     if s.marker == Marker::None {
         return Ok(());
     }
@@ -403,15 +385,10 @@ where
     Ok(())
 }
 
-fn draw_legend<'a, DB, X, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+fn draw_legend<'a, DB: DrawingBackend + 'a, X: Axis, Y: Axis>(
+    chart: &mut Chart<'a, DB, X, Y>,
     p: &Panel,
-) -> Result<(), DrawErr>
-where
-    DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
+) -> Result<(), DrawErr> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
@@ -451,26 +428,25 @@ fn draw_panel<DB: DrawingBackend>(
         .y_label_area_size(68);
     let xr = xlo..xhi;
     let yr = ylo..yhi;
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
     match (p.x_log, p.y_log) {
         (false, false) => {
             let mut c = b
                 .build_cartesian_2d::<RangedCoordf64, RangedCoordf64>(xr.into(), yr.into())
-                .map_err(e)?;
+                .map_err(draw_err)?;
             draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
         }
         (false, true) => {
-            let mut c = b.build_cartesian_2d(xr, yr.log_scale()).map_err(e)?;
+            let mut c = b.build_cartesian_2d(xr, yr.log_scale()).map_err(draw_err)?;
             draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
         }
         (true, false) => {
-            let mut c = b.build_cartesian_2d(xr.log_scale(), yr).map_err(e)?;
+            let mut c = b.build_cartesian_2d(xr.log_scale(), yr).map_err(draw_err)?;
             draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
         }
         (true, true) => {
             let mut c = b
                 .build_cartesian_2d(xr.log_scale(), yr.log_scale())
-                .map_err(e)?;
+                .map_err(draw_err)?;
             draw_series(&mut c, p, (xlo, xhi), (ylo, yhi))
         }
     }
@@ -480,22 +456,21 @@ fn draw_figure<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     f: &Figure,
 ) -> Result<(), DrawErr> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("{e:?}");
-    root.fill(&WHITE).map_err(e)?;
+    root.fill(&WHITE).map_err(draw_err)?;
     let (top, body) = root.split_vertically(TITLE_H);
     top.draw(&Text::new(
         f.title.clone(),
         (12, 10),
         ("sans-serif", 20).into_font().color(&BLACK),
     ))
-    .map_err(e)?;
+    .map_err(draw_err)?;
     let cols = f.columns.max(1);
     let rows = f.panels.len().div_ceil(cols);
     let areas = body.split_evenly((rows, cols));
     for (p, a) in f.panels.iter().zip(areas.iter()) {
         draw_panel(a, p)?;
     }
-    root.present().map_err(e)?;
+    root.present().map_err(draw_err)?;
     Ok(())
 }
 
