@@ -130,9 +130,10 @@ fn run_speed_vs_error(args: &SpeedVsErrorArgs) -> Result<Vec<sve::Row>> {
         args.max_time,
         args.seed,
     );
-    sve::pin_ensemble(&args.dir, &ensemble)
-        .map_err(|e| anyhow::anyhow!(e))
-        .or_bad_input()?;
+    match sve::pin_ensemble(&args.dir, &ensemble) {
+        Err(e) if e.is_bad_input() => return Err(e).or_bad_input(),
+        pinned => pinned?,
+    }
     let plan = sve::Plan {
         speed: args.speed,
         angles: &args.angles,

@@ -11,7 +11,7 @@ use crate::impact::{run_impact, summarize, ImpactOptions, ImpactSummary, Shortcu
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One named setting.
 #[derive(Clone, Debug)]
@@ -229,54 +229,76 @@ impl Ensemble {
     }
 }
 
+/// Why a results folder refused a run (or could not be pinned). Every message names the
+/// file; a refused run touches nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum PinError {
+    #[error("{}: unreadable: {source}", path.display())]
+    Unreadable {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    #[error(
+        "{}: this folder holds the ensemble with {field} = {was}, this run asks for {now}; \
+         use another --dir (nothing was changed)",
+        path.display()
+    )]
+    OtherEnsemble {
+        path: PathBuf,
+        field: &'static str,
+        was: f64,
+        now: f64,
+    },
+    #[error(
+        "{}: the rows of setting '{name}' in this folder ran with {was}, this splash's \
+         '{name}' is {now}; use another --dir, or move those rows to another setting's name \
+         (nothing was changed)",
+        path.display()
+    )]
+    SettingChanged {
+        path: PathBuf,
+        name: String,
+        was: String,
+        now: String,
+    },
+    /// Reading or writing the folder failed: not the user's input.
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+impl PinError {
+    /// Whether the run was refused for its input (another ensemble, a changed setting, an
+    /// unreadable pin) rather than failing to read or write the folder.
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, PinError::Io { .. })
+    }
+}
+
+fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> PinError + '_ {
+    move |source| PinError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
 /// Writes `DIR/ensemble.json` if the folder has none (a folder of older rows is taken to
 /// be of this ensemble, and said so on stderr), or refuses a run whose ensemble differs,
 /// naming the file and the field, or whose setting of a name the folder has rows of
 /// means something else; a refused run touches nothing. Settings it had not pinned yet
 /// are added.
-pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
+pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), PinError> {
     let path = dir.join("ensemble.json");
     match std::fs::read_to_string(&path) {
         Ok(text) => {
-            let pinned: Ensemble = serde_json::from_str(&text)
-                .map_err(|e| format!("{}: unreadable: {e}", path.display()))?;
-            let fields = [
-                (
-                    "bed_crc32",
-                    pinned.bed_crc32 as f64,
-                    ensemble.bed_crc32 as f64,
-                ),
-                ("speed_m_s", pinned.speed_m_s, ensemble.speed_m_s),
-                ("max_time_s", pinned.max_time_s, ensemble.max_time_s),
-                ("seed", pinned.seed as f64, ensemble.seed as f64),
-            ];
-            for (field, was, now) in fields {
-                if was != now {
-                    return Err(format!(
-                        "{}: this folder holds the ensemble with {field} = {was}, this run asks \
-                         for {now}; use another --dir (nothing was changed)",
-                        path.display()
-                    ));
-                }
-            }
-            // A setting whose meaning changed is refused only where the folder has rows
-            // of it (they would be paired with rows of another model).
-            let rows = read_rows(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-            for (name, now) in &ensemble.settings {
-                let Some(was) = pinned.settings.get(name) else {
-                    continue;
-                };
-                if was != now && rows.iter().any(|r| &r.setting == name) {
-                    return Err(format!(
-                        "{}: the rows of setting '{name}' in this folder ran with {}, \
-                         this splash's '{name}' is {}; use another --dir, or move those rows \
-                         to another setting's name (nothing was changed)",
-                        path.display(),
-                        serde_json::to_string(was).expect("settings serialise"),
-                        serde_json::to_string(now).expect("settings serialise"),
-                    ));
-                }
-            }
+            let pinned: Ensemble =
+                serde_json::from_str(&text).map_err(|source| PinError::Unreadable {
+                    path: path.clone(),
+                    source,
+                })?;
+            check_pinned(dir, &path, &pinned, ensemble)?;
             let mut merged = pinned.clone();
             for (name, now) in &ensemble.settings {
                 merged.settings.insert(name.clone(), now.clone());
@@ -287,7 +309,7 @@ pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
             Ok(())
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(io_at(dir))?;
             if dir.join("results.jsonl").exists() {
                 eprintln!(
                     "speed-vs-error: {} has rows but no ensemble.json; taking them to be of this \
@@ -297,15 +319,59 @@ pub fn pin_ensemble(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
             }
             write_pin(dir, ensemble)
         }
-        Err(e) => Err(format!("{}: {e}", path.display())),
+        Err(e) => Err(io_at(&path)(e)),
     }
 }
 
-fn write_pin(dir: &Path, ensemble: &Ensemble) -> Result<(), String> {
+/// Refuses `ensemble` where the pinned one differs in a field, or in the meaning of a
+/// setting the folder has rows of (they would be paired with rows of another model).
+fn check_pinned(
+    dir: &Path,
+    path: &Path,
+    pinned: &Ensemble,
+    ensemble: &Ensemble,
+) -> Result<(), PinError> {
+    let fields = [
+        (
+            "bed_crc32",
+            pinned.bed_crc32 as f64,
+            ensemble.bed_crc32 as f64,
+        ),
+        ("speed_m_s", pinned.speed_m_s, ensemble.speed_m_s),
+        ("max_time_s", pinned.max_time_s, ensemble.max_time_s),
+        ("seed", pinned.seed as f64, ensemble.seed as f64),
+    ];
+    for (field, was, now) in fields {
+        if was != now {
+            return Err(PinError::OtherEnsemble {
+                path: path.to_owned(),
+                field,
+                was,
+                now,
+            });
+        }
+    }
+    let rows = read_rows(dir).map_err(io_at(dir))?;
+    for (name, now) in &ensemble.settings {
+        let Some(was) = pinned.settings.get(name) else {
+            continue;
+        };
+        if was != now && rows.iter().any(|r| &r.setting == name) {
+            return Err(PinError::SettingChanged {
+                path: path.to_owned(),
+                name: name.clone(),
+                was: serde_json::to_string(was).expect("settings serialise"),
+                now: serde_json::to_string(now).expect("settings serialise"),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn write_pin(dir: &Path, ensemble: &Ensemble) -> Result<(), PinError> {
     let path = dir.join("ensemble.json");
     let text = serde_json::to_string_pretty(ensemble).expect("ensemble serializes");
-    crate::store::write_atomic(&path, (text + "\n").as_bytes())
-        .map_err(|e| format!("{}: {e}", path.display()))
+    crate::store::write_atomic(&path, (text + "\n").as_bytes()).map_err(io_at(&path))
 }
 
 /// Reads the rows already in `DIR/results.jsonl`. A torn line (a kill mid-write, or

@@ -496,7 +496,7 @@ fn start_preparation(
     spec: &BedSpec,
     resuming: bool,
     ctl: &mut bed::PrepControl,
-) -> Result<bed::PrepOutcome, String> {
+) -> Result<bed::PrepOutcome, bed::PrepError> {
     let resuming = if resuming {
         ", resuming from its saved state"
     } else {
@@ -518,7 +518,7 @@ fn start_preparation(
                 seed: *seed,
                 ..PourOptions::default()
             };
-            bed::pour_rp_with(&opts, ctl).map_err(|e| e.to_string())
+            bed::pour_rp_with(&opts, ctl)
         }
         BedSource::Fcc { layers, .. } => {
             let opts = FccOptions {
@@ -526,7 +526,7 @@ fn start_preparation(
                 params,
                 ..FccOptions::default()
             };
-            bed::build_fcc_with(&opts, ctl).map_err(|e| e.to_string())
+            bed::build_fcc_with(&opts, ctl)
         }
         BedSource::File { .. } => unreachable!("a file bed is read, not prepared"),
     }
