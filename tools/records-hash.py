@@ -1,0 +1,48 @@
+#!/usr/bin/env python3
+"""One hash over every impact record of a run directory, to check that a change keeps the
+records bit-identical: every shard's `splash-tools replay --json --frames`, less the keys
+that name files or byte counts, hashed with SHA-256.
+
+    python3 tools/records-hash.py target/release/splash-tools RUN_DIR [OUT.json]
+
+Run the same job (for example `splash run jobs/quick.toml --dir D`) before and after a
+change and compare the printed hashes; OUT.json keeps the normalised records for a diff.
+"""
+import glob
+import hashlib
+import json
+import os
+import subprocess
+import sys
+
+DROPPED = ("file", "bytes")
+
+
+def strip(o):
+    if isinstance(o, dict):
+        return {k: strip(v) for k, v in o.items() if k not in DROPPED}
+    if isinstance(o, list):
+        return [strip(v) for v in o]
+    return o
+
+
+def main():
+    if len(sys.argv) not in (3, 4):
+        sys.exit(__doc__)
+    tools, rundir = sys.argv[1], sys.argv[2]
+    records = {}
+    for f in sorted(glob.glob(os.path.join(rundir, "*", "shard-*.mcap"))):
+        out = subprocess.run([tools, "replay", "--json", "--frames", f],
+                             capture_output=True, check=True).stdout
+        records[os.path.relpath(f, rundir)] = strip(json.loads(out))
+    if not records:
+        sys.exit(f"{rundir}: no finished shard logs (*/shard-*.mcap)")
+    text = json.dumps(records, sort_keys=True)
+    print(hashlib.sha256(text.encode()).hexdigest(), len(records), "shards")
+    if len(sys.argv) == 4:
+        with open(sys.argv[3], "w") as out:
+            out.write(text)
+
+
+if __name__ == "__main__":
+    main()
