@@ -21,13 +21,6 @@ pub enum CodecError {
     Utf8(std::string::FromUtf8Error),
 }
 
-/// Lets decoders whose errors are messages use `?` on the codec's errors.
-impl From<CodecError> for String {
-    fn from(e: CodecError) -> String {
-        e.to_string()
-    }
-}
-
 /// Little-endian writer of exact values.
 #[derive(Default)]
 pub struct Encoder {

@@ -35,13 +35,6 @@ pub enum SnapshotError {
     ListsNotBuilt,
 }
 
-/// For callers whose errors are still text.
-impl From<SnapshotError> for String {
-    fn from(e: SnapshotError) -> String {
-        e.to_string()
-    }
-}
-
 /// The whole dynamical state of a [`World`], taken between steps: restoring it with
 /// [`World::restore`] continues the run bit for bit (same slot order, same neighbour
 /// lists, same accelerations), so a killed run resumed from a snapshot equals one that
