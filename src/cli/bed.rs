@@ -9,7 +9,7 @@ use splash::model::Params;
 
 use splash::job::ranges::{self, IntRange};
 
-use super::{box_side, check_int_flag, OrBadInput};
+use super::{box_side, check_int_flag, in_pool, OrBadInput};
 
 /// Grains of an RP bed: up to the job files' most (a job file also asks for one layer).
 const RP_GRAINS: IntRange = IntRange::new(1, ranges::MAX_RP_GRAINS);
@@ -84,7 +84,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
                 seed,
                 ..PourOptions::default()
             };
-            save_prepared(&out, bed::pour_rp(&opts), json)
+            save_prepared(&out, in_pool(None, || bed::pour_rp(&opts))?, json)
         }
         BedCommand::Fcc {
             out,
@@ -98,7 +98,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
                 params: params_in_box(box_cm)?,
                 ..FccOptions::default()
             };
-            save_prepared(&out, bed::build_fcc(&opts), json)
+            save_prepared(&out, in_pool(None, || bed::build_fcc(&opts))?, json)
         }
         BedCommand::ImportLammps { file, out, box_cm } => {
             let b = bed::lammps::read_lammps_data(&file, &params_in_box(box_cm)?).or_bad_input()?;

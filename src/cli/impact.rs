@@ -7,6 +7,7 @@ use anyhow::Result;
 use splash::impact::{self, ImpactOptions, ImpactRun, ImpactSummary, Shortcuts};
 
 use splash::job::ranges;
+use splash::lab::memory;
 
 use super::{check_flag, refuse, OrBadInput};
 
@@ -43,6 +44,11 @@ pub struct ImpactArgs {
     /// grains tunnelled through the floor or a wall (in --json under "audit").
     #[arg(long)]
     audit: bool,
+    /// Worker threads (default: RAYON_NUM_THREADS, else one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// The summary as JSON, with the process's peak resident memory (`peak_rss_bytes`,
+    /// null where unavailable) and, with --audit, the checks (`audit`).
     #[arg(long)]
     json: bool,
 }
@@ -55,22 +61,28 @@ pub fn impact(args: ImpactArgs) -> Result<ExitCode> {
         .map_err(anyhow::Error::msg)
         .or_bad_input()?;
     let opts = options(&args)?;
-    let mut run = ImpactRun::new(&b, &opts);
-    if args.audit {
-        run.enable_audit();
-    }
-    let rule = run.run_to_end();
-    let checks = run.audit().cloned();
-    let (record, _frames, cost) = run.finish(rule);
-    let s = impact::summarize(&record, &cost, b.params.mass);
+    let (s, rebounded, checks) = super::in_pool(args.threads, || {
+        let mut run = ImpactRun::new(&b, &opts);
+        if args.audit {
+            run.enable_audit();
+        }
+        let rule = run.run_to_end();
+        let checks = run.audit().cloned();
+        let (record, _frames, cost) = run.finish(rule);
+        let s = impact::summarize(&record, &cost, b.params.mass);
+        (s, record.rebound.is_some(), checks)
+    })?;
+    let peak = memory::peak_rss_bytes();
     if args.json {
         let mut v = serde_json::to_value(&s)?;
         if let Some(a) = &checks {
             v["audit"] = serde_json::to_value(a)?;
         }
+        v["peak_rss_bytes"] = serde_json::to_value(peak)?;
         super::print_json(&v)?;
     } else {
-        print_summary(&s, record.rebound.is_some());
+        print_summary(&s, rebounded);
+        println!("peak memory        {}", memory::describe(peak));
         if let Some(a) = &checks {
             println!(
                 "audit              energy error {:.2e} E_I, max overlap {:.4} r, {} tunnelled, {} checks",
@@ -83,6 +95,7 @@ pub fn impact(args: ImpactArgs) -> Result<ExitCode> {
 
 /// The flags' ranges, checked before the bed is read.
 fn check_flags(args: &ImpactArgs) -> Result<()> {
+    super::check_threads("--threads", args.threads)?;
     check_flag("--speed", &ranges::SPEED_M_S, args.speed)?;
     check_flag("--angle", &ranges::ANGLE_DEG, args.angle)?;
     check_flag("--max-time", &ranges::MAX_TIME_S, args.max_time)

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use splash::bed::{self, Bed, PourOptions};
 use splash::impact::{self, ImpactOptions};
-use splash::lab::{bench as harness, crosscheck as cross, speed_vs_error as sve};
+use splash::lab::{bench as harness, crosscheck as cross, memory, speed_vs_error as sve};
 
 use splash::job::ranges::{self, End, Range};
 
@@ -143,11 +143,7 @@ fn run_speed_vs_error(args: &SpeedVsErrorArgs) -> Result<Vec<sve::Row>> {
         seed: args.seed,
         only: &args.settings,
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()
-        .context("starting the worker threads")?;
-    pool.install(|| sve::run(&b, &args.dir, &plan))
+    super::in_pool(args.threads, || sve::run(&b, &args.dir, &plan))?
         .with_context(|| format!("writing {}", args.dir.display()))
 }
 
@@ -194,13 +190,15 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
     for (path, b) in &inputs {
         for &t in &args.threads {
             eprintln!("splash: bench {} on {t} thread(s)", path.display());
-            rows.push(harness::bench_impact(b, t, args.steps, 200, args.repeats));
+            rows.push(harness::bench_impact(b, t, args.steps, 200, args.repeats)?);
         }
     }
+    let peak = memory::peak_rss_bytes();
     if args.json {
-        super::print_json(&serde_json::json!({ "rows": rows }))?;
+        super::print_json(&serde_json::json!({ "rows": rows, "peak_rss_bytes": peak }))?;
     } else {
         print!("{}", harness::table(&rows));
+        println!("peak resident memory {}", memory::describe(peak));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -216,10 +214,11 @@ fn cached_rp_bed(dir: &Path, grains: usize) -> Result<(PathBuf, Bed)> {
         "splash: preparing {} (once; minutes for 32768 grains)",
         path.display()
     );
-    let prepared = bed::pour_rp(&PourOptions {
+    let opts = PourOptions {
         grains,
         ..PourOptions::default()
-    })?;
+    };
+    let prepared = super::in_pool(None, || bed::pour_rp(&opts))??;
     bed::file::write_bed(&path, &prepared.bed)?;
     Ok((path, prepared.bed))
 }
@@ -262,7 +261,9 @@ pub fn bench_logging(args: BenchLoggingArgs) -> Result<ExitCode> {
     opts.max_time = args.max_time;
     opts.sample_interval = args.sample_interval;
     let scratch = std::env::temp_dir();
-    let rows = harness::logging_overhead(&b, &opts, args.impacts, &scratch)?;
+    let rows = super::in_pool(None, || {
+        harness::logging_overhead(&b, &opts, args.impacts, &scratch)
+    })??;
     if args.json {
         super::print_json(&serde_json::json!({ "rows": rows }))?;
     } else {
@@ -416,13 +417,7 @@ fn crosscheck_run(dir: &Path, threads: Option<usize>) -> Result<ExitCode> {
         let (setup, world) = cross::load(dir).or_bad_input()?;
         Ok(cross::write_traces(dir, &setup, world)?)
     };
-    match threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()?
-            .install(run)?,
-        None => run()?,
-    }
+    super::in_pool(threads, run)??;
     println!(
         "splash ran {} in {:.1} s",
         dir.display(),

@@ -17,7 +17,7 @@ use std::error::Error;
 use std::fmt;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use splash::job::ranges::{self, End, IntRange, OutOfRange, Range};
 
@@ -195,6 +195,12 @@ const BOX_CM: Range = Range::new(End::Open(2.0), End::Closed(ranges::MAX_BOX_CM)
 fn box_side(box_cm: f64) -> Result<f64> {
     check_flag("--box", &BOX_CM, box_cm)?;
     Ok(box_cm / 100.0)
+}
+
+/// Runs `op` inside a pool of `threads` workers (`None`: rayon's default), as every
+/// command that steps a world does (see [`splash::world::in_pool`]).
+fn in_pool<R: Send>(threads: Option<usize>, op: impl FnOnce() -> R + Send) -> Result<R> {
+    splash::world::in_pool(threads.unwrap_or(0), op).context("starting the worker threads")
 }
 
 /// Refuses `--threads 0`.

@@ -18,7 +18,7 @@ pub struct ValidateArgs {
 /// Runs every case and prints the table (or the JSON document); exit 1 if any fails.
 pub fn validate(args: ValidateArgs) -> Result<ExitCode> {
     let size = if args.quick { Size::Quick } else { Size::Full };
-    let cases = validate::run_all(size);
+    let cases = super::in_pool(None, || validate::run_all(size))?;
     let ok = cases.iter().all(|c| c.pass);
     if args.json {
         super::print_json(&serde_json::json!({ "cases": cases, "pass": ok }))?;

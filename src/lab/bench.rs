@@ -4,7 +4,7 @@
 
 use crate::bed::Bed;
 use crate::model::Params;
-use crate::world::World;
+use crate::world::{in_pool, PoolError, World};
 use glam::DVec3;
 use serde::Serialize;
 use std::time::Instant;
@@ -47,44 +47,43 @@ pub fn impact_scene(bed: &Bed) -> World {
 }
 
 /// Times `steps` steps of the impact scene on `threads` threads after `warmup` steps,
-/// `repeats` times from the same start; reports the median.
+/// `repeats` times from the same start; reports the median. All of it runs inside one
+/// pool of `threads` workers.
 pub fn bench_impact(
     bed: &Bed,
     threads: usize,
     steps: u64,
     warmup: u64,
     repeats: usize,
-) -> BenchRow {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("thread pool");
-    let mut start = impact_scene(bed);
-    pool.install(|| start.run(warmup));
-    let mut timings: Vec<(f64, u64)> = (0..repeats.max(1))
-        .map(|_| {
-            let mut w = start.clone();
-            let builds0 = w.counters().list_builds;
-            let t = Instant::now();
-            pool.install(|| w.run(steps));
-            (
-                t.elapsed().as_secs_f64(),
-                w.counters().list_builds - builds0,
-            )
-        })
-        .collect();
-    timings.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let (wall_s, list_builds) = timings[timings.len() / 2];
-    let grains = start.len();
-    BenchRow {
-        grains,
-        threads,
-        steps,
-        repeats: timings.len(),
-        wall_s,
-        grain_steps_per_s: grains as f64 * steps as f64 / wall_s,
-        list_builds,
-    }
+) -> Result<BenchRow, PoolError> {
+    in_pool(threads, || {
+        let mut start = impact_scene(bed);
+        start.run(warmup);
+        let mut timings: Vec<(f64, u64)> = (0..repeats.max(1))
+            .map(|_| {
+                let mut w = start.clone();
+                let builds0 = w.counters().list_builds;
+                let t = Instant::now();
+                w.run(steps);
+                (
+                    t.elapsed().as_secs_f64(),
+                    w.counters().list_builds - builds0,
+                )
+            })
+            .collect();
+        timings.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (wall_s, list_builds) = timings[timings.len() / 2];
+        let grains = start.len();
+        BenchRow {
+            grains,
+            threads,
+            steps,
+            repeats: timings.len(),
+            wall_s,
+            grain_steps_per_s: grains as f64 * steps as f64 / wall_s,
+            list_builds,
+        }
+    })
 }
 
 /// The human table.

@@ -55,6 +55,7 @@ use crate::bed::{self, Bed, FccOptions, PourOptions};
 use crate::job::{BedSource, BedSpec, Job, ShardRef, SweepPlan};
 use crate::rundir::{self, Invocation, InvocationState, Layout, Manifest, RunDir};
 use crate::store::{self, read_state, write_state};
+use crate::world;
 use checkpoint::Checkpoint;
 use progress::Progress;
 use signals::Stop;
@@ -272,11 +273,6 @@ fn run_share(
     dir: &RunDir,
 ) -> Result<Outcome, RunError> {
     let checkpoints = read_checkpoints(plan, share, dir)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .thread_name(|i| format!("splash-{i}"))
-        .build()
-        .map_err(RunError::step("cannot start the thread pool".into()))?;
     let todo: Vec<ShardRef> = share
         .iter()
         .copied()
@@ -312,7 +308,8 @@ fn run_share(
         progress: &progress,
         wall: Mutex::new((0, 0.0)),
     };
-    let results = pool.install(|| run_shards(&ctx, &todo))?;
+    let results = world::in_pool(opts.threads, || run_shards(&ctx, &todo))
+        .map_err(RunError::step("cannot start the thread pool".into()))??;
     progress.finish();
     let failures = results
         .iter()

@@ -53,6 +53,7 @@ mod forces;
 mod grains;
 mod integration;
 mod neighbours;
+mod pool;
 mod snapshot;
 mod step_limit;
 #[cfg(test)]
@@ -61,6 +62,7 @@ mod tests;
 pub use books::{Counters, Energy};
 pub use grains::Status;
 pub use neighbours::Contact;
+pub use pool::{in_pool, PoolError};
 pub use snapshot::{SnapshotError, WorldSnapshot};
 pub use step_limit::{StepTooLarge, MIN_STEPS_PER_CONTACT};
 
