@@ -328,3 +328,57 @@ fn impact_help_names_the_accelerated_modes_defaults() {
         assert!(help.contains(&want), "help lacks {want:?}:\n{help}");
     }
 }
+
+/// `splash impact --threads N` gives the same impact on 1 and 2 threads, and
+/// `splash impact` and `splash bench` report the process's peak resident memory.
+#[test]
+fn impact_and_bench_report_their_peak_memory_and_impact_its_threads_agree() {
+    let dir = temp_dir("threads");
+    let bed = small_fcc_bed(&dir, "fcc.bed");
+    let impact = |threads: &str| {
+        let out = splash()
+            .args(["impact", "--bed"])
+            .arg(&bed)
+            .args(["--speed", "25", "--angle", "90", "--max-time", "0.002"])
+            .args(["--threads", threads, "--json"])
+            .output()
+            .unwrap();
+        (out.status.code(), serde_json::from_slice(&out.stdout).ok())
+    };
+    let peak_of = |v: &serde_json::Value| v["peak_rss_bytes"].as_u64();
+    let (code, one) = impact("1");
+    let mut one: serde_json::Value = one.unwrap_or_else(|| panic!("exit {code:?}, no JSON"));
+    let (_, two) = impact("2");
+    let mut two: serde_json::Value = two.unwrap();
+    if cfg!(target_os = "linux") {
+        assert!(peak_of(&one).is_some_and(|b| b > 0), "{one}");
+    }
+    for v in [&mut one, &mut two] {
+        let o = v.as_object_mut().unwrap();
+        o.remove("wall_seconds");
+        o.remove("peak_rss_bytes");
+    }
+    assert_eq!(one, two);
+    assert_eq!(impact("0").0, Some(2));
+    let out = splash()
+        .arg("bench")
+        .arg("--bed")
+        .arg(&bed)
+        .args([
+            "--threads",
+            "1",
+            "--steps",
+            "20",
+            "--repeats",
+            "1",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["rows"].as_array().map(Vec::len), Some(1), "{v}");
+    if cfg!(target_os = "linux") {
+        assert!(peak_of(&v).is_some_and(|b| b > 0), "{v}");
+    }
+}
