@@ -3,11 +3,12 @@
 //! asleep, and the stop rule.
 
 use super::active_set::ActiveSet;
+use super::shortcuts::StopRuleKind;
 use super::state::Saved;
 use super::{ImpactError, ImpactOptions};
 use crate::impact::record::StopRule;
 use crate::store::{Decoder, Encoder};
-use crate::world::{Status, World};
+use crate::world::{Neighbourhood, Status, World};
 
 /// One pass over the active grains at a check.
 pub(crate) struct Survey {
@@ -70,11 +71,101 @@ impl Survey {
     }
 }
 
+/// What the reach rule found at a check: whether some grain could still reach z_th,
+/// among the grains in contact and among those in flight, and the grains in contact.
+#[derive(Default)]
+pub(crate) struct Reach {
+    pub bed: bool,
+    pub flight: bool,
+    /// Ids of the active grains in contact (the bed that sleeps while only grains in
+    /// flight can still eject).
+    pub resting: Vec<usize>,
+}
+
+impl Reach {
+    /// Looks at every active grain's neighbourhood. A grain can still reach z_th when
+    /// its neighbourhood's top plus the height its whole kinetic energy buys reaches
+    /// it: top + sum(|v|^2 / 2) / g >= z_th (energy conservation: no grain rises above
+    /// the height all of its neighbours' kinetic energy could lift it to). A grain in
+    /// flight is its own neighbourhood: z + |v|^2 / 2g, the energy it lands with, and
+    /// counts only if it falls back to z_th before `max_time` (the splash it may make
+    /// on landing would come later). `eligible(id)`: the grains that may still cross
+    /// (not yet ejected; the incident grain until its rebound).
+    pub fn take(
+        world: &World,
+        z_th: f64,
+        max_time: f64,
+        eligible: impl Fn(usize) -> bool,
+        into: Reach,
+    ) -> Reach {
+        let g = world.params().gravity;
+        let time_left = max_time - world.time();
+        let mut r = Reach {
+            bed: false,
+            flight: false,
+            resting: into.resting,
+        };
+        r.resting.clear();
+        world.for_each_neighbourhood(eligible, |n: &Neighbourhood| {
+            let can_reach = n.top + n.kinetic_per_mass / g >= z_th;
+            if n.in_contact {
+                r.bed |= can_reach;
+                r.resting.push(n.id);
+            } else {
+                let (z, vz) = (n.position.z, n.velocity.z);
+                r.flight |= can_reach && fall_time(z - z_th, vz, g) <= time_left;
+            }
+        });
+        r
+    }
+}
+
+/// Time (s) a ballistic grain `height` above a level (m; negative: below it), moving
+/// up at `vz`, takes to come down to that level: the later root of
+/// height + vz t - g t^2 / 2 = 0; zero if it is below the level already.
+fn fall_time(height: f64, vz: f64, g: f64) -> f64 {
+    if height <= 0.0 {
+        return 0.0;
+    }
+    (vz + (vz * vz + 2.0 * g * height).sqrt()) / g
+}
+
+/// When the reach rule found the bed quiet (no grain in contact can still reach z_th)
+/// and spent (no grain at all can), first: for an impact that runs on regardless, to
+/// count the ejections the rule would have missed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReachWatch {
+    pub bed_quiet_s: Option<f64>,
+    pub spent_s: Option<f64>,
+}
+
+impl ReachWatch {
+    /// Notes what `reach`, taken at `time`, found.
+    pub(crate) fn note(&mut self, reach: &Reach, time: f64) {
+        if !reach.bed {
+            self.bed_quiet_s.get_or_insert(time);
+            if !reach.flight {
+                self.spent_s.get_or_insert(time);
+            }
+        }
+    }
+}
+
+/// What a check decides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Decision {
+    Continue,
+    /// Only grains in flight can still eject: the bed in contact sleeps until they land.
+    SleepBed,
+    Stop(StopRule),
+}
+
 /// The check schedule and the stop rule.
 pub(crate) struct StopCheck {
     check_interval: f64,
     next_check: f64,
     early_stop: bool,
+    rule: StopRuleKind,
     ke_stop_fraction: f64,
     max_time: f64,
 }
@@ -85,6 +176,7 @@ impl StopCheck {
             check_interval: opts.check_interval,
             next_check: opts.check_interval,
             early_stop: opts.shortcuts.early_stop,
+            rule: opts.shortcuts.stop_rule,
             ke_stop_fraction: opts.ke_stop_fraction,
             max_time: opts.max_time,
         }
@@ -99,18 +191,48 @@ impl StopCheck {
         true
     }
 
-    /// The stop rule: settled once the incident grain has hit, no grain can still reach
-    /// z_th and the kinetic energy is below its fraction of E_I (`e_i`); else the time
-    /// cap.
-    pub fn decide(&self, world: &World, survey: &Survey, hit: bool, e_i: f64) -> Option<StopRule> {
-        let quiet = survey.ke < self.ke_stop_fraction * e_i;
-        if self.early_stop && hit && !survey.can_reach && quiet {
-            return Some(StopRule::Settled);
+    /// Whether the reach rule decides (so the check must take a [`Reach`]) once the
+    /// incident grain has hit.
+    pub fn max_time(&self) -> f64 {
+        self.max_time
+    }
+
+    pub fn wants_reach(&self, hit: bool) -> bool {
+        self.early_stop && hit && self.rule == StopRuleKind::Reach
+    }
+
+    /// The stop rule, once the incident grain has hit. Kinetic energy: no grain can
+    /// still reach z_th ballistically and the kinetic energy is below its fraction of
+    /// E_I (`e_i`). Reach (`reach`, taken when [`StopCheck::wants_reach`]): no grain
+    /// can reach z_th at all; the bed sleeps while only grains in flight can. Else the
+    /// time cap.
+    pub fn decide(
+        &self,
+        world: &World,
+        survey: &Survey,
+        reach: Option<&Reach>,
+        hit: bool,
+        e_i: f64,
+    ) -> Decision {
+        if self.early_stop && hit {
+            let settled = match (self.rule, reach) {
+                (StopRuleKind::Reach, Some(r)) if !r.bed && r.flight => {
+                    return Decision::SleepBed;
+                }
+                (StopRuleKind::Reach, Some(r)) => !r.bed && !r.flight,
+                (StopRuleKind::Reach, None) => false,
+                (StopRuleKind::KineticEnergy, _) => {
+                    !survey.can_reach && survey.ke < self.ke_stop_fraction * e_i
+                }
+            };
+            if settled {
+                return Decision::Stop(StopRule::Settled);
+            }
         }
         if world.time() >= self.max_time {
-            return Some(StopRule::TimeCap);
+            return Decision::Stop(StopRule::TimeCap);
         }
-        None
+        Decision::Continue
     }
 }
 

@@ -76,6 +76,11 @@ impl Detector {
         self.crossings.impact_time.is_some()
     }
 
+    /// The grains ejected so far, by id.
+    pub fn ejected(&self) -> &[bool] {
+        &self.tracks.ejected
+    }
+
     /// The grains to log, by id.
     pub fn captured(&self) -> &[bool] {
         &self.tracks.captured

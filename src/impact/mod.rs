@@ -32,14 +32,15 @@ mod summary;
 pub use audit::Audit;
 pub use error::ImpactError;
 pub use launch::{check_launch_fits, ejection_threshold, launch, INCIDENT_CIRCLE_D};
-pub use shortcuts::{records_match, Shortcuts};
+pub use shortcuts::{records_match, Shortcuts, StopRuleKind};
 pub use state::IMPACT_STATE;
 pub use summary::{summarize, timing_groups, ImpactSummary};
 
 use crate::bed::Bed;
-use crate::world::World;
+use crate::world::{Status, World};
 use active_set::ActiveSet;
-use check::{StopCheck, Survey};
+pub use check::ReachWatch;
+use check::{Decision, Reach, StopCheck, Survey};
 use detector::Detector;
 use glam::DVec3;
 use record::{ImpactCost, ImpactRecord, ImpactSetup, StopRule, TrajectoryFrame};
@@ -111,6 +112,10 @@ pub struct ImpactRun<'b> {
     active_set: ActiveSet,
     recorder: Recorder,
     stop: StopCheck,
+    /// The last check's reach (kept to reuse its memory).
+    reach: Reach,
+    /// When the reach rule would have acted, while watched ([`ImpactRun::watch_reach`]).
+    watch: Option<ReachWatch>,
     tally: Tally,
     audit: Option<Audit>,
     /// Prints a line at every check (`SPLASH_DEBUG` set).
@@ -168,6 +173,8 @@ impl<'b> ImpactRun<'b> {
             active_set: ActiveSet::new(&opts.shortcuts, opts.check_interval, world.len()),
             recorder: Recorder::new(opts.sample_interval),
             stop: StopCheck::new(opts),
+            reach: Reach::default(),
+            watch: None,
             tally: Tally::new(&world, started),
             audit: None,
             debug: std::env::var_os("SPLASH_DEBUG").is_some(),
@@ -186,6 +193,18 @@ impl<'b> ImpactRun<'b> {
     /// The audit so far, when enabled.
     pub fn audit(&self) -> Option<&Audit> {
         self.audit.as_ref()
+    }
+
+    /// Takes the reach rule at every check once the incident grain has hit, whatever
+    /// the stop rule, and notes when it first found the bed quiet and spent (for the
+    /// lab: not saved with the impact's state).
+    pub fn watch_reach(&mut self) {
+        self.watch = Some(ReachWatch::default());
+    }
+
+    /// What the watch found, when watched.
+    pub fn reach_watch(&self) -> Option<ReachWatch> {
+        self.watch
     }
 
     /// Simulated time so far (s).
@@ -237,21 +256,70 @@ impl<'b> ImpactRun<'b> {
         self.tally.grains_left += survey.departures();
         self.active_set.slept(&survey.changes);
         self.world.set_statuses(&survey.changes);
-        if self.debug {
-            self.print_check(&survey, e_i);
+        let reach = self.stop.wants_reach(hit) || (hit && self.watch.is_some());
+        if reach {
+            self.take_reach();
+            let now = self.world.time();
+            if let Some(w) = self.watch.as_mut() {
+                w.note(&self.reach, now);
+            }
         }
-        self.stop.decide(&self.world, &survey, hit, e_i)
+        if self.debug {
+            self.print_check(&survey, reach, e_i);
+        }
+        let reach = reach.then_some(&self.reach);
+        match self.stop.decide(&self.world, &survey, reach, hit, e_i) {
+            Decision::Continue => None,
+            Decision::SleepBed => {
+                self.sleep_bed();
+                None
+            }
+            Decision::Stop(rule) => Some(rule),
+        }
+    }
+
+    /// Takes the reach of every active grain into `self.reach`.
+    fn take_reach(&mut self) {
+        let ejected = self.detector.ejected();
+        let incident = self.bed.positions.len();
+        let rebounded = self.detector.crossings.rebound.is_some();
+        let eligible = |id: usize| !ejected[id] && !(id == incident && rebounded);
+        let into = std::mem::take(&mut self.reach);
+        let (z_th, max_time) = (self.setup.z_th, self.stop.max_time());
+        self.reach = Reach::take(&self.world, z_th, max_time, eligible, into);
+    }
+
+    /// Puts the grains in contact to sleep (only grains in flight can still eject; they
+    /// wake what they land on). Without an active set nothing can sleep.
+    fn sleep_bed(&mut self) {
+        if !self.active_set.enabled() || self.reach.resting.is_empty() {
+            return;
+        }
+        let changes: Vec<(usize, Status)> = self
+            .reach
+            .resting
+            .iter()
+            .map(|&id| (id, Status::Asleep))
+            .collect();
+        self.active_set.slept(&changes);
+        self.world.set_statuses(&changes);
     }
 
     /// One line about a check on stderr.
-    fn print_check(&self, survey: &Survey, e_i: f64) {
+    fn print_check(&self, survey: &Survey, reach: bool, e_i: f64) {
         let w = &self.world;
+        let (bed, flight) = match reach {
+            true => (self.reach.bed, self.reach.flight),
+            false => (true, true),
+        };
         eprintln!(
-            "t {:.4} active {} ke/E_I {:.2e} can_reach {} dt {:.2e}",
+            "t {:.4} active {} ke/E_I {:.2e} can_reach {} bed {} flight {} dt {:.2e}",
             w.time(),
             w.active_len(),
             survey.ke / e_i,
             survey.can_reach,
+            bed,
+            flight,
             w.params().dt
         );
     }

@@ -31,6 +31,32 @@ pub struct Shortcuts {
     pub dt_max: f64,
     /// Stop early by the stop rule (else run to the time cap).
     pub early_stop: bool,
+    /// Which stop rule (when `early_stop`). Records made before the field existed
+    /// read as [`StopRuleKind::KineticEnergy`], the rule they ran with; a mode without
+    /// early stop keeps that value, so its records read as before.
+    #[serde(default, skip_serializing_if = "StopRuleKind::is_kinetic_energy")]
+    pub stop_rule: StopRuleKind,
+}
+
+/// The rules that can end an impact before the time cap (see `impact::check`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopRuleKind {
+    /// Once no grain can reach z_th ballistically and the moving grains' kinetic energy
+    /// is below `ke_stop_fraction` E_I. The ringing frictionless bed keeps its energy
+    /// above that, so in practice an impact runs to the cap.
+    #[default]
+    KineticEnergy,
+    /// Once no grain can reach z_th, neither in flight nor with all the kinetic energy
+    /// of its neighbourhood; while only grains in flight still could (they may land
+    /// and splash), the bed in contact sleeps.
+    Reach,
+}
+
+impl StopRuleKind {
+    fn is_kinetic_energy(&self) -> bool {
+        *self == StopRuleKind::KineticEnergy
+    }
 }
 
 impl Shortcuts {
@@ -50,6 +76,7 @@ impl Shortcuts {
             steps_per_contact: 40.0,
             dt_max: 2e-6,
             early_stop: true,
+            stop_rule: StopRuleKind::Reach,
         }
     }
 
@@ -65,6 +92,7 @@ impl Shortcuts {
             steps_per_contact: 100.0,
             dt_max: 0.0,
             early_stop: false,
+            stop_rule: StopRuleKind::KineticEnergy,
         }
     }
 }

@@ -7,7 +7,8 @@
 
 use crate::bed::Bed;
 use crate::impact::record::{ImpactRecord, StopRule};
-use crate::impact::{run_impact, summarize, ImpactOptions, ImpactSummary, Shortcuts};
+use crate::impact::StopRuleKind;
+use crate::impact::{summarize, ImpactOptions, ImpactRun, ImpactSummary, ReachWatch, Shortcuts};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -20,9 +21,15 @@ pub struct Setting {
     pub shortcuts: Shortcuts,
 }
 
-/// The settings compared: the reference, the default, and each lever on its own.
+/// The settings compared: the reference, the default, and each lever on its own. The
+/// levers of the active set and the step are measured around the kinetic-energy stop
+/// (the default's settings with [`StopRuleKind::KineticEnergy`]), which runs to the
+/// cap: their differences are of the whole 0.2 s.
 pub fn settings() -> Vec<Setting> {
-    let d = Shortcuts::default_mode;
+    let d = || Shortcuts {
+        stop_rule: StopRuleKind::KineticEnergy,
+        ..Shortcuts::default_mode()
+    };
     vec![
         Setting {
             name: "reference",
@@ -30,6 +37,19 @@ pub fn settings() -> Vec<Setting> {
         },
         Setting {
             name: "default",
+            shortcuts: Shortcuts::default_mode(),
+        },
+        // The reach rule with the coarser sleep speed: two levers together, as the
+        // default would take them.
+        Setting {
+            name: "default with sleep 5 cm/s",
+            shortcuts: Shortcuts {
+                sleep_speed: 0.05,
+                ..Shortcuts::default_mode()
+            },
+        },
+        Setting {
+            name: "kinetic-energy stop",
             shortcuts: d(),
         },
         Setting {
@@ -125,6 +145,14 @@ pub struct Row {
     pub stop_rule: Option<StopRule>,
     /// Time of the last ejection (s since launch): how close it came to the cap.
     pub last_ejection_s: Option<f64>,
+    /// When the reach rule (watched in every setting) first found that no grain could
+    /// still reach z_th (s); `None` if it never did, or in rows made before the watch.
+    pub reach_spent_s: Option<f64>,
+    /// When it first found that no grain in contact could (s).
+    pub reach_bed_quiet_s: Option<f64>,
+    /// Ejections after `reach_spent_s`: what the reach rule would have missed in this
+    /// setting's run (0 where it ran on to the cap without being spent).
+    pub ejections_after_spent: Option<usize>,
 }
 
 impl Row {
@@ -155,7 +183,9 @@ fn row(
     s: &ImpactSummary,
     cpu_seconds: Option<f64>,
     threads: usize,
+    watch: ReachWatch,
 ) -> Row {
+    let after = |t: f64| record.ejections.iter().filter(|e| e.time > t).count();
     Row {
         setting: setting.into(),
         angle_deg: angle,
@@ -173,6 +203,9 @@ fn row(
         simulated_time: Some(s.simulated_time),
         stop_rule: Some(s.stop_rule),
         last_ejection_s: record.ejections.iter().map(|e| e.time).reduce(f64::max),
+        reach_spent_s: watch.spent_s,
+        reach_bed_quiet_s: watch.bed_quiet_s,
+        ejections_after_spent: Some(watch.spent_s.map_or(0, after)),
     }
 }
 
@@ -462,10 +495,19 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
                 opts.max_time = plan.max_time;
                 opts.shortcuts = setting.shortcuts.clone();
                 let cpu_start = process_cpu_seconds();
-                let (record, _, cost) = run_impact(bed, &opts);
+                let (record, watch, cost) = run_watched(bed, &opts);
                 let cpu = cpu_start.and_then(|a| Some(process_cpu_seconds()? - a));
                 let summary = summarize(&record, &cost, bed.params.mass);
-                let r = row(setting.name, angle, index, &record, &summary, cpu, threads);
+                let r = row(
+                    setting.name,
+                    angle,
+                    index,
+                    &record,
+                    &summary,
+                    cpu,
+                    threads,
+                    watch,
+                );
                 eprintln!(
                     "speed-vs-error: {} theta {angle} #{index}: {:.1} s wall, {:.1} s cpu",
                     setting.name,
@@ -481,6 +523,19 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
         }
     }
     read_rows(dir)
+}
+
+/// Runs one impact with the reach rule watched.
+fn run_watched(
+    bed: &Bed,
+    opts: &ImpactOptions,
+) -> (ImpactRecord, ReachWatch, crate::impact::record::ImpactCost) {
+    let mut run = ImpactRun::new(bed, opts);
+    run.watch_reach();
+    let rule = run.run_to_end();
+    let watch = run.reach_watch().unwrap_or_default();
+    let (record, _, cost) = run.finish(rule);
+    (record, watch, cost)
 }
 
 /// Mean and standard error of the mean (NaN where undefined).
@@ -553,6 +608,33 @@ pub struct Line {
     pub n: Difference,
     pub theta_e_deg: Difference,
     pub g1_share: Difference,
+    /// Ejections of the paired impacts, and how many of them came after the reach
+    /// rule found no grain could still reach z_th, over the impacts whose rows say
+    /// (`None` if none do).
+    pub missed: Option<Missed>,
+}
+
+/// Ejections the reach rule would have missed, over the impacts that watched it.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Missed {
+    pub impacts: usize,
+    pub ejections: usize,
+    pub after_spent: usize,
+}
+
+impl Missed {
+    /// Of the setting's rows among `rows`, those that watched the reach rule.
+    fn of(rows: &[&Row]) -> Option<Missed> {
+        let watched: Vec<(usize, usize)> = rows
+            .iter()
+            .filter_map(|r| Some((r.n_ejected, r.ejections_after_spent?)))
+            .collect();
+        (!watched.is_empty()).then(|| Missed {
+            impacts: watched.len(),
+            ejections: watched.iter().map(|w| w.0).sum(),
+            after_spent: watched.iter().map(|w| w.1).sum(),
+        })
+    }
 }
 
 fn difference(pairs: &[(&Row, &Row)], f: &dyn Fn(&Row) -> Option<f64>) -> Difference {
@@ -629,6 +711,7 @@ pub fn table_against(rows: &[Row], baseline: &str) -> Vec<Line> {
                 n: difference(&pairs, &|r| Some(r.n_ejected as f64)),
                 theta_e_deg: difference(&pairs, &|r| r.theta_e_mean_deg),
                 g1_share: difference(&pairs, &|r| Some(r.g1_energy_share)),
+                missed: Missed::of(&pairs.iter().map(|p| p.0).collect::<Vec<_>>()),
             });
         }
     }
@@ -643,8 +726,8 @@ pub fn format(lines: &[Line]) -> String {
 /// [`format()`] for a table made by [`table_against`] against `baseline`.
 pub fn format_against(lines: &[Line], baseline: &str) -> String {
     let mut s = String::from(
-        "| setting | theta_I | impacts | cpu s/impact | wall s/impact | speed-up (cpu) | speed-up (work) | d e_R | d n | d theta_E (deg) | d G1 share |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| setting | theta_I | impacts | cpu s/impact | wall s/impact | speed-up (cpu) | speed-up (work) | d e_R | d n | d theta_E (deg) | d G1 share | missed |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for l in lines {
         // difference (reference se; paired se), starred when outside two reference se,
@@ -662,8 +745,14 @@ pub fn format_against(lines: &[Line], baseline: &str) -> String {
                 d.mean, d.reference_se, d.paired_se
             )
         };
+        let missed = l.missed.map_or("-".to_string(), |m| {
+            format!(
+                "{} of {} ({} impacts)",
+                m.after_spent, m.ejections, m.impacts
+            )
+        });
         s += &format!(
-            "| {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {} | {} | {} | {} | {missed} |\n",
             l.setting,
             l.angle_deg,
             l.impacts,
@@ -680,7 +769,8 @@ pub fn format_against(lines: &[Line], baseline: &str) -> String {
     s += &format!(
         "\nEach difference: mean(setting - {baseline}) over the paired impacts ({baseline}'s standard error; \
          standard error of the paired differences); * marks |difference| > 2 {baseline} standard errors, \
-         ? an undefined standard error. \
+         ? an undefined standard error. Missed: ejections after the reach rule found that no grain \
+         could still reach z_th, of all ejections, over the impacts that watched it (- where none did). \
          Costs are medians over the impacts both ran with a CPU time; speed-ups are ratios of those medians.\n"
     );
     s
@@ -708,7 +798,22 @@ mod tests {
             simulated_time: Some(0.2),
             stop_rule: Some(StopRule::TimeCap),
             last_ejection_s: Some(0.05),
+            reach_spent_s: None,
+            reach_bed_quiet_s: None,
+            ejections_after_spent: None,
         }
+    }
+
+    #[test]
+    fn missed_ejections_are_summed_over_the_rows_that_watched() {
+        let mut watched = r("default", 0, 0.3, 10, 1.0, 10);
+        watched.ejections_after_spent = Some(2);
+        let mut clean = r("default", 1, 0.3, 7, 1.0, 10);
+        clean.ejections_after_spent = Some(0);
+        let unwatched = r("default", 2, 0.3, 5, 1.0, 10);
+        let m = Missed::of(&[&watched, &clean, &unwatched]).unwrap();
+        assert_eq!((m.impacts, m.ejections, m.after_spent), (2, 17, 2));
+        assert!(Missed::of(&[&unwatched]).is_none());
     }
 
     /// The line of `setting` in a table.

@@ -45,6 +45,7 @@
 //! | book-keeping   | `books`        | clock, counters, energy accounts               |
 //! | step limit     | `step_limit`   | the approach-speed bounds                      |
 //! | active set     | `active_set`   | status changes (energy, patches, woken grains) |
+//! | stop rule view | `reach`        | each active grain's neighbourhood and its energy |
 //! | snapshot       | `snapshot`     | [`WorldSnapshot`]: the parts in file order     |
 
 mod active_set;
@@ -53,6 +54,7 @@ mod forces;
 mod grains;
 mod integration;
 mod neighbours;
+mod reach;
 mod snapshot;
 mod step_limit;
 #[cfg(test)]
@@ -61,6 +63,7 @@ mod tests;
 pub use books::{Counters, Energy};
 pub use grains::Status;
 pub use neighbours::Contact;
+pub use reach::Neighbourhood;
 pub use snapshot::{SnapshotError, WorldSnapshot};
 pub use step_limit::{StepTooLarge, MIN_STEPS_PER_CONTACT};
 

@@ -1,0 +1,66 @@
+//! What the stop rule reads: each active grain's neighbourhood (the grains of its
+//! Verlet row) and the kinetic energy in it.
+
+use super::forces::for_each_wall;
+use super::World;
+use glam::DVec3;
+
+/// One active grain's neighbourhood at a check.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Neighbourhood {
+    /// The grain's id, position and velocity.
+    pub id: usize,
+    pub position: DVec3,
+    pub velocity: DVec3,
+    /// Sum of |v|^2 / 2 over the grain and every grain of its row (J/kg): the most
+    /// kinetic energy per unit mass the neighbourhood can hand one of its grains.
+    pub kinetic_per_mass: f64,
+    /// Highest centre among the grain itself and the row's grains that `eligible`
+    /// accepts (m).
+    pub top: f64,
+    /// Whether the grain touches another grain, the floor or a wall (else it is in
+    /// flight).
+    pub in_contact: bool,
+}
+
+impl World {
+    /// Calls `f` with the neighbourhood of every active grain, in slot order. A
+    /// sleeping row member counts at rest; `eligible(id)` says which row members may
+    /// count for the neighbourhood's top.
+    pub fn for_each_neighbourhood(
+        &self,
+        eligible: impl Fn(usize) -> bool,
+        mut f: impl FnMut(&Neighbourhood),
+    ) {
+        let g = &self.grains;
+        let p = &self.params;
+        let reach2 = 4.0 * p.radius * p.radius;
+        for s in 0..g.n_active {
+            let x = g.pos[s];
+            let mut n = Neighbourhood {
+                id: g.ids[s] as usize,
+                position: x,
+                velocity: g.vel[s],
+                kinetic_per_mass: 0.5 * g.vel[s].length_squared(),
+                top: x.z,
+                in_contact: touches_container(x, p.radius, p.box_side, p.wall_height),
+            };
+            for &t in self.lists.row(s) {
+                let t = t as usize;
+                n.kinetic_per_mass += 0.5 * g.vel[t].length_squared();
+                n.in_contact |= (x - g.pos[t]).length_squared() < reach2;
+                if eligible(g.ids[t] as usize) {
+                    n.top = n.top.max(g.pos[t].z);
+                }
+            }
+            f(&n);
+        }
+    }
+}
+
+/// Whether a grain at `x` overlaps the floor or a side wall.
+fn touches_container(x: DVec3, radius: f64, side: f64, wall_height: f64) -> bool {
+    let mut touches = false;
+    for_each_wall(x, radius, side, wall_height, |_, _| touches = true);
+    touches
+}
