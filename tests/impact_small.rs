@@ -161,3 +161,45 @@ fn a_40_m_s_head_on_impact_passes_its_audit() {
     assert!(a.max_overlap_over_r < 0.1, "{a:?}");
     assert_eq!(a.tunnelled, 0, "{a:?}");
 }
+
+/// The reach rule ends an impact once no grain can still reach z_th. Watched in a run
+/// that goes on to the cap (the kinetic-energy rule: the bed rings on), it finds the
+/// impact spent, and no ejection comes after.
+#[test]
+fn the_reach_rule_ends_an_impact_once_no_grain_can_reach_z_th() {
+    use splash::impact::record::{ImpactRecord, StopRule};
+    use splash::impact::{ImpactRun, StopRuleKind};
+    let b = small_bed();
+    // 5 m/s head-on: in the small box, faster ejecta bounce between the walls to the cap.
+    let mut opts = ImpactOptions::new(5.0, 90.0, 3);
+    opts.max_time = 0.2;
+    assert_eq!(opts.shortcuts.stop_rule, StopRuleKind::Reach);
+    let (reach, _, _) = impact::run_impact(&b, &opts);
+    assert_eq!(reach.stop_rule, StopRule::Settled);
+    assert!(reach.end_time < opts.max_time, "{}", reach.end_time);
+
+    opts.shortcuts.stop_rule = StopRuleKind::KineticEnergy;
+    let mut run = ImpactRun::new(&b, &opts);
+    run.watch_reach();
+    let rule = run.run_to_end();
+    let watch = run.reach_watch().unwrap();
+    let (on, _, _) = run.finish(rule);
+    let spent = watch
+        .spent_s
+        .expect("the reach rule finds the impact spent");
+    assert!(spent < on.end_time);
+    assert!(on.ejections.iter().all(|e| e.time <= spent), "{on:?}");
+    // Until the reach rule first finds the bed quiet (and starts to put it to sleep),
+    // both runs are one run.
+    let quiet = watch.bed_quiet_s.unwrap();
+    assert!(quiet <= spent);
+    assert_eq!(reach.impact_time, on.impact_time);
+    let before = |r: &ImpactRecord| -> Vec<_> {
+        r.ejections
+            .iter()
+            .filter(|e| e.time <= quiet)
+            .copied()
+            .collect()
+    };
+    assert_eq!(before(&reach), before(&on));
+}

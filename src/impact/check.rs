@@ -214,8 +214,11 @@ impl StopCheck {
         hit: bool,
         e_i: f64,
     ) -> Decision {
+        let capped = world.time() >= self.max_time;
         if self.early_stop && hit {
             let settled = match (self.rule, reach) {
+                // At the cap a grain in flight has no time left to land: the cap ends it.
+                (StopRuleKind::Reach, _) if capped => false,
                 (StopRuleKind::Reach, Some(r)) if !r.bed && r.flight => {
                     return Decision::SleepBed;
                 }
@@ -229,7 +232,7 @@ impl StopCheck {
                 return Decision::Stop(StopRule::Settled);
             }
         }
-        if world.time() >= self.max_time {
+        if capped {
             return Decision::Stop(StopRule::TimeCap);
         }
         Decision::Continue
