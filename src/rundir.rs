@@ -240,7 +240,13 @@ fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<(), Run
         .expect("settings are an object")
         .iter()
         .filter(|(k, v)| old.get(k.as_str()) != Some(v))
-        .map(|(k, v)| format!("{k}: {} in the run, {v} in this splash", old[k.as_str()]))
+        .map(|(k, v)| {
+            // A field the run's splash did not have reads as its default.
+            let was = old
+                .get(k.as_str())
+                .map_or("absent".into(), |w| w.to_string());
+            format!("{k}: {was} in the run, {v} in this splash")
+        })
         .collect();
     Err(RunDirError::OtherMode {
         root: root.to_path_buf(),

@@ -256,6 +256,18 @@ fn a_run_started_with_other_model_settings_is_refused_naming_the_field() {
         )),
         "{e}"
     );
+    // Made by a splash from before the reach rule: its settings have no `stop_rule`
+    // (they read as the kinetic-energy rule they ran with); refused, naming the setting.
+    let mut before_reach = recorded.clone();
+    before_reach.as_object_mut().unwrap().remove("stop_rule");
+    std::fs::write(&mode_file, serde_json::to_string(&before_reach).unwrap()).unwrap();
+    let o = run(&job, &dir, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("stop_rule: absent in the run, \"reach\" in this splash"),
+        "{e}"
+    );
     // Made by a splash from before the settings were kept: cannot be checked, refused.
     std::fs::remove_file(&mode_file).unwrap();
     let o = run(&job, &dir, &[]);

@@ -67,8 +67,9 @@ pub struct ImpactOptions {
     pub sample_interval: f64,
     /// Hard time cap (s).
     pub max_time: f64,
-    /// The impact may end once the kinetic energy of the moving grains is below this
-    /// fraction of E_I (and no grain can still reach z_th).
+    /// Under the kinetic-energy stop rule ([`StopRuleKind::KineticEnergy`]), the
+    /// impact may end once the kinetic energy of the moving grains is below this
+    /// fraction of E_I (and no grain can still reach z_th ballistically).
     pub ke_stop_fraction: f64,
     /// Check the stop rule and the active set this often (s).
     pub check_interval: f64,

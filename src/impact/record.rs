@@ -9,8 +9,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopRule {
-    /// No grain can still reach z_th ballistically and the disturbed region's kinetic
-    /// energy fell below the stated fraction of E_I.
+    /// The mode's stop rule ended it ([`crate::impact::StopRuleKind`]): no grain could
+    /// still reach z_th (the reach rule; the kinetic-energy rule also asks the
+    /// disturbed region's kinetic energy to fall below its fraction of E_I).
     Settled,
     /// The hard time cap was reached first.
     TimeCap,

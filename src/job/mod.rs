@@ -36,7 +36,7 @@
 //! | `bed[i].box_cm` | float | rp, fcc: [14 r, 200] cm (the incident circle fits) | 35 |
 //! | `bed[i].path` | string | file only: an existing file, relative to the job file | required for file |
 //! | `impact.max_time_s` | float | (0, 10] s | 0.2 |
-//! | `impact.ke_stop_fraction` | float | (0, 1) | 1e-3 |
+//! | `impact.ke_stop_fraction` | float | (0, 1); read by the kinetic-energy stop rule only, which neither mode uses | 1e-3 |
 //! | `impact.mode` | string | `accelerated`, `reference` | `accelerated` |
 //! | `impact.steps_per_contact` | float | accelerated only: [10, 1000] | this splash's default (40) |
 //! | `impact.sleep_speed_m_s` | float | accelerated only: (0, 1] m/s | this splash's default (0.02) |
