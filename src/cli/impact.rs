@@ -31,7 +31,7 @@ pub struct ImpactArgs {
     #[arg(long, default_value_t = 0.2)]
     max_time: f64,
     /// Sleep speed (m/s) of the active set, in (0, 1] (as `impact.sleep_speed_m_s`;
-    /// default: the accelerated mode's, 0.02).
+    /// default: the accelerated mode's, 0.05).
     #[arg(long)]
     sleep_speed: Option<f64>,
     /// Steps per contact of the fastest live approach (the adaptive step's

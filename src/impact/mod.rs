@@ -117,6 +117,8 @@ pub struct ImpactRun<'b> {
     reach: Reach,
     /// When the reach rule would have acted, while watched ([`ImpactRun::watch_reach`]).
     watch: Option<ReachWatch>,
+    /// Whether the impact runs on to the cap past its stop rule ([`ImpactRun::run_on`]).
+    run_on: bool,
     tally: Tally,
     audit: Option<Audit>,
     /// Prints a line at every check (`SPLASH_DEBUG` set).
@@ -176,6 +178,7 @@ impl<'b> ImpactRun<'b> {
             stop: StopCheck::new(opts),
             reach: Reach::default(),
             watch: None,
+            run_on: false,
             tally: Tally::new(&world, started),
             audit: None,
             debug: std::env::var_os("SPLASH_DEBUG").is_some(),
@@ -201,6 +204,14 @@ impl<'b> ImpactRun<'b> {
     /// lab: not saved with the impact's state).
     pub fn watch_reach(&mut self) {
         self.watch = Some(ReachWatch::default());
+    }
+
+    /// Runs on to the time cap past the stop rule, with the reach rule watched: the
+    /// ejections after the watch found the impact spent are those the rule misses (for
+    /// the lab: not saved with the impact's state).
+    pub fn run_on(&mut self) {
+        self.run_on = true;
+        self.watch_reach();
     }
 
     /// What the watch found, when watched.
@@ -275,6 +286,7 @@ impl<'b> ImpactRun<'b> {
                 self.sleep_bed();
                 None
             }
+            Decision::Stop(StopRule::Settled) if self.run_on => None,
             Decision::Stop(rule) => Some(rule),
         }
     }

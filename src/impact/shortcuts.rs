@@ -64,7 +64,10 @@ impl Shortcuts {
     pub fn default_mode() -> Shortcuts {
         Shortcuts {
             active_set: true,
-            sleep_speed: 0.02,
+            // 5 cm/s: on the 9.4k ensemble with the reach rule (30 pairs per angle)
+            // every difference from the reference stays inside two reference standard
+            // errors (benches/results/README.md), at a quarter less work than 2 cm/s.
+            sleep_speed: 0.05,
             sleep_accel: 5.0,
             sleep_window: 1e-3,
             adaptive_dt: true,

@@ -39,7 +39,7 @@
 //! | `impact.ke_stop_fraction` | float | (0, 1); read by the kinetic-energy stop rule only, which neither mode uses | 1e-3 |
 //! | `impact.mode` | string | `accelerated`, `reference` | `accelerated` |
 //! | `impact.steps_per_contact` | float | accelerated only: [10, 1000] | this splash's default (40) |
-//! | `impact.sleep_speed_m_s` | float | accelerated only: (0, 1] m/s | this splash's default (0.02) |
+//! | `impact.sleep_speed_m_s` | float | accelerated only: (0, 1] m/s | this splash's default (0.05) |
 //! | `params.*` | floats | `radius`, `mass`, `k_n`, `restitution`, `gravity`, `wall_height`, `dt`, `skin`: ranges of [`Params::validate`]; `dt` also at most t_c/30 at the fastest speed | [`Params::default`] |
 //!
 //! The box is a bed property (`bed[i].box_cm`), so `params.box_side` is refused;

@@ -19,96 +19,104 @@ use std::path::{Path, PathBuf};
 pub struct Setting {
     pub name: &'static str,
     pub shortcuts: Shortcuts,
+    /// Run on to the cap past the stop rule (counting what it misses).
+    pub run_on: bool,
 }
 
-/// The settings compared: the reference, the default, and each lever on its own. The
-/// levers of the active set and the step are measured around the kinetic-energy stop
-/// (the default's settings with [`StopRuleKind::KineticEnergy`]), which runs to the
-/// cap: their differences are of the whole 0.2 s.
+/// A setting that stops by its rule.
+fn setting(name: &'static str, shortcuts: Shortcuts) -> Setting {
+    Setting {
+        name,
+        shortcuts,
+        run_on: false,
+    }
+}
+
+/// The settings compared: the reference, the default (and the default run on past its
+/// stop, to count the ejections it misses), and each lever on its own. The levers of
+/// the active set and the step are measured around the kinetic-energy stop (the
+/// default's step with a 2 cm/s sleep and [`StopRuleKind::KineticEnergy`]), which runs
+/// to the cap: their differences are of the whole 0.2 s.
 pub fn settings() -> Vec<Setting> {
-    let d = || Shortcuts {
+    let ke = || Shortcuts {
         stop_rule: StopRuleKind::KineticEnergy,
+        sleep_speed: 0.02,
         ..Shortcuts::default_mode()
     };
     vec![
+        setting("reference", Shortcuts::reference()),
+        setting("default", Shortcuts::default_mode()),
         Setting {
-            name: "reference",
-            shortcuts: Shortcuts::reference(),
+            run_on: true,
+            ..setting("default run on", Shortcuts::default_mode())
         },
-        Setting {
-            name: "default",
-            shortcuts: Shortcuts::default_mode(),
-        },
-        // The reach rule with the coarser sleep speed: two levers together, as the
-        // default would take them.
-        Setting {
-            name: "default with sleep 5 cm/s",
-            shortcuts: Shortcuts {
-                sleep_speed: 0.05,
+        // The reach rule at the kinetic-energy stop's sleep speed: what the default's
+        // coarser sleep buys on top of the rule.
+        setting(
+            "reach at sleep 2 cm/s",
+            Shortcuts {
+                sleep_speed: 0.02,
                 ..Shortcuts::default_mode()
             },
-        },
-        Setting {
-            name: "kinetic-energy stop",
-            shortcuts: d(),
-        },
-        Setting {
-            name: "no active set",
-            shortcuts: Shortcuts {
+        ),
+        setting("kinetic-energy stop", ke()),
+        setting(
+            "no active set",
+            Shortcuts {
                 active_set: false,
-                ..d()
+                ..ke()
             },
-        },
-        Setting {
-            name: "sleep 1 cm/s",
-            shortcuts: Shortcuts {
+        ),
+        setting(
+            "sleep 1 cm/s",
+            Shortcuts {
                 sleep_speed: 0.01,
-                ..d()
+                ..ke()
             },
-        },
-        Setting {
-            name: "sleep 5 cm/s",
-            shortcuts: Shortcuts {
+        ),
+        setting(
+            "sleep 5 cm/s",
+            Shortcuts {
                 sleep_speed: 0.05,
-                ..d()
+                ..ke()
             },
-        },
+        ),
         // A fixed step is the reference's (impact::ImpactRun's params: t_c/100 of a
         // 40 m/s contact, 2.44e-7 s for the paper's grains), with the active set and the
         // early stop kept: the adaptive step's share of a difference, alone.
-        Setting {
-            name: "fixed reference dt",
-            shortcuts: Shortcuts {
+        setting(
+            "fixed reference dt",
+            Shortcuts {
                 adaptive_dt: false,
-                ..d()
+                ..ke()
             },
-        },
+        ),
         // The adaptive step's resolution both ways from the default's 40: finer to see
         // whether a difference shrinks with the step, coarser as a speed lever (the
         // scheme's restitution error is below 3e-4 at 30 steps per contact).
-        Setting {
-            name: "100 steps per contact",
-            shortcuts: Shortcuts {
+        setting(
+            "100 steps per contact",
+            Shortcuts {
                 steps_per_contact: 100.0,
-                ..d()
+                ..ke()
             },
-        },
-        Setting {
-            name: "35 steps per contact",
-            shortcuts: Shortcuts {
+        ),
+        setting(
+            "35 steps per contact",
+            Shortcuts {
                 steps_per_contact: 35.0,
-                ..d()
+                ..ke()
             },
-        },
+        ),
         // Finer than the default by a quarter: whether the paired differences to the
         // default stay within noise.
-        Setting {
-            name: "50 steps per contact",
-            shortcuts: Shortcuts {
+        setting(
+            "50 steps per contact",
+            Shortcuts {
                 steps_per_contact: 50.0,
-                ..d()
+                ..ke()
             },
-        },
+        ),
     ]
 }
 
@@ -495,7 +503,7 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
                 opts.max_time = plan.max_time;
                 opts.shortcuts = setting.shortcuts.clone();
                 let cpu_start = process_cpu_seconds();
-                let (record, watch, cost) = run_watched(bed, &opts);
+                let (record, watch, cost) = run_watched(bed, &opts, setting.run_on);
                 let cpu = cpu_start.and_then(|a| Some(process_cpu_seconds()? - a));
                 let summary = summarize(&record, &cost, bed.params.mass);
                 let r = row(
@@ -525,13 +533,17 @@ pub fn run(bed: &Bed, dir: &Path, plan: &Plan) -> std::io::Result<Vec<Row>> {
     read_rows(dir)
 }
 
-/// Runs one impact with the reach rule watched.
+/// Runs one impact with the reach rule watched (and on to the cap, if `run_on`).
 fn run_watched(
     bed: &Bed,
     opts: &ImpactOptions,
+    run_on: bool,
 ) -> (ImpactRecord, ReachWatch, crate::impact::record::ImpactCost) {
     let mut run = ImpactRun::new(bed, opts);
-    run.watch_reach();
+    match run_on {
+        true => run.run_on(),
+        false => run.watch_reach(),
+    }
     let rule = run.run_to_end();
     let watch = run.reach_watch().unwrap_or_default();
     let (record, _, cost) = run.finish(rule);
