@@ -331,3 +331,89 @@ fn a_bad_job_exits_2_and_creates_nothing() {
         stderr(&o)
     );
 }
+
+/// The shard of each "SHARD impact K/N done" line of the runner's plain progress on
+/// stderr whose impact ends its shard (K = N), in the order the lines came.
+fn shards_finished_in(line: &str) -> Option<String> {
+    let (_, rest) = line.split_once(" splash: ")?;
+    let (shard, rest) = rest.split_once(" impact ")?;
+    let (k, rest) = rest.split_once('/')?;
+    let (n, _) = rest.split_once(" done in ")?;
+    (k == n).then(|| shard.to_string())
+}
+
+/// A sweep stopped early holds about as many shards of every ensemble: one thread takes
+/// the shards breadth-first (shard 0 of every ensemble, then shard 1, ...), so after
+/// SIGTERM the finished shards are a prefix of that order and the ensembles' counts
+/// differ by at most one shard. Resumed, it finishes every shard.
+#[test]
+fn a_sweep_stopped_early_holds_every_ensemble_within_one_shard() {
+    use std::io::BufRead;
+    let t = temp_dir("breadth");
+    let job = job_file(
+        &t,
+        "job",
+        &[
+            ("impacts_per_ensemble = 4", "impacts_per_ensemble = 3"),
+            ("shard_size = 2", "shard_size = 1"),
+            (
+                "angles_deg = [40.0, 90.0]",
+                "angles_deg = [40.0, 60.0, 90.0]",
+            ),
+        ],
+    );
+    let plan = splash::job::Job::load(&job).unwrap().plan();
+    let order: Vec<String> = plan
+        .run_order()
+        .iter()
+        .map(|&r| plan.shard(r).id.clone())
+        .collect();
+    assert_eq!(order.len(), 9);
+    let dir = t.join("run");
+    let mut child = splash()
+        .arg("run")
+        .arg(&job)
+        .arg("--dir")
+        .arg(&dir)
+        .args(["--threads", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
+    let mut finished = Vec::new();
+    for line in lines {
+        if let Some(shard) = shards_finished_in(&line.unwrap()) {
+            finished.push(shard);
+            if finished.len() == 4 {
+                let ok = Command::new("kill")
+                    .args(["-TERM", &child.id().to_string()])
+                    .status()
+                    .unwrap();
+                assert!(ok.success());
+            }
+        }
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(3), "stopped by SIGTERM: {finished:?}");
+    assert_eq!(finished[..], order[..finished.len()], "not in run order");
+    let mut counts = std::collections::BTreeMap::new();
+    for e in &plan.ensembles {
+        let done = (0..e.shards.len())
+            .filter(|s| dir.join(format!("{}/shard-{s:03}.mcap", e.id)).exists())
+            .count();
+        counts.insert(e.id.clone(), done);
+    }
+    let (lo, hi) = (
+        counts.values().min().unwrap(),
+        counts.values().max().unwrap(),
+    );
+    assert!(*lo >= 1 && hi - lo <= 1, "per-ensemble shards: {counts:?}");
+    assert_eq!(counts.values().sum::<usize>(), finished.len());
+    assert!(finished.len() < 9, "the run ended before the signal");
+    let o = run(&job, &dir, &["--threads", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for id in &order {
+        assert!(dir.join(format!("{id}.mcap")).exists(), "{id} missing");
+    }
+}

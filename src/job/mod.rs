@@ -80,8 +80,8 @@ pub use bed::{BedSource, BedSpec, BedSpecKind};
 pub use error::{JobError, TomlError};
 pub use impact_section::{ImpactMode, ImpactSection, ImpactSettings};
 pub use plan::{
-    ensemble_id, impact_seed, name_hash, splitmix64, ImpactId, PlanError, PlannedEnsemble,
-    PlannedImpact, Shard, ShardRef, SweepPlan,
+    ensemble_id, impact_seed, name_hash, sort_into_run_order, splitmix64, ImpactId, PlanError,
+    PlannedEnsemble, PlannedImpact, Shard, ShardRef, SweepPlan,
 };
 
 use crate::model::Params;

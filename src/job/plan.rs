@@ -1,10 +1,15 @@
 //! The plan: what a job runs, as a pure function of the job.
 //!
-//! Order (fixed, and the order shards are listed, run and split across array tasks):
+//! Plan order (fixed, the order shards are listed and split across array tasks):
 //! ensembles are beds in the job file's order, then speeds in the file's order, then
 //! angles in the file's order (angles vary fastest). Each ensemble holds
 //! `impacts_per_ensemble` impacts, indices 0.., cut into shards of `shard_size`
 //! contiguous indices (the last may be shorter).
+//!
+//! Run order ([`SweepPlan::run_order`], the order a process takes its shards in):
+//! breadth-first across ensembles, shard 0 of every ensemble in plan order, then shard 1
+//! of every ensemble, and so on, so that a sweep stopped at any point holds about the
+//! same number of impacts in every ensemble.
 //!
 //! Seeds: every impact's seed is [`impact_seed`] of (job seed, bed name, speed bits,
 //! angle bits, impact index), so it does not depend on the shard size, on the shard an
@@ -171,11 +176,18 @@ pub struct PlannedEnsemble {
     pub shards: Vec<Shard>,
 }
 
-/// A shard's place in the plan: `plan.ensembles[ensemble].shards[shard]`.
+/// A shard's place in the plan: `plan.ensembles[ensemble].shards[shard]`. Its `Ord` is
+/// plan order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub struct ShardRef {
     pub ensemble: usize,
     pub shard: usize,
+}
+
+/// Sorts `shards` into run order (module docs): by shard index inside the ensemble,
+/// then by ensemble.
+pub fn sort_into_run_order(shards: &mut [ShardRef]) {
+    shards.sort_unstable_by_key(|r| (r.shard, r.ensemble));
 }
 
 /// A bad `--shard-index I --shard-count N` pair.
@@ -225,6 +237,14 @@ impl SweepPlan {
         })
     }
 
+    /// Every shard in run order (module docs): what one process without an array task
+    /// runs, in the order its threads take them.
+    pub fn run_order(&self) -> Vec<ShardRef> {
+        let mut order: Vec<ShardRef> = self.shards().map(|(r, _)| r).collect();
+        sort_into_run_order(&mut order);
+        order
+    }
+
     /// Every impact in plan order.
     pub fn impacts(&self) -> impl Iterator<Item = &PlannedImpact> {
         self.shards().flat_map(|(_, s)| s.impacts.iter())
@@ -249,7 +269,8 @@ impl SweepPlan {
     /// differ in cost (40 m/s against 10 m/s, RP against FCC) and an ensemble's shards
     /// are adjacent in plan order, so blocks would hand one task all the dear shards.
     /// Over the tasks 0..count the lists are disjoint and cover every shard once; a task
-    /// beyond the shard count gets an empty list.
+    /// beyond the shard count gets an empty list. The list is in plan order; the runner
+    /// takes it in run order ([`sort_into_run_order`]).
     pub fn for_array_task(&self, index: u32, count: u32) -> Result<Vec<ShardRef>, PlanError> {
         if count == 0 {
             return Err(PlanError::NoTasks);
@@ -362,15 +383,76 @@ mod tests {
         assert_eq!(id.to_string(), "fcc_v40_a60/impact-007");
     }
 
-    #[test]
-    fn array_task_arguments_are_checked() {
-        let impact = ImpactSettings {
+    fn settings() -> ImpactSettings {
+        ImpactSettings {
             capture_height_above_surface_m: 0.005,
             sample_interval_s: 5e-4,
             max_time_s: 0.2,
             ke_stop_fraction: 1e-3,
             shortcuts: crate::impact::Shortcuts::reference(),
-        };
+        }
+    }
+
+    #[test]
+    fn run_order_is_breadth_first_and_holds_every_shard_once() {
+        // 2 beds x 1 speed x 2 angles = 4 ensembles of 4 shards; shortened to 4, 1, 3
+        // and 2 shards so that the ensembles differ in shard count.
+        let mut p = build(
+            "j",
+            String::new(),
+            1,
+            &["rp", "fcc"],
+            &[25.0],
+            &[40.0, 90.0],
+            10,
+            3,
+            settings(),
+        );
+        for (e, keep) in [4, 1, 3, 2].into_iter().enumerate() {
+            p.ensembles[e].shards.truncate(keep);
+        }
+        let order: Vec<(usize, usize)> = p
+            .run_order()
+            .iter()
+            .map(|r| (r.ensemble, r.shard))
+            .collect();
+        let want = [
+            (0, 0),
+            (1, 0),
+            (2, 0),
+            (3, 0),
+            (0, 1),
+            (2, 1),
+            (3, 1),
+            (0, 2),
+            (2, 2),
+            (0, 3),
+        ];
+        assert_eq!(order, want);
+        let mut plan_order: Vec<ShardRef> = p.shards().map(|(r, _)| r).collect();
+        let mut sorted = p.run_order();
+        sorted.sort();
+        plan_order.sort();
+        assert_eq!(sorted, plan_order, "every shard exactly once");
+        // Any prefix holds per-ensemble counts that differ by at most one shard among
+        // the ensembles that still have shards left.
+        for k in 0..=order.len() {
+            let mut counts = [0usize; 4];
+            for &(e, _) in &order[..k] {
+                counts[e] += 1;
+            }
+            let open: Vec<usize> = (0..4)
+                .filter(|&e| counts[e] < p.ensembles[e].shards.len())
+                .map(|e| counts[e])
+                .collect();
+            if let (Some(lo), Some(hi)) = (open.iter().min(), counts.iter().max()) {
+                assert!(hi - lo <= 1, "prefix {k}: {counts:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn array_task_arguments_are_checked() {
         let p = build(
             "j",
             String::new(),
@@ -380,7 +462,7 @@ mod tests {
             &[90.0],
             10,
             3,
-            impact,
+            settings(),
         );
         assert_eq!(p.for_array_task(0, 0), Err(PlanError::NoTasks));
         let e = p.for_array_task(3, 3).unwrap_err();

@@ -5,8 +5,10 @@
 //! another job ([`crate::rundir`]); check every checkpoint of the shards to run, refusing a
 //! damaged one ([`checkpoint`]); prepare each bed once per bed spec, cached under
 //! `beds/` by [`Job::bed_key`]; run the shards in a rayon pool of `threads` threads,
-//! impacts one after another inside a shard; write the manifest, which records how the
-//! invocation ended whatever the path ([`crate::rundir::InvocationState`]).
+//! each thread taking the next shard in run order (breadth-first across ensembles,
+//! [`SweepPlan::run_order`]), impacts one after another inside a shard; write the
+//! manifest, which records how the invocation ended whatever the path
+//! ([`crate::rundir::InvocationState`]).
 //!
 //! # Granularity of resuming
 //! An impact in flight saves its whole state ([`crate::impact::ImpactRun::save`]:
@@ -45,6 +47,7 @@ pub use error::{chain, RunError};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -52,7 +55,7 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::bed::{self, Bed, FccOptions, PourOptions};
-use crate::job::{BedSource, BedSpec, Job, ShardRef, SweepPlan};
+use crate::job::{sort_into_run_order, BedSource, BedSpec, Job, ShardRef, SweepPlan};
 use crate::rundir::{self, Invocation, InvocationState, Layout, Manifest, RunDir};
 use crate::store::{self, read_state, write_state};
 use crate::world;
@@ -119,10 +122,11 @@ pub fn job_meta(job: &Job) -> Value {
 pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport, RunError> {
     let started = Instant::now();
     let plan = job.plan();
-    let share: Vec<ShardRef> = match opts.array_task {
+    let mut share: Vec<ShardRef> = match opts.array_task {
         Some((i, n)) => plan.for_array_task(i, n)?,
         None => plan.shards().map(|(r, _)| r).collect(),
     };
+    sort_into_run_order(&mut share);
     if opts.threads == 0 {
         return Err(RunError::NoThreads);
     }
@@ -330,20 +334,33 @@ fn run_share(
 
 type ShardResults = Vec<(ShardRef, Result<ShardEnd, RunError>)>;
 
-/// Prepares the beds `todo` needs, then runs its shards in parallel; empty when a
-/// signal stopped a bed preparation.
+/// Prepares the beds `todo` needs, then runs its shards on every thread of the pool,
+/// each thread taking the next shard of `todo` as it becomes free, so shards start in
+/// the order of `todo` (run order). A thread's own broadcast job cannot be stolen, so
+/// no shard starts nested inside another's world step. The results are in the order of
+/// `todo`; empty when a signal stopped a bed preparation.
 fn run_shards(ctx: &Ctx, todo: &[ShardRef]) -> Result<ShardResults, RunError> {
     let Some(beds) = prepare_beds(ctx, todo)? else {
         return Ok(Vec::new());
     };
-    Ok(todo
-        .par_iter()
-        .map(|&r| {
+    let next = AtomicUsize::new(0);
+    let mut results: Vec<(usize, ShardRef, Result<ShardEnd, RunError>)> = rayon::broadcast(|_| {
+        let mut taken = Vec::new();
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&r) = todo.get(k) else {
+                return taken;
+            };
             let shard = ctx.plan.shard(r);
             let bed = &beds[&ctx.plan.ensembles[shard.ensemble].bed_index];
-            (r, shard::run_shard(ctx, r, bed))
-        })
-        .collect())
+            taken.push((k, r, shard::run_shard(ctx, r, bed)));
+        }
+    })
+    .into_iter()
+    .flatten()
+    .collect();
+    results.sort_unstable_by_key(|(k, ..)| *k);
+    Ok(results.into_iter().map(|(_, r, res)| (r, res)).collect())
 }
 
 struct Ctx<'a> {

@@ -44,7 +44,8 @@ pub fn script(job: &Job, job_path: &Path, dir: &Path, splash: &Path, o: &SlurmOp
     format!(
         r#"#!/bin/bash
 # sbatch script for job `{name}`: {impacts} impacts in {shards} shards, as an array of
-# {n} tasks (task I runs shards I, I+{n}, I+2*{n}, ... of the plan). Printed by
+# {n} tasks (task I runs shards I, I+{n}, I+2*{n}, ... of the plan, breadth-first
+# across ensembles). Printed by
 # `splash slurm`; submit with `sbatch THIS_FILE`.
 #
 # Every task writes only its own shards' files in the shared run directory (renamed
