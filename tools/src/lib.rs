@@ -14,8 +14,10 @@
 //! | [`report`] | `splash-tools report`: Markdown and JSON |
 //! | [`splash_function`] | `splash-tools splash-function`: the fitted splash function as JSON |
 //! | [`replay`] | `splash-tools replay`: one file's impacts |
+//! | [`export`] | `splash-tools export`: every impact and ejected grain as CSV tables (zstd) |
 
 pub mod data;
+pub mod export;
 pub mod figures;
 pub mod impact;
 pub mod observables;

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use splash_tools::data::Source;
+use splash_tools::export::{export, ExportError};
 use splash_tools::replay::{replay, ReplayOptions};
 use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
 use splash_tools::BadInput;
@@ -51,6 +52,19 @@ enum Cmd {
         /// Print the JSON document instead of the Markdown report.
         #[arg(long)]
         json: bool,
+    },
+    /// Write every impact and every ejected grain as CSV tables (impacts.csv.zst,
+    /// ejections.csv.zst), from the logs alone.
+    Export {
+        /// A run directory, or one or more MCAP shard logs.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Write both tables into this folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Read damaged logs up to the damage instead of refusing them.
+        #[arg(long)]
+        salvage: bool,
     },
     /// Write the fitted splash function as JSON (schema in the README).
     SplashFunction {
@@ -133,6 +147,11 @@ fn main() -> ExitCode {
         ),
         Cmd::Report { logs, out, json } => run_report(&logs, out, json),
         Cmd::SplashFunction { logs, out } => run_splash_function(&logs, &out),
+        Cmd::Export {
+            inputs,
+            out,
+            salvage,
+        } => run_export(&inputs, &out, salvage),
     }
 }
 
@@ -211,4 +230,32 @@ fn run_splash_function(logs: &Logs, out: &Path) -> ExitCode {
         o.beds.len()
     );
     ExitCode::SUCCESS
+}
+
+/// `export`: both tables written into `out`; what was written on stderr.
+fn run_export(inputs: &[PathBuf], out: &Path, salvage: bool) -> ExitCode {
+    let source = match Source::from_args(inputs) {
+        Ok(s) => s,
+        Err(e) => return bad(e),
+    };
+    match export(&source, salvage, out) {
+        Ok(o) => {
+            for (f, rows) in o.files.iter().zip([o.ejections, o.impacts]) {
+                eprintln!("splash-tools: wrote {} ({rows} rows)", f.display());
+            }
+            let unfinished = o.unfinished_shards();
+            if unfinished > 0 {
+                eprintln!(
+                    "splash-tools: partial sweep: {unfinished} of {} shards are not finished; the tables hold their complete impacts only",
+                    o.shards.len()
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(ExportError::Input(e)) => bad(e),
+        Err(e) => {
+            eprintln!("splash-tools: error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
 }

@@ -376,3 +376,126 @@ fn report_draws_the_figures_and_splash_function_writes_its_schema() {
     assert!(err.contains("/nonexistent/run"), "{err}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// The header and rows of a `.csv.zst` table, fields split at commas (the export quotes
+/// nothing: no value holds a comma).
+fn csv_table(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let bytes = zstd::decode_all(std::fs::File::open(path).unwrap()).unwrap();
+    let text = String::from_utf8(bytes).unwrap();
+    let mut lines = text
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect::<Vec<_>>());
+    let header = lines.next().unwrap();
+    let rows: Vec<Vec<String>> = lines.collect();
+    for r in &rows {
+        assert_eq!(r.len(), header.len(), "{}: {r:?}", path.display());
+    }
+    (header, rows)
+}
+
+/// The value of column `name` in `row`.
+fn cell<'a>(header: &[String], row: &'a [String], name: &str) -> &'a str {
+    &row[header.iter().position(|h| h == name).unwrap()]
+}
+
+#[test]
+fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
+    use splash_tools::export::{EJECTION_COLUMNS, IMPACT_COLUMNS};
+    let dir = smoke();
+    let out = tmp("export");
+    let (code, _, err) = run(&[
+        "export",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (eh, ejections) = csv_table(&out.join("ejections.csv.zst"));
+    let (ih, impacts) = csv_table(&out.join("impacts.csv.zst"));
+    assert_eq!(eh, EJECTION_COLUMNS);
+    assert_eq!(ih, IMPACT_COLUMNS);
+
+    // As many rows as `replay --json` lists impacts and ejected grains.
+    let (mut n_impacts, mut n_ejected) = (0, 0);
+    for f in shards(dir) {
+        let (code, text, err) = run(&["replay", f.to_str().unwrap(), "--json"]);
+        assert_eq!(code, 0, "{err}");
+        let doc: Value = serde_json::from_str(&text).unwrap();
+        for imp in doc["impacts"].as_array().unwrap() {
+            n_impacts += 1;
+            n_ejected += imp["analysis"]["ejecta"].as_array().unwrap().len();
+        }
+    }
+    assert_eq!((impacts.len(), ejections.len()), (n_impacts, n_ejected));
+    assert!(n_ejected > 0);
+
+    // One impact's rows against its record: floats read back bit for bit.
+    let logged = read_shard(&shards(dir)[0]).unwrap();
+    let li = logged
+        .iter()
+        .find(|l| !l.record.ejections.is_empty())
+        .unwrap();
+    let (r, s) = (&li.record, &li.record.setup);
+    let ensemble = splash::job::ensemble_id(&s.bed, s.speed, s.angle_deg);
+    let index = s.impact_index.to_string();
+    let row = impacts
+        .iter()
+        .find(|row| {
+            cell(&ih, row, "ensemble") == ensemble && cell(&ih, row, "impact_index") == index
+        })
+        .unwrap();
+    let f = |name: &str| cell(&ih, row, name).parse::<f64>().unwrap();
+    assert_eq!(cell(&ih, row, "seed"), s.seed.to_string());
+    assert_eq!(f("collision_x_m"), s.collision_point[0]);
+    assert_eq!(f("start_vz_m_s"), s.start_velocity[2]);
+    assert_eq!(f("z_th_m"), s.z_th);
+    assert_eq!(f("end_time_s"), r.end_time);
+    assert_eq!(cell(&ih, row, "steps"), r.steps.to_string());
+    assert_eq!(cell(&ih, row, "n_ejected"), r.ejections.len().to_string());
+    let mass = splash_tools::data::Physics::from_job_meta(&li.job_meta)
+        .unwrap()
+        .mass_kg;
+    let analysis = splash_tools::impact::analyze(r, mass);
+    match r.rebound {
+        Some(c) => {
+            assert_eq!(cell(&ih, row, "outcome"), "rebound");
+            assert_eq!(f("rebound_vx_m_s"), c.velocity[0]);
+            assert_eq!(f("e_r"), analysis.e_r.unwrap());
+        }
+        None => assert_eq!(cell(&ih, row, "outcome"), "trapped"),
+    }
+    assert_eq!(f("e_e_exact_j"), analysis.energy_exact_j);
+    let first = &r.ejections[0];
+    let erow = ejections
+        .iter()
+        .find(|row| {
+            cell(&eh, row, "ensemble") == ensemble
+                && cell(&eh, row, "impact_index") == index
+                && cell(&eh, row, "grain") == first.grain.to_string()
+        })
+        .unwrap();
+    let g = |name: &str| cell(&eh, erow, name).parse::<f64>().unwrap();
+    assert_eq!(g("time_s"), first.time);
+    assert_eq!([g("x_m"), g("y_m"), g("z_m")], first.position);
+    assert_eq!([g("vx_m_s"), g("vy_m_s"), g("vz_m_s")], first.velocity);
+    assert_eq!(g("theta_e_deg"), analysis.ejecta[0].theta_e_deg);
+    let group = format!("G{}", analysis.ejecta[0].group);
+    assert_eq!(cell(&eh, erow, "group"), group);
+
+    // The same logs give the same bytes.
+    let again = tmp("export-again");
+    let (code, _, err) = run(&[
+        "export",
+        dir.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for name in ["ejections.csv.zst", "impacts.csv.zst"] {
+        assert_eq!(
+            std::fs::read(out.join(name)).unwrap(),
+            std::fs::read(again.join(name)).unwrap(),
+            "{name} differs between two exports"
+        );
+    }
+}
