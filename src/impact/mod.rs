@@ -296,7 +296,8 @@ impl<'b> ImpactRun<'b> {
         let ejected = self.detector.ejected();
         let incident = self.bed.positions.len();
         let rebounded = self.detector.crossings.rebound.is_some();
-        let eligible = |id: usize| !ejected[id] && !(id == incident && rebounded);
+        let spent = |id: usize| ejected[id] || (id == incident && rebounded);
+        let eligible = |id: usize| !spent(id);
         let into = std::mem::take(&mut self.reach);
         let (z_th, max_time) = (self.setup.z_th, self.stop.max_time());
         self.reach = Reach::take(&self.world, z_th, max_time, eligible, into);
