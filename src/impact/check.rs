@@ -85,12 +85,14 @@ pub(crate) struct Reach {
 impl Reach {
     /// Looks at every active grain's neighbourhood. A grain can still reach z_th when
     /// its neighbourhood's top plus the height its whole kinetic energy buys reaches
-    /// it: top + sum(|v|^2 / 2) / g >= z_th (energy conservation: no grain rises above
-    /// the height all of its neighbours' kinetic energy could lift it to). A grain in
-    /// flight is its own neighbourhood: z + |v|^2 / 2g, the energy it lands with, and
-    /// counts only if it falls back to z_th before `max_time` (the splash it may make
-    /// on landing would come later). `eligible(id)`: the grains that may still cross
-    /// (not yet ejected; the incident grain until its rebound).
+    /// it: top + sum(|v|^2 / 2) / g >= z_th. Energy reaches a grain through its
+    /// contacts, so energy from farther away shows in a nearer neighbourhood first, at
+    /// a later check (checks are far closer than a grain's rise). A grain in flight is
+    /// its own neighbourhood: z + |v|^2 / 2g, the energy it lands with, and counts only
+    /// if it falls back to z_th before `max_time` (the splash it may make on landing
+    /// would come later). `eligible(id)`: the grains that may still cross (not yet
+    /// ejected; the incident grain until its rebound). `default run on` in
+    /// `splash speed-vs-error` counts what the rule misses.
     pub fn take(
         world: &World,
         z_th: f64,
@@ -191,12 +193,13 @@ impl StopCheck {
         true
     }
 
-    /// Whether the reach rule decides (so the check must take a [`Reach`]) once the
-    /// incident grain has hit.
+    /// The time cap (s).
     pub fn max_time(&self) -> f64 {
         self.max_time
     }
 
+    /// Whether the reach rule decides (so the check must take a [`Reach`]) once the
+    /// incident grain has hit.
     pub fn wants_reach(&self, hit: bool) -> bool {
         self.early_stop && hit && self.rule == StopRuleKind::Reach
     }
