@@ -3,14 +3,14 @@
 //! message; SIGTERM stops it within 5 s with exit 3, and it resumes.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
 mod common;
-use common::{final_logs, splash_run, temp_dir};
+use common::{final_logs, signal, splash_run, temp_dir};
 
 /// The smoke job with 8 impacts per ensemble in shards of 3 (an uneven last shard):
 /// 16 impacts in 6 shards.
@@ -144,11 +144,7 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
     rx.recv_timeout(Duration::from_secs(120))
         .expect("the runner finished no impact within 120 s");
     let sent = Instant::now();
-    let ok = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(ok.success());
+    signal("-TERM", &child.id().to_string());
     let status = child.wait().unwrap();
     let took = sent.elapsed();
     let err = reader.join().unwrap();

@@ -4,13 +4,13 @@
 //! and exits 3.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::Child;
 use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
 mod common;
-use common::{splash_run, temp_dir};
+use common::{signal, splash_run, temp_dir};
 
 /// The smoke job with impacts four times longer (20 ms cap) that save their state
 /// every 1 ms of wall time, i.e. every look at the clock (256 steps): every kill after
@@ -82,11 +82,7 @@ fn baseline() -> &'static PathBuf {
 }
 
 fn sigterm(child: &Child) {
-    let ok = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(ok.success());
+    signal("-TERM", &child.id().to_string());
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! `splash run` on small copies of `jobs/smoke.toml`: shard-size invariance, refusals,
 //! damaged checkpoints, `status` and `slurm`.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -398,11 +400,7 @@ fn a_sweep_stopped_early_holds_every_ensemble_within_one_shard() {
         if let Some(shard) = shards_finished_in(&line.unwrap()) {
             finished.push(shard);
             if finished.len() == 4 {
-                let ok = Command::new("kill")
-                    .args(["-TERM", &child.id().to_string()])
-                    .status()
-                    .unwrap();
-                assert!(ok.success());
+                common::signal("-TERM", &child.id().to_string());
             }
         }
     }

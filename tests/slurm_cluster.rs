@@ -26,7 +26,7 @@ use splash::rundir::RunDir;
 use splash::runner::checkpoint::Checkpoint;
 
 mod common;
-use common::{assert_same_logs, temp_dir};
+use common::{assert_same_logs, signal, temp_dir};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -183,14 +183,6 @@ fn spawn_task(t: &Path, script: &Path, task: u32, run: u32, bin: &Path) -> (Chil
     (child, out)
 }
 
-fn kill(sig: &str, target: &str) {
-    let ok = Command::new("kill")
-        .args([sig, "--", target])
-        .status()
-        .unwrap();
-    assert!(ok.success(), "kill {sig} {target}");
-}
-
 #[test]
 fn script_tasks_as_processes_match_one_process_and_requeue_only_after_sigusr1() {
     let t = temp_dir("slurm-script");
@@ -232,7 +224,7 @@ fn script_tasks_as_processes_match_one_process_and_requeue_only_after_sigusr1() 
 
     let (mut c, out) = spawn_task(&t, &script, 0, 0, &bin);
     wait_mid_run(&job, &dir, 0, 4, Duration::from_secs(60));
-    kill("-USR1", &c.id().to_string());
+    signal("-USR1", &c.id().to_string());
     let st = c.wait().unwrap();
     let log = read(&out);
     assert_eq!(st.code(), Some(0), "{log}");
@@ -244,7 +236,7 @@ fn script_tasks_as_processes_match_one_process_and_requeue_only_after_sigusr1() 
 
     let (mut c, out) = spawn_task(&t, &script, 1, 0, &bin);
     wait_mid_run(&job, &dir, 1, 4, Duration::from_secs(60));
-    kill("-TERM", &format!("-{}", c.id()));
+    signal("-TERM", &format!("-{}", c.id()));
     let st = c.wait().unwrap();
     let log = read(&out);
     assert_eq!(st.code(), Some(3), "{log}");

@@ -78,3 +78,12 @@ pub fn assert_same_logs(base: &Path, dir: &Path) {
         );
     }
 }
+
+/// Sends `sig` (`-TERM`, `-USR1`, ...) to `target` (a pid, or `-PGID` for a group).
+pub fn signal(sig: &str, target: &str) {
+    let ok = Command::new("kill")
+        .args([sig, "--", target])
+        .status()
+        .unwrap();
+    assert!(ok.success(), "kill {sig} {target}");
+}
