@@ -2,6 +2,16 @@
 
 use glam::DVec3;
 
+/// The cell at `u` cell edges along an axis of `n` cells, clamped into [0, n - 1]:
+/// `floor(u)` clamped, without the `floor` call. For u >= 0 truncation is the floor;
+/// negative u and NaN clamp to 0 first, as `floor(u).max(0.0)` sends them; the cast
+/// saturates +inf. The baseline x86-64 target has no rounding instruction, so `floor`
+/// is a libm call, paid for every grain at every list build.
+#[inline]
+fn cell_along(u: f64, n: usize) -> usize {
+    (u.max(0.0) as usize).min(n - 1)
+}
+
 /// Uniform cell grid over the box (edge >= the list cutoff), with grains outside the
 /// box clamped into the edge cells. Clamping is monotonic and never separates
 /// neighbouring cells, so a search of the 27 surrounding cells stays complete.
@@ -41,9 +51,9 @@ impl Grid {
     }
     #[inline]
     fn coords(&self, p: DVec3) -> (usize, usize, usize) {
-        let cx = ((p.x / self.edge).floor().max(0.0) as usize).min(self.ncx - 1);
-        let cy = ((p.y / self.edge).floor().max(0.0) as usize).min(self.ncx - 1);
-        let cz = (((p.z - self.zmin) / self.edge).floor().max(0.0) as usize).min(self.ncz - 1);
+        let cx = cell_along(p.x / self.edge, self.ncx);
+        let cy = cell_along(p.y / self.edge, self.ncx);
+        let cz = cell_along((p.z - self.zmin) / self.edge, self.ncz);
         (cx, cy, cz)
     }
     #[inline]
@@ -84,6 +94,44 @@ impl Grid {
             ncz: ncz as usize,
             edge,
             zmin,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cell_along;
+
+    /// `cell_along` is the clamped floor at every kind of input: the cell of a grain
+    /// decides the slot order, so it must not move by one ulp.
+    #[test]
+    fn cell_along_is_the_clamped_floor() {
+        let clamped_floor = |u: f64, n: usize| (u.floor().max(0.0) as usize).min(n - 1);
+        let cases = [
+            0.0,
+            -0.0,
+            1e-300,
+            0.5,
+            1.0,
+            1.0 - f64::EPSILON,
+            2.999_999_999,
+            3.0,
+            7.5,
+            9.0,
+            1e30,
+            -1e-300,
+            -0.5,
+            -1.0,
+            -3.7,
+            -1e30,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for u in cases {
+            for n in [1, 4, 10] {
+                assert_eq!(cell_along(u, n), clamped_floor(u, n), "u = {u}, n = {n}");
+            }
         }
     }
 }

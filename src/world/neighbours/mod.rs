@@ -106,37 +106,29 @@ impl NeighbourList {
         let cutoff = list_cutoff(params);
         let grid = live_grid(grains, params.box_side, cutoff);
         let n_live = sort_slots(grains, &grid, scratch);
-        self.index_cells(&grains.pos[..n_live], grid, scratch);
+        self.index_cells(grid, &scratch.fill);
         self.build_rows(&grains.pos, grains.n_active, cutoff);
         self.count_sleepers(grains.n_active);
         self.anchor.clear();
         self.anchor.extend_from_slice(&grains.pos[..n_live]);
     }
 
-    /// The grid's members: live slots by cell (active before asleep within a cell).
-    fn index_cells(&mut self, live: &[DVec3], grid: Grid, scratch: &mut ListScratch) {
-        let n_live = live.len();
+    /// The grid's members: live slots by cell, active before asleep within a cell, each
+    /// part in slot order. `bucket_end` is what [`sort_slots`] left: the end slot of
+    /// every (status, cell) bucket, so cell c's members are two slot ranges, and no
+    /// position is indexed a second time.
+    fn index_cells(&mut self, grid: Grid, bucket_end: &[u32]) {
         let nc = grid.cells();
+        let start = |k: usize| if k == 0 { 0 } else { bucket_end[k - 1] };
         self.cell_start.clear();
-        self.cell_start.resize(nc + 1, 0);
-        for s in 0..n_live {
-            let c = grid.index(live[s]);
-            scratch.key[s] = c as u32;
-            self.cell_start[c + 1] += 1;
-        }
+        self.members.clear();
         for c in 0..nc {
-            self.cell_start[c + 1] += self.cell_start[c];
+            self.cell_start.push(self.members.len() as u32);
+            self.members.extend(start(c)..bucket_end[c]);
+            self.members.extend(start(nc + c)..bucket_end[nc + c]);
         }
-        self.members.resize(n_live, 0);
-        let fill = &mut scratch.fill;
-        fill.clear();
-        fill.extend_from_slice(&self.cell_start[..nc]);
-        for s in 0..n_live {
-            let c = scratch.key[s] as usize;
-            self.members[fill[c] as usize] = s as u32;
-            fill[c] += 1;
-        }
-        self.member_of.resize(n_live, 0);
+        self.cell_start.push(self.members.len() as u32);
+        self.member_of.resize(self.members.len(), 0);
         for (i, &s) in self.members.iter().enumerate() {
             self.member_of[s as usize] = i as u32;
         }
@@ -297,7 +289,8 @@ fn live_grid(grains: &Grains, box_side: f64, cutoff: f64) -> Grid {
 }
 
 /// Counting sort of the slots by (status, cell), gone grains sharing one last bucket;
-/// sets the active count and returns the live (not gone) count.
+/// sets the active count, leaves each bucket's end slot in `scratch.fill` and returns
+/// the live (not gone) count.
 fn sort_slots(grains: &mut Grains, grid: &Grid, scratch: &mut ListScratch) -> usize {
     let n = grains.len();
     let nc = grid.cells();
