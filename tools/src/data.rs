@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use serde_json::Value;
-use splash::log::{read_shard, read_shard_salvage, LogError, LoggedImpact};
+use splash::log::{read_shard, read_shard_salvage, Container, LogError, LoggedImpact};
 use splash::rundir::{Manifest, RunDir};
 
 use crate::BadInput;
@@ -61,6 +61,25 @@ pub fn bed_kind(meta: &Value, bed: &str) -> String {
     } else {
         kind
     }
+}
+
+/// The roofless box bed `bed` sat in, from the job meta: the bed's `box_cm` and the
+/// job's `params.wall_height`. `None` for a bed read from a file (its box is in the
+/// bed file, which the job meta does not carry).
+pub fn container(meta: &Value, bed: &str) -> Option<Container> {
+    let job = meta.get("job")?;
+    let box_cm = job
+        .get("bed")?
+        .as_array()?
+        .iter()
+        .find(|b| b.get("name").and_then(Value::as_str) == Some(bed))?
+        .get("box_cm")?
+        .as_f64()?;
+    let wall_height = job.get("params")?.get("wall_height")?.as_f64()?;
+    Some(Container {
+        side: box_cm / 100.0,
+        wall_height,
+    })
 }
 
 /// How a shard was read.

@@ -15,6 +15,7 @@
 //! | [`splash_function`] | `splash-tools splash-function`: the fitted splash function as JSON |
 //! | [`replay`] | `splash-tools replay`: one file's impacts |
 //! | [`export`] | `splash-tools export`: every impact and ejected grain as CSV tables (zstd) |
+//! | [`vtk`] | `splash-tools export-vtk`: one impact's frames as a ParaView time series (VTK XML) |
 
 pub mod data;
 pub mod export;
@@ -28,6 +29,7 @@ pub mod report;
 pub mod rethreshold;
 pub mod splash_function;
 pub mod stats;
+pub mod vtk;
 
 /// An error of the input (a missing or damaged file, a bad argument): exit code 2.
 /// Every message names the file it is about.

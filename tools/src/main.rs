@@ -11,6 +11,7 @@ use splash_tools::data::Source;
 use splash_tools::export::{export, ExportError};
 use splash_tools::replay::{replay, ReplayOptions};
 use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
+use splash_tools::vtk::{export_vtk, VtkError};
 use splash_tools::BadInput;
 
 #[derive(Parser)]
@@ -63,6 +64,22 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
         /// Read damaged logs up to the damage instead of refusing them.
+        #[arg(long)]
+        salvage: bool,
+    },
+    /// Write one impact's logged frames as a ParaView time series: a .vtp per frame
+    /// (grains as points with radius, velocity, speed, timing group, grain id; the
+    /// container as a box) and a .pvd collection, from the log alone.
+    ExportVtk {
+        /// One MCAP shard log.
+        file: PathBuf,
+        /// The impact with this index in its ensemble (as `replay` lists).
+        #[arg(long)]
+        impact: u32,
+        /// Write the .pvd and a folder of .vtp files here (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Read a damaged log up to the damage instead of refusing it.
         #[arg(long)]
         salvage: bool,
     },
@@ -152,6 +169,12 @@ fn main() -> ExitCode {
             out,
             salvage,
         } => run_export(&inputs, &out, salvage),
+        Cmd::ExportVtk {
+            file,
+            impact,
+            out,
+            salvage,
+        } => run_export_vtk(&file, impact, &out, salvage),
     }
 }
 
@@ -253,6 +276,41 @@ fn run_export(inputs: &[PathBuf], out: &Path, salvage: bool) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(ExportError::Input(e)) => bad(e),
+        Err(e) => {
+            eprintln!("splash-tools: error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// `export-vtk`: the collection and frames written into `out`; what was written on stderr.
+fn run_export_vtk(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode {
+    match export_vtk(file, impact, salvage, out) {
+        Ok(o) => {
+            if let Some(w) = &o.warning {
+                eprintln!("splash-tools: warning: {w}");
+            }
+            eprintln!(
+                "splash-tools: wrote {} ({} frames, {} grain points)",
+                o.collection.display(),
+                o.frames,
+                o.points
+            );
+            match &o.container {
+                Some(c) => eprintln!("splash-tools: wrote {} (the container)", c.display()),
+                None => eprintln!(
+                    "splash-tools: no container: the bed came from a file, whose box the log does not carry"
+                ),
+            }
+            if o.skipped > 0 {
+                eprintln!(
+                    "splash-tools: left out {} grain positions that are not finite (grains that left the box)",
+                    o.skipped
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(VtkError::Input(e)) => bad(e),
         Err(e) => {
             eprintln!("splash-tools: error: {e}");
             ExitCode::from(EXIT_FAILED)

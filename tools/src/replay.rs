@@ -86,6 +86,18 @@ fn read_impacts(
     }
 }
 
+/// Impact `k` of the shard at `path`, and the damage warning when salvaging (as
+/// `replay --impact K` reads it).
+pub(crate) fn read_one_impact(
+    path: &Path,
+    k: u32,
+    salvage: bool,
+) -> Result<(LoggedImpact, Option<String>), BadInput> {
+    let (mut impacts, warning) = read_impacts(path, salvage)?;
+    let slot = select(path, &impacts, Some(k))?[0];
+    Ok((impacts.swap_remove(slot), warning))
+}
+
 /// Analyses every impact with the grain mass of the first one's job meta.
 fn analyze_all(path: &Path, impacts: &[LoggedImpact]) -> Result<Vec<ImpactAnalysis>, BadInput> {
     let physics = impacts
