@@ -10,7 +10,8 @@
 //! | [`stats`] | moments, least squares, maximum-likelihood distribution fits, power-law tails, bootstrap |
 //! | [`observables`] | per-ensemble observables and the fits across ensembles |
 //! | [`paper`] | the paper's values (MODEL.md) |
-//! | [`figures`] | Figs. 2-10 as PNG and SVG |
+//! | [`figures`] | Figs. 2-10 and the picture of one splash, as PNG and SVG |
+//! | [`picture`] | `splash-tools picture` and the report's typical splash of each ensemble |
 //! | [`report`] | `splash-tools report`: Markdown and JSON |
 //! | [`splash_function`] | `splash-tools splash-function`: the fitted splash function as JSON |
 //! | [`replay`] | `splash-tools replay`: one file's impacts |
@@ -23,6 +24,7 @@ pub mod figures;
 pub mod impact;
 pub mod observables;
 pub mod paper;
+pub mod picture;
 pub mod plot;
 pub mod replay;
 pub mod report;

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use splash_tools::data::Source;
 use splash_tools::export::{export, ExportError};
+use splash_tools::picture::{picture, PictureError};
 use splash_tools::replay::{replay, ReplayOptions};
 use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
 use splash_tools::vtk::{export_vtk, VtkError};
@@ -77,6 +78,21 @@ enum Cmd {
         #[arg(long)]
         impact: u32,
         /// Write the .pvd and a folder of .vtp files here (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Read a damaged log up to the damage instead of refusing it.
+        #[arg(long)]
+        salvage: bool,
+    },
+    /// Draw one impact: its ejecta trajectories from the side and from above and their
+    /// heights over time, coloured by timing group, the incident grain in black.
+    Picture {
+        /// One MCAP shard log.
+        file: PathBuf,
+        /// The impact with this index in its ensemble (as `replay` lists).
+        #[arg(long)]
+        impact: u32,
+        /// The picture to write: FILE.png or FILE.svg.
         #[arg(long)]
         out: PathBuf,
         /// Read a damaged log up to the damage instead of refusing it.
@@ -175,6 +191,12 @@ fn main() -> ExitCode {
             out,
             salvage,
         } => run_export_vtk(&file, impact, &out, salvage),
+        Cmd::Picture {
+            file,
+            impact,
+            out,
+            salvage,
+        } => run_picture(&file, impact, &out, salvage),
     }
 }
 
@@ -311,6 +333,24 @@ fn run_export_vtk(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCo
             ExitCode::SUCCESS
         }
         Err(VtkError::Input(e)) => bad(e),
+        Err(e) => {
+            eprintln!("splash-tools: error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// `picture`: the file written, on stderr.
+fn run_picture(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode {
+    match picture(file, impact, salvage, out) {
+        Ok(warning) => {
+            if let Some(w) = warning {
+                eprintln!("splash-tools: warning: {w}");
+            }
+            eprintln!("splash-tools: wrote {}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(PictureError::Input(e)) => bad(e),
         Err(e) => {
             eprintln!("splash-tools: error: {e}");
             ExitCode::from(EXIT_FAILED)

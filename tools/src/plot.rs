@@ -481,16 +481,24 @@ pub fn size(f: &Figure) -> (u32, u32) {
     (PANEL_W * cols, PANEL_H * rows.max(1) + TITLE_H)
 }
 
+/// Writes `f` to `path`: PNG or SVG by its extension (any other is an error).
+pub fn write_to(f: &Figure, path: &Path) -> Result<(), String> {
+    register_font();
+    let dims = size(f);
+    let drawn = match path.extension().and_then(|e| e.to_str()) {
+        Some("png") => draw_figure(BitMapBackend::new(path, dims).into_drawing_area(), f),
+        Some("svg") => draw_figure(SVGBackend::new(path, dims).into_drawing_area(), f),
+        _ => Err("the file name must end in .png or .svg".into()),
+    };
+    drawn.map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
 pub fn write(f: &Figure, dir: &Path) -> Result<Vec<PathBuf>, String> {
-    register_font();
     let png = dir.join(format!("{}.png", f.name));
     let svg = dir.join(format!("{}.svg", f.name));
-    let dims = size(f);
-    draw_figure(BitMapBackend::new(&png, dims).into_drawing_area(), f)
-        .map_err(|e| format!("{}: {e}", png.display()))?;
-    draw_figure(SVGBackend::new(&svg, dims).into_drawing_area(), f)
-        .map_err(|e| format!("{}: {e}", svg.display()))?;
+    write_to(f, &png)?;
+    write_to(f, &svg)?;
     Ok(vec![png, svg])
 }
 

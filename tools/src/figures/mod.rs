@@ -11,6 +11,7 @@
 mod angles;
 mod energy;
 mod laws;
+pub mod one_splash;
 mod series;
 mod velocities;
 

@@ -2,7 +2,7 @@
 //! ejection recomputed at another threshold height.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use splash::impact::record::ImpactRecord;
@@ -20,6 +20,27 @@ pub struct LoadOptions {
     pub salvage: bool,
     /// Recompute ejection at this height (m) above the surface from the trajectories.
     pub z_th_above_surface: Option<f64>,
+}
+
+/// Which impact an analysis is of: its ensemble (bed, V_I and theta_I by their bits)
+/// and its index there.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct ImpactKey {
+    bed: String,
+    speed_bits: u64,
+    angle_bits: u64,
+    index: u32,
+}
+
+impl ImpactKey {
+    pub fn of(a: &ImpactAnalysis) -> Self {
+        ImpactKey {
+            bed: a.bed.clone(),
+            speed_bits: a.speed_m_s.to_bits(),
+            angle_bits: a.angle_deg.to_bits(),
+            index: a.impact_index,
+        }
+    }
 }
 
 /// Everything read from the logs.
@@ -42,6 +63,8 @@ pub struct Loaded {
     pub extrapolated: usize,
     pub job_fingerprint: Option<String>,
     pub read_seconds: f64,
+    /// The log file each impact was read from.
+    pub files: HashMap<ImpactKey, PathBuf>,
 }
 
 impl Loaded {
@@ -50,6 +73,10 @@ impl Loaded {
     }
     pub fn bytes(&self) -> u64 {
         self.shards.iter().map(|s| s.bytes).sum()
+    }
+    /// The log file impact `a` was read from.
+    pub fn file_of(&self, a: &ImpactAnalysis) -> Option<&Path> {
+        self.files.get(&ImpactKey::of(a)).map(PathBuf::as_path)
     }
 }
 
@@ -72,6 +99,7 @@ pub fn load(source: &Source, opts: &LoadOptions) -> Result<Loaded, BadInput> {
     heights.sort_by(f64::total_cmp);
     let h = heights[heights.len() / 2];
     let kinds = reading.kinds;
+    let files = reading.files;
     let ensembles = observables::ensembles(reading.analyses, |b| {
         kinds.get(b).cloned().unwrap_or_else(|| "file".into())
     });
@@ -87,6 +115,7 @@ pub fn load(source: &Source, opts: &LoadOptions) -> Result<Loaded, BadInput> {
         extrapolated: reading.extrapolated,
         job_fingerprint: reading.fingerprint,
         read_seconds: started.elapsed().as_secs_f64(),
+        files,
     })
 }
 
@@ -101,6 +130,7 @@ struct Reading<'o> {
     unresolved: usize,
     extrapolated: usize,
     fingerprint: Option<String>,
+    files: HashMap<ImpactKey, PathBuf>,
 }
 
 impl<'o> Reading<'o> {
@@ -115,6 +145,7 @@ impl<'o> Reading<'o> {
             unresolved: 0,
             extrapolated: 0,
             fingerprint: None,
+            files: HashMap::new(),
         }
     }
 
@@ -136,7 +167,9 @@ impl<'o> Reading<'o> {
             }
             Some(h) => self.rethresholded(path, li, own, h, p.gravity_m_s2)?,
         };
-        self.analyses.push(analyze(&record, p.mass_kg));
+        let a = analyze(&record, p.mass_kg);
+        self.files.insert(ImpactKey::of(&a), path.to_path_buf());
+        self.analyses.push(a);
         Ok(())
     }
 

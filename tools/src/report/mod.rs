@@ -10,11 +10,12 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Value};
 
 pub use compare::{compare, Comparison};
-pub use load::{load, LoadOptions, Loaded};
+pub use load::{load, ImpactKey, LoadOptions, Loaded};
 pub use markdown::markdown;
 
 use crate::data::Source;
 use crate::observables::{self, Observables, Scales};
+use crate::picture::{self, PictureError};
 use crate::BadInput;
 
 /// The `--json` document.
@@ -68,12 +69,20 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Rep
     let (loaded, o) = observables_of(source, &opts.load).map_err(ReportError::Input)?;
     let cmp = compare(&o, &loaded.ensembles);
     let mut files = Vec::new();
+    let mut pictures = Vec::new();
     if let Some(dir) = &opts.out {
         files =
             crate::figures::write_all(&loaded.ensembles, &o, dir).map_err(ReportError::Output)?;
+        pictures = picture::report_pictures(&loaded, dir).map_err(|e| match e {
+            PictureError::Input(e) => ReportError::Input(e),
+            PictureError::Output(e) => ReportError::Output(e),
+        })?;
     }
-    let md = markdown(&loaded, &o, &cmp, &files);
-    let doc = json_doc(&loaded, &o, &cmp, &files);
+    let mut md = markdown(&loaded, &o, &cmp, &files);
+    md.push_str(&picture::markdown(&pictures));
+    let mut doc = json_doc(&loaded, &o, &cmp, &files);
+    doc["pictures"] = serde_json::to_value(&pictures).expect("pictures serialise");
+    files.extend(pictures.into_iter().flat_map(|p| p.files));
     let mut json_text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
     json_text.push('\n');
     if let Some(dir) = &opts.out {

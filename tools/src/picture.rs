@@ -1,0 +1,198 @@
+//! A picture of one splash ([`crate::figures::one_splash`]): `splash-tools picture
+//! FILE.mcap --impact K --out FILE.png|svg` for any impact, and the report's picture of
+//! each ensemble's typical impact, the one whose ejected number n is closest to the
+//! ensemble's mean n (ties go to the lowest index): a splash of that setting as it
+//! usually goes, not its largest or its emptiest.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use splash::impact::record::ImpactRecord;
+
+use crate::data::Physics;
+use crate::figures::one_splash;
+use crate::impact::{analyze, ImpactAnalysis};
+use crate::observables::Ensemble;
+use crate::plot;
+use crate::replay::read_one_impact;
+use crate::report::Loaded;
+use crate::rethreshold::rethreshold;
+use crate::BadInput;
+
+/// Why a picture failed: the input (exit 2) or drawing the file (exit 1).
+#[derive(Debug, thiserror::Error)]
+pub enum PictureError {
+    #[error("{0}")]
+    Input(#[from] BadInput),
+    #[error("{0}")]
+    Output(String),
+}
+
+/// The picture's title: the impact, its setting, its ejecta by group and its rebound.
+fn title(a: &ImpactAnalysis) -> String {
+    let g = &a.groups;
+    let rebound = a
+        .e_r
+        .map_or_else(|| "trapped".into(), |e| format!("e_R {e:.2}"));
+    format!(
+        "One splash: {} bed, V_I {} m/s, theta_I {} deg, impact {}: n = {} (G1 {}, G2 {}, G3 {}), {rebound}",
+        a.bed,
+        a.speed_m_s,
+        a.angle_deg,
+        a.impact_index,
+        a.ejecta.len(),
+        g[0].count,
+        g[1].count,
+        g[2].count
+    )
+}
+
+fn physics(path: &Path, meta: &serde_json::Value) -> Result<Physics, BadInput> {
+    Physics::from_job_meta(meta).ok_or_else(|| {
+        BadInput(format!(
+            "{}: the job meta lacks params.mass/radius/gravity",
+            path.display()
+        ))
+    })
+}
+
+/// Draws impact `k` of the shard at `path` to `out` (PNG or SVG by its extension);
+/// returns the damage warning when salvaging.
+pub fn picture(
+    path: &Path,
+    k: u32,
+    salvage: bool,
+    out: &Path,
+) -> Result<Option<String>, PictureError> {
+    if !out.extension().is_some_and(|e| e == "png" || e == "svg") {
+        return Err(BadInput(format!(
+            "--out {}: the file name must end in .png or .svg",
+            out.display()
+        ))
+        .into());
+    }
+    let (li, warning) = read_one_impact(path, k, salvage)?;
+    let p = physics(path, &li.job_meta)?;
+    let a = analyze(&li.record, p.mass_kg);
+    let stem = out.file_stem().map(|s| s.to_string_lossy().to_string());
+    let f = one_splash::figure(
+        &li.record,
+        &li.frames,
+        p.gravity_m_s2,
+        stem.as_deref().unwrap_or("splash"),
+        &title(&a),
+    );
+    plot::write_to(&f, out).map_err(PictureError::Output)?;
+    Ok(warning)
+}
+
+/// The impact of `e` whose ejected number is closest to the ensemble's mean, and that
+/// mean; ties go to the lowest index (the impacts come sorted by index).
+pub fn typical(e: &Ensemble) -> Option<(&ImpactAnalysis, f64)> {
+    let n_mean =
+        e.impacts.iter().map(|a| a.ejecta.len()).sum::<usize>() as f64 / e.impacts.len() as f64;
+    let distance = |a: &ImpactAnalysis| (a.ejecta.len() as f64 - n_mean).abs();
+    let best = e.impacts.iter().reduce(|best, a| {
+        if distance(a) < distance(best) {
+            a
+        } else {
+            best
+        }
+    })?;
+    Some((best, n_mean))
+}
+
+/// One picture of the report: which impact, why, and the files.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReportPicture {
+    pub ensemble: String,
+    pub impact_index: u32,
+    pub n: usize,
+    pub n_mean: f64,
+    pub impacts: usize,
+    /// The log it was drawn from.
+    pub log: PathBuf,
+    pub files: Vec<PathBuf>,
+    pub caption: String,
+}
+
+fn caption(e: &Ensemble, a: &ImpactAnalysis, n_mean: f64) -> String {
+    format!(
+        "{}: impact {} of {} (n = {}). Its ejected number is the closest to the ensemble's mean n = {n_mean:.2}, so it shows how a splash of this setting usually goes rather than its largest or emptiest one. Left: seen from the side; middle: from above; right: height over time with the first contact, the group boundaries (thirds of the period to the last ejection) and the last ejection marked. Ejected grains are coloured by timing group (circles: their crossing of z_th), the incident grain is black.",
+        e.id(),
+        a.impact_index,
+        e.impacts.len(),
+        a.ejecta.len()
+    )
+}
+
+/// The record to draw: the logged one, or with ejection recomputed at the report's
+/// threshold height when the report re-thresholds.
+fn record_at(loaded: &Loaded, li: &splash::log::LoggedImpact, g: f64) -> ImpactRecord {
+    if loaded.rethresholded {
+        rethreshold(&li.record, &li.frames, loaded.threshold_height_m, g).record
+    } else {
+        li.record.clone()
+    }
+}
+
+/// Draws each ensemble's typical impact as `dir/splash_<ensemble>.png` and `.svg`,
+/// reading its trajectories back from the log it came from.
+pub fn report_pictures(loaded: &Loaded, dir: &Path) -> Result<Vec<ReportPicture>, PictureError> {
+    let mut out = Vec::new();
+    for e in &loaded.ensembles {
+        let Some((a, n_mean)) = typical(e) else {
+            continue;
+        };
+        let log = loaded.file_of(a).ok_or_else(|| {
+            BadInput(format!(
+                "{}: impact {} has no log file",
+                e.id(),
+                a.impact_index
+            ))
+        })?;
+        // The impact was read whole once already; salvage also reads a `.partial` log.
+        let (li, _) = read_one_impact(log, a.impact_index, true)?;
+        let g = loaded.physics.gravity_m_s2;
+        let record = record_at(loaded, &li, g);
+        let name = format!("splash_{}", e.id());
+        let f = one_splash::figure(&record, &li.frames, g, &name, &title(a));
+        let files = plot::write(&f, dir).map_err(PictureError::Output)?;
+        out.push(ReportPicture {
+            ensemble: e.id(),
+            impact_index: a.impact_index,
+            n: a.ejecta.len(),
+            n_mean,
+            impacts: e.impacts.len(),
+            log: log.to_path_buf(),
+            files,
+            caption: caption(e, a, n_mean),
+        });
+    }
+    Ok(out)
+}
+
+/// The report's Markdown section of the pictures.
+pub fn markdown(pictures: &[ReportPicture]) -> String {
+    let mut s = String::new();
+    if pictures.is_empty() {
+        return s;
+    }
+    let _ = writeln!(s, "\n## One splash per ensemble\n");
+    for p in pictures {
+        let Some(png) = p
+            .files
+            .iter()
+            .find(|f| f.extension().is_some_and(|e| e == "png"))
+        else {
+            continue;
+        };
+        let name = png
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
+        let _ = writeln!(s, "![{name}]({name})\n\n{}\n", p.caption);
+    }
+    s
+}
