@@ -499,3 +499,250 @@ fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
         );
     }
 }
+
+/// The impact of the smoke run with the most ejected grains, and its shard.
+fn busiest_impact() -> (PathBuf, splash::log::LoggedImpact) {
+    shards(smoke())
+        .into_iter()
+        .flat_map(|f| {
+            read_shard(&f)
+                .unwrap()
+                .into_iter()
+                .map(move |li| (f.clone(), li))
+        })
+        .max_by_key(|(_, li)| li.record.ejections.len())
+        .unwrap()
+}
+
+fn bits_of(v: &Value) -> Vec<u64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect()
+}
+
+fn python_has(module: &str) -> bool {
+    Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// export-vtk, read back by VTK's own XML reader (Python `vtk`) and by ParaView
+/// (`pvpython`): every frame of the log, each grain's position, velocity, speed, radius,
+/// group and id bit for bit, and the container's 12 edges.
+#[test]
+fn export_vtk_is_read_back_by_vtk_and_paraview_as_the_log_holds_it() {
+    let (file, li) = busiest_impact();
+    let out = tmp("vtk");
+    let k = li.record.setup.impact_index.to_string();
+    let args = ["export-vtk", file.to_str().unwrap(), "--impact", &k];
+    let (code, _, err) = run(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
+    assert_eq!(code, 0, "{err}");
+    let stem = splash_tools::vtk::stem(&li.record);
+    let pvd = out.join(format!("{stem}.pvd"));
+    let text = std::fs::read_to_string(&pvd).unwrap();
+    assert_eq!(text.matches("<DataSet ").count(), li.frames.len());
+    assert!(out.join(format!("{stem}_container.vtp")).exists());
+    // An impact the file does not hold: bad input, naming the file.
+    let (code, _, err) = run(&[&args[..2], &["--impact", "999", "--out", "/tmp"]].concat());
+    assert_eq!(code, 2);
+    assert!(err.contains("no impact 999"), "{err}");
+
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/read_vtk.py");
+    if python_has("vtk") {
+        let o = Command::new("python3")
+            .arg(&script)
+            .arg(&pvd)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let doc: Value = serde_json::from_slice(&o.stdout).unwrap();
+        check_vtk_frames(&li, &doc);
+        let box_bits = bits_of(&doc["container"]["positions_bits"]);
+        assert_eq!(box_bits.len(), 24);
+        assert_eq!(doc["container"]["lines"].as_array().unwrap().len(), 24);
+        let side = f64::from_bits(box_bits.iter().copied().fold(0, u64::max));
+        assert_eq!(side, 0.35, "the wall height is the largest coordinate");
+    } else {
+        eprintln!("skipped: python3 with vtk not available (pip install vtk)");
+    }
+
+    let counter = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/pv_count.py");
+    match Command::new("pvpython").arg(&counter).arg(&pvd).output() {
+        Ok(o) if o.status.success() => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap();
+            let doc: Value = serde_json::from_str(line).unwrap();
+            assert_eq!(doc["timesteps"].as_u64(), Some(li.frames.len() as u64));
+            let counts: Vec<u64> = doc["points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_u64().unwrap())
+                .collect();
+            let logged: Vec<u64> = li.frames.iter().map(|f| f.grains.len() as u64).collect();
+            assert_eq!(counts, logged, "ParaView's point count per time step");
+        }
+        Ok(o) => panic!("pvpython failed: {}", String::from_utf8_lossy(&o.stderr)),
+        Err(_) => {
+            eprintln!("skipped: pvpython not found (apt-get install paraview python3-paraview)")
+        }
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Every frame the independent reader returned against the logged frame.
+fn check_vtk_frames(li: &splash::log::LoggedImpact, doc: &Value) {
+    let frames = doc["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), li.frames.len());
+    let groups = splash::impact::timing_groups(&li.record);
+    let incident = li.record.setup.incident_grain;
+    let group_of = |g: u32| -> i64 {
+        if g == incident {
+            return -1;
+        }
+        li.record
+            .ejections
+            .iter()
+            .zip(&groups)
+            .find(|(c, _)| c.grain == g)
+            .map_or(0, |(_, k)| *k as i64 + 1)
+    };
+    let mut grouped = 0;
+    for (f, v) in li.frames.iter().zip(frames) {
+        assert_eq!(v["time_bits"].as_u64(), Some(f.time.to_bits()));
+        assert_eq!(v["points"].as_u64(), Some(f.grains.len() as u64));
+        assert_eq!(v["verts"].as_u64(), Some(f.grains.len() as u64));
+        let flat =
+            |xs: &[[f64; 3]]| -> Vec<u64> { xs.iter().flatten().map(|x| x.to_bits()).collect() };
+        assert_eq!(bits_of(&v["positions_bits"]), flat(&f.positions));
+        let a = &v["arrays"];
+        assert_eq!(bits_of(&a["velocity"]), flat(&f.velocities));
+        assert_eq!(a["velocity:components"], 3);
+        let speeds: Vec<u64> = f
+            .velocities
+            .iter()
+            .map(|w| glam::DVec3::from(*w).length().to_bits())
+            .collect();
+        assert_eq!(bits_of(&a["speed"]), speeds);
+        assert!(bits_of(&a["radius"])
+            .iter()
+            .all(|r| f64::from_bits(*r) == 0.005));
+        let ids: Vec<u32> = a["grain_id"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap() as u32)
+            .collect();
+        assert_eq!(ids, f.grains);
+        assert_eq!(a["grain_id:type"], "unsigned int");
+        let got: Vec<i64> = a["group"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_i64().unwrap())
+            .collect();
+        let want: Vec<i64> = f.grains.iter().map(|g| group_of(*g)).collect();
+        assert_eq!(got, want);
+        grouped += got.iter().filter(|g| **g > 0).count();
+    }
+    assert!(grouped > 0, "some frames hold ejected grains");
+}
+
+#[test]
+fn picture_draws_one_impact_and_the_report_one_per_ensemble_closest_to_its_mean_n() {
+    let (file, li) = busiest_impact();
+    let out = tmp("picture");
+    let k = li.record.setup.impact_index.to_string();
+    for ext in ["png", "svg"] {
+        let target = out.join(format!("one.{ext}"));
+        let (code, _, err) = run(&[
+            "picture",
+            file.to_str().unwrap(),
+            "--impact",
+            &k,
+            "--out",
+            target.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let bytes = std::fs::read(&target).unwrap();
+        if ext == "png" {
+            assert_eq!(&bytes[1..4], b"PNG");
+            assert!(bytes.len() > 10_000, "png of {} bytes", bytes.len());
+        } else {
+            let svg = String::from_utf8(bytes).unwrap();
+            for text in [
+                "side view",
+                "top view",
+                "height over time",
+                "incident grain",
+                "z_th",
+                "first contact",
+            ] {
+                assert!(svg.contains(text), "{text}");
+            }
+            assert!(svg.contains(&format!("n = {}", li.record.ejections.len())));
+        }
+    }
+    let (code, _, err) = run(&[
+        "picture",
+        file.to_str().unwrap(),
+        "--impact",
+        &k,
+        "--out",
+        "x.jpg",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("x.jpg") && err.contains(".png or .svg"),
+        "{err}"
+    );
+
+    // The report: per ensemble, the impact whose n is closest to the mean (lowest index
+    // on a tie), found here from the logs directly.
+    let (code, _, err) = run(&[
+        "report",
+        smoke().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let pictures = doc["pictures"].as_array().unwrap();
+    assert_eq!(pictures.len(), 2);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for p in pictures {
+        let ensemble = p["ensemble"].as_str().unwrap();
+        let mut impacts: Vec<(u32, usize)> = shards(smoke())
+            .iter()
+            .filter(|f| f.to_string_lossy().contains(&format!("/{ensemble}/")))
+            .flat_map(|f| read_shard(f).unwrap())
+            .map(|li| (li.record.setup.impact_index, li.record.ejections.len()))
+            .collect();
+        impacts.sort();
+        let mean = impacts.iter().map(|x| x.1).sum::<usize>() as f64 / impacts.len() as f64;
+        let d = |n: usize| (n as f64 - mean).abs();
+        let best = impacts
+            .iter()
+            .fold(impacts[0], |b, x| if d(x.1) < d(b.1) { *x } else { b });
+        assert_eq!(
+            p["impact_index"].as_u64(),
+            Some(u64::from(best.0)),
+            "{ensemble}"
+        );
+        assert_eq!(p["n_mean"].as_f64(), Some(mean));
+        let png = out.join(format!("splash_{ensemble}.png"));
+        assert!(png.exists() && png.with_extension("svg").exists());
+        assert!(md.contains(&format!("![splash_{ensemble}.png](splash_{ensemble}.png)")));
+        assert!(md.contains(&format!(
+            "{ensemble}: impact {} of {}",
+            best.0,
+            impacts.len()
+        )));
+        assert!(md.contains("closest to the ensemble's mean n"));
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}
