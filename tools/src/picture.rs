@@ -87,20 +87,31 @@ pub fn picture(
     Ok(warning)
 }
 
+/// The position of the count closest to the counts' mean, and that mean; ties go to the
+/// first. `None` for no counts.
+fn closest_to_mean(counts: &[usize]) -> Option<(usize, f64)> {
+    if counts.is_empty() {
+        return None;
+    }
+    let mean = counts.iter().sum::<usize>() as f64 / counts.len() as f64;
+    let distance = |n: usize| (n as f64 - mean).abs();
+    let best = (0..counts.len())
+        .reduce(|best, i| {
+            if distance(counts[i]) < distance(counts[best]) {
+                i
+            } else {
+                best
+            }
+        })
+        .expect("counts is not empty");
+    Some((best, mean))
+}
+
 /// The impact of `e` whose ejected number is closest to the ensemble's mean, and that
 /// mean; ties go to the lowest index (the impacts come sorted by index).
 pub fn typical(e: &Ensemble) -> Option<(&ImpactAnalysis, f64)> {
-    let n_mean =
-        e.impacts.iter().map(|a| a.ejecta.len()).sum::<usize>() as f64 / e.impacts.len() as f64;
-    let distance = |a: &ImpactAnalysis| (a.ejecta.len() as f64 - n_mean).abs();
-    let best = e.impacts.iter().reduce(|best, a| {
-        if distance(a) < distance(best) {
-            a
-        } else {
-            best
-        }
-    })?;
-    Some((best, n_mean))
+    let counts: Vec<usize> = e.impacts.iter().map(|a| a.ejecta.len()).collect();
+    closest_to_mean(&counts).map(|(i, mean)| (&e.impacts[i], mean))
 }
 
 /// One picture of the report: which impact, why, and the files.
@@ -195,4 +206,18 @@ pub fn markdown(pictures: &[ReportPicture]) -> String {
         let _ = writeln!(s, "![{name}]({name})\n\n{}\n", p.caption);
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_typical_impact_is_the_one_closest_to_the_mean_n_and_the_first_on_a_tie() {
+        assert_eq!(closest_to_mean(&[52, 54, 69, 70, 83]), Some((2, 65.6)));
+        // Mean 5: 3 and 7 are as close; the first wins.
+        assert_eq!(closest_to_mean(&[3, 7]), Some((0, 5.0)));
+        assert_eq!(closest_to_mean(&[0]), Some((0, 0.0)));
+        assert_eq!(closest_to_mean(&[]), None);
+    }
 }

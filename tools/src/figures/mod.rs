@@ -1,4 +1,5 @@
-//! The paper's Figs. 2-10 from the observables, as PNG and SVG.
+//! The paper's Figs. 2-10 from the observables, as PNG and SVG, and
+//! [`one_splash`], the picture of one impact from its logged trajectories.
 //!
 //! The paper draws each figure at chosen settings (for example Fig. 2a at V_I = 25 m/s,
 //! Fig. 7b at theta_I = 10 degrees). A run may not hold those settings, so every figure
