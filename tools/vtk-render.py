@@ -3,9 +3,9 @@
     xvfb-run -a pvpython tools/vtk-render.py DIR/STEM.pvd --time 0.02 --out frame.png
 
 The grains are drawn as spheres (ParaView's Glyph filter scaled by the `radius` array)
-coloured by `group` (-1 incident grain, 0 bed grain never ejected, 1-3 G1-G3); the
-container file beside the collection (`STEM_container.vtp`), when there is one, as grey
-lines. The camera looks at the grains from the -y side, a little above. Prints the
+coloured by `group` as `splash-tools picture` colours them (-1 incident grain black, 0
+bed grain never ejected grey, G1 red, G2 blue, G3 green); the container file beside the
+collection (`STEM_container.vtp`), when there is one, as grey lines. The camera looks at the grains from the -y side, a little above. Prints the
 number of grains at the rendered time, so a test can count them too.
 """
 
@@ -55,9 +55,17 @@ def main():
     glyph.GlyphMode = "All Points"
     shown = Show(glyph, view)
     ColorBy(shown, ("POINTS", "group"))
+    # The colours of `splash-tools picture`: incident black, G1 red, G2 blue, G3 green.
     lut = GetColorTransferFunction("group")
-    lut.ApplyPreset("Rainbow Uniform", True)
-    lut.RescaleTransferFunction(-1.0, 3.0)
+    lut.InterpretValuesAsCategories = 1
+    lut.Annotations = ["-1", "incident", "0", "not ejected", "1", "G1", "2", "G2", "3", "G3"]
+    lut.IndexedColors = [
+        0.0, 0.0, 0.0,
+        0.7, 0.7, 0.7,
+        0.84, 0.15, 0.16,
+        0.12, 0.47, 0.71,
+        0.17, 0.63, 0.17,
+    ]
     shown.SetScalarBarVisibility(view, True)
     bar = GetScalarBar(lut, view)
     bar.TitleColor = bar.LabelColor = [0.0, 0.0, 0.0]
