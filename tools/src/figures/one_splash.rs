@@ -2,9 +2,11 @@
 //! side (x-z) and from above (x-y), and their heights over time, coloured by timing group
 //! (G1-G3: thirds of the period from first contact to last ejection, paper Sect. 3.3).
 //! The incident grain's path is black: free flight from its logged start to the first
-//! contact (the launch state and t_c are in the record), then its logged samples. The
-//! side and time views draw the mean surface and z_th; the time view marks the group
-//! boundaries. A circle marks each ejected grain where it crossed z_th.
+//! contact (the launch state and t_c are in the record), then its logged samples up to
+//! the time view's end (1.5 times the last ejection's time, or past the rebound). The
+//! side and time views draw the mean surface and z_th; the time view marks the first
+//! contact, the group boundaries and the last ejection. A circle marks each ejected
+//! grain where it crossed z_th.
 //!
 //! Only grains above the capture height are logged, so each trajectory starts just
 //! below z_th; between samples (the job's `sample_interval_s`) it is drawn straight.
@@ -107,13 +109,20 @@ fn scene(record: &ImpactRecord, frames: &[TrajectoryFrame], gravity: f64) -> Sce
     if let Some(r) = record.rebound {
         incident.push((r.time, r.position));
     }
-    by_time(&mut incident);
     tracks.iter_mut().for_each(|t| by_time(&mut t.points));
     let t0 = contact.unwrap_or(0.0);
     let last = record.ejections.iter().map(|e| e.time).fold(t0, f64::max);
     let span = last - t0;
     let boundaries =
         (!record.ejections.is_empty()).then(|| [t0, t0 + span / 3.0, t0 + 2.0 * span / 3.0, last]);
+    let rebound = record.rebound.map_or(0.0, |r| r.time);
+    let t_end = record
+        .end_time
+        .min((1.5 * last).max(2.0 * t0).max(1.2 * rebound));
+    // The rebound is fast and may cross the box several times: its path ends with the
+    // time view, while the slower ejecta are drawn to the end of the log.
+    by_time(&mut incident);
+    incident.retain(|(t, _)| *t <= t_end);
     Scene {
         tracks,
         incident,
@@ -123,7 +132,7 @@ fn scene(record: &ImpactRecord, frames: &[TrajectoryFrame], gravity: f64) -> Sce
         collision: record.setup.collision_point,
         surface: record.setup.surface,
         z_th: record.setup.z_th,
-        t_end: record.end_time.min((1.5 * last).max(2.0 * t0)),
+        t_end,
     }
 }
 
@@ -387,10 +396,12 @@ fn time_view(sc: &Scene) -> Panel {
     w.y.1 += 0.08 * (w.y.1 - w.y.0);
     let mut series = trajectories(sc, &w, false, |t, p| (t * 1e3, p[2] * CM));
     series.extend(sc.levels(&w));
-    if let Some([t0, t1, t2, t3]) = sc.boundaries {
-        let (lo, hi) = w.y;
-        let mark = |label: &str, color, t: f64| dashed(label, color, (t * 1e3, lo), (t * 1e3, hi));
+    let (lo, hi) = w.y;
+    let mark = |label: &str, color, t: f64| dashed(label, color, (t * 1e3, lo), (t * 1e3, hi));
+    if let Some(t0) = sc.contact {
         series.push(mark("first contact", INCIDENT, t0));
+    }
+    if let Some([_, t1, t2, t3]) = sc.boundaries {
         series.push(mark("G1 | G2 | G3 boundaries", THRESHOLD, t1));
         series.push(mark("", THRESHOLD, t2));
         series.push(mark("last ejection", GROUP_COLORS[2], t3));
