@@ -12,7 +12,7 @@
 //! | `radius` | Float64 | grain radius (m): Glyph's sphere scale |
 //! | `velocity` | Float64 x 3 | velocity (m/s) |
 //! | `speed` | Float64 | its magnitude (m/s) |
-//! | `group` | Int32 | timing group 1-3 (G1-G3) of an ejected grain, 0 for a bed grain never ejected, -1 for the incident grain |
+//! | `group` | Int32 | timing group 1-3 (G1-G3) of an ejected grain, in every frame (before its crossing too), 0 for a bed grain never ejected, -1 for the incident grain |
 //! | `grain_id` | UInt32 | the grain's id in the bed (the incident grain is the last) |
 //!
 //! The container file outlines the roofless box `[0, side]^2 x [0, wall_height]` as 12 line
