@@ -10,11 +10,13 @@
 //! | [`stats`] | moments, least squares, maximum-likelihood distribution fits, power-law tails, bootstrap |
 //! | [`observables`] | per-ensemble observables and the fits across ensembles |
 //! | [`paper`] | the paper's values (MODEL.md) |
-//! | [`figures`] | Figs. 2-10 as PNG and SVG |
+//! | [`figures`] | Figs. 2-10 and the picture of one splash, as PNG and SVG |
+//! | [`picture`] | `splash-tools picture` and the report's typical splash of each ensemble |
 //! | [`report`] | `splash-tools report`: Markdown and JSON |
 //! | [`splash_function`] | `splash-tools splash-function`: the fitted splash function as JSON |
 //! | [`replay`] | `splash-tools replay`: one file's impacts |
 //! | [`export`] | `splash-tools export`: every impact and ejected grain as CSV tables (zstd) |
+//! | [`vtk`] | `splash-tools export-vtk`: one impact's frames as a ParaView time series (VTK XML) |
 
 pub mod data;
 pub mod export;
@@ -22,12 +24,14 @@ pub mod figures;
 pub mod impact;
 pub mod observables;
 pub mod paper;
+pub mod picture;
 pub mod plot;
 pub mod replay;
 pub mod report;
 pub mod rethreshold;
 pub mod splash_function;
 pub mod stats;
+pub mod vtk;
 
 /// An error of the input (a missing or damaged file, a bad argument): exit code 2.
 /// Every message names the file it is about.

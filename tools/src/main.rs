@@ -9,8 +9,10 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use splash_tools::data::Source;
 use splash_tools::export::{export, ExportError};
+use splash_tools::picture::{picture, PictureError};
 use splash_tools::replay::{replay, ReplayOptions};
 use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
+use splash_tools::vtk::{export_vtk, VtkError};
 use splash_tools::BadInput;
 
 #[derive(Parser)]
@@ -63,6 +65,37 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
         /// Read damaged logs up to the damage instead of refusing them.
+        #[arg(long)]
+        salvage: bool,
+    },
+    /// Write one impact's logged frames as a ParaView time series: a .vtp per frame
+    /// (grains as points with radius, velocity, speed, timing group, grain id; the
+    /// container as a box) and a .pvd collection, from the log alone.
+    ExportVtk {
+        /// One MCAP shard log.
+        file: PathBuf,
+        /// The impact with this index in its ensemble (as `replay` lists).
+        #[arg(long)]
+        impact: u32,
+        /// Write the .pvd and a folder of .vtp files here (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Read a damaged log up to the damage instead of refusing it.
+        #[arg(long)]
+        salvage: bool,
+    },
+    /// Draw one impact: its ejecta trajectories from the side and from above and their
+    /// heights over time, coloured by timing group, the incident grain in black.
+    Picture {
+        /// One MCAP shard log.
+        file: PathBuf,
+        /// The impact with this index in its ensemble (as `replay` lists).
+        #[arg(long)]
+        impact: u32,
+        /// The picture to write: FILE.png or FILE.svg.
+        #[arg(long)]
+        out: PathBuf,
+        /// Read a damaged log up to the damage instead of refusing it.
         #[arg(long)]
         salvage: bool,
     },
@@ -152,6 +185,18 @@ fn main() -> ExitCode {
             out,
             salvage,
         } => run_export(&inputs, &out, salvage),
+        Cmd::ExportVtk {
+            file,
+            impact,
+            out,
+            salvage,
+        } => run_export_vtk(&file, impact, &out, salvage),
+        Cmd::Picture {
+            file,
+            impact,
+            out,
+            salvage,
+        } => run_picture(&file, impact, &out, salvage),
     }
 }
 
@@ -253,6 +298,59 @@ fn run_export(inputs: &[PathBuf], out: &Path, salvage: bool) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(ExportError::Input(e)) => bad(e),
+        Err(e) => {
+            eprintln!("splash-tools: error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// `export-vtk`: the collection and frames written into `out`; what was written on stderr.
+fn run_export_vtk(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode {
+    match export_vtk(file, impact, salvage, out) {
+        Ok(o) => {
+            if let Some(w) = &o.warning {
+                eprintln!("splash-tools: warning: {w}");
+            }
+            eprintln!(
+                "splash-tools: wrote {} ({} frames, {} grain points)",
+                o.collection.display(),
+                o.frames,
+                o.points
+            );
+            match &o.container {
+                Some(c) => eprintln!("splash-tools: wrote {} (the container)", c.display()),
+                None => eprintln!(
+                    "splash-tools: no container: the bed came from a file, whose box the log does not carry"
+                ),
+            }
+            if o.skipped > 0 {
+                eprintln!(
+                    "splash-tools: left out {} grain positions that are not finite (grains that left the box)",
+                    o.skipped
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(VtkError::Input(e)) => bad(e),
+        Err(e) => {
+            eprintln!("splash-tools: error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// `picture`: the file written, on stderr.
+fn run_picture(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode {
+    match picture(file, impact, salvage, out) {
+        Ok(warning) => {
+            if let Some(w) = warning {
+                eprintln!("splash-tools: warning: {w}");
+            }
+            eprintln!("splash-tools: wrote {}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(PictureError::Input(e)) => bad(e),
         Err(e) => {
             eprintln!("splash-tools: error: {e}");
             ExitCode::from(EXIT_FAILED)
