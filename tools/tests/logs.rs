@@ -347,6 +347,10 @@ fn report_draws_the_figures_and_splash_function_writes_its_schema() {
         );
     }
     assert!(out.join("report.md").exists() && out.join("report.json").exists());
+    // A complete run is not labelled partial.
+    assert!(!std::fs::read_to_string(out.join("report.md"))
+        .unwrap()
+        .contains("partial ("));
     let sf = out.join("splash.json");
     let (code, _, err) = run(&[
         "splash-function",
@@ -745,4 +749,55 @@ fn picture_draws_one_impact_and_the_report_one_per_ensemble_closest_to_its_mean_
         assert!(md.contains("closest to the ensemble's mean n"));
     }
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// A run with a shard not yet written says so at the top of its report, in every
+/// figure's title and in the JSON: 6 of the smoke job's 8 impacts (4 shards of 2).
+#[test]
+fn report_of_a_partial_run_is_labelled_partial_everywhere() {
+    let run_dir = tmp("partial-run");
+    let copied = Command::new("cp")
+        .arg("-a")
+        .arg(format!("{}/.", smoke().display()))
+        .arg(&run_dir)
+        .status()
+        .unwrap();
+    assert!(copied.success());
+    std::fs::remove_file(&shards(&run_dir)[0]).unwrap();
+    let out = tmp("partial-out");
+    let (code, _, err) = run(&[
+        "report",
+        run_dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let label = "partial: 6 of 8 planned impacts";
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains(&format!("**This report is partial ({label}).**")),
+        "{md}"
+    );
+    for n in 2..=10 {
+        let svg = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| {
+                let name = p.file_name().unwrap().to_string_lossy().to_string();
+                name.starts_with(&format!("fig{n:02}_")) && name.ends_with(".svg")
+            })
+            .unwrap();
+        assert!(
+            std::fs::read_to_string(&svg).unwrap().contains(label),
+            "{}",
+            svg.display()
+        );
+    }
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["partial"]["impacts"], 6);
+    assert_eq!(json["partial"]["planned"], 8);
+    std::fs::remove_dir_all(&out).unwrap();
+    std::fs::remove_dir_all(&run_dir).unwrap();
 }

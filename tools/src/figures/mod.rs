@@ -37,10 +37,19 @@ pub fn figures(ens: &[Ensemble], o: &Observables) -> Vec<Figure> {
 }
 
 /// Draws every figure under `dir` (created if needed); returns the files written.
-pub fn write_all(ens: &[Ensemble], o: &Observables, dir: &Path) -> Result<Vec<PathBuf>, String> {
+/// `label` (a partial run's "partial: N of M planned impacts") is added to every title.
+pub fn write_all(
+    ens: &[Ensemble],
+    o: &Observables,
+    dir: &Path,
+    label: Option<&str>,
+) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
     let mut out = Vec::new();
-    for f in figures(ens, o) {
+    for mut f in figures(ens, o) {
+        if let Some(label) = label {
+            f.title = format!("{} ({label})", f.title);
+        }
         out.extend(plot::write(&f, dir)?);
     }
     Ok(out)

@@ -71,6 +71,20 @@ impl Loaded {
     pub fn impacts(&self) -> usize {
         self.ensembles.iter().map(|e| e.impacts.len()).sum()
     }
+    /// Impacts the plan expects in all shards, where every shard knows its plan (run
+    /// directories); None for loose logs.
+    pub fn planned(&self) -> Option<usize> {
+        self.shards
+            .iter()
+            .map(|s| s.planned.map(|p| p as usize))
+            .sum()
+    }
+    /// "partial: N of M planned impacts" while the run holds fewer impacts than its
+    /// plan: every document and figure made from such a run says so.
+    pub fn partial_label(&self) -> Option<String> {
+        let (have, planned) = (self.impacts(), self.planned()?);
+        (have < planned).then(|| format!("partial: {have} of {planned} planned impacts"))
+    }
     pub fn bytes(&self) -> u64 {
         self.shards.iter().map(|s| s.bytes).sum()
     }

@@ -41,6 +41,12 @@ pub fn markdown(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[Path
 /// The title, what was read, and the state of every shard that is not complete.
 fn summary(s: &mut String, l: &Loaded) {
     let _ = writeln!(s, "# Splash report: {}\n", l.source);
+    if let Some(label) = l.partial_label() {
+        let _ = writeln!(
+            s,
+            "**This report is partial ({label}).** Its numbers and figures are those of the impacts run so far; the run continues.\n"
+        );
+    }
     let _ = writeln!(
         s,
         "{} impacts in {} ensembles from {} shard logs ({:.1} MB, read in {:.2} s); job fingerprint {}.",

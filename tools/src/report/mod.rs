@@ -71,8 +71,9 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Rep
     let mut files = Vec::new();
     let mut pictures = Vec::new();
     if let Some(dir) = &opts.out {
-        files =
-            crate::figures::write_all(&loaded.ensembles, &o, dir).map_err(ReportError::Output)?;
+        let label = loaded.partial_label();
+        files = crate::figures::write_all(&loaded.ensembles, &o, dir, label.as_deref())
+            .map_err(ReportError::Output)?;
         pictures = picture::report_pictures(&loaded, dir).map_err(|e| match e {
             PictureError::Input(e) => ReportError::Input(e),
             PictureError::Output(e) => ReportError::Output(e),
@@ -82,6 +83,10 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Rep
     md.push_str(&picture::markdown(&pictures));
     let mut doc = json_doc(&loaded, &o, &cmp, &files);
     doc["pictures"] = serde_json::to_value(&pictures).expect("pictures serialise");
+    doc["partial"] = serde_json::json!(loaded.partial_label().map(|_| serde_json::json!({
+        "impacts": loaded.impacts(),
+        "planned": loaded.planned(),
+    })));
     files.extend(pictures.into_iter().flat_map(|p| p.files));
     let mut json_text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
     json_text.push('\n');
