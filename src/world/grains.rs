@@ -119,24 +119,25 @@ impl Grains {
         self.slot_of[self.ids[b] as usize] = b as u32;
     }
 
-    /// Permutes every per-slot array so slot k holds what slot `order[k]` held.
+    /// Permutes every per-slot array so slot k holds what slot `order[k]` held. Only
+    /// the span between the first and the last slot that moves is copied: a list
+    /// build re-sorts the few active grains at the front and leaves most of the
+    /// sleepers behind them in place.
     pub(super) fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
+        let moves = |(k, &o): (usize, &u32)| o as usize != k;
+        let Some(lo) = order.iter().enumerate().position(moves) else {
+            return;
+        };
+        let hi = order.len() - order.iter().enumerate().rev().position(moves).unwrap_or(0);
+        let order = &order[lo..hi];
         for arr in self.vector_arrays() {
-            scratch.v3.clear();
-            scratch.v3.extend(order.iter().map(|&o| arr[o as usize]));
-            std::mem::swap(arr, &mut scratch.v3);
+            gather(&mut arr[lo..hi], order, lo, &mut scratch.v3);
         }
-        scratch.status.clear();
-        scratch
-            .status
-            .extend(order.iter().map(|&o| self.status[o as usize]));
-        std::mem::swap(&mut self.status, &mut scratch.status);
-        scratch.ids.clear();
-        scratch
-            .ids
-            .extend(order.iter().map(|&o| self.ids[o as usize]));
-        std::mem::swap(&mut self.ids, &mut scratch.ids);
-        self.index_ids();
+        gather(&mut self.status[lo..hi], order, lo, &mut scratch.status);
+        gather(&mut self.ids[lo..hi], order, lo, &mut scratch.ids);
+        for s in lo..hi {
+            self.slot_of[self.ids[s] as usize] = s as u32;
+        }
     }
 
     /// Rebuilds `slot_of` from `ids`.
@@ -217,6 +218,63 @@ impl Grains {
         SnapshotError::ArrayLengths {
             n: self.ids.len(),
             lens: self.lens(),
+        }
+    }
+}
+
+/// `span[k] = old span[order[k] - lo]`: the permutation of the slots from `lo` on,
+/// which maps the span onto itself (no slot moves across its ends).
+fn gather<T: Copy>(span: &mut [T], order: &[u32], lo: usize, buf: &mut Vec<T>) {
+    buf.clear();
+    buf.extend_from_slice(span);
+    for (x, &o) in span.iter_mut().zip(order) {
+        *x = buf[o as usize - lo];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Six grains told apart by every array they hold.
+    fn grains() -> Grains {
+        let at = |k: usize| DVec3::new(k as f64, 0.5 * k as f64, -(k as f64));
+        let mut g = Grains::new(
+            (0..6).map(at).collect(),
+            (0..6).map(|k| at(k) * 2.0).collect(),
+        );
+        for k in 0..6 {
+            g.acc[k] = at(k) * 3.0;
+            g.vpred[k] = at(k) * 4.0;
+            g.fdiss[k] = at(k) * 5.0;
+            g.status[k] = [Status::Active, Status::Asleep, Status::Gone][k % 3];
+        }
+        g
+    }
+
+    /// A permutation that moves a middle span only (and one that moves nothing) gives
+    /// every array what a gather of the whole arrays gives.
+    #[test]
+    fn permute_of_a_span_is_the_whole_gather() {
+        for order in [
+            [0u32, 1, 2, 3, 4, 5],
+            [0, 3, 1, 2, 4, 5],
+            [5, 4, 3, 2, 1, 0],
+        ] {
+            let before = grains();
+            let mut g = grains();
+            g.permute(&order, &mut PermuteScratch::default());
+            for (k, &o) in order.iter().enumerate() {
+                let o = o as usize;
+                assert_eq!(g.pos[k], before.pos[o]);
+                assert_eq!(g.vel[k], before.vel[o]);
+                assert_eq!(g.acc[k], before.acc[o]);
+                assert_eq!(g.vpred[k], before.vpred[o]);
+                assert_eq!(g.fdiss[k], before.fdiss[o]);
+                assert_eq!(g.status[k], before.status[o]);
+                assert_eq!(g.ids[k], before.ids[o]);
+                assert_eq!(g.slot(g.ids[k] as usize), k);
+            }
         }
     }
 }
