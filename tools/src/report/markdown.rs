@@ -34,6 +34,7 @@ pub fn markdown(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[Path
     velocities_table(&mut s, o);
     fits_table(&mut s, o);
     comparison_table(&mut s, cmp);
+    super::differ::markdown(&mut s, &super::differ::differences(cmp));
     figure_links(&mut s, figures);
     s
 }

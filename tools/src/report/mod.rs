@@ -2,6 +2,7 @@
 //! paper's values beside ours, and the figures.
 
 mod compare;
+mod differ;
 mod load;
 mod markdown;
 
@@ -10,6 +11,7 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Value};
 
 pub use compare::{compare, Comparison};
+pub use differ::{differences, Difference};
 pub use load::{load, ImpactKey, LoadOptions, Loaded};
 pub use markdown::markdown;
 
@@ -21,6 +23,7 @@ use crate::BadInput;
 /// The `--json` document.
 pub fn json_doc(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[PathBuf]) -> Value {
     json!({
+        "differences": differences(cmp),
         "source": l.source,
         "job_fingerprint": l.job_fingerprint,
         "impacts": l.impacts(),

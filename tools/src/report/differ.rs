@@ -1,0 +1,188 @@
+//! "Where we differ from the paper": every row of the comparison whose verdict is a
+//! disagreement, with the causes that could explain it, each marked as argued (a reason
+//! from the model, MODEL.md's readings or the set-up) or as measurable (the command that
+//! measures it). A disagreement is reported with its candidate causes, never tuned away.
+
+use serde::Serialize;
+use std::fmt::Write;
+
+use super::compare::Comparison;
+use super::markdown::pm;
+
+/// How a cause is supported.
+#[derive(Clone, Copy, Debug, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Evidence {
+    /// A reason from the model or the set-up, not measured in this report.
+    Argued,
+    /// Measurable: the command that measures it.
+    Measurable(&'static str),
+    /// Measured elsewhere, with the figure and where it was measured.
+    Measured(&'static str),
+}
+
+/// One candidate cause of a disagreement.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Cause {
+    pub text: &'static str,
+    pub evidence: Evidence,
+}
+
+/// A row of the comparison that disagrees with the paper, with its candidate causes.
+#[derive(Clone, Debug, Serialize)]
+pub struct Difference {
+    pub row: Comparison,
+    pub causes: Vec<Cause>,
+}
+
+const THRESHOLD: Cause = Cause {
+    text: "The threshold: MODEL.md reads z_th as the mean column top in the incident circle plus 2r; the paper defines the surface no further. The count, the crossing speeds and angles all move with it.",
+    evidence: Evidence::Measurable("splash-tools report RUN_DIR --z-th-above-surface H (the trajectories re-read at another height)"),
+};
+
+const STOP_RULE: Cause = Cause {
+    text: "The stop rule misses ejections that come after it ends an impact.",
+    evidence: Evidence::Measured("0 of 3,360 ejections missed on the 9.4k ensemble, 30 + 30 impacts at 10 and 90 deg (README, \"Speed against error\"): too few to move a mean"),
+};
+
+const FCC_COUNT: Cause = Cause {
+    text: "Our FCC bed holds 32,568 grains in 24 close-packed layers against the paper's 36,639 (MODEL.md: the paper gives no lattice orientation); its layers hold fewer grains than the paper's, so its surface and its contact network differ.",
+    evidence: Evidence::Argued,
+};
+
+const TRAPPED: Cause = Cause {
+    text: "Trapped incident grains (no rebound through z_th) are left out of e_R here; the paper does not say how it treats them. Counting them as e_R = 0 would lower A.",
+    evidence: Evidence::Argued,
+};
+
+const BOX_AT_10_DEG: Cause = Cause {
+    text: "At theta_I = 10 deg the incident grain and its forward ejecta travel far along x in the 35 cm box; rebounds and ejecta that reach a wall are turned back into the scene.",
+    evidence: Evidence::Argued,
+};
+
+const PAPER_ENERGY: Cause = Cause {
+    text: "Two quantities: the paper's formula E_E = m mean(n) mean(|V_E|)^2 / 2 (the row \"paper's E_E\") is below the exact sum of kinetic energies (\"exact sums\") by the spread of |V_E| about its mean (MODEL.md); only the first is the paper's r.",
+    evidence: Evidence::Argued,
+};
+
+const GROUP_PERIOD: Cause = Cause {
+    text: "The timing groups are thirds of the period from the impact to the last ejection, which the paper does not bound in time; a late ejection (a landing ejectum splashing again) moves both boundaries, and with them the energy shares.",
+    evidence: Evidence::Argued,
+};
+
+const FEW_EJECTA: Cause = Cause {
+    text: "The last ejection always falls in G3 (it ends the period), so an impact with one ejection has no G1; ensembles of few ejecta (low V_I, FCC) have G1 shares near 0 by the definition.",
+    evidence: Evidence::Measurable("the ensembles table: mean n and the G1 / G2 / G3 shares per ensemble"),
+};
+
+/// The candidate causes of a disagreement in the row `c`, most likely first.
+fn causes_of(c: &Comparison) -> Vec<Cause> {
+    let fcc = c.bed.contains("fcc");
+    let mut v: Vec<Cause> = match c.figure {
+        "Fig. 2" => vec![TRAPPED, BOX_AT_10_DEG],
+        "Fig. 3" => vec![THRESHOLD, STOP_RULE],
+        "Fig. 4" | "Fig. 5" | "Fig. 6" => vec![THRESHOLD, BOX_AT_10_DEG],
+        "Fig. 7" | "Fig. 8" | "Fig. 9" => vec![THRESHOLD],
+        "Fig. 10a" => vec![PAPER_ENERGY, THRESHOLD],
+        "Fig. 10b,c" => vec![FEW_EJECTA, GROUP_PERIOD, THRESHOLD],
+        _ => vec![THRESHOLD],
+    };
+    if fcc {
+        v.insert(0, FCC_COUNT);
+    }
+    v
+}
+
+/// Whether the row's verdict is a disagreement: beyond two standard errors, or a
+/// statement of the paper that this run does not bear out.
+fn disagrees(c: &Comparison) -> bool {
+    c.verdict.starts_with("differs") || c.verdict == "no" || c.verdict.starts_with("no ")
+}
+
+/// The rows of `cmp` that disagree with the paper, with their candidate causes.
+pub fn differences(cmp: &[Comparison]) -> Vec<Difference> {
+    cmp.iter()
+        .filter(|c| disagrees(c))
+        .map(|c| Difference {
+            row: c.clone(),
+            causes: causes_of(c),
+        })
+        .collect()
+}
+
+/// The section of `report.md`.
+pub fn markdown(s: &mut String, diffs: &[Difference]) {
+    let _ = writeln!(s, "\n## Where we differ from the paper\n");
+    if diffs.is_empty() {
+        let _ = writeln!(
+            s,
+            "No row of the comparison above disagrees with the paper beyond two standard errors."
+        );
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "Each row of the comparison above that disagrees with the paper, with the causes that could explain it, most likely first. \
+         \"Argued\" is a reason not measured in this report; \"measurable\" names the command that measures it; \"measured\" says where it was."
+    );
+    for d in diffs {
+        let r = &d.row;
+        let _ = writeln!(
+            s,
+            "\n**{} {} ({})**: this run {}, the paper {}; {}.",
+            r.figure,
+            r.observable,
+            r.bed,
+            pm(r.ours, r.ours_stderr, 3),
+            r.paper,
+            r.verdict
+        );
+        for c in &d.causes {
+            let how = match c.evidence {
+                Evidence::Argued => "argued".to_string(),
+                Evidence::Measurable(cmd) => format!("measurable: `{cmd}`"),
+                Evidence::Measured(what) => format!("measured: {what}"),
+            };
+            let _ = writeln!(s, "- {} ({how})", c.text);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(figure: &'static str, bed: &str, verdict: &str) -> Comparison {
+        Comparison {
+            figure,
+            observable: "x".into(),
+            bed: bed.into(),
+            ours: Some(1.0),
+            ours_stderr: Some(0.1),
+            paper: "1.5".into(),
+            paper_value: Some(1.5),
+            verdict: verdict.into(),
+        }
+    }
+
+    /// Only disagreements are listed, and an FCC row leads with the bed's grain count.
+    #[test]
+    fn disagreements_only_with_the_fcc_count_first_on_fcc() {
+        let cmp = [
+            row("Fig. 3", "rp", "agrees (+0.7 standard errors)"),
+            row("Fig. 3", "rp", "differs by +2.8 standard errors"),
+            row("Fig. 3", "fcc", "differs by -3.1 standard errors"),
+            row("Fig. 10b,c", "rp", "no (lowest ensemble 0.55)"),
+            row("Fig. 6", "rp", "yes"),
+        ];
+        let d = differences(&cmp);
+        assert_eq!(d.len(), 3);
+        assert_eq!(d[0].causes[0].text, THRESHOLD.text);
+        assert_eq!(d[1].causes[0].text, FCC_COUNT.text);
+        assert_eq!(d[2].causes[0].text, FEW_EJECTA.text);
+        let mut s = String::new();
+        markdown(&mut s, &d);
+        assert!(s.contains("## Where we differ from the paper"));
+        assert!(s.contains("measurable: `splash-tools report RUN_DIR --z-th-above-surface H"));
+    }
+}
