@@ -6,6 +6,8 @@
 //! no files. [`ContactLaw`] holds the constants of one pairing (grain-grain or
 //! grain-wall) so the force kernel does no parameter arithmetic per contact.
 
+pub mod friction;
+
 use crate::store::{CodecError, Decoder, Encoder};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

@@ -3,6 +3,8 @@
 //! `splash validate` runs [`run_all`] at full size; `cargo test` runs the same cases at
 //! [`Size::Quick`]. Each case reports measured, expected, tolerance and pass.
 
+pub mod friction;
+
 use crate::bed::{self, PourOptions};
 use crate::model::{restitution_for_alpha, Params};
 use crate::world::{World, MIN_STEPS_PER_CONTACT};
@@ -549,6 +551,7 @@ pub fn run_all(size: Size) -> Vec<Case> {
     cases.extend(column_cases(size));
     cases.extend(energy_cases(size));
     cases.extend(step_refusal_cases());
+    cases.extend(friction::cases(size));
     cases
 }
 

@@ -72,6 +72,9 @@ impl World {
             grains.fdiss[s] = DVec3::ZERO;
             grains.status[s] = to;
         }
+        for &(id, _, to) in &moved {
+            self.stop_spin(self.grains.slot(id), to);
+        }
         (moved, departed)
     }
 
@@ -93,6 +96,14 @@ impl World {
     /// Woken grains need their acceleration before the next half kick; the others keep
     /// theirs, so the trajectory is not disturbed.
     fn evaluate_woken(&mut self, moved: &[Move]) {
+        if let Some(model) = self.friction {
+            let woken: Vec<usize> = moved
+                .iter()
+                .filter(|m| m.2 == Status::Active)
+                .map(|&(id, _, _)| self.grains.slot(id))
+                .collect();
+            return self.evaluate_woken_frictional(model, &woken);
+        }
         let ctx = self.force_ctx();
         let updates: Vec<(usize, DVec3, DVec3)> = moved
             .iter()

@@ -118,6 +118,9 @@ impl World {
     /// Pass 2 over the active grains: forces at (x, v_pred), accelerations, and (if
     /// `kick`) the second half kick.
     pub(super) fn force_kick(&mut self, dt: f64, kick: bool) {
+        if let Some(model) = self.friction {
+            return self.force_kick_frictional(model, dt, kick);
+        }
         let na = self.grains.n_active;
         let chunks = &mut self.scratch.chunks;
         chunks.work.resize(na.div_ceil(CHUNK), 0.0);

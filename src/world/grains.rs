@@ -1,6 +1,7 @@
 //! Per-grain state, structure-of-arrays by slot, and the map between stable grain ids
 //! and slots.
 
+use super::friction::spin::{Spin, SpinScratch};
 use super::snapshot::SnapshotError;
 use crate::store::{Decoder, Encoder};
 use glam::DVec3;
@@ -46,6 +47,8 @@ pub(super) struct Grains {
     /// The grain id in each slot, and the slot of each grain id.
     pub(super) ids: Vec<u32>,
     pub(super) slot_of: Vec<u32>,
+    /// Spins and tangential springs (empty unless the friction option is on).
+    pub(super) spin: Spin,
 }
 
 /// Working memory of [`Grains::permute`], kept to stay allocation-free in the step.
@@ -54,6 +57,7 @@ pub(super) struct PermuteScratch {
     v3: Vec<DVec3>,
     status: Vec<Status>,
     ids: Vec<u32>,
+    spin: SpinScratch,
 }
 
 impl Grains {
@@ -70,6 +74,7 @@ impl Grains {
             n_active: n,
             ids: (0..n as u32).collect(),
             slot_of: (0..n as u32).collect(),
+            spin: Spin::default(),
         }
     }
 
@@ -84,6 +89,7 @@ impl Grains {
         self.status.push(Status::Active);
         self.ids.push(id as u32);
         self.slot_of.push(id as u32);
+        self.spin.push();
         id
     }
 
@@ -114,6 +120,7 @@ impl Grains {
             arr.swap(a, b);
         }
         self.status.swap(a, b);
+        self.spin.swap(a, b);
         self.ids.swap(a, b);
         self.slot_of[self.ids[a] as usize] = a as u32;
         self.slot_of[self.ids[b] as usize] = b as u32;
@@ -131,6 +138,7 @@ impl Grains {
             .status
             .extend(order.iter().map(|&o| self.status[o as usize]));
         std::mem::swap(&mut self.status, &mut scratch.status);
+        self.spin.permute(order, &mut scratch.spin);
         scratch.ids.clear();
         scratch
             .ids

@@ -21,6 +21,9 @@ impl World {
     /// Pass 1 over the active grains: half kick, drift, velocity prediction. Returns
     /// the largest squared displacement since the last list build.
     pub(super) fn kick_drift(&mut self, dt: f64) -> f64 {
+        if self.friction.is_some() {
+            self.kick_spins(dt);
+        }
         let na = self.grains.n_active;
         let nchunks = na.div_ceil(CHUNK);
         let chunks = &mut self.scratch.chunks;

@@ -51,6 +51,7 @@
 mod active_set;
 mod books;
 mod forces;
+mod friction;
 mod grains;
 mod integration;
 mod neighbours;
@@ -69,6 +70,7 @@ pub use reach::Neighbourhood;
 pub use snapshot::{SnapshotError, WorldSnapshot};
 pub use step_limit::{StepTooLarge, MIN_STEPS_PER_CONTACT};
 
+use crate::model::friction::FrictionModel;
 use crate::model::{ContactLaw, ParamError, Params};
 use books::Books;
 use forces::{ForceSettings, Forces};
@@ -94,6 +96,8 @@ pub struct World {
     params: Params,
     /// The contact laws in force and the preparation drag.
     forces: Forces,
+    /// The tangential contact with rotation, when on (see `friction`).
+    friction: Option<FrictionModel>,
     /// Clock, work counters, energy accounts.
     books: Books,
     /// Per-slot grain state and the id map.
@@ -130,6 +134,7 @@ impl World {
         };
         let mut w = World {
             forces: Forces::new(&params, settings),
+            friction: None,
             params,
             books: Books::default(),
             grains: Grains::new(positions, velocities),

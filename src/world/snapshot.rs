@@ -4,10 +4,12 @@
 
 use super::books::Books;
 use super::forces::{ForceSettings, Forces};
+use super::friction::spin::Spin;
 use super::grains::Grains;
 use super::neighbours::NeighbourList;
 use super::step_limit::LiveBound;
 use super::{Scratch, World};
+use crate::model::friction::FrictionModel;
 use crate::model::{ParamError, Params};
 use crate::store::{CodecError, Decoder, Encoder};
 use thiserror::Error;
@@ -33,6 +35,8 @@ pub enum SnapshotError {
     /// A world builds its lists at once, so every snapshot it writes says they are built.
     #[error("world snapshot: neighbour lists marked as not built")]
     ListsNotBuilt,
+    #[error("world snapshot: spins and tangential springs: {0}")]
+    Spin(&'static str),
 }
 
 /// The whole dynamical state of a [`World`], taken between steps: restoring it with
@@ -49,6 +53,9 @@ pub struct WorldSnapshot {
     /// not what a fresh build would give, so they are kept, not rebuilt).
     lists: NeighbourList,
     bound: LiveBound,
+    /// The tangential-contact option, when on; its spins and springs are in `grains`
+    /// and follow the other parts in the file (a frictionless snapshot ends before).
+    pub friction: Option<FrictionModel>,
 }
 
 impl WorldSnapshot {
@@ -61,19 +68,39 @@ impl WorldSnapshot {
         self.grains.encode(e);
         self.lists.encode(e);
         self.bound.encode(e);
+        if let Some(model) = &self.friction {
+            model.encode(e);
+            self.grains.spin.encode(e);
+        }
     }
 
+    /// Reads a snapshot of a frictionless world (see [`WorldSnapshot::decode_for`]).
     pub fn decode(d: &mut Decoder) -> Result<WorldSnapshot, SnapshotError> {
+        WorldSnapshot::decode_for(d, false)
+    }
+
+    /// Reads a snapshot, with the friction part when `frictional` (whoever reads the
+    /// snapshot knows from its own options whether the option is on).
+    pub fn decode_for(d: &mut Decoder, frictional: bool) -> Result<WorldSnapshot, SnapshotError> {
         let params = Params::decode(d)?;
         let forces = ForceSettings::decode(d)?;
         let books = Books::decode(d)?;
         if !d.bool()? {
             return Err(SnapshotError::ListsNotBuilt);
         }
-        let grains = Grains::decode(d)?;
+        let mut grains = Grains::decode(d)?;
         let lists = NeighbourList::decode(d, &grains)?;
         let bound = LiveBound::decode(d)?;
+        let friction = if frictional {
+            let model = FrictionModel::decode(d)?;
+            model.validate()?;
+            grains.spin = Spin::decode(d, grains.len())?;
+            Some(model)
+        } else {
+            None
+        };
         Ok(WorldSnapshot {
+            friction,
             params,
             forces,
             books,
@@ -94,6 +121,7 @@ impl World {
             grains: self.grains.clone(),
             lists: self.lists.clone(),
             bound: self.bound,
+            friction: self.friction,
         }
     }
 
@@ -107,6 +135,7 @@ impl World {
         lists.index(grains.len(), grains.n_active);
         Ok(World {
             forces: Forces::new(&s.params, s.forces),
+            friction: s.friction,
             params: s.params,
             books: s.books,
             grains,

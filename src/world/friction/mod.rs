@@ -1,0 +1,145 @@
+//! The tangential-contact option in the world (`model::friction` has its law): grain
+//! spins and the contacts' tangential springs (`spin`), the frictional force-kick
+//! pass (`kernel`), and what the rest of the world asks of them: switching the option
+//! on, status changes, energies, the snapshot part.
+//!
+//! The option is chosen once per pass: `forces::World::force_kick` and
+//! `integration::World::kick_drift` each test it once and hand the pass to this
+//! module, so the frictionless kernels are the ones without the option, bit for bit.
+
+mod kernel;
+pub(super) mod spin;
+
+use super::grains::Status;
+use super::World;
+use crate::model::friction::{moment_of_inertia, FrictionModel};
+use crate::model::ParamError;
+use glam::DVec3;
+use spin::Spin;
+
+impl World {
+    /// Switches the tangential contact with rotation on (`Some`: every grain starts
+    /// without spin and without springs) or off (the paper's model). Forces are
+    /// evaluated at once.
+    pub fn set_friction(&mut self, model: Option<FrictionModel>) -> Result<(), ParamError> {
+        if let Some(m) = &model {
+            m.validate()?;
+        }
+        self.friction = model;
+        self.grains.spin = match model {
+            Some(_) => Spin::at_rest(self.grains.len()),
+            None => Spin::default(),
+        };
+        self.refresh_forces();
+        Ok(())
+    }
+
+    /// The tangential-contact option in force (None: the paper's frictionless model).
+    pub fn friction(&self) -> Option<FrictionModel> {
+        self.friction
+    }
+
+    /// Angular velocity of grain `id` (zero without the option).
+    pub fn angular_velocity(&self, id: usize) -> DVec3 {
+        let slots = &self.grains.spin.slots;
+        slots.get(self.slot(id)).map_or(DVec3::ZERO, |s| s.omega)
+    }
+
+    /// Sets the angular velocity of grain `id` (the option must be on).
+    pub fn set_angular_velocity(&mut self, id: usize, omega: DVec3) {
+        assert!(self.friction.is_some(), "spins need the friction option");
+        let s = self.slot(id);
+        self.grains.spin.slots[s].omega = omega;
+        self.refresh_forces();
+    }
+
+    /// Rotational kinetic energy of the active grains, 1/2 I omega^2 (0 without the
+    /// option).
+    pub fn rotational_energy(&self) -> f64 {
+        let inertia = moment_of_inertia(&self.params);
+        let slots = &self.grains.spin.slots;
+        let na = self.grains.n_active.min(slots.len());
+        0.5 * inertia
+            * slots[..na]
+                .iter()
+                .map(|s| s.omega.length_squared())
+                .sum::<f64>()
+    }
+
+    /// Elastic energy of the tangential springs, 1/2 k_t xi^2 per contact (each
+    /// grain-grain spring is held by both grains, so each holder books half).
+    pub fn tangential_elastic_energy(&self) -> f64 {
+        let Some(model) = self.friction else {
+            return 0.0;
+        };
+        let (tgg, tgw) = (
+            model.law(&self.forces.grain_grain),
+            model.law(&self.forces.grain_wall),
+        );
+        let two_r = 2.0 * self.params.radius;
+        let g = &self.grains;
+        let mut e = 0.0;
+        for (s, slot) in g.spin.slots.iter().enumerate().take(g.n_active) {
+            for spring in &slot.springs[..slot.count as usize] {
+                let (k, share) = if spring.partner >= spin::FLOOR_ID {
+                    let delta = self.wall_overlap(g.pos[s], spring.partner);
+                    (tgw.stiffness * delta.max(0.0).sqrt(), 0.5)
+                } else {
+                    let t = g.slot(spring.partner as usize);
+                    let delta = two_r - (g.pos[s] - g.pos[t]).length();
+                    let share = if g.status[t] == Status::Active {
+                        0.25
+                    } else {
+                        0.5
+                    };
+                    (tgg.stiffness * delta.max(0.0).sqrt(), share)
+                };
+                e += share * k * spring.xi.length_squared();
+            }
+        }
+        e
+    }
+
+    /// Overlap of a grain at `p` with the floor or wall named by `id`.
+    fn wall_overlap(&self, p: DVec3, id: u32) -> f64 {
+        let (r, side) = (self.params.radius, self.params.box_side);
+        match id - spin::FLOOR_ID {
+            0 => r - p.z,
+            1 => r - p.x,
+            2 => p.x - (side - r),
+            3 => r - p.y,
+            _ => p.y - (side - r),
+        }
+    }
+
+    /// Stops the spin of slot `s` on a change to `to` (asleep or gone): its rotational
+    /// energy goes to the removed account, as the translational energy does.
+    pub(super) fn stop_spin(&mut self, s: usize, to: Status) {
+        if self.friction.is_some() && to != Status::Active {
+            let inertia = moment_of_inertia(&self.params);
+            self.books.removed += self.grains.spin.stop(s, inertia);
+        }
+    }
+
+    /// The accelerations of woken slots with the option on (see
+    /// `active_set::evaluate_woken`): springs are read, not advanced.
+    pub(super) fn evaluate_woken_frictional(&mut self, model: FrictionModel, slots: &[usize]) {
+        let updates: Vec<(usize, kernel::SlotForces)> = {
+            let ctx = self.friction_ctx(&model, 0.0);
+            slots
+                .iter()
+                .map(|&s| {
+                    let mut own = self.grains.spin.slots[s];
+                    (s, ctx.slot_forces(s, &mut own, false))
+                })
+                .collect()
+        };
+        for (s, out) in updates {
+            self.grains.acc[s] = out.acc;
+            self.grains.fdiss[s] = out.fdiss;
+            let slot = &mut self.grains.spin.slots[s];
+            slot.alpha = out.alpha;
+            slot.tdiss = out.tdiss;
+        }
+    }
+}

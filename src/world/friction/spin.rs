@@ -1,0 +1,188 @@
+//! The per-slot state of the tangential-contact option: each grain's angular
+//! velocity and acceleration, and the tangential springs of its contacts keyed by the
+//! partner's grain id (a wall by its own id), so they survive the slot re-ordering of
+//! a list rebuild, a wake or a sleep, and a state file.
+
+use crate::store::{Decoder, Encoder};
+use crate::world::snapshot::SnapshotError;
+use glam::DVec3;
+
+/// Springs one grain can hold: 12 touching equal spheres at most (the kissing number)
+/// plus the floor and two walls at a corner.
+pub(in crate::world) const SPRINGS_PER_GRAIN: usize = 16;
+
+/// The partner id of the floor; the side walls follow it (`floor_or_wall_id`).
+pub(in crate::world) const FLOOR_ID: u32 = u32::MAX - 4;
+
+/// The partner id of the plane whose inward normal is `n` (exactly one of +z, +x, -x,
+/// +y, -y, as `forces::for_each_wall` gives them).
+#[inline(always)]
+pub(in crate::world) fn floor_or_wall_id(n: DVec3) -> u32 {
+    FLOOR_ID
+        + if n.z > 0.0 {
+            0
+        } else if n.x > 0.0 {
+            1
+        } else if n.x < 0.0 {
+            2
+        } else if n.y > 0.0 {
+            3
+        } else {
+            4
+        }
+}
+
+/// A contact's tangential displacement xi as grain i keeps it (its partner keeps -xi).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(in crate::world) struct Spring {
+    pub(in crate::world) partner: u32,
+    pub(in crate::world) xi: DVec3,
+}
+
+/// What one slot holds besides the translational state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(in crate::world) struct SpinSlot {
+    /// Angular velocity omega (rad/s).
+    pub(in crate::world) omega: DVec3,
+    /// Angular acceleration tau / I at the last force evaluation.
+    pub(in crate::world) alpha: DVec3,
+    /// The dissipative part of the torque over I at the last force evaluation (for the
+    /// energy books, as `Grains::fdiss`).
+    pub(in crate::world) tdiss: DVec3,
+    pub(in crate::world) count: u32,
+    pub(in crate::world) springs: [Spring; SPRINGS_PER_GRAIN],
+}
+
+impl SpinSlot {
+    /// The spring kept for `partner`, or none (a new contact starts unstretched).
+    #[inline(always)]
+    pub(in crate::world) fn spring(&self, partner: u32) -> DVec3 {
+        self.springs[..self.count as usize]
+            .iter()
+            .find(|s| s.partner == partner)
+            .map_or(DVec3::ZERO, |s| s.xi)
+    }
+}
+
+/// The spin state of every slot; empty when the option is off, so that it costs the
+/// frictionless model nothing but an emptiness test per re-ordering.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(in crate::world) struct Spin {
+    /// Predicted angular velocity omega + dt/2 alpha at which the contact-point
+    /// velocity is taken (as the translational v_pred; see `world`). Apart from
+    /// `slots` because every force evaluation reads the partners' while it writes
+    /// its own slots.
+    pub(in crate::world) omega_pred: Vec<DVec3>,
+    pub(in crate::world) slots: Vec<SpinSlot>,
+}
+
+/// Working memory of [`Spin::permute`].
+#[derive(Clone, Debug, Default)]
+pub(in crate::world) struct SpinScratch {
+    v3: Vec<DVec3>,
+    slots: Vec<SpinSlot>,
+}
+
+impl Spin {
+    /// `n` grains at rest with no springs.
+    pub(in crate::world) fn at_rest(n: usize) -> Spin {
+        Spin {
+            omega_pred: vec![DVec3::ZERO; n],
+            slots: vec![SpinSlot::default(); n],
+        }
+    }
+
+    pub(in crate::world) fn is_on(&self) -> bool {
+        !self.slots.is_empty()
+    }
+
+    pub(in crate::world) fn push(&mut self) {
+        if self.is_on() {
+            self.omega_pred.push(DVec3::ZERO);
+            self.slots.push(SpinSlot::default());
+        }
+    }
+
+    pub(in crate::world) fn swap(&mut self, a: usize, b: usize) {
+        if self.is_on() {
+            self.omega_pred.swap(a, b);
+            self.slots.swap(a, b);
+        }
+    }
+
+    /// Slot k gets what slot `order[k]` held (as `Grains::permute`).
+    pub(in crate::world) fn permute(&mut self, order: &[u32], scratch: &mut SpinScratch) {
+        if !self.is_on() {
+            return;
+        }
+        scratch.v3.clear();
+        scratch
+            .v3
+            .extend(order.iter().map(|&o| self.omega_pred[o as usize]));
+        std::mem::swap(&mut self.omega_pred, &mut scratch.v3);
+        scratch.slots.clear();
+        scratch
+            .slots
+            .extend(order.iter().map(|&o| self.slots[o as usize]));
+        std::mem::swap(&mut self.slots, &mut scratch.slots);
+    }
+
+    /// Stops slot `s` (put to sleep or gone): returns its rotational kinetic energy for
+    /// the books, with moment of inertia `inertia`. Its springs stay: the partners
+    /// that stay active keep theirs.
+    pub(in crate::world) fn stop(&mut self, s: usize, inertia: f64) -> f64 {
+        let slot = &mut self.slots[s];
+        let e = 0.5 * inertia * slot.omega.length_squared();
+        slot.omega = DVec3::ZERO;
+        slot.alpha = DVec3::ZERO;
+        slot.tdiss = DVec3::ZERO;
+        self.omega_pred[s] = DVec3::ZERO;
+        e
+    }
+
+    pub(in crate::world) fn encode(&self, e: &mut Encoder) {
+        e.vec3s(&self.omega_pred);
+        e.len(self.slots.len());
+        for slot in &self.slots {
+            e.vec3(slot.omega);
+            e.vec3(slot.alpha);
+            e.vec3(slot.tdiss);
+            e.u32(slot.count);
+            for s in &slot.springs[..slot.count as usize] {
+                e.u32(s.partner);
+                e.vec3(s.xi);
+            }
+        }
+    }
+
+    /// Reads what [`Spin::encode`] wrote for `n` grains, refusing other lengths and
+    /// rows longer than [`SPRINGS_PER_GRAIN`].
+    pub(in crate::world) fn decode(d: &mut Decoder, n: usize) -> Result<Spin, SnapshotError> {
+        let omega_pred = d.vec3s()?;
+        let k = d.len(76)?;
+        if omega_pred.len() != n || k != n {
+            return Err(SnapshotError::Spin("arrays of other than the grain count"));
+        }
+        let mut slots = Vec::with_capacity(n);
+        for _ in 0..n {
+            let mut slot = SpinSlot {
+                omega: d.vec3()?,
+                alpha: d.vec3()?,
+                tdiss: d.vec3()?,
+                count: d.u32()?,
+                ..SpinSlot::default()
+            };
+            if slot.count as usize > SPRINGS_PER_GRAIN {
+                return Err(SnapshotError::Spin("more springs than a grain holds"));
+            }
+            for s in &mut slot.springs[..slot.count as usize] {
+                *s = Spring {
+                    partner: d.u32()?,
+                    xi: d.vec3()?,
+                };
+            }
+            slots.push(slot);
+        }
+        Ok(Spin { omega_pred, slots })
+    }
+}
