@@ -37,6 +37,7 @@ pub use state::IMPACT_STATE;
 pub use summary::{summarize, timing_groups, ImpactSummary};
 
 use crate::bed::Bed;
+use crate::model::friction::FrictionModel;
 use crate::world::{Status, World};
 use active_set::ActiveSet;
 pub use check::ReachWatch;
@@ -76,6 +77,10 @@ pub struct ImpactOptions {
     /// Serialized as `acceleration`, the name logs and states hold.
     #[serde(rename = "acceleration")]
     pub shortcuts: Shortcuts,
+    /// The tangential contact with rotation (None: the paper's frictionless model,
+    /// and then absent from logs and states, which read as before the option).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<FrictionModel>,
 }
 
 impl ImpactOptions {
@@ -92,6 +97,7 @@ impl ImpactOptions {
             ke_stop_fraction: 1e-3,
             check_interval: 5e-5,
             shortcuts: Shortcuts::default_mode(),
+            model: None,
         }
     }
 
@@ -146,6 +152,11 @@ impl<'b> ImpactRun<'b> {
         let params = step::world_params(bed, shortcuts);
         let mut world = World::new(params, bed.positions.clone(), bed.velocities.clone())
             .expect("bed parameters are valid");
+        if opts.model.is_some() {
+            world
+                .set_friction(opts.model)
+                .expect("the job validated the friction model");
+        }
         if shortcuts.active_set {
             ActiveSet::put_bed_to_sleep(&mut world);
         }

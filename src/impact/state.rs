@@ -120,7 +120,7 @@ fn check_options(saved: &str, opts: &ImpactOptions) -> Result<(), ImpactError> {
 /// The saved world, checked against the bed: the bed's parameters (the step aside)
 /// and its grains with the incident grain.
 fn restore_world(d: &mut Decoder, bed: &Bed, opts: &ImpactOptions) -> Result<World, ImpactError> {
-    let snap = WorldSnapshot::decode(d)?;
+    let snap = WorldSnapshot::decode_for(d, opts.model.is_some())?;
     let expect = super::step::world_params(bed, &opts.shortcuts);
     let p = &snap.params;
     if (Params {

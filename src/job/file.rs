@@ -8,6 +8,7 @@ use std::path::Path;
 use super::error::toml_error;
 use super::validate::Check;
 use super::{BedSource, BedSpec, BedSpecKind, ImpactMode, ImpactSection, Job, JobError};
+use crate::model::friction::FrictionModel;
 use crate::model::Params;
 
 const DEFAULT_BOX_CM: f64 = 35.0;
@@ -41,6 +42,22 @@ pub(super) struct JobFile {
     impact: ImpactFile,
     #[serde(default)]
     params: ParamsFile,
+    // Absent for the paper's frictionless model, so that a job without it keeps the
+    // fingerprint it had before the section existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    model: Option<ModelFile>,
+}
+
+/// The `[model]` section: the tangential-contact option (`model::friction`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    friction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    tangential_stiffness_ratio: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    tangential_damping_ratio: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -140,6 +157,7 @@ impl Job {
     fn from_raw(raw: JobFile, source: &Path) -> Result<Job, JobError> {
         let c = Check { file: source };
         let params = raw.params.resolve();
+        let model = raw.model.map(|m| m.resolve(&c)).transpose()?;
         let beds = raw
             .bed
             .into_iter()
@@ -161,6 +179,7 @@ impl Job {
             beds,
             impact: raw.impact.resolve(),
             params,
+            model,
             source: source.to_path_buf(),
         })
     }
@@ -180,6 +199,7 @@ impl Job {
             bed: self.beds.iter().map(BedFile::of).collect(),
             impact: ImpactFile::of(&self.impact),
             params: ParamsFile::of(&self.params),
+            model: self.model.as_ref().map(ModelFile::of),
         }
     }
 }
@@ -212,6 +232,37 @@ impl ParamsFile {
             wall_height: Some(p.wall_height),
             dt: Some(p.dt),
             skin: Some(p.skin),
+        }
+    }
+}
+
+impl ModelFile {
+    /// The option with its defaults; `friction` is required (a section without it
+    /// would be the frictionless model by the frictional path).
+    fn resolve(self, c: &Check) -> Result<FrictionModel, JobError> {
+        let friction = self.friction.ok_or_else(|| {
+            c.invalid(
+                "model.friction",
+                "is required in a [model] section (the Coulomb coefficient, in (0, 2]); \
+                 leave the section out for the paper's frictionless model",
+            )
+        })?;
+        Ok(FrictionModel {
+            friction,
+            tangential_stiffness_ratio: self
+                .tangential_stiffness_ratio
+                .unwrap_or(FrictionModel::DEFAULT_STIFFNESS_RATIO),
+            tangential_damping_ratio: self
+                .tangential_damping_ratio
+                .unwrap_or(FrictionModel::DEFAULT_DAMPING_RATIO),
+        })
+    }
+
+    fn of(m: &FrictionModel) -> ModelFile {
+        ModelFile {
+            friction: Some(m.friction),
+            tangential_stiffness_ratio: Some(m.tangential_stiffness_ratio),
+            tangential_damping_ratio: Some(m.tangential_damping_ratio),
         }
     }
 }

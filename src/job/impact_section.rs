@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use super::plan::PlannedImpact;
 use super::Job;
 use crate::impact::{self, Shortcuts};
+use crate::model::friction::FrictionModel;
 
 /// Which settings the impact simulation runs with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -70,6 +71,9 @@ pub struct ImpactSettings {
     pub ke_stop_fraction: f64,
     /// The model settings of the job's mode ([`ImpactSection::shortcuts`]).
     pub shortcuts: Shortcuts,
+    /// The job's `[model]` section (None: frictionless).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<FrictionModel>,
 }
 
 impl ImpactSettings {
@@ -81,6 +85,7 @@ impl ImpactSettings {
             max_time_s: job.impact.max_time_s,
             ke_stop_fraction: job.impact.ke_stop_fraction,
             shortcuts: job.impact.shortcuts(),
+            model: job.model,
         }
     }
 
@@ -95,6 +100,7 @@ impl ImpactSettings {
         o.max_time = self.max_time_s;
         o.ke_stop_fraction = self.ke_stop_fraction;
         o.shortcuts = self.shortcuts.clone();
+        o.model = self.model;
         o
     }
 }

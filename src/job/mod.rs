@@ -42,6 +42,13 @@
 //! | `impact.sleep_speed_m_s` | float | accelerated only: (0, 1] m/s | this splash's default (0.05) |
 //! | `params.*` | floats | `radius`, `mass`, `k_n`, `restitution`, `gravity`, `wall_height`, `dt`, `skin`: ranges of [`Params::validate`]; `dt` also at most t_c/30 at the fastest speed | [`Params::default`] |
 //!
+//! | `model.friction` | float | (0, 2]; required in a `[model]` section | no section: the paper's frictionless model |
+//! | `model.tangential_stiffness_ratio` | float | (0, 2] | 2/7 |
+//! | `model.tangential_damping_ratio` | float | [0, 2] | 1 |
+//!
+//! The `[model]` section switches on the tangential contact with rotation of
+//! [`crate::model::friction`] for grain-grain and grain-wall contacts.
+//!
 //! The box is a bed property (`bed[i].box_cm`), so `params.box_side` is refused;
 //! [`Job::bed_params`] gives the model of one bed with its box.
 //!
@@ -84,6 +91,7 @@ pub use plan::{
     PlannedEnsemble, PlannedImpact, Shard, ShardRef, SweepPlan,
 };
 
+use crate::model::friction::FrictionModel;
 use crate::model::Params;
 use std::fmt;
 use std::path::PathBuf;
@@ -116,6 +124,9 @@ pub struct Job {
     /// The model with the job's overrides. `box_side` here is `Params::default()`'s
     /// and means nothing: the box is per bed ([`Job::bed_params`]).
     pub params: Params,
+    /// The `[model]` section: the tangential contact with rotation (None: the
+    /// paper's frictionless model).
+    pub model: Option<FrictionModel>,
     /// The file the job was read from (not part of the fingerprint).
     pub source: PathBuf,
 }
@@ -244,6 +255,30 @@ box_cm = 10
             ]
         );
         assert!(a.diff(&a).is_empty());
+    }
+
+    #[test]
+    fn a_model_section_is_read_with_its_defaults_and_changes_the_fingerprint() {
+        let frictional = format!("{MINIMAL}[model]\nfriction = 0.5\n");
+        let j = job(&frictional).unwrap();
+        assert_eq!(j.model, Some(FrictionModel::with_friction(0.5)));
+        assert_eq!(job(MINIMAL).unwrap().model, None);
+        assert_eq!(job(&j.to_toml()).unwrap(), j);
+        assert_eq!(ImpactSettings::of(&j).model, j.model);
+        assert_eq!(
+            job(MINIMAL).unwrap().diff(&j),
+            vec![
+                "`model`: (absent) -> {friction = 0.5, tangential_damping_ratio = 1, \
+                 tangential_stiffness_ratio = 0.2857142857142857}"
+                    .to_string()
+            ]
+        );
+        let mut other = j.clone();
+        other.model = Some(FrictionModel::with_friction(0.3));
+        assert_eq!(
+            j.diff(&other),
+            vec!["`model.friction`: 0.5 -> 0.3".to_string()]
+        );
     }
 
     #[test]

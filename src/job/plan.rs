@@ -390,6 +390,7 @@ mod tests {
             max_time_s: 0.2,
             ke_stop_fraction: 1e-3,
             shortcuts: crate::impact::Shortcuts::reference(),
+            model: None,
         }
     }
 

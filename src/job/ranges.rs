@@ -16,6 +16,8 @@
 //! );
 //! ```
 
+use crate::model::friction;
+
 /// One end of an interval.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum End {
@@ -66,6 +68,24 @@ pub const KE_STOP_FRACTION: Range = Range::new(End::Open(0.0), End::Open(1.0), "
 pub const STEPS_PER_CONTACT: Range = Range::new(End::Closed(10.0), End::Closed(1000.0), "");
 /// Sleep speed of the active set (`impact.sleep_speed_m_s`, `--sleep-speed`).
 pub const SLEEP_SPEED_M_S: Range = Range::new(End::Open(0.0), End::Closed(1.0), "m/s");
+/// Coulomb coefficient of the friction option (`model.friction`).
+pub const FRICTION: Range = Range::new(
+    End::Open(friction::FRICTION_RANGE.0),
+    End::Closed(friction::FRICTION_RANGE.1),
+    "",
+);
+/// Tangential over normal contact stiffness (`model.tangential_stiffness_ratio`).
+pub const TANGENTIAL_STIFFNESS_RATIO: Range = Range::new(
+    End::Open(friction::STIFFNESS_RATIO_RANGE.0),
+    End::Closed(friction::STIFFNESS_RATIO_RANGE.1),
+    "",
+);
+/// Tangential over normal damping coefficient (`model.tangential_damping_ratio`).
+pub const TANGENTIAL_DAMPING_RATIO: Range = Range::new(
+    End::Closed(friction::DAMPING_RATIO_RANGE.0),
+    End::Closed(friction::DAMPING_RATIO_RANGE.1),
+    "",
+);
 /// Largest side of a built bed's box in cm (`bed[i].box_cm`); the smallest depends on
 /// the grain radius.
 pub const MAX_BOX_CM: f64 = 200.0;

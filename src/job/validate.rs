@@ -138,10 +138,29 @@ impl Job {
         c.list("speeds_m_s", &self.speeds_m_s, &ranges::SPEED_M_S)?;
         c.list("angles_deg", &self.angles_deg, &ranges::ANGLE_DEG)?;
         self.check_dt(&c)?;
+        self.check_model(&c)?;
         self.check_impact(&c)?;
         self.check_sampling(&c)?;
         self.check_beds(&c)?;
         self.check_launches(&c)
+    }
+
+    /// The `[model]` section's coefficients.
+    fn check_model(&self, c: &Check) -> Result<(), JobError> {
+        let Some(m) = &self.model else {
+            return Ok(());
+        };
+        c.range(&ranges::FRICTION, "model.friction", m.friction)?;
+        c.range(
+            &ranges::TANGENTIAL_STIFFNESS_RATIO,
+            "model.tangential_stiffness_ratio",
+            m.tangential_stiffness_ratio,
+        )?;
+        c.range(
+            &ranges::TANGENTIAL_DAMPING_RATIO,
+            "model.tangential_damping_ratio",
+            m.tangential_damping_ratio,
+        )
     }
 
     /// The name, the seed and the sweep's sizes.

@@ -107,12 +107,17 @@ pub struct RunReport {
 /// The job metadata every shard log carries: the normalised job, its fingerprint, the
 /// model settings its mode resolves to, the code version. Nothing machine-dependent.
 pub fn job_meta(job: &Job) -> Value {
-    json!({
+    let mut meta = json!({
         "job": job.to_json(),
         "fingerprint": job.fingerprint(),
         "acceleration": job.impact.shortcuts(),
         "splash_version": env!("CARGO_PKG_VERSION"),
-    })
+    });
+    // The tangential-contact option, when on (a frictionless log reads as before it).
+    if let Some(model) = &job.model {
+        meta["model"] = json!(model);
+    }
+    meta
 }
 
 /// Runs `job` (its share, with `opts.array_task`) in `opts.dir`. Errors before any

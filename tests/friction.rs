@@ -1,0 +1,89 @@
+//! The tangential-contact option on a small bed: an impact with it saved and resumed
+//! mid-splash is bit-identical to one never stopped, on any thread count, and it is a
+//! different impact from the frictionless one on the same seed.
+
+use splash::bed::{self, PourOptions};
+use splash::impact::{self, ImpactOptions, ImpactRun, IMPACT_STATE};
+use splash::model::friction::FrictionModel;
+use splash::store::{read_state, write_state};
+use splash::world::in_pool;
+
+fn small_bed() -> splash::bed::Bed {
+    // 300 grains poured into a 6 cm box (about 7 d deep): seconds to prepare. Poured
+    // frictionless: the option acts from the impact on.
+    bed::pour_rp(&PourOptions {
+        grains: 300,
+        params: splash::model::Params {
+            box_side: 0.06,
+            ..Default::default()
+        },
+        seed: 5,
+        ..PourOptions::default()
+    })
+    .unwrap()
+    .bed
+}
+
+fn frictional_options() -> ImpactOptions {
+    let mut opts = ImpactOptions::new(25.0, 40.0, 3);
+    opts.max_time = 0.02;
+    opts.model = Some(FrictionModel::with_friction(0.5));
+    opts
+}
+
+#[test]
+fn a_frictional_impact_resumes_bit_for_bit_on_any_thread_count() {
+    let b = small_bed();
+    let opts = frictional_options();
+    let (want, want_frames, _) = impact::run_impact(&b, &opts);
+    assert!(want.steps > 2000, "a busy impact: {want:?}");
+    let (two, _, _) = in_pool(2, || impact::run_impact(&b, &opts)).unwrap();
+    assert_eq!(two, want, "two threads");
+    let dir = std::env::temp_dir().join(format!("splash-friction-state-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("impact.state");
+    let mut run = ImpactRun::new(&b, &opts);
+    let mut rule = None;
+    for cut in [want.steps / 3, want.steps / 2, 2 * want.steps / 3] {
+        while run.steps() < cut && rule.is_none() {
+            rule = run.advance();
+        }
+        write_state(&path, IMPACT_STATE, &run.save()).unwrap();
+        drop(run);
+        let payload = read_state(&path, IMPACT_STATE).unwrap().unwrap();
+        run = ImpactRun::resume(&b, &opts, &payload).unwrap();
+    }
+    let rule = loop {
+        if let Some(r) = rule.or_else(|| run.advance()) {
+            break r;
+        }
+    };
+    let (got, got_frames, _) = run.finish(rule);
+    assert_eq!(got, want);
+    assert!(got_frames == want_frames, "frames differ");
+    // A frictionless state is not a frictional impact's, and the reverse.
+    let frictionless = ImpactOptions {
+        model: None,
+        ..opts.clone()
+    };
+    let err = ImpactRun::resume(&b, &frictionless, &ImpactRun::new(&b, &opts).save())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("other options"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn friction_changes_the_impact() {
+    let b = small_bed();
+    let opts = frictional_options();
+    let (with, _, _) = impact::run_impact(&b, &opts);
+    let without = ImpactOptions {
+        model: None,
+        ..opts.clone()
+    };
+    let (plain, _, _) = impact::run_impact(&b, &without);
+    assert!(with.impact_time.is_some());
+    assert_ne!(with.ejections, plain.ejections);
+}
