@@ -1,7 +1,8 @@
 //! The tangential part of the contact law, an option beyond the paper (which neglects
 //! grain rotation, Sect. 2): a linear-history spring of Mindlin stiffness with viscous
-//! damping and a Coulomb limit, the model of LAMMPS `pair granular ... tangential
-//! mindlin` (Mindlin 1949; Cundall & Strack 1979 for the incremental history spring).
+//! damping and a Coulomb limit (Mindlin 1949 for the stiffness; Cundall & Strack 1979
+//! for the incremental history spring), the stiffness of LAMMPS `pair granular ...
+//! tangential mindlin`.
 //!
 //! For a contact of overlap delta, contact radius a = sqrt(R* delta) and normal force
 //! F_n (Eq. 2 + Eq. 4), with xi the tangential displacement accumulated while the
@@ -147,37 +148,60 @@ pub struct TangentialStep {
     pub force: DVec3,
     /// The tangential displacement xi to keep.
     pub spring: DVec3,
-    /// The part of F_t that does negative work: the damping while the contact sticks,
-    /// the whole force while it slides.
+    /// k_t of this step (the spring's energy is 1/2 k_t xi^2).
+    pub stiffness: f64,
+    /// The part of F_t whose work is dissipated: the damping -eta_t v_t while the
+    /// contact sticks, all of F_t while it slides.
     pub dissipative: DVec3,
+    /// The spring energy the slip released, 1/2 k_t (|xi_carried|^2 - |xi|^2) (J;
+    /// zero while the contact sticks).
+    pub slip_loss: f64,
 }
 
 impl TangentialLaw {
-    /// One contact step: `spring` is xi already carried into this step's tangent plane
-    /// and advanced by v_t dt, `v_t` the tangential velocity of the contact point,
-    /// `sd` = delta^{1/2}, `qd` = delta^{1/4} and `f_n` the normal force. The Coulomb
-    /// limit mu |F_n| caps |F_t|; on the limit xi is reset to the displacement whose
-    /// spring and damping give the capped force (LAMMPS's `mindlin` rescaling).
+    /// One contact step: `carried` is xi carried into this step's tangent plane,
+    /// `advance` the step's tangential displacement v_t dt, `v_t` the tangential
+    /// velocity of the contact point, `sd` = delta^{1/2}, `qd` = delta^{1/4} and `f_n`
+    /// the normal force. The spring and the damping together are capped at the
+    /// Coulomb limit mu |F_n|, as LAMMPS's `mindlin` caps them; on the limit the
+    /// contact slides, all of F_t works against the slip, and xi is reset to the
+    /// displacement whose spring alone gives the capped force (LAMMPS keeps the damping's
+    /// share in xi too; the forces agree while a contact slides, and xi here stays a
+    /// spring whose energy 1/2 k_t xi^2 the books can hold).
     #[inline(always)]
-    pub fn step(&self, spring: DVec3, v_t: DVec3, sd: f64, qd: f64, f_n: f64) -> TangentialStep {
+    pub fn step(
+        &self,
+        carried: DVec3,
+        advance: DVec3,
+        v_t: DVec3,
+        sd: f64,
+        qd: f64,
+        f_n: f64,
+    ) -> TangentialStep {
+        let trial = carried + advance;
         let k_t = self.stiffness * sd;
-        let eta_t = self.damping * qd;
-        let damp = eta_t * v_t;
-        let force = -k_t * spring - damp;
+        let damping = -(self.damping * qd) * v_t;
+        let force = -k_t * trial + damping;
         let limit = self.friction * f_n.abs();
         let f2 = force.length_squared();
         if f2 <= limit * limit {
             return TangentialStep {
                 force,
-                spring,
-                dissipative: -damp,
+                spring: trial,
+                stiffness: k_t,
+                dissipative: damping,
+                slip_loss: 0.0,
             };
         }
         let capped = force * (limit / f2.sqrt());
+        let spring = -capped / k_t;
         TangentialStep {
             force: capped,
-            spring: -(capped + damp) / k_t,
+            spring,
+            stiffness: k_t,
             dissipative: capped,
+            // The spring gave up what it held beyond the limit's spring.
+            slip_loss: 0.5 * k_t * (carried.length_squared() - spring.length_squared()),
         }
     }
 }
@@ -223,15 +247,19 @@ mod tests {
             damping: 2.0,
             friction: 0.5,
         };
-        let (spring, v_t) = (DVec3::new(1e-4, 0.0, 0.0), DVec3::new(0.3, 0.0, 0.0));
-        let s = law.step(spring, v_t, 0.01, 0.1, 10.0);
-        // |F_t| = mu F_n to rounding (a few ulps of 5 N).
+        let (trial, v_t) = (DVec3::new(1e-3, 0.0, 0.0), DVec3::new(0.3, 0.0, 0.0));
+        let s = law.step(trial / 2.0, trial / 2.0, v_t, 0.01, 0.1, 10.0);
+        // |F_t| = mu F_n to rounding (a few ulps of 5 N), held by the spring alone.
         assert!((s.force.length() - 5.0).abs() < 1e-12);
-        let again = -law.stiffness * 0.01 * s.spring - law.damping * 0.1 * v_t;
-        assert!((again - s.force).length() < 1e-12);
-        // Sticking: the force is the spring's and the damping's.
-        let stick = law.step(spring * 1e-3, v_t * 1e-3, 0.01, 0.1, 10.0);
-        assert_eq!(stick.spring, spring * 1e-3);
+        assert!((-s.stiffness * s.spring - s.force).length() < 1e-12);
+        assert_eq!(s.dissipative, s.force);
+        // Carried 5e-4 with k = 1e4 N/m: 1.25e-3 J; kept 5e-4 (5 N / 1e4 N/m): the
+        // same, so the slip released nothing (to rounding of 1e-3 J terms).
+        assert!(s.slip_loss.abs() < 1e-15, "{}", s.slip_loss);
+        // Sticking: the spring as advanced, plus the damping.
+        let stick = law.step(trial * 1e-3, DVec3::ZERO, v_t, 0.01, 0.1, 10.0);
+        assert_eq!(stick.spring, trial * 1e-3);
+        assert_eq!(stick.dissipative, -0.2 * v_t);
     }
 
     #[test]

@@ -107,9 +107,155 @@ pub fn rolling_cases() -> Vec<Case> {
     ]
 }
 
+/// What one oblique impact on the floor did.
+#[derive(Clone, Copy, Debug)]
+pub struct Oblique {
+    /// Normal restitution -v_z' / v_z.
+    pub normal_restitution: f64,
+    /// Tangential restitution of the centre, v_x' / v_x.
+    pub tangential_restitution: f64,
+    /// Rebound spin r omega_y' over the incident normal speed.
+    pub spin: f64,
+    /// Tangential restitution of the contact point, (v_x' - r omega_y') / v_x.
+    pub contact_restitution: f64,
+    /// |E_0 - (kinetic + rotational + elastic + dissipated)| / E_0 after the rebound.
+    pub energy_error: f64,
+}
+
+/// A grain without spin and without gravity hitting the floor at `speed`, `angle_deg`
+/// above the horizontal, with friction coefficient `mu`.
+pub fn oblique_impact(mu: f64, speed: f64, angle_deg: f64) -> Oblique {
+    let params = Params {
+        gravity: 0.0,
+        ..Params::default()
+    };
+    let r = params.radius;
+    let (s, c) = angle_deg.to_radians().sin_cos();
+    let v = DVec3::new(speed * c, 0.0, -speed * s);
+    let start = DVec3::new(0.1, 0.5 * params.box_side, r + 2.0 * params.dt * speed * s);
+    let mut w = World::new(params.clone(), vec![start], vec![v]).expect("valid");
+    w.set_friction(Some(FrictionModel::with_friction(mu)))
+        .expect("valid friction");
+    w.track_energy(true);
+    let e0 = 0.5 * params.mass * speed * speed;
+    let t_c = params.grain_wall().hertz_contact_time(speed * s);
+    let mut left = false;
+    for _ in 0..((20.0 * t_c / params.dt) as u64 + 100) {
+        w.step();
+        if w.position(0).z > r + 1e-9 && w.velocity(0).z > 0.0 {
+            left = true;
+            break;
+        }
+    }
+    let (v1, w1) = (w.velocity(0), w.angular_velocity(0));
+    let books = w.energy();
+    let closing = books.kinetic
+        + w.rotational_energy()
+        + books.elastic
+        + w.tangential_elastic_energy()
+        + books.dissipated;
+    Oblique {
+        normal_restitution: if left { v1.z / (speed * s) } else { f64::NAN },
+        tangential_restitution: v1.x / v.x,
+        spin: r * w1.y / (speed * s),
+        contact_restitution: (v1.x - r * w1.y) / v.x,
+        energy_error: (closing - e0).abs() / e0,
+    }
+}
+
+/// v_n / v_t of an impact `angle_deg` above the horizontal.
+fn s_over_t(angle_deg: f64) -> f64 {
+    angle_deg.to_radians().tan()
+}
+
+/// Oblique impacts on the floor at 5 m/s. Where the contact slides throughout
+/// (tan psi > 7/2 mu (1 + e), psi the incidence angle from the normal) the Coulomb
+/// impulse theory (Walton 1993; the gross-slip branch of Maw, Barber & Fawcett 1976)
+/// is exact: the tangential impulse is mu times the normal one, m (1 + e) v_n, so
+/// v_t' = v_t - mu (1 + e) v_n and r omega' = 5/2 mu (1 + e) v_n. Below it the contact
+/// sticks before it ends; the outcome then depends on the tangential stiffness (MBF's
+/// chi), and what holds whatever it is: the Coulomb bound on the tangential impulse,
+/// and the spin that angular momentum about the contact point gives.
+pub fn oblique_cases() -> Vec<Case> {
+    let (mu, speed) = (0.3, 5.0);
+    let mut out = Vec::new();
+    for angle in [5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 70.0] {
+        let m = oblique_impact(mu, speed, angle);
+        let e = m.normal_restitution;
+        let tan_psi = 1.0 / f64::tan(f64::to_radians(angle));
+        let name = |what: &str| format!("oblique impact {angle} deg: {what}");
+        // The normal law is the paper's, untouched by the tangential force: e = 0.9
+        // to the step's accuracy (head-on cases: 1e-3).
+        out.push(Case::new(
+            name("normal restitution"),
+            e,
+            0.9,
+            2e-3,
+            Check::Within,
+            "",
+        ));
+        if tan_psi > 3.5 * mu * (1.0 + e) {
+            // Gross slip: the friction force is mu F_n at every step but the first
+            // few of the contact, where the spring builds up (~1% of the impulse).
+            out.push(Case::new(
+                name("v_t'/v_t (sliding)"),
+                m.tangential_restitution,
+                1.0 - mu * (1.0 + e) / tan_psi,
+                1e-2,
+                Check::Within,
+                "1 - mu (1 + e) / tan psi",
+            ));
+            out.push(Case::new(
+                name("r omega'/v_n (sliding)"),
+                m.spin,
+                2.5 * mu * (1.0 + e),
+                1e-2,
+                Check::WithinRelative,
+                "5/2 mu (1 + e)",
+            ));
+        } else {
+            // Coulomb bounds the tangential impulse at every step, so over the
+            // contact: |v_t - v_t'| <= mu (1 + e) v_n (relative to rounding).
+            out.push(Case::new(
+                name("tangential impulse / mu normal impulse (sticks)"),
+                (1.0 - m.tangential_restitution) * tan_psi / (mu * (1.0 + e)),
+                1.0,
+                1e-9,
+                Check::AtMost,
+                "Coulomb: |J_t| <= mu J_n",
+            ));
+        }
+        // Angular momentum about the contact point: the normal force passes through the
+        // centre, so r omega' = 5/2 (v_t - v_t') whatever the contact did (to rounding).
+        out.push(Case::new(
+            name("r omega' / (5/2 (v_t - v_t'))"),
+            m.spin * s_over_t(angle) / (2.5 * (1.0 - m.tangential_restitution)),
+            1.0,
+            1e-9,
+            Check::Within,
+            "I omega' = r J_t",
+        ));
+        // The books hold the kinetic, rotational, elastic (normal and tangential)
+        // energies and the dissipated work (damping, slip, and the spring energy the
+        // Mindlin stiffness gains or loses as the overlap changes); they close to the
+        // step's error, which stays below 2e-3 of E_0 at 5 m/s.
+        out.push(Case::new(
+            name("energy not booked / E_0"),
+            m.energy_error,
+            0.0,
+            2e-3,
+            Check::AtMost,
+            "kinetic + rotational + elastic + dissipated",
+        ));
+    }
+    out
+}
+
 /// All cases of the option.
 pub fn cases(_size: Size) -> Vec<Case> {
-    rolling_cases()
+    let mut out = rolling_cases();
+    out.extend(oblique_cases());
+    out
 }
 
 #[cfg(test)]
@@ -119,6 +265,13 @@ mod tests {
     #[test]
     fn a_sliding_sphere_rolls_at_five_sevenths() {
         for c in rolling_cases() {
+            assert!(c.pass, "{c:?}");
+        }
+    }
+
+    #[test]
+    fn oblique_impacts_follow_the_coulomb_impulse_theory() {
+        for c in oblique_cases() {
             assert!(c.pass, "{c:?}");
         }
     }

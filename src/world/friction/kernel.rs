@@ -19,7 +19,9 @@ pub(in crate::world) struct FrictionCtx<'a> {
     pos: &'a [DVec3],
     vpred: &'a [DVec3],
     omega_pred: &'a [DVec3],
+    mid: &'a [[DVec3; 2]],
     ids: &'a [u32],
+    n_active: usize,
     nl_count: &'a [u32],
     nl_list: &'a [u32],
     stride: usize,
@@ -45,6 +47,8 @@ pub(in crate::world) struct SlotForces {
     pub(in crate::world) fdiss: DVec3,
     pub(in crate::world) alpha: DVec3,
     pub(in crate::world) tdiss: DVec3,
+    /// Tangential spring energy lost this step (J; zero in an evaluation).
+    pub(in crate::world) spring_loss: f64,
 }
 
 /// The running sums over one slot's contacts.
@@ -54,6 +58,8 @@ struct Sums {
     fd: DVec3,
     torque: DVec3,
     td: DVec3,
+    /// Spring energy lost by slip and stiffening (J).
+    loss: f64,
 }
 
 impl World {
@@ -64,7 +70,9 @@ impl World {
             pos: &g.pos,
             vpred: &g.vpred,
             omega_pred: &g.spin.omega_pred,
+            mid: &g.spin.mid,
             ids: &g.ids,
+            n_active: g.n_active,
             nl_count: &self.lists.count,
             nl_list: &self.lists.list,
             stride: self.lists.stride,
@@ -125,6 +133,7 @@ impl World {
                         let v_new = vel[k] + half * out.acc;
                         let w_new = slots[k].omega + half * out.alpha;
                         if track {
+                            w -= out.spring_loss;
                             w += 0.5 * half * out.fdiss.dot(vel[k] + v_new);
                             w += 0.5 * half * inertia * out.tdiss.dot(slots[k].omega + w_new);
                         }
@@ -178,15 +187,26 @@ impl World {
         let na = self.grains.n_active;
         let half = 0.5 * dt;
         let inertia = moment_of_inertia(&self.params);
-        let Spin { omega_pred, slots } = &mut self.grains.spin;
+        let (vel, acc) = (&self.grains.vel, &self.grains.acc);
+        let Spin {
+            omega_pred,
+            mid,
+            slots,
+        } = &mut self.grains.spin;
         let mut work = 0.0;
-        for (slot, wp) in slots[..na].iter_mut().zip(omega_pred[..na].iter_mut()) {
+        for (s, (slot, wp)) in slots[..na]
+            .iter_mut()
+            .zip(omega_pred[..na].iter_mut())
+            .enumerate()
+        {
             let w = slot.omega + half * slot.alpha;
             if self.books.track_energy {
                 work += 0.5 * half * inertia * slot.tdiss.dot(slot.omega + w);
             }
             slot.omega = w;
             *wp = w + half * slot.alpha;
+            // The drift velocity `integration::kick_drift` takes, by the same expression.
+            mid[s] = [vel[s] + half * acc[s], w];
         }
         self.books.dissipated -= work;
     }
@@ -205,6 +225,7 @@ impl FrictionCtx<'_> {
         let xi = self.pos[s];
         let vi = self.vpred[s];
         let wi = self.omega_pred[s];
+        let [mi, wmi] = self.mid[s];
         let mut sums = Sums::default();
         let mut kept = [Spring::default(); SPRINGS_PER_GRAIN];
         let mut nkept = 0usize;
@@ -221,14 +242,20 @@ impl FrictionCtx<'_> {
             let n = d * (1.0 / dist);
             let partner = self.ids[t];
             let spring = own.spring(partner);
+            let [mt, wt] = self.mid[t];
             let contact = Contact {
                 n,
                 delta: two_r - dist,
                 v: vi - self.vpred[t],
                 w: wi + self.omega_pred[t],
+                v_mid: mi - mt,
+                w_mid: wmi + wt,
             };
-            let xi_new = self.contact(&contact, &self.gg, &self.tgg, spring, &mut sums);
-            keep(&mut kept, &mut nkept, partner, xi_new);
+            // A grain-grain spring is held by both grains; an asleep partner does not
+            // step, so the active one books the whole of the energy the spring loses.
+            let share = if t < self.n_active { 0.5 } else { 1.0 };
+            let kept_spring = self.contact(&contact, &self.gg, &self.tgg, spring, share, &mut sums);
+            keep(&mut kept, &mut nkept, kept_spring);
         }
         for_each_wall(xi, self.radius, self.side, self.wall_height, |n, delta| {
             let partner = floor_or_wall_id(n);
@@ -238,9 +265,11 @@ impl FrictionCtx<'_> {
                 delta,
                 v: vi,
                 w: wi,
+                v_mid: mi,
+                w_mid: wmi,
             };
-            let xi_new = self.contact(&contact, &self.gw, &self.tgw, spring, &mut sums);
-            keep(&mut kept, &mut nkept, partner, xi_new);
+            let kept_spring = self.contact(&contact, &self.gw, &self.tgw, spring, 1.0, &mut sums);
+            keep(&mut kept, &mut nkept, kept_spring);
         });
         if self.drag > 0.0 {
             let drag = self.drag * self.mass * vi;
@@ -256,20 +285,24 @@ impl FrictionCtx<'_> {
             fdiss: sums.fd,
             alpha: sums.torque * self.inv_inertia,
             tdiss: sums.td * self.inv_inertia,
+            spring_loss: if store { sums.loss } else { 0.0 },
         }
     }
 
     /// Adds one contact's normal force (Eq. 2 + Eq. 4, or Eq. 5 at a wall), tangential
-    /// force and torque to `sums`; returns the spring to keep.
+    /// force and torque to `sums`, and `share` of the spring energy the step lost
+    /// (slip, and the Mindlin stiffness following the overlap); returns the spring to
+    /// keep.
     #[inline(always)]
     fn contact(
         &self,
         c: &Contact,
         normal: &ContactLaw,
         tangential: &TangentialLaw,
-        spring: DVec3,
+        spring: Spring,
+        share: f64,
         sums: &mut Sums,
-    ) -> DVec3 {
+    ) -> Spring {
         let n = c.n;
         let sd = c.delta.sqrt();
         let qd = sd.sqrt();
@@ -281,32 +314,45 @@ impl FrictionCtx<'_> {
         // its relative velocity is v_i - v_j + n x r (omega_i + omega_j).
         let v_c = c.v + self.radius * n.cross(c.w);
         let v_t = v_c - v_c.dot(n) * n;
-        let carried = carry_into_plane(spring, n) + self.dt * v_t;
-        let step = tangential.step(carried, v_t, sd, qd, f_n);
+        let m_c = c.v_mid + self.radius * n.cross(c.w_mid);
+        let advance = self.dt * (m_c - m_c.dot(n) * n);
+        let step = tangential.step(carry_into_plane(spring.xi, n), advance, v_t, sd, qd, f_n);
         sums.f += step.force;
         sums.fd += step.dissipative;
         // Torque of F_t at the contact point -r n: -r n x F_t = r F_t x n.
         sums.torque += self.radius * step.force.cross(n);
         sums.td += self.radius * step.dissipative.cross(n);
-        step.spring
+        // The spring energy 1/2 k xi^2 changes with k at fixed xi (the carrying keeps
+        // |xi|) and through the slip; the spring force's own work is in the kicks.
+        let stiffening = 0.5 * (spring.stiffness - step.stiffness) * spring.xi.length_squared();
+        sums.loss += share * (stiffening + step.slip_loss);
+        Spring {
+            partner: spring.partner,
+            xi: step.spring,
+            stiffness: step.stiffness,
+        }
     }
 }
 
 /// One contact as grain i sees it: normal n from the partner to i, overlap, relative
-/// velocity v_i - v_j, and the sum of the angular velocities (zero for a wall's).
+/// predicted velocity v_i - v_j, and the sum of the predicted angular velocities (a
+/// wall's are zero).
 struct Contact {
     n: DVec3,
     delta: f64,
     v: DVec3,
     w: DVec3,
+    /// The same two at mid-step (see `Spin::mid`).
+    v_mid: DVec3,
+    w_mid: DVec3,
 }
 
 /// Appends a spring to a row; a row already full drops it (a grain has at most
 /// [`SPRINGS_PER_GRAIN`] contacts, see there).
 #[inline(always)]
-fn keep(kept: &mut [Spring; SPRINGS_PER_GRAIN], n: &mut usize, partner: u32, xi: DVec3) {
+fn keep(kept: &mut [Spring; SPRINGS_PER_GRAIN], n: &mut usize, spring: Spring) {
     if *n < SPRINGS_PER_GRAIN {
-        kept[*n] = Spring { partner, xi };
+        kept[*n] = spring;
         *n += 1;
     }
 }

@@ -66,50 +66,20 @@ impl World {
                 .sum::<f64>()
     }
 
-    /// Elastic energy of the tangential springs, 1/2 k_t xi^2 per contact (each
-    /// grain-grain spring is held by both grains, so each holder books half).
+    /// Elastic energy of the tangential springs, 1/2 k_t xi^2 per contact (a
+    /// grain-grain spring is held by both grains: each active holder books half).
     pub fn tangential_elastic_energy(&self) -> f64 {
-        let Some(model) = self.friction else {
-            return 0.0;
-        };
-        let (tgg, tgw) = (
-            model.law(&self.forces.grain_grain),
-            model.law(&self.forces.grain_wall),
-        );
-        let two_r = 2.0 * self.params.radius;
         let g = &self.grains;
         let mut e = 0.0;
-        for (s, slot) in g.spin.slots.iter().enumerate().take(g.n_active) {
+        for slot in g.spin.slots.iter().take(g.n_active) {
             for spring in &slot.springs[..slot.count as usize] {
-                let (k, share) = if spring.partner >= spin::FLOOR_ID {
-                    let delta = self.wall_overlap(g.pos[s], spring.partner);
-                    (tgw.stiffness * delta.max(0.0).sqrt(), 0.5)
-                } else {
-                    let t = g.slot(spring.partner as usize);
-                    let delta = two_r - (g.pos[s] - g.pos[t]).length();
-                    let share = if g.status[t] == Status::Active {
-                        0.25
-                    } else {
-                        0.5
-                    };
-                    (tgg.stiffness * delta.max(0.0).sqrt(), share)
-                };
-                e += share * k * spring.xi.length_squared();
+                let both_active = spring.partner < spin::FLOOR_ID
+                    && g.status[g.slot(spring.partner as usize)] == Status::Active;
+                let share = if both_active { 0.25 } else { 0.5 };
+                e += share * spring.stiffness * spring.xi.length_squared();
             }
         }
         e
-    }
-
-    /// Overlap of a grain at `p` with the floor or wall named by `id`.
-    fn wall_overlap(&self, p: DVec3, id: u32) -> f64 {
-        let (r, side) = (self.params.radius, self.params.box_side);
-        match id - spin::FLOOR_ID {
-            0 => r - p.z,
-            1 => r - p.x,
-            2 => p.x - (side - r),
-            3 => r - p.y,
-            _ => p.y - (side - r),
-        }
     }
 
     /// Stops the spin of slot `s` on a change to `to` (asleep or gone): its rotational

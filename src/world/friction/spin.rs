@@ -32,11 +32,13 @@ pub(in crate::world) fn floor_or_wall_id(n: DVec3) -> u32 {
         }
 }
 
-/// A contact's tangential displacement xi as grain i keeps it (its partner keeps -xi).
+/// A contact's tangential displacement xi as grain i keeps it (its partner keeps -xi),
+/// with the stiffness k_t it had at its last step (its energy is 1/2 k_t xi^2).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(in crate::world) struct Spring {
     pub(in crate::world) partner: u32,
     pub(in crate::world) xi: DVec3,
+    pub(in crate::world) stiffness: f64,
 }
 
 /// What one slot holds besides the translational state.
@@ -54,13 +56,17 @@ pub(in crate::world) struct SpinSlot {
 }
 
 impl SpinSlot {
-    /// The spring kept for `partner`, or none (a new contact starts unstretched).
+    /// The spring kept for `partner`, or an unstretched one (a new contact).
     #[inline(always)]
-    pub(in crate::world) fn spring(&self, partner: u32) -> DVec3 {
+    pub(in crate::world) fn spring(&self, partner: u32) -> Spring {
         self.springs[..self.count as usize]
             .iter()
             .find(|s| s.partner == partner)
-            .map_or(DVec3::ZERO, |s| s.xi)
+            .copied()
+            .unwrap_or(Spring {
+                partner,
+                ..Spring::default()
+            })
     }
 }
 
@@ -73,6 +79,10 @@ pub(in crate::world) struct Spin {
     /// `slots` because every force evaluation reads the partners' while it writes
     /// its own slots.
     pub(in crate::world) omega_pred: Vec<DVec3>,
+    /// The mid-step velocity v + dt/2 a and angular velocity of the step in progress
+    /// (the step's drift velocity), by which the springs advance: xi += dt v_t(t + dt/2),
+    /// as the positions do, so a sticking contact is as time-reversible as the drift.
+    pub(in crate::world) mid: Vec<[DVec3; 2]>,
     pub(in crate::world) slots: Vec<SpinSlot>,
 }
 
@@ -80,6 +90,7 @@ pub(in crate::world) struct Spin {
 #[derive(Clone, Debug, Default)]
 pub(in crate::world) struct SpinScratch {
     v3: Vec<DVec3>,
+    mid: Vec<[DVec3; 2]>,
     slots: Vec<SpinSlot>,
 }
 
@@ -88,6 +99,7 @@ impl Spin {
     pub(in crate::world) fn at_rest(n: usize) -> Spin {
         Spin {
             omega_pred: vec![DVec3::ZERO; n],
+            mid: vec![[DVec3::ZERO; 2]; n],
             slots: vec![SpinSlot::default(); n],
         }
     }
@@ -99,6 +111,7 @@ impl Spin {
     pub(in crate::world) fn push(&mut self) {
         if self.is_on() {
             self.omega_pred.push(DVec3::ZERO);
+            self.mid.push([DVec3::ZERO; 2]);
             self.slots.push(SpinSlot::default());
         }
     }
@@ -106,6 +119,7 @@ impl Spin {
     pub(in crate::world) fn swap(&mut self, a: usize, b: usize) {
         if self.is_on() {
             self.omega_pred.swap(a, b);
+            self.mid.swap(a, b);
             self.slots.swap(a, b);
         }
     }
@@ -120,6 +134,11 @@ impl Spin {
             .v3
             .extend(order.iter().map(|&o| self.omega_pred[o as usize]));
         std::mem::swap(&mut self.omega_pred, &mut scratch.v3);
+        scratch.mid.clear();
+        scratch
+            .mid
+            .extend(order.iter().map(|&o| self.mid[o as usize]));
+        std::mem::swap(&mut self.mid, &mut scratch.mid);
         scratch.slots.clear();
         scratch
             .slots
@@ -137,11 +156,16 @@ impl Spin {
         slot.alpha = DVec3::ZERO;
         slot.tdiss = DVec3::ZERO;
         self.omega_pred[s] = DVec3::ZERO;
+        self.mid[s] = [DVec3::ZERO; 2];
         e
     }
 
     pub(in crate::world) fn encode(&self, e: &mut Encoder) {
         e.vec3s(&self.omega_pred);
+        for [v, w] in &self.mid {
+            e.vec3(*v);
+            e.vec3(*w);
+        }
         e.len(self.slots.len());
         for slot in &self.slots {
             e.vec3(slot.omega);
@@ -151,6 +175,7 @@ impl Spin {
             for s in &slot.springs[..slot.count as usize] {
                 e.u32(s.partner);
                 e.vec3(s.xi);
+                e.f64(s.stiffness);
             }
         }
     }
@@ -159,6 +184,9 @@ impl Spin {
     /// rows longer than [`SPRINGS_PER_GRAIN`].
     pub(in crate::world) fn decode(d: &mut Decoder, n: usize) -> Result<Spin, SnapshotError> {
         let omega_pred = d.vec3s()?;
+        let mid = (0..omega_pred.len())
+            .map(|_| Ok([d.vec3()?, d.vec3()?]))
+            .collect::<Result<Vec<_>, SnapshotError>>()?;
         let k = d.len(76)?;
         if omega_pred.len() != n || k != n {
             return Err(SnapshotError::Spin("arrays of other than the grain count"));
@@ -179,10 +207,15 @@ impl Spin {
                 *s = Spring {
                     partner: d.u32()?,
                     xi: d.vec3()?,
+                    stiffness: d.f64()?,
                 };
             }
             slots.push(slot);
         }
-        Ok(Spin { omega_pred, slots })
+        Ok(Spin {
+            omega_pred,
+            mid,
+            slots,
+        })
     }
 }
