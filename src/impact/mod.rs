@@ -185,7 +185,7 @@ impl<'b> ImpactRun<'b> {
             opts: opts.clone(),
             detector: Detector::new(&world, &setup),
             active_set: ActiveSet::new(&opts.shortcuts, opts.check_interval, world.len()),
-            recorder: Recorder::new(opts.sample_interval),
+            recorder: Recorder::new(opts.sample_interval, opts.model.is_some()),
             stop: StopCheck::new(opts),
             reach: Reach::default(),
             watch: None,

@@ -87,6 +87,9 @@ pub struct TrajectoryFrame {
     pub grains: Vec<u32>,
     pub positions: Vec<[f64; 3]>,
     pub velocities: Vec<[f64; 3]>,
+    /// Angular velocities (rad/s), with the friction option only (else empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spins: Vec<[f64; 3]>,
 }
 
 /// Machine-dependent cost of an impact (goes to the manifest, never into MCAP

@@ -157,10 +157,17 @@ pub(crate) fn decode_crossing(d: &mut Decoder) -> Result<Crossing, ImpactError> 
     })
 }
 
-pub(crate) fn encode_frame(e: &mut Encoder, f: &TrajectoryFrame) {
+/// Writes a frame; its spins only with `spins` (the friction option), so a
+/// frictionless state keeps its format.
+pub(crate) fn encode_frame(e: &mut Encoder, f: &TrajectoryFrame, spins: bool) {
     e.f64(f.time);
     e.u32s(&f.grains);
-    for q in [&f.positions, &f.velocities] {
+    let quantities: &[&Vec<[f64; 3]>] = if spins {
+        &[&f.positions, &f.velocities, &f.spins]
+    } else {
+        &[&f.positions, &f.velocities]
+    };
+    for q in quantities {
         e.len(q.len());
         for p in q.iter() {
             e.vec3(DVec3::from(*p));
@@ -168,18 +175,23 @@ pub(crate) fn encode_frame(e: &mut Encoder, f: &TrajectoryFrame) {
     }
 }
 
-pub(crate) fn decode_frame(d: &mut Decoder) -> Result<TrajectoryFrame, ImpactError> {
+/// Reads what [`encode_frame`] wrote with the same `spins`.
+pub(crate) fn decode_frame(d: &mut Decoder, spins: bool) -> Result<TrajectoryFrame, ImpactError> {
     let time = d.f64()?;
     let grains = d.u32s()?;
-    let mut q = [Vec::new(), Vec::new()];
-    for v in q.iter_mut() {
+    let mut q = [Vec::new(), Vec::new(), Vec::new()];
+    let read = if spins { 3 } else { 2 };
+    for v in q.iter_mut().take(read) {
         let k = d.len(24)?;
         *v = (0..k)
             .map(|_| d.vec3().map(|x| x.to_array()))
             .collect::<Result<_, _>>()?;
     }
-    let [positions, velocities] = q;
-    if positions.len() != grains.len() || velocities.len() != grains.len() {
+    let [positions, velocities, spin] = q;
+    if positions.len() != grains.len()
+        || velocities.len() != grains.len()
+        || (spins && spin.len() != grains.len())
+    {
         return Err(ImpactError::FrameLengths);
     }
     Ok(TrajectoryFrame {
@@ -187,6 +199,7 @@ pub(crate) fn decode_frame(d: &mut Decoder) -> Result<TrajectoryFrame, ImpactErr
         grains,
         positions,
         velocities,
+        spins: spin,
     })
 }
 

@@ -69,6 +69,22 @@ const POINT_FIELDS: [(&str, u32, NumericType); 7] = [
     ("grain", 48, NumericType::Uint32),
 ];
 
+/// The layout with the friction option's spins: x, y, z, vx, vy, vz, wx, wy, wz as
+/// f64, then the grain id as u32 (a frictionless frame keeps [`POINT_FIELDS`]).
+pub(crate) const SPIN_POINT_STRIDE: u32 = 9 * 8 + 4;
+const SPIN_POINT_FIELDS: [(&str, u32, NumericType); 10] = [
+    ("x", 0, NumericType::Float64),
+    ("y", 8, NumericType::Float64),
+    ("z", 16, NumericType::Float64),
+    ("vx", 24, NumericType::Float64),
+    ("vy", 32, NumericType::Float64),
+    ("vz", 40, NumericType::Float64),
+    ("wx", 48, NumericType::Float64),
+    ("wy", 56, NumericType::Float64),
+    ("wz", 64, NumericType::Float64),
+    ("grain", 72, NumericType::Uint32),
+];
+
 /// Log time of simulated time `t` (s since launch) in the window of `slot`, or `None` when
 /// `t` is negative, not finite or past the window.
 pub(crate) fn log_time(slot: u32, t: f64) -> Option<u64> {
@@ -292,16 +308,29 @@ pub(crate) fn encode<M: Encode>(msg: &M) -> Result<Vec<u8>, PayloadError> {
 }
 
 /// `/impact/trajectories`: the frame's states as a packed point cloud.
+/// A frame with spins takes the spin layout ([`SPIN_POINT_FIELDS`]).
 pub(crate) fn trajectory_cloud(frame: &TrajectoryFrame, log_time: u64) -> PointCloud {
-    let mut data = Vec::with_capacity(frame.grains.len() * POINT_STRIDE as usize);
-    for ((g, p), v) in frame
+    let with_spins = !frame.spins.is_empty();
+    let (stride, fields): (u32, &[(&str, u32, NumericType)]) = if with_spins {
+        (SPIN_POINT_STRIDE, &SPIN_POINT_FIELDS)
+    } else {
+        (POINT_STRIDE, &POINT_FIELDS)
+    };
+    let mut data = Vec::with_capacity(frame.grains.len() * stride as usize);
+    for (k, ((g, p), v)) in frame
         .grains
         .iter()
         .zip(&frame.positions)
         .zip(&frame.velocities)
+        .enumerate()
     {
         for x in p.iter().chain(v) {
             data.extend_from_slice(&x.to_le_bytes());
+        }
+        if with_spins {
+            for x in &frame.spins[k] {
+                data.extend_from_slice(&x.to_le_bytes());
+            }
         }
         data.extend_from_slice(&g.to_le_bytes());
     }
@@ -309,8 +338,8 @@ pub(crate) fn trajectory_cloud(frame: &TrajectoryFrame, log_time: u64) -> PointC
         timestamp: Some(timestamp(log_time)),
         frame_id: FRAME_ID.to_string(),
         pose: Some(identity_pose(Vector3::default())),
-        point_stride: POINT_STRIDE,
-        fields: POINT_FIELDS
+        point_stride: stride,
+        fields: fields
             .iter()
             .map(|&(name, offset, ty)| PackedElementField {
                 name: name.to_string(),
@@ -326,19 +355,22 @@ pub(crate) fn trajectory_cloud(frame: &TrajectoryFrame, log_time: u64) -> PointC
 /// checking the layout is the one [`trajectory_cloud`] writes.
 pub(crate) fn decode_cloud(payload: &[u8]) -> Result<(u64, TrajectoryFrame), PayloadError> {
     let pc = <PointCloud as Decode>::decode(payload).map_err(PayloadError::PointCloud)?;
-    let layout_ok = pc.point_stride == POINT_STRIDE
-        && pc.fields.len() == POINT_FIELDS.len()
-        && pc
-            .fields
-            .iter()
-            .zip(POINT_FIELDS)
-            .all(|(f, (name, offset, ty))| {
-                f.name == name && f.offset == offset && f.r#type == ty as i32
-            });
-    if !layout_ok {
+    let layout_is = |stride: u32, fields: &[(&str, u32, NumericType)]| {
+        pc.point_stride == stride
+            && pc.fields.len() == fields.len()
+            && pc
+                .fields
+                .iter()
+                .zip(fields)
+                .all(|(f, &(name, offset, ty))| {
+                    f.name == name && f.offset == offset && f.r#type == ty as i32
+                })
+    };
+    let with_spins = layout_is(SPIN_POINT_STRIDE, &SPIN_POINT_FIELDS);
+    if !with_spins && !layout_is(POINT_STRIDE, &POINT_FIELDS) {
         return Err(PayloadError::CloudLayout);
     }
-    let stride = POINT_STRIDE as usize;
+    let stride = pc.point_stride as usize;
     if pc.data.len() % stride != 0 {
         return Err(PayloadError::CloudSize {
             len: pc.data.len(),
@@ -351,6 +383,7 @@ pub(crate) fn decode_cloud(payload: &[u8]) -> Result<(u64, TrajectoryFrame), Pay
         grains: Vec::with_capacity(n),
         positions: Vec::with_capacity(n),
         velocities: Vec::with_capacity(n),
+        spins: Vec::new(),
     };
     let f = |b: &[u8], i: usize| {
         let mut a = [0u8; 8];
@@ -360,8 +393,12 @@ pub(crate) fn decode_cloud(payload: &[u8]) -> Result<(u64, TrajectoryFrame), Pay
     for pt in pc.data.chunks_exact(stride) {
         frame.positions.push([f(pt, 0), f(pt, 1), f(pt, 2)]);
         frame.velocities.push([f(pt, 3), f(pt, 4), f(pt, 5)]);
+        if with_spins {
+            frame.spins.push([f(pt, 6), f(pt, 7), f(pt, 8)]);
+        }
+        let id_at = stride - 4;
         let mut g = [0u8; 4];
-        g.copy_from_slice(&pt[48..52]);
+        g.copy_from_slice(&pt[id_at..stride]);
         frame.grains.push(u32::from_le_bytes(g));
     }
     let ts = pc.timestamp.map(|t| t.total_nanos()).unwrap_or(0);

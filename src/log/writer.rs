@@ -346,9 +346,17 @@ impl ShardWriter {
         Ok(out)
     }
 
-    /// Every frame holds a position and a velocity per grain.
+    /// Every frame holds a position and a velocity per grain, and a spin per grain or
+    /// none.
     fn check_frames(&self, frames: &[TrajectoryFrame]) -> Result<(), LogError> {
         for (i, f) in frames.iter().enumerate() {
+            if !f.spins.is_empty() && f.spins.len() != f.grains.len() {
+                return Err(self.input(format!(
+                    "frame {i}: {} grains, {} spins",
+                    f.grains.len(),
+                    f.spins.len()
+                )));
+            }
             if f.positions.len() != f.grains.len() || f.velocities.len() != f.grains.len() {
                 return Err(self.input(format!(
                     "frame {i}: {} grains, {} positions, {} velocities",
