@@ -614,3 +614,26 @@ pub(crate) fn check_scene(payload: &[u8]) -> Result<(), PayloadError> {
         .map(|_| ())
         .map_err(PayloadError::SceneUpdate)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trajectories_round_trip_with_and_without_spins() {
+        let mut frame = TrajectoryFrame {
+            time: 0.0,
+            grains: vec![3, 7],
+            positions: vec![[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]],
+            velocities: vec![[1.0, -2.0, 3.0], [-4.0, 5.0, -6.0]],
+            spins: Vec::new(),
+        };
+        for spins in [Vec::new(), vec![[10.0, 20.0, 30.0], [-1.5, 2.5, -3.5]]] {
+            frame.spins = spins;
+            let bytes = encode(&trajectory_cloud(&frame, 42)).unwrap();
+            let (ts, back) = decode_cloud(&bytes).unwrap();
+            assert_eq!(ts, 42);
+            assert_eq!(back, frame);
+        }
+    }
+}

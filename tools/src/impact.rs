@@ -77,6 +77,10 @@ pub struct ImpactAnalysis {
     /// Sums over all ejecta (J).
     pub energy_paper_j: f64,
     pub energy_exact_j: f64,
+    /// The ejecta's rotational energy (J), where the trajectories log spins (the
+    /// friction option; see `rotation`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub energy_rotational_j: Option<f64>,
     pub theta_e_mean_deg: Option<f64>,
     pub stop_rule: StopRule,
     pub end_time_s: f64,
@@ -192,6 +196,7 @@ pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
         groups,
         energy_paper_j: whole.energy_paper_j,
         energy_exact_j: whole.energy_exact_j,
+        energy_rotational_j: None,
         theta_e_mean_deg: whole.theta_e_mean_deg,
         ejecta,
         stop_rule: record.stop_rule,

@@ -26,6 +26,7 @@ pub mod plot;
 pub mod replay;
 pub mod report;
 pub mod rethreshold;
+pub mod rotation;
 pub mod splash_function;
 pub mod stats;
 

@@ -144,6 +144,12 @@ pub struct EnsembleStats {
     pub e_b_j: Option<f64>,
     pub e_e_j: f64,
     pub e_e_exact_j: f64,
+    /// Mean over impacts of the ejecta's rotational energy (J), with the friction
+    /// option, and its share of their whole kinetic energy, E_rot / (E_E exact + E_rot).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub e_e_rotational_j: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotational_share: Option<f64>,
     /// E_b, E_E and E_E exact divided by m g H.
     pub e_b_norm: Option<f64>,
     pub e_e_norm: f64,
@@ -237,6 +243,7 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
     let (e_b, e_e) = energies(&c, e.speed_m_s, m);
     let e_e = e_e.unwrap_or(0.0);
     let e_e_exact = mean_of(&e.impacts, |a| Some(a.energy_exact_j)).unwrap_or(0.0);
+    let e_e_rot = mean_of(&e.impacts, |a| a.energy_rotational_j);
     let vs = sc.velocity_m_s;
     let comp_mean = |k: Option<usize>| component_norm_mean(e, k, vs);
     let norm = |k: usize, group: Option<u8>| normalised_component(e, k, group, vs);
@@ -268,6 +275,10 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         e_b_j: e_b,
         e_e_j: e_e,
         e_e_exact_j: e_e_exact,
+        e_e_rotational_j: e_e_rot,
+        rotational_share: e_e_rot
+            .filter(|r| e_e_exact + r > 0.0)
+            .map(|r| r / (e_e_exact + r)),
         e_b_norm: e_b.map(|x| x / sc.energy_j),
         e_e_norm: e_e / sc.energy_j,
         e_e_exact_norm: e_e_exact / sc.energy_j,
@@ -418,6 +429,9 @@ pub struct EnergyRatioFit {
     pub r: Param,
     /// With the exact sums.
     pub r_exact: Param,
+    /// With the exact sums and the ejecta's rotational energy (the friction option).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub r_total: Option<Param>,
     pub ensembles: usize,
     pub bootstrap_replicates_used: usize,
     pub method: &'static str,
@@ -512,13 +526,15 @@ fn restitution_fit(ens: &[&Ensemble], speed: Option<f64>) -> Fit<RestitutionFit>
 
 /// Fits of the ejection law and the energy ratio on a set of ensembles whose impacts are
 /// chosen by `picks` (all of them, or a bootstrap resample).
-fn law_fits(
-    ens: &[&Ensemble],
-    picks: Option<&[Vec<usize>]>,
-    p: &Physics,
-) -> (Option<(f64, f64)>, Option<f64>, Option<f64>) {
+/// The ejection-number law (n0, zeta) and r with the paper's E_E, the exact sums and
+/// (with the friction option) the exact sums plus the ejecta's rotational energy.
+type LawFits = (Option<(f64, f64)>, Option<f64>, Option<f64>, Option<f64>);
+
+fn law_fits(ens: &[&Ensemble], picks: Option<&[Vec<usize>]>, p: &Physics) -> LawFits {
     let sqrt_gd = (p.gravity_m_s2 * p.diameter_m()).sqrt();
     let (mut vs, mut ys, mut eb, mut ee, mut eex) = (vec![], vec![], vec![], vec![], vec![]);
+    let mut etot = vec![];
+    let mut rotating = false;
     for (k, e) in ens.iter().enumerate() {
         let chosen: Vec<&ImpactAnalysis> = match picks {
             Some(p) => p[k].iter().map(|&i| &e.impacts[i]).collect(),
@@ -538,6 +554,12 @@ fn law_fits(
             ee.push(ej.unwrap_or(0.0));
             let exact = stats::mean(&chosen.iter().map(|a| a.energy_exact_j).collect::<Vec<_>>());
             eex.push(exact.unwrap_or(0.0));
+            let rot: Vec<f64> = chosen
+                .iter()
+                .filter_map(|a| a.energy_rotational_j)
+                .collect();
+            rotating |= !rot.is_empty();
+            etot.push(exact.unwrap_or(0.0) + stats::mean(&rot).unwrap_or(0.0));
         }
     }
     let law = stats::fit_line(&vs, &ys).and_then(|f| {
@@ -547,7 +569,12 @@ fn law_fits(
     });
     let r = stats::fit_proportional(&eb, &ee).map(|x| x.0);
     let r_exact = stats::fit_proportional(&eb, &eex).map(|x| x.0);
-    (law, r, r_exact)
+    let r_total = if rotating {
+        stats::fit_proportional(&eb, &etot).map(|x| x.0)
+    } else {
+        None
+    };
+    (law, r, r_exact, r_total)
 }
 
 pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
@@ -566,13 +593,24 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
         .collect();
     let restitution_all_speeds = restitution_fit(ens, None);
     let sizes: Vec<usize> = ens.iter().map(|e| e.impacts.len()).collect();
-    let (law, r, r_exact) = law_fits(ens, None, p);
-    let (errs, used) =
-        stats::bootstrap_stderrs(&sizes, BOOTSTRAP_REPLICATES, BOOTSTRAP_SEED, 4, |picks| {
-            let (l, r, rx) = law_fits(ens, Some(picks), p);
+    let (law, r, r_exact, r_total) = law_fits(ens, None, p);
+    let outputs = if r_total.is_some() { 5 } else { 4 };
+    let (errs, used) = stats::bootstrap_stderrs(
+        &sizes,
+        BOOTSTRAP_REPLICATES,
+        BOOTSTRAP_SEED,
+        outputs,
+        |picks| {
+            let (l, r, rx, rt) = law_fits(ens, Some(picks), p);
             let (n0, z) = l.unwrap_or((f64::NAN, f64::NAN));
-            Some(vec![n0, z, r.unwrap_or(f64::NAN), rx.unwrap_or(f64::NAN)])
-        });
+            let mut v = vec![n0, z, r.unwrap_or(f64::NAN), rx.unwrap_or(f64::NAN)];
+            // Only with rotation, so that a frictionless run draws what it drew before.
+            if r_total.is_some() {
+                v.push(rt.unwrap_or(f64::NAN));
+            }
+            Some(v)
+        },
+    );
     let method_boot = "least squares over the ensembles' means; standard errors from a bootstrap over impacts within each ensemble";
     let ejection_number = if speeds.len() < 2 {
         Fit::no("needs ensembles at two or more incident speeds")
@@ -605,6 +643,10 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
                 value: rx,
                 stderr: errs[3],
             },
+            r_total: r_total.map(|value| Param {
+                value,
+                stderr: errs.get(4).copied().flatten(),
+            }),
             ensembles: ens.len(),
             bootstrap_replicates_used: used,
             method: method_boot,
@@ -711,6 +753,7 @@ mod tests {
             rebound: None,
             energy_paper_j: groups[0].energy_paper_j,
             energy_exact_j: groups[0].energy_exact_j,
+            energy_rotational_j: None,
             theta_e_mean_deg: (n > 0).then_some(90.0),
             ejection_period_s: None,
             groups,

@@ -136,7 +136,14 @@ impl<'o> Reading<'o> {
             }
             Some(h) => self.rethresholded(path, li, own, h, p.gravity_m_s2)?,
         };
-        self.analyses.push(analyze(&record, p.mass_kg));
+        let mut analysis = analyze(&record, p.mass_kg);
+        let radius = 0.5 * p.diameter_m();
+        analysis.energy_rotational_j = crate::rotation::ejected_rotational_energy(
+            &record,
+            &li.frames,
+            0.4 * p.mass_kg * radius * radius,
+        );
+        self.analyses.push(analysis);
         Ok(())
     }
 

@@ -180,6 +180,7 @@ fn ensembles_table(s: &mut String, o: &Observables) {
             fmt_opt(e.g1_energy_share_exact, 2), fmt_opt(e.g2_energy_share_exact, 2), fmt_opt(e.g3_energy_share_exact, 2),
         );
     }
+    rotation_table(s, o);
     let _ = writeln!(
         s,
         "\n(± : standard deviation over impacts; for theta_E over the splashes' means.)\n"
@@ -248,8 +249,15 @@ fn fits_table(s: &mut String, o: &Observables) {
             pm(Some(f.n0.value), f.n0.stderr, 1), pm(Some(f.zeta.value), f.zeta.stderr, 1), f.ensembles, f.speeds, f.method, f.bootstrap_replicates_used, BOOTSTRAP_SEED)
         });
         fit_row(s, &b.bed, "E_E = r E_b", &b.energy_ratio, |f| {
+            // With the friction option: r of the translational and rotational energy.
+            let total = f.r_total.as_ref().map_or(String::new(), |t| {
+                format!(
+                    ", {} (exact, with rotation)",
+                    pm(Some(t.value), t.stderr, 3)
+                )
+            });
             format!(
-                "| {} | E_E = r E_b | r = {} (paper's E_E), {} (exact sums) | {} ({} replicates) |",
+                "| {} | E_E = r E_b | r = {} (paper's E_E), {} (exact sums){total} | {} ({} replicates) |",
                 b.bed,
                 pm(Some(f.r.value), f.r.stderr, 3),
                 pm(Some(f.r_exact.value), f.r_exact.stderr, 3),
@@ -303,5 +311,26 @@ fn figure_links(s: &mut String, figures: &[PathBuf]) {
                 .unwrap_or_default();
             let _ = writeln!(s, "![{name}]({name})");
         }
+    }
+}
+
+/// With the friction option: the ejecta's rotational energy and its share of their
+/// kinetic energy, per ensemble (nothing for a frictionless run).
+fn rotation_table(s: &mut String, o: &Observables) {
+    if o.ensembles.iter().all(|e| e.rotational_share.is_none()) {
+        return;
+    }
+    let _ = writeln!(s, "\n### Rotation of the ejecta (friction option)\n");
+    let _ = writeln!(s, "| ensemble | E_rot (J) | E_rot / (E_E exact + E_rot) |");
+    let _ = writeln!(s, "|---|---|---|");
+    for e in &o.ensembles {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} |",
+            e.id,
+            e.e_e_rotational_j
+                .map_or("-".into(), |x| format!("{x:.3e}")),
+            fmt_opt(e.rotational_share, 3),
+        );
     }
 }
