@@ -87,3 +87,29 @@ fn friction_changes_the_impact() {
     assert!(with.impact_time.is_some());
     assert_ne!(with.ejections, plain.ejections);
 }
+
+#[test]
+fn the_frictional_pass_keeps_the_live_bound_the_adaptive_step_reads() {
+    use glam::DVec3;
+    use splash::world::World;
+    // Two grains closing at 3 m/s, the option on, the bound tracked: after their
+    // collision (about 100 steps) the tracked bound is the one a pass of its own takes,
+    // the relative speed after the rebound, e = 0.9 of 3 m/s.
+    let p = splash::model::Params {
+        gravity: 0.0,
+        ..Default::default()
+    };
+    let c = DVec3::splat(0.1);
+    let pos = vec![c, c + DVec3::X * (2.0 * p.radius + 2e-4)];
+    let vel = vec![DVec3::X * 1.5, -DVec3::X * 1.5];
+    let mut w = World::new(p, pos, vel).unwrap();
+    w.set_friction(Some(FrictionModel::with_friction(0.5)))
+        .unwrap();
+    w.track_live_bound(true);
+    w.run(400);
+    let tracked = w.live_approach_speed_bound();
+    w.track_live_bound(false);
+    assert_eq!(tracked, w.live_approach_speed_bound());
+    // e = 0.9 to the step's accuracy (1e-3, as the head-on cases).
+    assert!((tracked - 2.7).abs() < 3e-3, "{tracked}");
+}

@@ -175,6 +175,11 @@ impl World {
             self.books.dissipated -= work.iter().sum::<f64>();
         }
         self.scratch.chunks.work = work;
+        if self.bound.track {
+            // The frictionless pass takes it on the way; the max is exact in any order,
+            // so a pass of its own gives the same bits.
+            self.bound.bound2 = self.bound2_pass();
+        }
         if kick {
             self.books.counters.grain_steps += na as u64;
         }
