@@ -41,6 +41,7 @@
 //! | grain state    | `grains`       | positions, velocities, ..., statuses, id map   |
 //! | neighbours     | `neighbours`   | cell grid, Verlet lists, wake and sleep patches|
 //! | forces         | `forces`       | the contact laws and drag; the force-kick pass |
+//! | friction option| `friction`     | spins and tangential springs (by grain id); the frictional force-kick pass |
 //! | integration    | `integration`  | the kick-drift pass, chunked reductions        |
 //! | book-keeping   | `books`        | clock, counters, energy accounts               |
 //! | step limit     | `step_limit`   | the approach-speed bounds                      |
