@@ -113,3 +113,45 @@ fn the_frictional_pass_keeps_the_live_bound_the_adaptive_step_reads() {
     // e = 0.9 to the step's accuracy (1e-3, as the head-on cases).
     assert!((tracked - 2.7).abs() < 3e-3, "{tracked}");
 }
+
+#[test]
+fn the_frictional_pass_is_bit_identical_on_any_thread_count() {
+    use glam::DVec3;
+    use splash::world::World;
+    // 1600 grains (above the serial threshold of 1024 active grains, so the pass runs
+    // in parallel chunks), a loose sheared lattice dropping onto the floor: contacts
+    // with the floor and between grains, sliding and sticking.
+    let p = splash::model::Params::default();
+    let d = 2.0 * p.radius;
+    let mut pos = Vec::new();
+    let mut vel = Vec::new();
+    for k in 0..1600 {
+        let (i, j, l) = (k % 20, (k / 20) % 20, k / 400);
+        pos.push(DVec3::new(
+            0.05 + i as f64 * 1.02 * d + 0.3 * d * l as f64,
+            0.05 + j as f64 * 1.02 * d,
+            p.radius * 1.01 + l as f64 * 0.99 * d,
+        ));
+        vel.push(DVec3::new(0.5 * (j as f64 - 10.0) / 10.0, 0.0, -0.5));
+    }
+    let run = |threads: usize| {
+        in_pool(threads, || {
+            let mut w = World::new(p.clone(), pos.clone(), vel.clone()).unwrap();
+            w.set_friction(Some(FrictionModel::with_friction(0.5)))
+                .unwrap();
+            w.run(300);
+            let bits = |v: Vec<DVec3>| -> Vec<[u64; 3]> {
+                v.iter().map(|x| x.to_array().map(f64::to_bits)).collect()
+            };
+            let spins: Vec<DVec3> = (0..w.len()).map(|id| w.angular_velocity(id)).collect();
+            (bits(w.positions()), bits(w.velocities()), bits(spins))
+        })
+        .unwrap()
+    };
+    let one = run(1);
+    assert!(one
+        .2
+        .iter()
+        .any(|w| w.iter().any(|&b| f64::from_bits(b) != 0.0)));
+    assert!(one == run(2), "two threads differ from one");
+}
