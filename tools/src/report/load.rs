@@ -181,9 +181,16 @@ impl<'o> Reading<'o> {
             }
             Some(h) => self.rethresholded(path, li, own, h, p.gravity_m_s2)?,
         };
-        let a = analyze(&record, p.mass_kg);
-        self.files.insert(ImpactKey::of(&a), path.to_path_buf());
-        self.analyses.push(a);
+        let mut analysis = analyze(&record, p.mass_kg);
+        let radius = 0.5 * p.diameter_m();
+        analysis.energy_rotational_j = crate::rotation::ejected_rotational_energy(
+            &record,
+            &li.frames,
+            0.4 * p.mass_kg * radius * radius,
+        );
+        self.files
+            .insert(ImpactKey::of(&analysis), path.to_path_buf());
+        self.analyses.push(analysis);
         Ok(())
     }
 
