@@ -4,7 +4,8 @@
 #
 #   benches/costs.sh RP_BED FCC_BED OUT_DIR [JOBS]
 #
-# JOBS (default 2) processes run side by side, one (bed, V_I) row each. OUT_DIR must not
+# JOBS (default 2) processes run side by side, one (bed, V_I) row each; SPLASH_BIN names
+# another splash binary (to time two engines on the same day). OUT_DIR must not
 # exist: its rows are the measurement (OUT_DIR/{rp,fcc}-v{10,25,40}.jsonl).
 # `benches/costs.sh --table OUT_DIR` prints the table of rows already measured.
 set -euo pipefail
@@ -40,7 +41,7 @@ fi
 rp=$1 fcc=$2 out=$3 jobs=${4:-2}
 [ ! -e "$out" ] || { echo "costs.sh: $out exists; its rows are a measurement (choose a new OUT_DIR)" >&2; exit 2; }
 mkdir -p "$out"
-splash=$root/target/release/splash
+splash=${SPLASH_BIN:-$root/target/release/splash}
 [ -x "$splash" ] || { echo "costs.sh: build first: cargo build --release" >&2; exit 2; }
 
 one() { # bed-name bed-file speed
