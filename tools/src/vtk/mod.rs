@@ -247,6 +247,7 @@ mod tests {
                 [0.07, 0.08, 0.09],
             ],
             velocities: vec![[3.0, 4.0, 0.0], [0.0; 3], [0.0, 0.0, 1.0], [1.0; 3]],
+            spins: Vec::new(),
         };
         let groups = HashMap::from([(4, 2), (300, GROUP_INCIDENT)]);
         let (p, skipped) = frame_piece(&frame, &groups, 0.005);
