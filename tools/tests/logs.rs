@@ -316,27 +316,37 @@ fn rethreshold_at_the_runners_height_reproduces_the_logged_events() {
     );
 }
 
-#[test]
-fn report_draws_the_figures_and_splash_function_writes_its_schema() {
-    let dir = smoke();
-    let out = tmp("figures");
+/// `splash-tools report RUN_DIR --out OUT`, which must succeed.
+fn report_into(run_dir: &Path, out: &Path) {
     let (code, _, err) = run(&[
         "report",
-        dir.to_str().unwrap(),
+        run_dir.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
+}
+
+/// The files of figure `n` under `out` ending in `ext` (`figNN_*.ext`).
+fn figure_files(out: &Path, n: u32, ext: &str) -> Vec<PathBuf> {
+    std::fs::read_dir(out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            name.starts_with(&format!("fig{n:02}_")) && name.ends_with(ext)
+        })
+        .collect()
+}
+
+#[test]
+fn report_draws_the_figures_and_splash_function_writes_its_schema() {
+    let dir = smoke();
+    let out = tmp("figures");
+    report_into(dir, &out);
     for n in 2..=10 {
-        let pngs: Vec<PathBuf> = std::fs::read_dir(&out)
-            .unwrap()
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| {
-                let name = p.file_name().unwrap().to_string_lossy().to_string();
-                name.starts_with(&format!("fig{n:02}_")) && name.ends_with(".png")
-            })
-            .collect();
+        let pngs = figure_files(&out, n, ".png");
         assert_eq!(pngs.len(), 1, "figure {n}");
         let png = std::fs::read(&pngs[0]).unwrap();
         assert_eq!(&png[1..4], b"PNG");
@@ -765,13 +775,7 @@ fn report_of_a_partial_run_is_labelled_partial_everywhere() {
     assert!(copied.success());
     std::fs::remove_file(&shards(&run_dir)[0]).unwrap();
     let out = tmp("partial-out");
-    let (code, _, err) = run(&[
-        "report",
-        run_dir.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{err}");
+    report_into(&run_dir, &out);
     let label = "partial: 6 of 8 planned impacts";
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(
@@ -779,17 +783,9 @@ fn report_of_a_partial_run_is_labelled_partial_everywhere() {
         "{md}"
     );
     for n in 2..=10 {
-        let svg = std::fs::read_dir(&out)
-            .unwrap()
-            .flatten()
-            .map(|e| e.path())
-            .find(|p| {
-                let name = p.file_name().unwrap().to_string_lossy().to_string();
-                name.starts_with(&format!("fig{n:02}_")) && name.ends_with(".svg")
-            })
-            .unwrap();
+        let svg = &figure_files(&out, n, ".svg")[0];
         assert!(
-            std::fs::read_to_string(&svg).unwrap().contains(label),
+            std::fs::read_to_string(svg).unwrap().contains(label),
             "{}",
             svg.display()
         );
