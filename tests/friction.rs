@@ -2,27 +2,13 @@
 //! mid-splash is bit-identical to one never stopped, on any thread count, and it is a
 //! different impact from the frictionless one on the same seed.
 
-use splash::bed::{self, PourOptions};
+mod common;
+
+use common::small_bed;
 use splash::impact::{self, ImpactOptions, ImpactRun, IMPACT_STATE};
 use splash::model::friction::FrictionModel;
 use splash::store::{read_state, write_state};
 use splash::world::in_pool;
-
-fn small_bed() -> splash::bed::Bed {
-    // 300 grains poured into a 6 cm box (about 7 d deep): seconds to prepare. Poured
-    // frictionless: the option acts from the impact on.
-    bed::pour_rp(&PourOptions {
-        grains: 300,
-        params: splash::model::Params {
-            box_side: 0.06,
-            ..Default::default()
-        },
-        seed: 5,
-        ..PourOptions::default()
-    })
-    .unwrap()
-    .bed
-}
 
 fn frictional_options() -> ImpactOptions {
     let mut opts = ImpactOptions::new(25.0, 40.0, 3);

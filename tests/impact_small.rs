@@ -1,23 +1,10 @@
 //! One impact on a small bed: launch geometry, detection and the record's invariants.
 
 use glam::DVec3;
-use splash::bed::{self, PourOptions};
-use splash::impact::{self, ImpactOptions, Shortcuts};
+mod common;
 
-fn small_bed() -> splash::bed::Bed {
-    // 300 grains poured into a 6 cm box (about 7 d deep): seconds to prepare.
-    bed::pour_rp(&PourOptions {
-        grains: 300,
-        params: splash::model::Params {
-            box_side: 0.06,
-            ..Default::default()
-        },
-        seed: 5,
-        ..PourOptions::default()
-    })
-    .unwrap()
-    .bed
-}
+use common::small_bed;
+use splash::impact::{self, ImpactOptions, Shortcuts};
 
 #[test]
 fn launch_follows_the_paper() {

@@ -1,4 +1,4 @@
-//! Helpers shared by the runner's integration tests (`mod common;` in each).
+//! Helpers shared by the integration tests (`mod common;` in each).
 //! Each test crate uses only some of them.
 #![allow(dead_code)]
 
@@ -86,4 +86,20 @@ pub fn signal(sig: &str, target: &str) {
         .status()
         .unwrap();
     assert!(ok.success(), "kill {sig} {target}");
+}
+
+/// 300 grains poured (frictionless) into a 6 cm box, about 7 d deep: seconds to
+/// prepare. The bed of the small-impact tests.
+pub fn small_bed() -> splash::bed::Bed {
+    splash::bed::pour_rp(&splash::bed::PourOptions {
+        grains: 300,
+        params: splash::model::Params {
+            box_side: 0.06,
+            ..Default::default()
+        },
+        seed: 5,
+        ..splash::bed::PourOptions::default()
+    })
+    .unwrap()
+    .bed
 }

@@ -144,6 +144,12 @@ fn bad(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(EXIT_BAD_INPUT)
 }
 
+/// A failure that is not bad input (exit 1), on stderr.
+fn failed(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("splash-tools: error: {msg}");
+    ExitCode::from(EXIT_FAILED)
+}
+
 fn check_height(h: Option<f64>) -> Result<(), BadInput> {
     match h {
         Some(h) if !(h.is_finite() && h > 0.0) => Err(BadInput(format!(
@@ -244,10 +250,7 @@ fn run_report(logs: &Logs, out: Option<PathBuf>, json: bool) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(ReportError::Input(e)) => bad(e),
-        Err(ReportError::Output(e)) => {
-            eprintln!("splash-tools: error: {e}");
-            ExitCode::from(EXIT_FAILED)
-        }
+        Err(ReportError::Output(e)) => failed(e),
     }
 }
 
@@ -298,10 +301,7 @@ fn run_export(inputs: &[PathBuf], out: &Path, salvage: bool) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(ExportError::Input(e)) => bad(e),
-        Err(e) => {
-            eprintln!("splash-tools: error: {e}");
-            ExitCode::from(EXIT_FAILED)
-        }
+        Err(e) => failed(e),
     }
 }
 
@@ -333,10 +333,7 @@ fn run_export_vtk(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCo
             ExitCode::SUCCESS
         }
         Err(VtkError::Input(e)) => bad(e),
-        Err(e) => {
-            eprintln!("splash-tools: error: {e}");
-            ExitCode::from(EXIT_FAILED)
-        }
+        Err(e) => failed(e),
     }
 }
 
@@ -351,9 +348,6 @@ fn run_picture(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode 
             ExitCode::SUCCESS
         }
         Err(PictureError::Input(e)) => bad(e),
-        Err(e) => {
-            eprintln!("splash-tools: error: {e}");
-            ExitCode::from(EXIT_FAILED)
-        }
+        Err(e) => failed(e),
     }
 }
