@@ -45,6 +45,7 @@ fn lattice_bed() -> Bed {
         positions,
         velocities: vec![DVec3::ZERO; n],
         notes: "test lattice".into(),
+        friction: None,
     }
 }
 

@@ -4,11 +4,12 @@
 
 mod common;
 
-use common::small_bed;
+use common::{small_bed, small_bed_with};
+use glam::DVec3;
 use splash::impact::{self, ImpactOptions, ImpactRun, IMPACT_STATE};
 use splash::model::friction::FrictionModel;
 use splash::store::{read_state, write_state};
-use splash::world::in_pool;
+use splash::world::{in_pool, World};
 
 fn frictional_options() -> ImpactOptions {
     let mut opts = ImpactOptions::new(25.0, 40.0, 3);
@@ -140,4 +141,48 @@ fn the_frictional_pass_is_bit_identical_on_any_thread_count() {
         .iter()
         .any(|w| w.iter().any(|&b| f64::from_bits(b) != 0.0)));
     assert!(one == run(2), "two threads differ from one");
+}
+
+/// The largest net force on a grain of `world` over its weight.
+fn worst_imbalance(world: &World) -> f64 {
+    let g = world.params().gravity;
+    let mut worst: f64 = 0.0;
+    world.for_each_active(|_, _, _, a| {
+        worst = worst.max((a + DVec3::new(0.0, 0.0, g)).length() / g - 1.0)
+    });
+    worst
+}
+
+#[test]
+fn a_bed_poured_with_friction_starts_held_by_its_springs() {
+    let model = FrictionModel::with_friction(0.5);
+    let bed = small_bed_with(Some(model));
+    let state = bed
+        .friction
+        .as_ref()
+        .expect("a frictional pour keeps its springs");
+    let springs_per_grain = state.springs.len() as f64 / bed.positions.len() as f64;
+    let start = |springs: bool| {
+        let mut w = World::new(
+            bed.params.clone(),
+            bed.positions.clone(),
+            bed.velocities.clone(),
+        )
+        .unwrap();
+        if springs {
+            w.set_friction_state(model, state).unwrap();
+        } else {
+            w.set_friction(Some(model)).unwrap();
+        }
+        worst_imbalance(&w)
+    };
+    let (held, dropped) = (start(true), start(false));
+    // Every grain rests on the floor or on neighbours: about 4 springs a grain
+    // (3.9 measured on 2026-12-18), not a few stray contacts.
+    assert!(springs_per_grain > 2.0, "{springs_per_grain}");
+    // Loaded with its springs, no grain feels a net force above its weight (0.47 of
+    // it measured: the ringing the settling criterion leaves); started without them,
+    // the packing is far from equilibrium (35.6 weights measured) and would slide.
+    assert!(held < 1.0, "{held}");
+    assert!(dropped > 10.0 * held, "held {held}, dropped {dropped}");
 }

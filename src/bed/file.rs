@@ -2,25 +2,34 @@
 //! must be self-describing, detect corruption, and round-trip every float bit for bit.
 //!
 //! A bed file is a [`frame`](crate::store::frame) (32-byte preamble, zstd payload) with
-//! magic [`BED_MAGIC`] = `\x89SPLBED\n` and version [`BED_FORMAT_VERSION`] = 1 (all
-//! integers little-endian).
+//! magic [`BED_MAGIC`] (all integers little-endian). A frictionless bed is version
+//! [`BED_FORMAT_VERSION`] = 1; a bed settled with the friction option is version
+//! [`BED_FORMAT_VERSION_FRICTION`] = 2, version 1 with the friction section after it,
+//! so that a frictionless bed's bytes do not depend on the option.
 //!
 //! The payload is, in order:
 //! 1. a u32 length and that many bytes of JSON header:
-//!    `{kind, seed, notes, grains, param_floats, params}`;
+//!    `{kind, seed, notes, grains, param_floats, params}`, and in version 2
+//!    `friction: {model, springs}` (the model there to read; its exact bits are in 5);
 //! 2. `param_floats` raw f64: the exact bits of every float in `params`, in the order a
 //!    walk of the JSON value visits them (object keys sorted). JSON keeps the header
 //!    readable, but serde_json's default float parser may miss by one ulp, so these
 //!    bits, not the JSON digits, are what the reader restores;
 //! 3. positions, x y z per grain (`grains * 3` f64);
-//! 4. velocities, x y z per grain (`grains * 3` f64).
+//! 4. velocities, x y z per grain (`grains * 3` f64);
+//! 5. version 2 only, the friction section: the model's friction, tangential stiffness
+//!    ratio and tangential damping ratio (3 f64); the angular velocity of every grain
+//!    (`grains * 3` f64); then `springs` springs in grain order, each u32 grain, u32
+//!    partner, x y z of xi and k_t (4 f64).
 //!
 //! Every f64 is stored as `to_le_bytes`, so a round trip is bit-identical.
 
 use super::{Bed, BedKind};
+use crate::model::friction::FrictionModel;
 use crate::model::{ParamError, Params};
-use crate::store::frame::{decode_frame, encode_frame, FrameError};
+use crate::store::frame::{decode_frame_of, encode_frame, FrameError};
 use crate::store::{write_atomic_with, WriteError};
+use crate::world::{BadFrictionState, FrictionState, HeldSpring};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use serde_json::{Number, Value};
@@ -30,14 +39,20 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-/// Version written by [`write_bed`] and the only one [`read_bed`] accepts.
+/// Version of a frictionless bed file.
 pub const BED_FORMAT_VERSION: u32 = 1;
+
+/// Version of a bed file with the friction section.
+pub const BED_FORMAT_VERSION_FRICTION: u32 = 2;
 
 /// First 8 bytes of every bed file.
 pub const BED_MAGIC: [u8; 8] = *b"\x89SPLBED\n";
 
 /// Bytes per grain per vector (x, y, z as f64).
 const VEC3_BYTES: usize = 24;
+
+/// Bytes of one spring in the friction section: grain, partner, xi, k_t.
+const SPRING_BYTES: usize = 4 + 4 + VEC3_BYTES + 8;
 
 /// Why a bed file could not be written or read. Every variant names the file.
 #[derive(Debug, Error)]
@@ -53,12 +68,12 @@ pub enum BedFileError {
         .path.display(), .found.escape_ascii(), BED_MAGIC.escape_ascii()
     )]
     NotBedFile { path: PathBuf, found: Vec<u8> },
-    #[error("bed file {}: format version {found} not supported (expected {expected})", .path.display())]
-    UnsupportedVersion {
-        path: PathBuf,
-        found: u32,
-        expected: u32,
-    },
+    #[error(
+        "bed file {}: format version {found} not supported (expected {BED_FORMAT_VERSION} or \
+         {BED_FORMAT_VERSION_FRICTION})",
+        .path.display()
+    )]
+    UnsupportedVersion { path: PathBuf, found: u32 },
     #[error("bed file {}: truncated (expected {expected} bytes, found {found})", .path.display())]
     Truncated {
         path: PathBuf,
@@ -101,6 +116,11 @@ pub enum BedFileError {
     },
     #[error("bed file {}: invalid parameters: {source}", .path.display())]
     InvalidParams { path: PathBuf, source: ParamError },
+    #[error("bed file {}: {source}", .path.display())]
+    BadFriction {
+        path: PathBuf,
+        source: BadFrictionState,
+    },
 }
 
 impl BedFileError {
@@ -123,6 +143,15 @@ struct Header<'a> {
     grains: u64,
     param_floats: u64,
     params: Value,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    friction: Option<FrictionHeader>,
+}
+
+/// The version-2 header's account of the friction section.
+#[derive(Serialize, Deserialize)]
+struct FrictionHeader {
+    model: FrictionModel,
+    springs: u64,
 }
 
 /// Writes `bed` to `path` atomically: readers see the old file or the whole new one,
@@ -173,7 +202,16 @@ fn check_bed(path: &Path, bed: &Bed) -> Result<(), BedFileError> {
         });
     }
     check_finite(path, &bed.positions, "position")?;
-    check_finite(path, &bed.velocities, "velocity")
+    check_finite(path, &bed.velocities, "velocity")?;
+    match &bed.friction {
+        Some(f) => f
+            .check(bed.positions.len())
+            .map_err(|source| BedFileError::BadFriction {
+                path: path.to_owned(),
+                source,
+            }),
+        None => Ok(()),
+    }
 }
 
 fn check_finite(path: &Path, v: &[DVec3], quantity: &'static str) -> Result<(), BedFileError> {
@@ -210,6 +248,10 @@ fn encode(bed: &Bed) -> Result<Vec<u8>, EncodeError> {
         grains: grains as u64,
         param_floats: param_bits.len() as u64,
         params,
+        friction: bed.friction.as_ref().map(|f| FrictionHeader {
+            model: f.model,
+            springs: f.springs.len() as u64,
+        }),
     };
 
     // Length prefix first as a placeholder, patched once the JSON length is known,
@@ -229,17 +271,49 @@ fn encode(bed: &Bed) -> Result<Vec<u8>, EncodeError> {
         payload.extend_from_slice(&x.to_le_bytes());
     }
     for v in bed.positions.iter().chain(&bed.velocities) {
-        for c in v.to_array() {
-            payload.extend_from_slice(&c.to_le_bytes());
-        }
+        put_vec3(&mut payload, *v);
     }
-
-    encode_frame(BED_MAGIC, BED_FORMAT_VERSION, &payload)
+    let version = match &bed.friction {
+        None => BED_FORMAT_VERSION,
+        Some(f) => {
+            put_friction(&mut payload, f);
+            BED_FORMAT_VERSION_FRICTION
+        }
+    };
+    encode_frame(BED_MAGIC, version, &payload)
         .map_err(|e| EncodeError::Io("compress the payload", e))
 }
 
+fn put_vec3(out: &mut Vec<u8>, v: DVec3) {
+    for c in v.to_array() {
+        out.extend_from_slice(&c.to_le_bytes());
+    }
+}
+
+/// The friction section (item 5 of the module's layout).
+fn put_friction(out: &mut Vec<u8>, f: &FrictionState) {
+    let m = &f.model;
+    for x in [
+        m.friction,
+        m.tangential_stiffness_ratio,
+        m.tangential_damping_ratio,
+    ] {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    for w in &f.omega {
+        put_vec3(out, *w);
+    }
+    for s in &f.springs {
+        out.extend_from_slice(&s.grain.to_le_bytes());
+        out.extend_from_slice(&s.partner.to_le_bytes());
+        put_vec3(out, s.xi);
+        out.extend_from_slice(&s.stiffness.to_le_bytes());
+    }
+}
+
 fn decode(path: &Path, bytes: &[u8]) -> Result<Bed, BedFileError> {
-    let payload = decode_frame(bytes, BED_MAGIC, BED_FORMAT_VERSION).map_err(|e| {
+    let versions = [BED_FORMAT_VERSION, BED_FORMAT_VERSION_FRICTION];
+    let (version, payload) = decode_frame_of(bytes, BED_MAGIC, &versions).map_err(|e| {
         let path = path.to_owned();
         match e {
             FrameError::Magic { found } => BedFileError::NotBedFile { path, found },
@@ -248,11 +322,7 @@ fn decode(path: &Path, bytes: &[u8]) -> Result<Bed, BedFileError> {
                 expected,
                 found,
             },
-            FrameError::Version { found } => BedFileError::UnsupportedVersion {
-                path,
-                found,
-                expected: BED_FORMAT_VERSION,
-            },
+            FrameError::Version { found } => BedFileError::UnsupportedVersion { path, found },
             FrameError::Trailing { expected, found } => BedFileError::TrailingBytes {
                 path,
                 expected,
@@ -279,10 +349,10 @@ fn decode(path: &Path, bytes: &[u8]) -> Result<Bed, BedFileError> {
             },
         }
     })?;
-    decode_payload(path, &payload)
+    decode_payload(path, version, &payload)
 }
 
-fn decode_payload(path: &Path, payload: &[u8]) -> Result<Bed, BedFileError> {
+fn decode_payload(path: &Path, version: u32, payload: &[u8]) -> Result<Bed, BedFileError> {
     let corrupt = |what: String| BedFileError::Corrupt {
         path: path.to_owned(),
         what,
@@ -304,27 +374,37 @@ fn decode_payload(path: &Path, payload: &[u8]) -> Result<Bed, BedFileError> {
     }
     let (json, floats) = rest.split_at(json_len);
     let header: Header = serde_json::from_slice(json).map_err(bad_header)?;
-
-    let expected_bytes = usize::try_from(header.grains)
-        .ok()
-        .and_then(|g| g.checked_mul(6))
-        .zip(usize::try_from(header.param_floats).ok())
-        .and_then(|(a, b)| a.checked_add(b))
-        .and_then(|f| f.checked_mul(8));
-    if expected_bytes != Some(floats.len()) {
+    let springs = match (version, &header.friction) {
+        (BED_FORMAT_VERSION, None) => None,
+        (BED_FORMAT_VERSION_FRICTION, Some(f)) => Some(f.springs),
+        _ => {
+            return Err(corrupt(format!(
+                "a version-{version} file {} a friction header",
+                if header.friction.is_some() {
+                    "with"
+                } else {
+                    "without"
+                }
+            )))
+        }
+    };
+    let sizes = Sizes::of(&header, springs);
+    if sizes.total() != Some(floats.len()) {
         return Err(BedFileError::GrainCount {
             path: path.to_owned(),
             what: format!(
-                "header says {} grains and {} parameter floats, but the payload holds {} bytes \
-                 of floats after the header (a multiple of 48 per grain)",
+                "header says {} grains, {} parameter floats and {} springs, but the payload \
+                 holds {} bytes after the header",
                 header.grains,
                 header.param_floats,
+                springs.unwrap_or(0),
                 floats.len()
             ),
         });
     }
     let grains = header.grains as usize;
-    let (param_bytes, state) = floats.split_at(8 * header.param_floats as usize);
+    let (param_bytes, rest) = floats.split_at(8 * header.param_floats as usize);
+    let (state, friction_bytes) = rest.split_at(2 * grains * VEC3_BYTES);
 
     // Patch the JSON floats with their stored bits, then type-check into Params.
     let mut params_value = header.params;
@@ -355,6 +435,10 @@ fn decode_payload(path: &Path, payload: &[u8]) -> Result<Bed, BedFileError> {
     let velocities = vec3s(vel_bytes);
     check_finite(path, &positions, "position")?;
     check_finite(path, &velocities, "velocity")?;
+    let friction = match springs {
+        None => None,
+        Some(_) => Some(friction_section(path, grains, friction_bytes)?),
+    };
     Ok(Bed {
         kind: header.kind,
         params,
@@ -362,7 +446,86 @@ fn decode_payload(path: &Path, payload: &[u8]) -> Result<Bed, BedFileError> {
         positions,
         velocities,
         notes: header.notes.into_owned(),
+        friction,
     })
+}
+
+/// The byte sizes of a payload's parts after its JSON header, as the header gives
+/// them (`None` where they overflow).
+struct Sizes {
+    params: Option<usize>,
+    state: Option<usize>,
+    friction: Option<usize>,
+}
+
+impl Sizes {
+    fn of(header: &Header, springs: Option<u64>) -> Sizes {
+        let grains = usize::try_from(header.grains).ok();
+        let friction = match springs {
+            None => Some(0),
+            Some(k) => usize::try_from(k)
+                .ok()
+                .and_then(|k| k.checked_mul(SPRING_BYTES))
+                .zip(grains.and_then(|g| g.checked_mul(VEC3_BYTES)))
+                .and_then(|(a, b)| a.checked_add(b))
+                .and_then(|f| f.checked_add(3 * 8)),
+        };
+        Sizes {
+            params: usize::try_from(header.param_floats)
+                .ok()
+                .and_then(|p| p.checked_mul(8)),
+            state: grains.and_then(|g| g.checked_mul(2 * VEC3_BYTES)),
+            friction,
+        }
+    }
+
+    fn total(&self) -> Option<usize> {
+        self.params?
+            .checked_add(self.state?)?
+            .checked_add(self.friction?)
+    }
+}
+
+/// Reads the friction section (sizes already checked) and checks it fits the bed.
+fn friction_section(
+    path: &Path,
+    grains: usize,
+    bytes: &[u8],
+) -> Result<FrictionState, BedFileError> {
+    let f64_at = |at: usize| f64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
+    let model = FrictionModel {
+        friction: f64_at(0),
+        tangential_stiffness_ratio: f64_at(8),
+        tangential_damping_ratio: f64_at(16),
+    };
+    model
+        .validate()
+        .map_err(|source| BedFileError::InvalidParams {
+            path: path.to_owned(),
+            source,
+        })?;
+    let (omega_bytes, spring_bytes) = bytes[24..].split_at(grains * VEC3_BYTES);
+    let springs = spring_bytes
+        .chunks_exact(SPRING_BYTES)
+        .map(|c| HeldSpring {
+            grain: u32::from_le_bytes(c[0..4].try_into().expect("4 bytes")),
+            partner: u32::from_le_bytes(c[4..8].try_into().expect("4 bytes")),
+            xi: vec3s(&c[8..32])[0],
+            stiffness: f64::from_le_bytes(c[32..40].try_into().expect("8 bytes")),
+        })
+        .collect();
+    let state = FrictionState {
+        model,
+        omega: vec3s(omega_bytes),
+        springs,
+    };
+    state
+        .check(grains)
+        .map_err(|source| BedFileError::BadFriction {
+            path: path.to_owned(),
+            source,
+        })?;
+    Ok(state)
 }
 
 /// Decodes packed little-endian x y z triples.
@@ -434,6 +597,7 @@ mod tests {
             positions,
             velocities,
             notes: "poured, settled until KE < 1e-9 J\n\"quoted\" ünïcode".into(),
+            friction: None,
         }
     }
 
@@ -456,6 +620,83 @@ mod tests {
         fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// `sample_bed` with a friction section whose floats a lossy trip would change.
+    fn frictional_bed(grains: usize) -> Bed {
+        let mut bed = sample_bed(grains);
+        let springs = (0..grains as u32)
+            .flat_map(|g| {
+                let partner = [(g + 1) % grains as u32, FrictionState::FLOOR + g % 5];
+                partner.map(|partner| HeldSpring {
+                    grain: g,
+                    partner,
+                    xi: DVec3::new(1e-9 * g as f64, -0.0, f64::MIN_POSITIVE),
+                    stiffness: 3.0e4 * (1.0 + f64::EPSILON),
+                })
+            })
+            .collect();
+        bed.friction = Some(FrictionState {
+            model: FrictionModel::with_friction(0.1 + 0.2),
+            omega: bed.velocities.iter().map(|v| *v * 0.5).collect(),
+            springs,
+        });
+        bed
+    }
+
+    #[test]
+    fn a_frictional_bed_round_trips_bit_for_bit_as_version_2() {
+        let dir = scratch("friction");
+        let path = dir.join("bed.bed");
+        let bed = frictional_bed(50);
+        write_bed(&path, &bed).unwrap();
+        let bytes = fs::read(&path).unwrap();
+        assert_eq!(bytes[8..12], BED_FORMAT_VERSION_FRICTION.to_le_bytes());
+        let back = read_bed(&path).unwrap();
+        let (a, b) = (
+            back.friction.as_ref().unwrap(),
+            bed.friction.as_ref().unwrap(),
+        );
+        assert_eq!(bits(&a.omega), bits(&b.omega));
+        let xi = |f: &FrictionState| f.springs.iter().map(|s| s.xi).collect::<Vec<_>>();
+        assert_eq!(bits(&xi(a)), bits(&xi(b)));
+        assert_eq!(back, bed);
+        // A frictionless bed is still version 1.
+        write_bed(&path, &sample_bed(5)).unwrap();
+        assert_eq!(
+            fs::read(&path).unwrap()[8..12],
+            BED_FORMAT_VERSION.to_le_bytes()
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_bad_friction_section_is_refused_on_write_and_named_on_read() {
+        let dir = scratch("badfriction");
+        let path = dir.join("bed.bed");
+        let mut bed = frictional_bed(10);
+        bed.friction.as_mut().unwrap().springs[3].partner = 99;
+        let err = write_bed(&path, &bed).unwrap_err();
+        assert!(err.to_string().contains("partner not in the bed"), "{err}");
+        assert!(!path.exists());
+        // Cut one spring from a good file's section: the sizes no longer add up.
+        let mut cut = frictional_bed(10);
+        cut.friction.as_mut().unwrap().springs.pop();
+        let Ok(image) = encode(&cut) else {
+            panic!("the cut bed encodes")
+        };
+        let mut payload = decode_frame_of(&image, BED_MAGIC, &[2]).unwrap().1;
+        // The header says 19 springs; make it claim the good file's 20 (same length).
+        let json_len = u32::from_le_bytes(payload[..4].try_into().unwrap()) as usize;
+        let json = String::from_utf8(payload[4..4 + json_len].to_vec()).unwrap();
+        let claimed = json.replace("\"springs\":19", "\"springs\":20");
+        assert_ne!(claimed, json, "the header names its spring count");
+        payload[4..4 + json_len].copy_from_slice(claimed.as_bytes());
+        let image = encode_frame(BED_MAGIC, 2, &payload).unwrap();
+        fs::write(&path, &image).unwrap();
+        let err = read_bed(&path).unwrap_err();
+        assert!(matches!(err, BedFileError::GrainCount { .. }), "{err:?}");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn empty_bed_round_trips() {
         let dir = scratch("empty");
@@ -467,6 +708,7 @@ mod tests {
             positions: vec![],
             velocities: vec![],
             notes: String::new(),
+            friction: None,
         };
         write_bed(&path, &bed).unwrap();
         assert_eq!(read_bed(&path).unwrap(), bed);
@@ -534,19 +776,12 @@ mod tests {
     fn other_version_is_refused_naming_both() {
         let (_, err) = damaged("version", |b| b[8..12].copy_from_slice(&7u32.to_le_bytes()));
         assert!(
-            matches!(
-                err,
-                BedFileError::UnsupportedVersion {
-                    found: 7,
-                    expected: 1,
-                    ..
-                }
-            ),
+            matches!(err, BedFileError::UnsupportedVersion { found: 7, .. }),
             "{err:?}"
         );
         let msg = err.to_string();
         assert!(
-            msg.contains("version 7 not supported (expected 1)"),
+            msg.contains("version 7 not supported (expected 1 or 2)"),
             "{msg}"
         );
     }

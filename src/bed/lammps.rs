@@ -367,6 +367,7 @@ impl Reader<'_> {
             positions: atoms.into_iter().map(|e| e.v).collect(),
             velocities,
             notes: format!("imported from {}", self.path.display()),
+            friction: None,
         })
     }
 }
@@ -508,6 +509,7 @@ mod tests {
             positions,
             velocities,
             notes: String::new(),
+            friction: None,
         };
         write_lammps_data(&path, &bed).unwrap();
         let back = read_lammps_data(&path, &params).unwrap();

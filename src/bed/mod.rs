@@ -5,7 +5,8 @@ pub mod lammps;
 #[cfg(test)]
 mod test_support;
 
-use crate::model::Params;
+use crate::model::friction::FrictionModel;
+use crate::model::{ParamError, Params};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -21,7 +22,7 @@ pub enum BedKind {
 }
 
 /// A prepared bed: the model it was settled with and every grain's state.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Bed {
     pub kind: BedKind,
     /// The parameters the bed was settled with (box size, radius, mass, stiffness).
@@ -32,10 +33,13 @@ pub struct Bed {
     pub velocities: Vec<DVec3>,
     /// Free-form provenance: how it was built, how settling stopped.
     pub notes: String,
+    /// The spins and tangential springs of a bed settled with the friction option
+    /// (None: the paper's frictionless model), so that it is loaded as it was held.
+    pub friction: Option<FrictionState>,
 }
 
 use crate::store::{CodecError, Decoder, Encoder, StateKind};
-use crate::world::{World, WorldSnapshot};
+use crate::world::{FrictionState, World, WorldSnapshot};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::fmt;
@@ -148,6 +152,8 @@ pub struct PourOptions {
     pub rms_speed_stop: f64,
     /// Seconds of undamped real-model motion after settling, to report the creep.
     pub hold_time: f64,
+    /// The friction option to pour with (None: the paper's frictionless model).
+    pub friction: Option<FrictionModel>,
 }
 
 impl Default for PourOptions {
@@ -159,6 +165,7 @@ impl Default for PourOptions {
             start_fraction: 0.30,
             rms_speed_stop: RMS_SPEED_STOP,
             hold_time: 2e-3,
+            friction: None,
         }
     }
 }
@@ -171,6 +178,8 @@ pub struct FccOptions {
     pub params: Params,
     pub rms_speed_stop: f64,
     pub hold_time: f64,
+    /// The friction option to relax with (None: the paper's frictionless model).
+    pub friction: Option<FrictionModel>,
 }
 
 impl Default for FccOptions {
@@ -180,6 +189,7 @@ impl Default for FccOptions {
             params: Params::default(),
             rms_speed_stop: RMS_SPEED_STOP,
             hold_time: 2e-3,
+            friction: None,
         }
     }
 }
@@ -572,6 +582,7 @@ fn finish(
         positions: world.positions(),
         velocities: world.velocities(),
         notes,
+        friction: world.friction_state(),
     };
     let t_settled = world.time();
     world.run((hold_time / real.dt) as u64);
@@ -617,7 +628,7 @@ pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOut
             ..real.clone()
         };
         let n = pos.len();
-        World::new(first, pos, vec![DVec3::ZERO; n]).expect("valid")
+        with_friction(World::new(first, pos, vec![DVec3::ZERO; n]), opts.friction)
     };
     let recipe = Recipe {
         kind: BedKind::Rp,
@@ -626,11 +637,35 @@ pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOut
         rms_stop: opts.rms_speed_stop,
         hold_time: opts.hold_time,
         notes: format!(
-            "RP pour of {} grains, seed {}, start fraction {}",
-            opts.grains, opts.seed, opts.start_fraction
+            "RP pour of {} grains, seed {}, start fraction {}{}",
+            opts.grains,
+            opts.seed,
+            opts.start_fraction,
+            friction_note(opts.friction)
         ),
     };
     prepare(&format!("{opts:?}"), &plan, fresh, ctl, recipe)
+}
+
+/// The notes' mention of the friction option (nothing without it).
+fn friction_note(friction: Option<FrictionModel>) -> String {
+    friction.map_or(String::new(), |m| {
+        format!(
+            ", with friction {} (tangential stiffness ratio {}, damping ratio {})",
+            m.friction, m.tangential_stiffness_ratio, m.tangential_damping_ratio
+        )
+    })
+}
+
+/// A preparation's fresh world, with the friction option when it prepares with one.
+fn with_friction(world: Result<World, ParamError>, friction: Option<FrictionModel>) -> World {
+    let mut world = world.expect("the job validated the bed's parameters");
+    if friction.is_some() {
+        world
+            .set_friction(friction)
+            .expect("the job validated the friction model");
+    }
+    world
 }
 
 /// Close-packed layers (ABC stacking, (111) planes horizontal) filling the box floor:
@@ -694,7 +729,8 @@ pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOu
     let fresh = || {
         let pos = fcc_positions(opts.layers, real.box_side, real.radius);
         let n = pos.len();
-        World::new(Params { dt, ..real.clone() }, pos, vec![DVec3::ZERO; n]).expect("valid")
+        let world = World::new(Params { dt, ..real.clone() }, pos, vec![DVec3::ZERO; n]);
+        with_friction(world, opts.friction)
     };
     let recipe = Recipe {
         kind: BedKind::Fcc,
@@ -702,7 +738,11 @@ pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOu
         real: &real,
         rms_stop: opts.rms_speed_stop,
         hold_time: opts.hold_time,
-        notes: format!("FCC, {} close-packed layers, ABC stacking", opts.layers),
+        notes: format!(
+            "FCC, {} close-packed layers, ABC stacking{}",
+            opts.layers,
+            friction_note(opts.friction)
+        ),
     };
     prepare(&format!("{opts:?}"), &plan, fresh, ctl, recipe)
 }

@@ -143,6 +143,19 @@ pub fn run_impact(
     run.finish(rule)
 }
 
+/// Switches the friction option on, with the springs and spins of a bed settled with
+/// it, so that the bed starts held as it settled.
+fn load_friction(world: &mut World, model: FrictionModel, bed: &Bed) {
+    match &bed.friction {
+        Some(state) => world
+            .set_friction_state(model, state)
+            .expect("a bed's friction state was checked when it was read"),
+        None => world
+            .set_friction(Some(model))
+            .expect("the job validated the friction model"),
+    }
+}
+
 impl<'b> ImpactRun<'b> {
     /// The impact at its start: bed at rest, incident grain at its start position.
     pub fn new(bed: &'b Bed, opts: &ImpactOptions) -> ImpactRun<'b> {
@@ -152,10 +165,8 @@ impl<'b> ImpactRun<'b> {
         let params = step::world_params(bed, shortcuts);
         let mut world = World::new(params, bed.positions.clone(), bed.velocities.clone())
             .expect("bed parameters are valid");
-        if opts.model.is_some() {
-            world
-                .set_friction(opts.model)
-                .expect("the job validated the friction model");
+        if let Some(model) = opts.model {
+            load_friction(&mut world, model, bed);
         }
         if shortcuts.active_set {
             ActiveSet::put_bed_to_sleep(&mut world);
@@ -378,5 +389,66 @@ impl<'b> ImpactRun<'b> {
             grains_left: self.tally.grains_left,
         };
         (record, frames, cost)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bed::BedKind;
+    use crate::model::Params;
+    use crate::world::{FrictionState, HeldSpring};
+
+    /// Two bed grains, one on the other on the floor, with springs a frictional
+    /// settling could have left.
+    fn held_pair() -> Bed {
+        let params = Params {
+            box_side: 0.1,
+            ..Params::default()
+        };
+        let r = params.radius;
+        let positions = vec![DVec3::new(0.05, 0.05, r), DVec3::new(0.05, 0.05, 3.0 * r)];
+        let spring = |grain, partner, x| HeldSpring {
+            grain,
+            partner,
+            xi: DVec3::new(x, 0.0, 0.0),
+            stiffness: 3.0e4,
+        };
+        let springs = vec![
+            spring(0, 1, 1e-8),
+            spring(0, FrictionState::FLOOR, -2e-8),
+            spring(1, 0, -1e-8),
+        ];
+        Bed {
+            kind: BedKind::Imported,
+            params,
+            seed: 0,
+            velocities: vec![DVec3::ZERO; 2],
+            positions,
+            notes: String::new(),
+            friction: Some(FrictionState {
+                model: FrictionModel::with_friction(0.5),
+                omega: vec![DVec3::ZERO; 2],
+                springs,
+            }),
+        }
+    }
+
+    #[test]
+    fn a_frictional_impact_starts_with_the_bed_springs() {
+        let bed = held_pair();
+        let mut opts = ImpactOptions::new(25.0, 90.0, 0);
+        opts.model = Some(FrictionModel::with_friction(0.3));
+        let run = ImpactRun::new(&bed, &opts);
+        let state = run.world.friction_state().unwrap();
+        assert_eq!(state.model, FrictionModel::with_friction(0.3));
+        let bed_springs = &bed.friction.as_ref().unwrap().springs;
+        assert_eq!(
+            &state.springs, bed_springs,
+            "the incident grain holds none yet"
+        );
+        // The frictionless model ignores them.
+        let plain = ImpactRun::new(&bed, &ImpactOptions::new(25.0, 90.0, 0));
+        assert!(plain.world.friction_state().is_none());
     }
 }

@@ -98,7 +98,8 @@ impl Job {
     }
 
     /// A key for caching a built bed: `rp-` or `fcc-` and 16 hex digits of a hash of
-    /// the bed's spec (without its name) and the model it is built with, so two jobs
+    /// the bed's spec (without its name) and the model it is built with (the friction
+    /// option included, when on: a frictional bed is poured with it), so two jobs
     /// asking for the same bed share it and any change to it gives a new key. For a
     /// bed file: `file-` and a hash of its path as written.
     pub fn bed_key(&self, bed: &BedSpec) -> String {
@@ -116,6 +117,10 @@ impl Job {
         }
         if let Some(p) = self.bed_params(bed) {
             s += &serde_json::to_string(&p).expect("params serialise");
+            // Only when on, so that a frictionless bed's key does not depend on the option.
+            if let Some(m) = &self.model {
+                s += &serde_json::to_string(m).expect("the friction model serialises");
+            }
         }
         let h = fnv1a128(s.as_bytes());
         format!("{}-{:016x}", bed.kind().as_str(), (h >> 64) as u64)

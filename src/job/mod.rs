@@ -290,5 +290,21 @@ box_cm = 10
         b.params.k_n = 2e9;
         assert_ne!(a.bed_key(&a.beds[0]), b.bed_key(&b.beds[0]));
         assert!(a.bed_key(&a.beds[0]).starts_with("rp-"));
+        let mut frictional = a.clone();
+        frictional.model = Some(FrictionModel::with_friction(0.5));
+        assert_ne!(
+            a.bed_key(&a.beds[0]),
+            frictional.bed_key(&frictional.beds[0])
+        );
+    }
+
+    /// The keys of the paper's beds name the beds cached in run directories: a change
+    /// to how keys are made would prepare those beds again (each is about an hour).
+    #[test]
+    fn the_paper_beds_keep_their_keys() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/paper.toml");
+        let j = Job::load(&path).unwrap();
+        let keys: Vec<String> = j.beds.iter().map(|b| j.bed_key(b)).collect();
+        assert_eq!(keys, ["rp-8cae3764ab0949be", "fcc-3af722f4ee752f17"]);
     }
 }

@@ -535,6 +535,7 @@ fn start_preparation(
                 grains: *grains as usize,
                 params,
                 seed: *seed,
+                friction: ctx.job.model,
                 ..PourOptions::default()
             };
             bed::pour_rp_with(&opts, ctl)
@@ -543,6 +544,7 @@ fn start_preparation(
             let opts = FccOptions {
                 layers: *layers as usize,
                 params,
+                friction: ctx.job.model,
                 ..FccOptions::default()
             };
             bed::build_fcc_with(&opts, ctl)

@@ -72,6 +72,16 @@ fn le<const N: usize>(bytes: &[u8], at: usize) -> [u8; N] {
 /// decompressed payload. A short file that starts like the magic is truncated, one
 /// that does not is foreign.
 pub fn decode_frame(bytes: &[u8], magic: [u8; 8], version: u32) -> Result<Vec<u8>, FrameError> {
+    decode_frame_of(bytes, magic, &[version]).map(|(_, payload)| payload)
+}
+
+/// [`decode_frame`] for a kind of file with several versions: any of `versions` is
+/// accepted and returned with the payload.
+pub fn decode_frame_of(
+    bytes: &[u8],
+    magic: [u8; 8],
+    versions: &[u32],
+) -> Result<(u32, Vec<u8>), FrameError> {
     let found = bytes.len() as u64;
     let magic_len = bytes.len().min(magic.len());
     if bytes[..magic_len] != magic[..magic_len] {
@@ -86,7 +96,7 @@ pub fn decode_frame(bytes: &[u8], magic: [u8; 8], version: u32) -> Result<Vec<u8
         });
     }
     let stored_version = u32::from_le_bytes(le(bytes, 8));
-    if stored_version != version {
+    if !versions.contains(&stored_version) {
         return Err(FrameError::Version {
             found: stored_version,
         });
@@ -105,7 +115,7 @@ pub fn decode_frame(bytes: &[u8], magic: [u8; 8], version: u32) -> Result<Vec<u8
     if computed != stored {
         return Err(FrameError::Checksum { stored, computed });
     }
-    decompress(compressed, announced)
+    Ok((stored_version, decompress(compressed, announced)?))
 }
 
 /// Bounded decompression: a lying length field can neither over-allocate nor run on.

@@ -35,6 +35,7 @@ impl World {
         if departed || !self.patch_lists(&moved) {
             self.rebuild();
         }
+        self.hand_over_springs(&moved);
         if moved.iter().any(|m| m.2 == Status::Active) {
             self.evaluate_woken(&moved);
         }

@@ -64,6 +64,7 @@ mod step_limit;
 mod tests;
 
 pub use books::{Counters, Energy};
+pub use friction::{BadFrictionState, FrictionState, HeldSpring};
 pub use grains::Status;
 pub use neighbours::Contact;
 pub use pool::{in_pool, PoolError};

@@ -91,6 +91,13 @@ pub fn signal(sig: &str, target: &str) {
 /// 300 grains poured (frictionless) into a 6 cm box, about 7 d deep: seconds to
 /// prepare. The bed of the small-impact tests.
 pub fn small_bed() -> splash::bed::Bed {
+    small_bed_with(None)
+}
+
+/// [`small_bed`] poured with the friction option `friction`.
+pub fn small_bed_with(
+    friction: Option<splash::model::friction::FrictionModel>,
+) -> splash::bed::Bed {
     splash::bed::pour_rp(&splash::bed::PourOptions {
         grains: 300,
         params: splash::model::Params {
@@ -98,6 +105,7 @@ pub fn small_bed() -> splash::bed::Bed {
             ..Default::default()
         },
         seed: 5,
+        friction,
         ..splash::bed::PourOptions::default()
     })
     .unwrap()

@@ -229,6 +229,7 @@ pub fn place(bed: &Bed, bed_name: &str, opts: &PrepareOptions) -> Result<(CrossS
             bed_name,
             setup.incident_id()
         ),
+        friction: None,
     };
     Ok((setup, initial))
 }

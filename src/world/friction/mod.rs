@@ -1,14 +1,19 @@
 //! The tangential-contact option in the world (`model::friction` has its law): grain
 //! spins and the contacts' tangential springs (`spin`), the frictional force-kick
-//! pass (`kernel`), and what the rest of the world asks of them: switching the option
+//! pass (`kernel`), the spring copies across sleeps and wakes (`handover`), the state
+//! a bed keeps (`state`), and what the rest of the world asks of them: switching the option
 //! on, status changes, energies, the snapshot part.
 //!
 //! The option is chosen once per pass: `forces::World::force_kick` and
 //! `integration::World::kick_drift` each test it once and hand the pass to this
 //! module, so the frictionless kernels are the ones without the option, bit for bit.
 
+mod handover;
 mod kernel;
 pub(super) mod spin;
+mod state;
+
+pub use state::{BadFrictionState, FrictionState, HeldSpring};
 
 use super::grains::Status;
 use super::World;
