@@ -12,7 +12,8 @@ pub struct Neighbourhood {
     pub id: usize,
     pub position: DVec3,
     pub velocity: DVec3,
-    /// Sum of |v|^2 / 2 over the grain and every grain of its row (J/kg): the most
+    /// Sum of |v|^2 / 2 over the grain and every grain of its row (J/kg), with the
+    /// friction option also I |omega|^2 / 2m (a spin can turn into flight): the most
     /// kinetic energy per unit mass the neighbourhood can hand one of its grains.
     pub kinetic_per_mass: f64,
     /// Highest centre among the grain itself and the row's grains that `eligible`
@@ -35,19 +36,22 @@ impl World {
         let g = &self.grains;
         let p = &self.params;
         let reach2 = 4.0 * p.radius * p.radius;
+        // I / 2m of a solid sphere, 1/5 r^2; only with the option.
+        let spin_per_mass = self.friction.map(|_| 0.2 * p.radius * p.radius);
+        let spin = |s: usize| spin_per_mass.map_or(0.0, |k| k * g.spin.slots[s].omega.length_squared());
         for s in 0..g.n_active {
             let x = g.pos[s];
             let mut n = Neighbourhood {
                 id: g.ids[s] as usize,
                 position: x,
                 velocity: g.vel[s],
-                kinetic_per_mass: 0.5 * g.vel[s].length_squared(),
+                kinetic_per_mass: 0.5 * g.vel[s].length_squared() + spin(s),
                 top: x.z,
                 in_contact: touches_container(x, p.radius, p.box_side, p.wall_height),
             };
             for &t in self.lists.row(s) {
                 let t = t as usize;
-                n.kinetic_per_mass += 0.5 * g.vel[t].length_squared();
+                n.kinetic_per_mass += 0.5 * g.vel[t].length_squared() + spin(t);
                 n.in_contact |= (x - g.pos[t]).length_squared() < reach2;
                 if eligible(g.ids[t] as usize) {
                     n.top = n.top.max(g.pos[t].z);
@@ -63,4 +67,33 @@ fn touches_container(x: DVec3, radius: f64, side: f64, wall_height: f64) -> bool
     let mut touches = false;
     for_each_wall(x, radius, side, wall_height, |_, _| touches = true);
     touches
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::model::friction::FrictionModel;
+    use crate::model::Params;
+    use crate::world::World;
+    use glam::DVec3;
+
+    #[test]
+    fn a_spin_counts_toward_the_energy_a_neighbourhood_can_hand_over() {
+        let p = Params {
+            box_side: 0.1,
+            ..Params::default()
+        };
+        let at = vec![DVec3::new(0.05, 0.05, 0.05)];
+        let mut w = World::new(p.clone(), at.clone(), vec![DVec3::new(1.0, 0.0, 0.0)]).unwrap();
+        let per_mass = |w: &World| {
+            let mut e = 0.0;
+            w.for_each_neighbourhood(|_| true, |n| e = n.kinetic_per_mass);
+            e
+        };
+        assert_eq!(per_mass(&w), 0.5);
+        w.set_friction(Some(FrictionModel::with_friction(0.5))).unwrap();
+        w.set_angular_velocity(0, DVec3::new(0.0, 100.0, 0.0));
+        // 1/2 v^2 + I omega^2 / 2m with I = 2/5 m r^2: 0.5 + 0.2 (0.005 * 100)^2.
+        let expected = 0.5 + 0.2 * (p.radius * 100.0).powi(2);
+        assert!((per_mass(&w) - expected).abs() < 1e-15, "{}", per_mass(&w));
+    }
 }
