@@ -4,6 +4,8 @@
 //! (Walton 1993; Maw, Barber & Fawcett 1976), and the energy books with the rotational
 //! and frictional terms.
 
+pub mod rest;
+
 use super::{Case, Check, Size};
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
@@ -255,6 +257,7 @@ pub fn oblique_cases() -> Vec<Case> {
 pub fn cases(_size: Size) -> Vec<Case> {
     let mut out = rolling_cases();
     out.extend(oblique_cases());
+    out.extend(rest::cases(_size));
     out
 }
 

@@ -411,3 +411,34 @@ impl<'a> ForceCtx<'a> {
         )
     }
 }
+
+impl World {
+    /// The elastic force each plane exerts on the grains of the scene, summed over its
+    /// contacts: the Hertz force K delta^{3/2} along the plane's normal (Eq. 5 without
+    /// its damping) plus, with the friction option, the tangential spring's -k_t xi as
+    /// the last step left it. Index 0 is the floor, 1 to 4 the walls at x = 0,
+    /// x = side, y = 0 and y = side. The damping terms are left out: they vanish at
+    /// rest, where this is read (a diagnostic pass over every grain, not the kernel's).
+    pub fn plane_elastic_forces(&self) -> [DVec3; 5] {
+        use super::friction::spin::{floor_or_wall_id, FLOOR_ID};
+        use super::grains::Status;
+        let (g, p) = (&self.grains, &self.params);
+        let hertz = self.forces.grain_wall.hertz;
+        let mut out = [DVec3::ZERO; 5];
+        for s in 0..g.len() {
+            if g.status[s] == Status::Gone {
+                continue;
+            }
+            for_each_wall(g.pos[s], p.radius, p.box_side, p.wall_height, |n, delta| {
+                let id = floor_or_wall_id(n);
+                let plane = (id - FLOOR_ID) as usize;
+                out[plane] += n * (hertz * delta * delta.sqrt());
+                if let Some(slot) = g.spin.slots.get(s) {
+                    let spring = slot.spring(id);
+                    out[plane] -= spring.stiffness * spring.xi;
+                }
+            });
+        }
+        out
+    }
+}

@@ -38,7 +38,8 @@ impl World {
         let reach2 = 4.0 * p.radius * p.radius;
         // I / 2m of a solid sphere, 1/5 r^2; only with the option.
         let spin_per_mass = self.friction.map(|_| 0.2 * p.radius * p.radius);
-        let spin = |s: usize| spin_per_mass.map_or(0.0, |k| k * g.spin.slots[s].omega.length_squared());
+        let spin =
+            |s: usize| spin_per_mass.map_or(0.0, |k| k * g.spin.slots[s].omega.length_squared());
         for s in 0..g.n_active {
             let x = g.pos[s];
             let mut n = Neighbourhood {
@@ -90,7 +91,8 @@ mod tests {
             e
         };
         assert_eq!(per_mass(&w), 0.5);
-        w.set_friction(Some(FrictionModel::with_friction(0.5))).unwrap();
+        w.set_friction(Some(FrictionModel::with_friction(0.5)))
+            .unwrap();
         w.set_angular_velocity(0, DVec3::new(0.0, 100.0, 0.0));
         // 1/2 v^2 + I omega^2 / 2m with I = 2/5 m r^2: 0.5 + 0.2 (0.005 * 100)^2.
         let expected = 0.5 + 0.2 * (p.radius * 100.0).powi(2);
