@@ -13,6 +13,7 @@
 //! | [`paper`] | the paper's values (MODEL.md) |
 //! | [`figures`] | Figs. 2-10 and the picture of one splash, as PNG and SVG |
 //! | [`picture`] | `splash-tools picture` and the report's typical splash of each ensemble |
+//! | [`paired`] | `splash-tools compare`: two runs of the same impacts, pair by pair, with paired standard errors |
 //! | [`report`] | `splash-tools report`: Markdown and JSON |
 //! | [`splash_function`] | `splash-tools splash-function`: the fitted splash function as JSON |
 //! | [`replay`] | `splash-tools replay`: one file's impacts |
@@ -24,6 +25,7 @@ pub mod export;
 pub mod figures;
 pub mod impact;
 pub mod observables;
+pub mod paired;
 pub mod paper;
 pub mod picture;
 pub mod plot;

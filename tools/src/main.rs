@@ -99,6 +99,24 @@ enum Cmd {
         #[arg(long)]
         salvage: bool,
     },
+    /// Two runs of the same impacts (same seeds) under two models, pair by pair: every
+    /// ensemble's e_R, n, theta_E, r (paper's, translational, with rotation) and
+    /// energy shares in both, and B - A with its standard error.
+    Compare {
+        /// Run A: a run directory, or one MCAP shard log.
+        a: PathBuf,
+        /// Run B, the same way.
+        b: PathBuf,
+        /// Write compare.md and compare.json here (created if missing).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the JSON document instead of the Markdown tables.
+        #[arg(long)]
+        json: bool,
+        /// Read damaged logs up to the damage instead of refusing them.
+        #[arg(long)]
+        salvage: bool,
+    },
     /// Write the fitted splash function as JSON (schema in the README).
     SplashFunction {
         #[command(flatten)]
@@ -186,6 +204,13 @@ fn main() -> ExitCode {
         ),
         Cmd::Report { logs, out, json } => run_report(&logs, out, json),
         Cmd::SplashFunction { logs, out } => run_splash_function(&logs, &out),
+        Cmd::Compare {
+            a,
+            b,
+            out,
+            json,
+            salvage,
+        } => run_compare(&a, &b, out.as_deref(), json, salvage),
         Cmd::Export {
             inputs,
             out,
@@ -247,6 +272,32 @@ fn run_report(logs: &Logs, out: Option<PathBuf>, json: bool) -> ExitCode {
                 r.loaded.bytes() as f64 / 1e6,
                 r.loaded.read_seconds
             );
+            ExitCode::SUCCESS
+        }
+        Err(ReportError::Input(e)) => bad(e),
+        Err(ReportError::Output(e)) => failed(e),
+    }
+}
+
+/// `compare`: the tables (or JSON) on stdout, the files written on stderr.
+fn run_compare(a: &Path, b: &Path, out: Option<&Path>, json: bool, salvage: bool) -> ExitCode {
+    let sources = Source::from_args(&[a.to_path_buf()])
+        .and_then(|a| Ok((a, Source::from_args(&[b.to_path_buf()])?)));
+    let (sa, sb) = match sources {
+        Ok(s) => s,
+        Err(e) => return bad(e),
+    };
+    let opts = LoadOptions {
+        salvage,
+        z_th_above_surface: None,
+    };
+    match splash_tools::paired::compare_runs(&sa, &sb, &opts, out) {
+        Ok(o) => {
+            let text = if json { &o.json } else { &o.markdown };
+            let _ = std::io::stdout().write_all(text.as_bytes());
+            for f in &o.files {
+                eprintln!("splash-tools: wrote {}", f.display());
+            }
             ExitCode::SUCCESS
         }
         Err(ReportError::Input(e)) => bad(e),
