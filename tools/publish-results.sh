@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Publishes a sweep's run directory into a results folder, from the logs alone: the
+# report (report.md, report.json, the figures as PNG and SVG, one picture of a typical
+# splash per ensemble) and the tables (ejections.csv.zst, impacts.csv.zst). The
+# pictures' SVGs are removed (11 MB for 24 ensembles; their PNGs stay).
+#
+# Usage: tools/publish-results.sh RUN_DIR [OUT]     OUT defaults to results/
+# Uses target/release/splash and splash-tools (built if missing); prints the run's status.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+run=${1:?usage: tools/publish-results.sh RUN_DIR [OUT]}
+out=${2:-$root/results}
+[ -f "$run/manifest.json" ] || { echo "publish-results: $run is not a run directory (no manifest.json)" >&2; exit 2; }
+bin=$root/target/release
+[ -x "$bin/splash" ] && [ -x "$bin/splash-tools" ] || (cd "$root" && cargo build --release --quiet --workspace)
+tools=$bin/splash-tools
+mkdir -p "$out"
+"$tools" report "$run" --out "$out" > /dev/null
+"$tools" export "$run" --out "$out"
+rm -f "$out"/splash_*.svg
+"$bin/splash" status "$run"
