@@ -118,11 +118,11 @@ pub fn pour(n: usize, mu: Option<f64>, seed: u64) -> Poured {
 
 /// The cap's radius (over r): twice the source's, where the landing grains flatten
 /// the top.
-const CAP_RADIUS: f64 = 2.0 * SOURCE_RADIUS;
+pub const CAP_RADIUS: f64 = 2.0 * SOURCE_RADIUS;
 
 /// Centre heights (over r) below which a grain lies in the rough floor or the pile's
 /// first layer on it (a grain in a pocket of the floor sits near 2.5 r).
-const FIRST_LAYER_TOP: f64 = 3.0;
+pub const FIRST_LAYER_TOP: f64 = 3.0;
 
 /// A settled pile's shape and rest.
 #[derive(Clone, Copy, Debug)]
