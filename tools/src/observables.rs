@@ -628,7 +628,7 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
                 },
                 ensembles: ens.len(),
                 speeds: speeds.len(),
-                bootstrap_replicates_used: used,
+                bootstrap_replicates_used: used[0].min(used[1]),
                 method: method_boot,
             }),
         }
@@ -648,7 +648,7 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
                 stderr: errs.get(4).copied().flatten(),
             }),
             ensembles: ens.len(),
-            bootstrap_replicates_used: used,
+            bootstrap_replicates_used: used[2..].iter().copied().min().unwrap_or(0),
             method: method_boot,
         }),
         _ => Fit::no("needs an ensemble with a rebound"),

@@ -488,21 +488,22 @@ where
 }
 
 /// Several statistics from the same bootstrap replicates (so their errors are computed on
-/// the same resamplings); returns each statistic's standard deviation.
+/// the same resamplings); returns each statistic's standard deviation over the replicates
+/// where it was finite, and how many those were. A statistic undefined in every
+/// replicate (a law that needs two speeds, say) takes no other statistic's errors with it.
 pub fn bootstrap_stderrs<F>(
     group_sizes: &[usize],
     replicates: usize,
     seed: u64,
     outputs: usize,
     mut stat: F,
-) -> (Vec<Option<f64>>, usize)
+) -> (Vec<Option<f64>>, Vec<usize>)
 where
     F: FnMut(&[Vec<usize>]) -> Option<Vec<f64>>,
 {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); outputs];
     let mut picks: Vec<Vec<usize>> = group_sizes.iter().map(|&n| vec![0; n]).collect();
-    let mut used = 0;
     for _ in 0..replicates {
         for (p, &n) in picks.iter_mut().zip(group_sizes) {
             for slot in p.iter_mut() {
@@ -510,15 +511,18 @@ where
             }
         }
         if let Some(v) = stat(&picks) {
-            if v.len() == outputs && v.iter().all(|x| x.is_finite()) {
-                used += 1;
-                for (acc, x) in values.iter_mut().zip(v) {
+            debug_assert_eq!(v.len(), outputs, "a replicate gives every output");
+            for (acc, x) in values.iter_mut().zip(v) {
+                if x.is_finite() {
                     acc.push(x);
                 }
             }
         }
     }
-    (values.iter().map(|v| std_dev(v)).collect(), used)
+    (
+        values.iter().map(|v| std_dev(v)).collect(),
+        values.iter().map(Vec::len).collect(),
+    )
 }
 
 #[cfg(test)]
@@ -668,5 +672,24 @@ mod tests {
         // relative error is ~1/sqrt(2 * 2000) = 1.6 %, so 10 % is a safe bound.
         assert_eq!(used, 2000);
         assert!((se.unwrap() / sem - 1.0).abs() < 0.1);
+    }
+
+    #[test]
+    fn an_output_undefined_in_every_replicate_leaves_the_others_their_errors() {
+        // Output 0 is never defined (NaN); output 1 is the mean of one group of 50.
+        let data: Vec<f64> = (0..50).map(|i| (i % 7) as f64).collect();
+        let (errs, used) = bootstrap_stderrs(&[50], 400, 3, 2, |picks| {
+            let mean = picks[0].iter().map(|&k| data[k]).sum::<f64>() / 50.0;
+            Some(vec![f64::NAN, mean])
+        });
+        assert_eq!(errs[0], None);
+        assert_eq!(used, vec![0, 400]);
+        // The bootstrap SE of a mean is near the SEM, s / sqrt(n); with 400 replicates
+        // its own relative error is about 1 / sqrt(2 * 400) = 3.5 %: 20 % is 5 of those.
+        let sem = std_dev(&data).unwrap() / 50f64.sqrt();
+        assert!(
+            (errs[1].unwrap() / sem - 1.0).abs() < 0.2,
+            "{errs:?} against {sem}"
+        );
     }
 }
