@@ -381,4 +381,32 @@ fn impact_and_bench_report_their_peak_memory_and_impact_its_threads_agree() {
     if cfg!(target_os = "linux") {
         assert!(peak_of(&v).is_some_and(|b| b > 0), "{v}");
     }
+    // With --friction: the frictionless row, then one row per coefficient.
+    let bench = |mu: &str| {
+        splash()
+            .arg("bench")
+            .arg("--bed")
+            .arg(&bed)
+            .args(["--threads", "1", "--steps", "20", "--repeats", "1"])
+            .args(["--friction", mu, "--json"])
+            .output()
+            .unwrap()
+    };
+    let out = bench("0.5");
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mus: Vec<_> = v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["friction"].as_f64())
+        .collect();
+    assert_eq!(mus, vec![None, Some(0.5)], "{v}");
+    let out = bench("0");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--friction") && err.contains("(0, 2]"),
+        "{err}"
+    );
 }

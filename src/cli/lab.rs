@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use splash::bed::{self, Bed, PourOptions};
 use splash::impact::{self, ImpactOptions};
 use splash::lab::{bench as harness, crosscheck as cross, memory, speed_vs_error as sve};
+use splash::model::friction::FrictionModel;
 
 use splash::job::ranges::{self, End, Range};
 
@@ -168,6 +169,10 @@ pub struct BenchArgs {
     /// Directory of cached bed files.
     #[arg(long, default_value = "target/splash-beds")]
     beds: PathBuf,
+    /// Coulomb coefficients of the friction option to measure besides the
+    /// frictionless kernel (each in (0, 2]; the other ratios at their defaults).
+    #[arg(long, value_delimiter = ',')]
+    friction: Vec<f64>,
 }
 
 /// Times the impact phase on each bed and thread count.
@@ -175,6 +180,16 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
     if let Some(&t) = args.threads.iter().find(|&&t| t == 0) {
         check_threads("--threads", Some(t))?;
     }
+    for &mu in &args.friction {
+        check_flag("--friction", &ranges::FRICTION, mu)?;
+    }
+    let models: Vec<Option<FrictionModel>> = std::iter::once(None)
+        .chain(
+            args.friction
+                .iter()
+                .map(|&mu| Some(FrictionModel::with_friction(mu))),
+        )
+        .collect();
     let inputs: Vec<(PathBuf, Bed)> = if args.bed.is_empty() {
         vec![
             cached_rp_bed(&args.beds, 8000)?,
@@ -188,9 +203,18 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
     };
     let mut rows = Vec::new();
     for (path, b) in &inputs {
-        for &t in &args.threads {
-            eprintln!("splash: bench {} on {t} thread(s)", path.display());
-            rows.push(harness::bench_impact(b, t, args.steps, 200, args.repeats)?);
+        for &model in &models {
+            for &t in &args.threads {
+                eprintln!("splash: bench {} on {t} thread(s)", path.display());
+                rows.push(harness::bench_impact(
+                    b,
+                    model,
+                    t,
+                    args.steps,
+                    200,
+                    args.repeats,
+                )?);
+            }
         }
     }
     let peak = memory::peak_rss_bytes();

@@ -1,8 +1,11 @@
 //! Throughput of the impact phase: one grain at 25 m/s straight down onto the centre
 //! of a settled bed, every grain integrated, fixed dt 5e-7 s, skin 1 mm: the scene of
 //! `../shared/peers/lammps/in.impact`, so the two codes can be compared directly.
+//! With a friction model the same scene runs the frictional force pass, its springs
+//! starting unstretched on the bed's contacts: what the option costs per grain-step.
 
 use crate::bed::Bed;
+use crate::model::friction::FrictionModel;
 use crate::model::Params;
 use crate::world::{in_pool, PoolError, World};
 use glam::DVec3;
@@ -16,6 +19,8 @@ pub struct BenchRow {
     pub threads: usize,
     pub steps: u64,
     pub repeats: usize,
+    /// The Coulomb coefficient of the friction option, when on.
+    pub friction: Option<f64>,
     /// Median wall seconds of one timing of `steps` steps.
     pub wall_s: f64,
     pub grain_steps_per_s: f64,
@@ -24,8 +29,9 @@ pub struct BenchRow {
 }
 
 /// The impact scene on `bed`: the incident grain 1 mm above contact with the top grain,
-/// over the box centre, moving at 25 m/s straight down.
-pub fn impact_scene(bed: &Bed) -> World {
+/// over the box centre, moving at 25 m/s straight down; with `friction`, the
+/// frictional contact.
+pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>) -> World {
     let params = Params {
         dt: 5e-7,
         skin: 1e-3,
@@ -37,6 +43,9 @@ pub fn impact_scene(bed: &Bed) -> World {
         bed.velocities.clone(),
     )
     .expect("bed parameters are valid");
+    world
+        .set_friction(friction)
+        .expect("the friction model is validated by the caller");
     let top = bed.positions.iter().map(|p| p.z).fold(0.0, f64::max);
     let c = 0.5 * params.box_side;
     world.add_grain(
@@ -51,13 +60,14 @@ pub fn impact_scene(bed: &Bed) -> World {
 /// pool of `threads` workers.
 pub fn bench_impact(
     bed: &Bed,
+    friction: Option<FrictionModel>,
     threads: usize,
     steps: u64,
     warmup: u64,
     repeats: usize,
 ) -> Result<BenchRow, PoolError> {
     in_pool(threads, || {
-        let mut start = impact_scene(bed);
+        let mut start = impact_scene(bed, friction);
         start.run(warmup);
         let mut timings: Vec<(f64, u64)> = (0..repeats.max(1))
             .map(|_| {
@@ -79,6 +89,7 @@ pub fn bench_impact(
             threads,
             steps,
             repeats: timings.len(),
+            friction: friction.map(|m| m.friction),
             wall_s,
             grain_steps_per_s: grains as f64 * steps as f64 / wall_s,
             list_builds,
@@ -89,13 +100,20 @@ pub fn bench_impact(
 /// The human table.
 pub fn table(rows: &[BenchRow]) -> String {
     let header = format!(
-        "{:>8} {:>8} {:>8} {:>8} {:>10} {:>18} {:>8}\n",
-        "grains", "threads", "steps", "repeats", "median s", "grain-steps/s", "rebuilds"
+        "{:>8} {:>8} {:>8} {:>8} {:>6} {:>10} {:>18} {:>8}\n",
+        "grains", "threads", "steps", "repeats", "mu", "median s", "grain-steps/s", "rebuilds"
     );
     with_lines(header, rows, |r| {
         format!(
-            "{:>8} {:>8} {:>8} {:>8} {:>10.3} {:>18.3e} {:>8}\n",
-            r.grains, r.threads, r.steps, r.repeats, r.wall_s, r.grain_steps_per_s, r.list_builds
+            "{:>8} {:>8} {:>8} {:>8} {:>6} {:>10.3} {:>18.3e} {:>8}\n",
+            r.grains,
+            r.threads,
+            r.steps,
+            r.repeats,
+            r.friction.map_or("-".to_string(), |mu| format!("{mu}")),
+            r.wall_s,
+            r.grain_steps_per_s,
+            r.list_builds
         )
     })
 }
