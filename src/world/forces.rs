@@ -2,6 +2,7 @@
 //! for the floor and walls, gathered over each active grain's neighbour list, and the
 //! force-kick pass that turns them into accelerations and the step's second half kick.
 
+use super::cpu::Isa;
 use super::neighbours::NeighbourList;
 use super::snapshot::SnapshotError;
 use super::{World, CHUNK, SERIAL_BELOW};
@@ -140,8 +141,9 @@ impl World {
             bound: self.bound.track,
             kick,
         };
+        let v3 = self.isa == Isa::V3;
         let body = |c: usize, acc: &mut [DVec3], vel: &mut [DVec3], fdiss: &mut [DVec3]| {
-            ctx.kick_chunk(pass, c, acc, vel, fdiss)
+            ctx.kick_chunk_dispatch(v3, pass, c, acc, vel, fdiss)
         };
         let (acc, vel, fdiss) = (
             &mut self.grains.acc[..na],
@@ -243,6 +245,40 @@ impl<'a> ForceCtx<'a> {
             gravity: params.gravity,
             drag: forces.drag,
         }
+    }
+
+    /// [`Self::kick_chunk`] in the compilation `v3` picks ([`Isa`]).
+    #[inline(always)]
+    fn kick_chunk_dispatch(
+        &self,
+        v3: bool,
+        pass: KickPass,
+        c: usize,
+        acc: &mut [DVec3],
+        vel: &mut [DVec3],
+        fdiss: &mut [DVec3],
+    ) -> (f64, f64) {
+        #[cfg(target_arch = "x86_64")]
+        if v3 {
+            // SAFETY: v3 says the CPU has every feature kick_chunk_v3 is compiled for.
+            return unsafe { self.kick_chunk_v3(pass, c, acc, vel, fdiss) };
+        }
+        let _ = v3;
+        self.kick_chunk(pass, c, acc, vel, fdiss)
+    }
+
+    /// [`Self::kick_chunk`] compiled for x86-64-v3.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn kick_chunk_v3(
+        &self,
+        pass: KickPass,
+        c: usize,
+        acc: &mut [DVec3],
+        vel: &mut [DVec3],
+        fdiss: &mut [DVec3],
+    ) -> (f64, f64) {
+        self.kick_chunk(pass, c, acc, vel, fdiss)
     }
 
     /// The force-kick pass over chunk `c` of the active slots (`acc`, `vel`, `fdiss`

@@ -51,6 +51,7 @@
 
 mod active_set;
 mod books;
+mod cpu;
 mod forces;
 mod friction;
 mod grains;
@@ -75,6 +76,7 @@ pub use step_limit::{StepTooLarge, MIN_STEPS_PER_CONTACT};
 use crate::model::friction::FrictionModel;
 use crate::model::{ContactLaw, ParamError, Params};
 use books::Books;
+use cpu::Isa;
 use forces::{ForceSettings, Forces};
 use glam::DVec3;
 use grains::Grains;
@@ -108,6 +110,8 @@ pub struct World {
     lists: NeighbourList,
     /// The live approach-speed bound, when tracked.
     bound: LiveBound,
+    /// The compilation the force passes run in (the same bits in each).
+    isa: Isa,
     scratch: Scratch,
 }
 
@@ -142,6 +146,7 @@ impl World {
             grains: Grains::new(positions, velocities),
             lists: NeighbourList::new(),
             bound: LiveBound::default(),
+            isa: Isa::detect(),
             scratch: Scratch::default(),
         };
         w.refresh_forces();

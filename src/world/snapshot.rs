@@ -3,6 +3,7 @@
 //! in a state file).
 
 use super::books::Books;
+use super::cpu::Isa;
 use super::forces::{ForceSettings, Forces};
 use super::friction::spin::Spin;
 use super::grains::Grains;
@@ -141,6 +142,8 @@ impl World {
             grains,
             lists,
             bound: s.bound,
+            // The machine's, not the snapshot's: a restored world may run elsewhere.
+            isa: Isa::detect(),
             scratch: Scratch::default(),
         })
     }

@@ -170,6 +170,29 @@ fn the_force_pass_takes_the_live_bound_a_pass_of_its_own_gives() {
     assert!(worst > 0.0, "the two bounds cannot be the same number");
 }
 
+/// The force passes' two compilations (`cpu::Isa`) give the same bits, frictionless
+/// and frictional, over 1,500 steps of a busy world with wakes and sleeps.
+#[test]
+fn both_compilations_of_the_force_passes_give_the_same_bits() {
+    if Isa::detect() != Isa::V3 {
+        eprintln!("skipped: this CPU has no x86-64-v3, so only one compilation runs");
+        return;
+    }
+    for friction in [None, Some(FrictionModel::with_friction(0.5))] {
+        let [baseline, v3] = [Isa::Baseline, Isa::V3].map(|isa| {
+            let mut w = busy_world();
+            w.isa = isa;
+            w.set_friction(friction).unwrap();
+            run_with_wakes(&mut w, 1500);
+            bits(&w)
+        });
+        assert!(
+            baseline == v3,
+            "friction {friction:?}: the compilations differ"
+        );
+    }
+}
+
 /// Every active row names exactly the live grains within the cutoff of the row's
 /// grain at the build positions, every sleeper is within half the skin of its build
 /// position, and every contact of an active grain is in its row.

@@ -9,6 +9,7 @@
 use super::spin::{floor_or_wall_id, Spin, SpinSlot, Spring, SPRINGS_PER_GRAIN};
 use crate::model::friction::{carry_into_plane, moment_of_inertia, FrictionModel, TangentialLaw};
 use crate::model::ContactLaw;
+use crate::world::cpu::Isa;
 use crate::world::forces::for_each_wall;
 use crate::world::{World, CHUNK, SERIAL_BELOW};
 use glam::DVec3;
@@ -120,32 +121,25 @@ impl World {
         let mut fdiss = std::mem::take(&mut self.grains.fdiss);
         {
             let ctx = self.friction_ctx(&model, if kick { dt } else { 0.0 });
+            let pass = FrictionKick {
+                half,
+                inertia,
+                track,
+                kick,
+            };
+            let v3 = self.isa == Isa::V3;
             let body = |c: usize,
                         acc: &mut [DVec3],
                         vel: &mut [DVec3],
                         fdiss: &mut [DVec3],
                         slots: &mut [SpinSlot]| {
-                let mut w = 0.0;
-                for k in 0..acc.len() {
-                    let s = c * CHUNK + k;
-                    let out = ctx.slot_forces(s, &mut slots[k], kick);
-                    if kick {
-                        let v_new = vel[k] + half * out.acc;
-                        let w_new = slots[k].omega + half * out.alpha;
-                        if track {
-                            w -= out.spring_loss;
-                            w += 0.5 * half * out.fdiss.dot(vel[k] + v_new);
-                            w += 0.5 * half * inertia * out.tdiss.dot(slots[k].omega + w_new);
-                        }
-                        vel[k] = v_new;
-                        slots[k].omega = w_new;
-                    }
-                    acc[k] = out.acc;
-                    fdiss[k] = out.fdiss;
-                    slots[k].alpha = out.alpha;
-                    slots[k].tdiss = out.tdiss;
-                }
-                w
+                let chunk = ChunkOut {
+                    acc,
+                    vel,
+                    fdiss,
+                    slots,
+                };
+                ctx.kick_chunk_dispatch(v3, pass, c, chunk)
             };
             if na <= SERIAL_BELOW {
                 let it = acc[..na]
@@ -217,7 +211,87 @@ impl World {
     }
 }
 
+/// The settings of one frictional force-kick pass.
+#[derive(Clone, Copy)]
+struct FrictionKick {
+    /// dt / 2.
+    half: f64,
+    /// The grains' moment of inertia (kg m^2).
+    inertia: f64,
+    /// Whether the dissipative work is taken.
+    track: bool,
+    /// Whether the pass applies the half kicks and keeps the springs.
+    kick: bool,
+}
+
+/// One chunk's slices of the arrays a frictional force-kick pass writes.
+struct ChunkOut<'a> {
+    acc: &'a mut [DVec3],
+    vel: &'a mut [DVec3],
+    fdiss: &'a mut [DVec3],
+    slots: &'a mut [SpinSlot],
+}
+
 impl FrictionCtx<'_> {
+    /// [`Self::kick_chunk`] in the compilation `v3` picks ([`Isa`]).
+    #[inline(always)]
+    fn kick_chunk_dispatch(&self, v3: bool, pass: FrictionKick, c: usize, out: ChunkOut) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if v3 {
+            // SAFETY: v3 says the CPU has every feature kick_chunk_v3 is compiled for.
+            return unsafe { self.kick_chunk_v3(pass, c, out) };
+        }
+        let _ = v3;
+        self.kick_chunk(pass, c, out)
+    }
+
+    /// [`Self::kick_chunk`] compiled for x86-64-v3.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn kick_chunk_v3(&self, pass: FrictionKick, c: usize, out: ChunkOut) -> f64 {
+        self.kick_chunk(pass, c, out)
+    }
+
+    /// The frictional force-kick pass over chunk `c` of the active slots (`out` holds
+    /// that chunk's slices): accelerations and angular accelerations, the half kicks
+    /// and springs when kicking. Returns the chunk's dissipative work.
+    #[inline(always)]
+    fn kick_chunk(&self, pass: FrictionKick, c: usize, out: ChunkOut) -> f64 {
+        let FrictionKick {
+            half,
+            inertia,
+            track,
+            kick,
+        } = pass;
+        let ChunkOut {
+            acc,
+            vel,
+            fdiss,
+            slots,
+        } = out;
+        let mut w = 0.0;
+        for k in 0..acc.len() {
+            let s = c * CHUNK + k;
+            let out = self.slot_forces(s, &mut slots[k], kick);
+            if kick {
+                let v_new = vel[k] + half * out.acc;
+                let w_new = slots[k].omega + half * out.alpha;
+                if track {
+                    w -= out.spring_loss;
+                    w += 0.5 * half * out.fdiss.dot(vel[k] + v_new);
+                    w += 0.5 * half * inertia * out.tdiss.dot(slots[k].omega + w_new);
+                }
+                vel[k] = v_new;
+                slots[k].omega = w_new;
+            }
+            acc[k] = out.acc;
+            fdiss[k] = out.fdiss;
+            slots[k].alpha = out.alpha;
+            slots[k].tdiss = out.tdiss;
+        }
+        w
+    }
+
     /// The forces and torques on slot `s`, whose spin slot is `own`; with `store`,
     /// its springs advanced and kept (contacts that ended are dropped).
     #[inline(always)]
