@@ -25,6 +25,20 @@ impl Isa {
     }
 }
 
+/// Defines `$v3`, the method `$plain` compiled for x86-64-v3: the one list of the
+/// features [`Isa::V3`] stands for besides `has_v3`'s check, which must name the same.
+macro_rules! compiled_for_v3 {
+    ($(#[$m:meta])* unsafe fn $v3:ident(&self, $($a:ident: $t:ty),*) -> $r:ty = $plain:ident) => {
+        $(#[$m])*
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+        unsafe fn $v3(&self, $($a: $t),*) -> $r {
+            self.$plain($($a),*)
+        }
+    };
+}
+pub(super) use compiled_for_v3;
+
 fn has_v3() -> bool {
     #[cfg(target_arch = "x86_64")]
     {

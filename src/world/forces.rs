@@ -2,7 +2,7 @@
 //! for the floor and walls, gathered over each active grain's neighbour list, and the
 //! force-kick pass that turns them into accelerations and the step's second half kick.
 
-use super::cpu::Isa;
+use super::cpu::{compiled_for_v3, Isa};
 use super::neighbours::NeighbourList;
 use super::snapshot::SnapshotError;
 use super::{World, CHUNK, SERIAL_BELOW};
@@ -267,18 +267,16 @@ impl<'a> ForceCtx<'a> {
         self.kick_chunk(pass, c, acc, vel, fdiss)
     }
 
-    /// [`Self::kick_chunk`] compiled for x86-64-v3.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    unsafe fn kick_chunk_v3(
-        &self,
-        pass: KickPass,
-        c: usize,
-        acc: &mut [DVec3],
-        vel: &mut [DVec3],
-        fdiss: &mut [DVec3],
-    ) -> (f64, f64) {
-        self.kick_chunk(pass, c, acc, vel, fdiss)
+    compiled_for_v3! {
+        /// [`Self::kick_chunk`] compiled for x86-64-v3.
+        unsafe fn kick_chunk_v3(
+            &self,
+            pass: KickPass,
+            c: usize,
+            acc: &mut [DVec3],
+            vel: &mut [DVec3],
+            fdiss: &mut [DVec3]
+        ) -> (f64, f64) = kick_chunk
     }
 
     /// The force-kick pass over chunk `c` of the active slots (`acc`, `vel`, `fdiss`

@@ -9,7 +9,7 @@
 use super::spin::{floor_or_wall_id, Spin, SpinSlot, Spring, SPRINGS_PER_GRAIN};
 use crate::model::friction::{carry_into_plane, moment_of_inertia, FrictionModel, TangentialLaw};
 use crate::model::ContactLaw;
-use crate::world::cpu::Isa;
+use crate::world::cpu::{compiled_for_v3, Isa};
 use crate::world::forces::for_each_wall;
 use crate::world::{World, CHUNK, SERIAL_BELOW};
 use glam::DVec3;
@@ -245,11 +245,9 @@ impl FrictionCtx<'_> {
         self.kick_chunk(pass, c, out)
     }
 
-    /// [`Self::kick_chunk`] compiled for x86-64-v3.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    unsafe fn kick_chunk_v3(&self, pass: FrictionKick, c: usize, out: ChunkOut) -> f64 {
-        self.kick_chunk(pass, c, out)
+    compiled_for_v3! {
+        /// [`Self::kick_chunk`] compiled for x86-64-v3.
+        unsafe fn kick_chunk_v3(&self, pass: FrictionKick, c: usize, out: ChunkOut) -> f64 = kick_chunk
     }
 
     /// The frictional force-kick pass over chunk `c` of the active slots (`out` holds
