@@ -458,10 +458,21 @@ fn draw_figure<DB: DrawingBackend>(
 ) -> Result<(), DrawErr> {
     root.fill(&WHITE).map_err(draw_err)?;
     let (top, body) = root.split_vertically(TITLE_H);
+    // A long title (a partial run's label on a one-panel figure) is set smaller
+    // rather than cut at the edge.
+    let room = top.dim_in_pixel().0.saturating_sub(24);
+    let mut size = 20.0;
+    while size > 10.0
+        && top
+            .estimate_text_size(&f.title, &("sans-serif", size).into_font().into())
+            .is_ok_and(|(w, _)| w > room)
+    {
+        size -= 1.0;
+    }
     top.draw(&Text::new(
         f.title.clone(),
         (12, 10),
-        ("sans-serif", 20).into_font().color(&BLACK),
+        ("sans-serif", size).into_font().color(&BLACK),
     ))
     .map_err(draw_err)?;
     let cols = f.columns.max(1);
