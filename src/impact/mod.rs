@@ -187,9 +187,11 @@ impl<'b> ImpactRun<'b> {
     fn assemble(
         bed: &'b Bed,
         opts: &ImpactOptions,
-        world: World,
+        mut world: World,
         started: Instant,
     ) -> ImpactRun<'b> {
+        // A restored world has the option off; its budgets follow from its lists.
+        world.set_clearance_budgets(opts.shortcuts.clearance_budgets);
         let setup = launch(bed, opts, bed.positions.len() as u32);
         ImpactRun {
             bed,

@@ -36,6 +36,17 @@ pub struct Shortcuts {
     /// early stop keeps that value, so its records read as before.
     #[serde(default, skip_serializing_if = "StopRuleKind::is_kinetic_energy")]
     pub stop_rule: StopRuleKind,
+    /// A grain with no neighbour within the list cutoff at a list build may move half
+    /// its clearance before the next build, not only half the skin (see
+    /// `world::neighbours::budget`): the same contacts, far fewer rebuilds of the
+    /// whole bed's lists while a grain flies, other bits. Records made before the
+    /// field existed read as false, the rule they ran with.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub clearance_budgets: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// The rules that can end an impact before the time cap (see `impact::check`).
@@ -80,6 +91,7 @@ impl Shortcuts {
             dt_max: 2e-6,
             early_stop: true,
             stop_rule: StopRuleKind::Reach,
+            clearance_budgets: true,
         }
     }
 
@@ -96,6 +108,7 @@ impl Shortcuts {
             dt_max: 0.0,
             early_stop: false,
             stop_rule: StopRuleKind::KineticEnergy,
+            clearance_budgets: false,
         }
     }
 }

@@ -33,15 +33,21 @@ fn setting(name: &'static str, shortcuts: Shortcuts) -> Setting {
 }
 
 /// The settings compared: the reference, the default (and the default run on past its
-/// stop, to count the ejections it misses), and each lever on its own. The levers of
-/// the active set and the step are measured around the kinetic-energy stop (the
-/// default's step with a 2 cm/s sleep and [`StopRuleKind::KineticEnergy`]), which runs
-/// to the cap: their differences are of the whole 0.2 s.
+/// stop, to count the ejections it misses), and each lever on its own. The levers are
+/// measured around the previous default (half-skin rebuilds, the default's settings
+/// with [`Shortcuts::clearance_budgets`] off), those of the active set and the step
+/// around the kinetic-energy stop (that default's step with a 2 cm/s sleep and
+/// [`StopRuleKind::KineticEnergy`]), which runs to the cap: their differences are of
+/// the whole 0.2 s.
 pub fn settings() -> Vec<Setting> {
+    let half_skin = || Shortcuts {
+        clearance_budgets: false,
+        ..Shortcuts::default_mode()
+    };
     let ke = || Shortcuts {
         stop_rule: StopRuleKind::KineticEnergy,
         sleep_speed: 0.02,
-        ..Shortcuts::default_mode()
+        ..half_skin()
     };
     vec![
         setting("reference", Shortcuts::reference()),
@@ -50,13 +56,31 @@ pub fn settings() -> Vec<Setting> {
             run_on: true,
             ..setting("default run on", Shortcuts::default_mode())
         },
+        // The default of c382dda to d2377eb: every grain rebuilds the lists after half
+        // the skin, a grain in flight far from the bed too.
+        setting("half-skin rebuilds", half_skin()),
+        Setting {
+            run_on: true,
+            ..setting("half-skin rebuilds run on", half_skin())
+        },
         // The reach rule at the kinetic-energy stop's sleep speed: what the default's
         // coarser sleep buys on top of the rule.
         setting(
             "reach at sleep 2 cm/s",
             Shortcuts {
                 sleep_speed: 0.02,
-                ..Shortcuts::default_mode()
+                ..half_skin()
+            },
+        ),
+        // Twice the default's sleep speed: half the work on the paper's 32k beds, where
+        // the impact's wave wakes a third of the bed at 5 cm/s, but n +8.2 (0.7) at 90
+        // deg on the 9.4k ensemble, outside two reference standard errors: a sleeping
+        // grain is a fixed obstacle, and more of them reflect more of the wave upward.
+        setting(
+            "reach at sleep 10 cm/s",
+            Shortcuts {
+                sleep_speed: 0.1,
+                ..half_skin()
             },
         ),
         setting("kinetic-energy stop", ke()),

@@ -86,10 +86,7 @@ impl World {
         let (lists, grains, scratch) = (&mut self.lists, &mut self.grains, &mut self.scratch.list);
         moved.iter().all(|&(id, from, to)| match (from, to) {
             (Status::Asleep, Status::Active) => lists.wake(grains, id, cutoff, scratch),
-            (Status::Active, Status::Asleep) => {
-                lists.sleep(grains, id, cutoff, scratch);
-                true
-            }
+            (Status::Active, Status::Asleep) => lists.sleep(grains, id, cutoff, scratch),
             _ => false,
         })
     }

@@ -19,7 +19,8 @@ pub(super) struct ChunkResults {
 
 impl World {
     /// Pass 1 over the active grains: half kick, drift, velocity prediction. Returns
-    /// the largest squared displacement since the last list build.
+    /// the largest squared displacement since the last list build, each scaled to the
+    /// half-skin budget (see `neighbours::budget`).
     pub(super) fn kick_drift(&mut self, dt: f64) -> f64 {
         if self.friction.is_some() {
             self.kick_spins(dt);
@@ -34,6 +35,7 @@ impl World {
             half: 0.5 * dt,
             track: self.books.track_energy,
             anchor: &self.lists.anchor,
+            scale: &self.lists.drift_scale,
             fdiss: &self.grains.fdiss,
         };
         let body =
@@ -85,6 +87,8 @@ struct Drift<'a> {
     track: bool,
     /// Build positions (the skin criterion measures moves from here).
     anchor: &'a [DVec3],
+    /// Each slot's factor on its squared move (see `neighbours::budget`).
+    scale: &'a [f64],
     /// Dissipative forces of the last force evaluation.
     fdiss: &'a [DVec3],
 }
@@ -92,7 +96,8 @@ struct Drift<'a> {
 impl Drift<'_> {
     /// The kick-drift pass over chunk `c` of the active slots (`pos`, `vel`, `vpred`,
     /// `acc` are that chunk's). Returns the chunk's largest squared displacement from
-    /// the build positions and its share of the dissipative work.
+    /// the build positions (each scaled to half the skin's budget) and its share of the
+    /// dissipative work.
     #[inline(always)]
     fn chunk(
         &self,
@@ -115,7 +120,8 @@ impl Drift<'_> {
             vel[k] = v;
             pos[k] = x;
             vpred[k] = v + half * acc[k];
-            m = m.max((x - self.anchor[c * CHUNK + k]).length_squared());
+            let i = c * CHUNK + k;
+            m = m.max((x - self.anchor[i]).length_squared() * self.scale[i]);
         }
         (m, work)
     }

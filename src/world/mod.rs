@@ -23,7 +23,8 @@
 //!
 //! 1. kick-drift pass (per grain): `v += dt/2 a; x += dt v; v_pred = v + dt/2 a`,
 //!    tracking the largest displacement since the last list build;
-//! 2. rebuild the Verlet list if some grain moved more than half the skin;
+//! 2. rebuild the Verlet list if some grain moved more than its budget (half the skin;
+//!    more for a grain far from all others with the clearance option, `neighbours::budget`);
 //! 3. force-kick pass (per grain, gather over a full neighbour list): `a = F/m - g e_z`,
 //!    `v += dt/2 a`; while the live bound is tracked, it is taken on the way (see
 //!    [`World::live_approach_speed_bound`]).
@@ -81,7 +82,7 @@ use forces::{ForceSettings, Forces};
 use glam::DVec3;
 use grains::Grains;
 use integration::ChunkResults;
-use neighbours::{ListScratch, NeighbourList};
+use neighbours::{Clearance, ListScratch, NeighbourList};
 use step_limit::LiveBound;
 
 /// Grains per parallel work item. Fixed (not derived from the thread count) so that
@@ -263,6 +264,18 @@ impl World {
         self.refresh_forces();
     }
 
+    /// The clearance option (see `neighbours::budget`): a grain with no neighbour
+    /// within the list cutoff at a build may move half its clearance before the next,
+    /// not only half the skin. The lists stay complete; the rebuilds, and so the slot
+    /// order and the bits, change. Off in a new or restored world.
+    pub fn set_clearance_budgets(&mut self, on: bool) {
+        let c = on.then_some(Clearance {
+            skin: self.params.skin,
+            contact: 2.0 * self.params.radius,
+        });
+        self.lists.set_clearance(c, self.grains.n_active);
+    }
+
     /// Advances `n` steps.
     pub fn run(&mut self, n: u64) {
         for _ in 0..n {
@@ -271,7 +284,8 @@ impl World {
     }
 
     /// Advances one time step (see the module docs): kick-drift, a list rebuild once
-    /// some grain has moved half the skin, force-kick, the clock.
+    /// some grain has moved its budget (half the skin; see `neighbours::budget`),
+    /// force-kick, the clock.
     pub fn step(&mut self) {
         let dt = self.params.dt;
         let max_disp2 = self.kick_drift(dt);

@@ -120,7 +120,7 @@ impl World {
             forces: self.forces.settings(&self.params),
             books: self.books,
             grains: self.grains.clone(),
-            lists: self.lists.clone(),
+            lists: self.lists.stored(),
             bound: self.bound,
             friction: self.friction,
         }

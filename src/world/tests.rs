@@ -326,3 +326,125 @@ fn a_restored_snapshot_continues_bit_for_bit() {
         assert_eq!(resumed.counters(), straight.counters(), "cut at step {cut}");
     }
 }
+
+/// A loose heap of 200 slow grains and two grains in flight well above it: one
+/// rising at 10 m/s (a rebound), one falling at 3 m/s onto the heap.
+fn heap_and_flyers(clearance: bool) -> World {
+    let p = Params {
+        box_side: 0.06,
+        ..Params::default()
+    };
+    let mut pos = crate::bed::random_positions(200, p.box_side, p.radius, 0.35, 11);
+    let top = pos.iter().map(|x| x.z).fold(0.0, f64::max);
+    let mut vel: Vec<DVec3> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, _)| DVec3::new(0.1, -0.2, 0.1) * ((i % 5) as f64 - 2.0))
+        .collect();
+    pos.extend([
+        DVec3::new(0.015, 0.015, top + 0.06),
+        DVec3::new(0.045, 0.045, top + 0.02),
+    ]);
+    vel.extend([DVec3::new(0.0, 0.0, 10.0), DVec3::new(0.5, 0.0, -3.0)]);
+    let mut w = World::new(p, pos, vel).unwrap();
+    w.track_live_bound(true);
+    w.set_clearance_budgets(clearance);
+    w
+}
+
+/// Steps `w` to absolute step `to` at the impact's adaptive step.
+fn run_adaptive(w: &mut World, to: u64, mut after_step: impl FnMut(&World)) {
+    while w.counters().steps < to {
+        let v = w.live_approach_speed_bound().max(1e-3);
+        w.set_dt((w.grain_grain_law().hertz_contact_time(v) / MIN_STEPS_PER_CONTACT).min(2e-6));
+        w.step();
+        after_step(w);
+    }
+}
+
+/// With clearance budgets a grain far from the others rebuilds the lists only after
+/// half its clearance, and still every contact is listed at every step, the falling
+/// grain's landing on the heap included.
+#[test]
+fn clearance_budgets_spare_rebuilds_and_keep_every_contact_listed() {
+    let mut on = heap_and_flyers(true);
+    let rising = on.slot(200);
+    assert!(
+        on.lists.drift_scale[rising] < 0.01,
+        "the flyer's budget is {} of half the skin",
+        on.lists.drift_scale[rising].sqrt().recip()
+    );
+    let steps = 12_000;
+    run_adaptive(&mut on, steps, assert_lists_are_a_build);
+    let mut off = heap_and_flyers(false);
+    run_adaptive(&mut off, steps, |_| {});
+    let (b_on, b_off) = (on.counters().list_builds, off.counters().list_builds);
+    // The rising grain alone moves half the skin every 50 us at 10 m/s: about 400
+    // rebuilds over the 19 ms these steps cover (367 here); with its budget of up to
+    // 1.8 cm the heap's own motion sets most of the rest (79 here).
+    assert!(b_off > 200, "half-skin rebuilds: {b_off}");
+    assert!(
+        b_on * 4 < b_off,
+        "rebuilds {b_on} with budgets, {b_off} without"
+    );
+    // The falling grain has landed (the test covered its arrival).
+    assert!(on.velocity(201).z > -2.9, "{}", on.velocity(201));
+}
+
+/// A world on clearance budgets, restored from its snapshot (which does not hold them)
+/// and given them again, continues bit for bit.
+#[test]
+fn a_restored_world_on_clearance_budgets_continues_bit_for_bit() {
+    let total = 4000;
+    let mut straight = heap_and_flyers(true);
+    run_adaptive(&mut straight, total, |_| {});
+    for cut in [0, 1001, 2500] {
+        let mut w = heap_and_flyers(true);
+        run_adaptive(&mut w, cut, |_| {});
+        let mut e = crate::store::Encoder::default();
+        w.snapshot().encode(&mut e);
+        let mut d = crate::store::Decoder::new(&e.buf);
+        let mut resumed = World::restore(WorldSnapshot::decode(&mut d).unwrap()).unwrap();
+        resumed.set_clearance_budgets(true);
+        run_adaptive(&mut resumed, total, |_| {});
+        assert_eq!(bits(&resumed), bits(&straight), "cut at step {cut}");
+        assert_eq!(resumed.counters(), straight.counters(), "cut at step {cut}");
+    }
+}
+
+/// Grains meeting on clearance budgets are listed before they touch: one falling at 3
+/// m/s onto one resting on the floor, and two flying head-on at 3 m/s each. Budgets
+/// of 1.5 times half the clearance let the head-on pair meet unlisted, and so does a
+/// cell of one grain taken for empty (the cell bound on the clearance is loose by up
+/// to an edge, so a factor of 2 is not caught here).
+#[test]
+fn grains_meeting_on_clearance_budgets_are_listed_before_they_touch() {
+    let p = Params {
+        box_side: 0.1,
+        ..Params::default()
+    };
+    let r = p.radius;
+    let falling = (
+        [DVec3::new(0.05, 0.05, r), DVec3::new(0.05, 0.05, r + 0.03)],
+        [DVec3::ZERO, -3.0 * DVec3::Z],
+    );
+    let head_on = (
+        [DVec3::new(0.036, 0.05, 0.08), DVec3::new(0.064, 0.05, 0.08)],
+        [3.0 * DVec3::X, -3.0 * DVec3::X],
+    );
+    for (name, (pos, vel)) in [("falling", falling), ("head-on", head_on)] {
+        let mut w = World::new(p.clone(), pos.to_vec(), vel.to_vec()).unwrap();
+        w.track_live_bound(true);
+        w.set_clearance_budgets(true);
+        assert!(
+            w.lists.drift_scale[0].max(w.lists.drift_scale[1]) < 1.0,
+            "{name}"
+        );
+        let mut touched = false;
+        run_adaptive(&mut w, 8_000, |w| {
+            touched |= w.contacts().iter().any(|c| c.partner.is_some());
+            assert_lists_are_a_build(w);
+        });
+        assert!(touched, "{name}: the grains must meet");
+    }
+}

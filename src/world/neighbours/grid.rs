@@ -82,6 +82,32 @@ impl Grid {
         }
     }
 
+    /// The largest k <= `k_max` such that no cell within k cells of p's cell (in the
+    /// max norm) is `occupied`: every grain in an unoccupied cell is then at least k
+    /// edges from p. Grains clamped into the edge cells are farther than their cell,
+    /// so the bound holds for them too.
+    pub(in crate::world) fn free_cells(
+        &self,
+        p: DVec3,
+        k_max: usize,
+        occupied: impl Fn(usize) -> bool,
+    ) -> usize {
+        let (cx, cy, cz) = self.coords(p);
+        let n = self.ncx;
+        let mut free = k_max;
+        for z in cz.saturating_sub(k_max)..=(cz + k_max).min(self.ncz - 1) {
+            for y in cy.saturating_sub(k_max)..=(cy + k_max).min(n - 1) {
+                for x in cx.saturating_sub(k_max)..=(cx + k_max).min(n - 1) {
+                    let d = x.abs_diff(cx).max(y.abs_diff(cy)).max(z.abs_diff(cz));
+                    if d <= free && occupied((z * n + y) * n + x) {
+                        free = d.saturating_sub(1);
+                    }
+                }
+            }
+        }
+        free
+    }
+
     /// The grid as a snapshot stores it: cells across, cells up, edge, bottom.
     pub(in crate::world) fn to_numbers(self) -> [f64; 4] {
         [self.ncx as f64, self.ncz as f64, self.edge, self.zmin]

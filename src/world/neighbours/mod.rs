@@ -2,10 +2,12 @@
 //! rebuild (which also re-orders the slots), in-place patches for wakes and sleeps
 //! (`patch`), and a fresh contact search for diagnostics (`contacts`).
 
+mod budget;
 mod contacts;
 mod grid;
 mod patch;
 
+pub(super) use budget::Clearance;
 pub use contacts::Contact;
 pub(super) use grid::Grid;
 
@@ -46,6 +48,12 @@ pub(super) struct NeighbourList {
     pub(super) member_of: Vec<u32>,
     /// Sleeping grains in each active row (the wake scan reads only rows that have some).
     pub(super) sleepers: Vec<u32>,
+    /// The clearance option (`budget`), off in a snapshot: the world's owner turns it
+    /// on again.
+    pub(super) clearance: Option<Clearance>,
+    /// Per live slot, the factor on its squared displacement in the half-skin test
+    /// (`budget`; 1 without the clearance option).
+    pub(super) drift_scale: Vec<f64>,
 }
 
 /// Working memory of the list build and patches, kept to stay allocation-free in the
@@ -74,7 +82,16 @@ impl NeighbourList {
             members: Vec::new(),
             member_of: Vec::new(),
             sleepers: Vec::new(),
+            clearance: None,
+            drift_scale: Vec::new(),
         }
+    }
+
+    /// The lists as a snapshot holds them: without the clearance option.
+    pub(super) fn stored(&self) -> NeighbourList {
+        let mut lists = self.clone();
+        lists.set_clearance(None, self.count.len());
+        lists
     }
 
     /// The row of active slot `s`.
@@ -111,6 +128,7 @@ impl NeighbourList {
         self.count_sleepers(grains.n_active);
         self.anchor.clear();
         self.anchor.extend_from_slice(&grains.pos[..n_live]);
+        self.refresh_budgets(grains.n_active);
     }
 
     /// The grid's members: live slots by cell, active before asleep within a cell, each
@@ -215,14 +233,16 @@ impl NeighbourList {
             members,
             member_of: Vec::new(),
             sleepers: Vec::new(),
+            clearance: None,
+            drift_scale: Vec::new(),
         };
         lists.check(grid, grains.ids.len(), grains.n_active)?;
         lists.index(grains.len(), grains.n_active);
         Ok(lists)
     }
 
-    /// Rebuilds what a snapshot does not store, `member_of` and `sleepers`, for `n`
-    /// grains, `n_active` of them active.
+    /// Rebuilds what a snapshot does not store, `member_of`, `sleepers` and the
+    /// budgets, for `n` grains, `n_active` of them active.
     pub(super) fn index(&mut self, n: usize, n_active: usize) {
         let mut member_of = vec![0u32; n];
         for (i, &t) in self.members.iter().enumerate() {
@@ -231,6 +251,7 @@ impl NeighbourList {
         member_of.truncate(self.members.len());
         self.member_of = member_of;
         self.count_sleepers(n_active);
+        self.refresh_budgets(n_active);
     }
 
     /// Refuses lists that would index out of range for `n` grains, `n_active` of them

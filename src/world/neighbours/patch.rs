@@ -59,6 +59,7 @@ impl NeighbourList {
         self.list[q * stride..q * stride + row.len()].copy_from_slice(row);
         self.sleepers.resize(q + 1, 0);
         self.sleepers[q] = row.iter().filter(|&&t| t as usize > q).count() as u32;
+        self.drift_scale[q] = self.drift_scale_of(q);
         true
     }
 
@@ -84,16 +85,21 @@ impl NeighbourList {
     /// keeps its build position (its anchor), so the rows naming it stay right (it
     /// moved less than half the skin from there, and moves no more); its own row is
     /// dropped and the last active grain, which takes its slot, brings its row along.
+    /// Returns false, changing nothing, for a grain on a budget wider than half the
+    /// skin (it may have moved farther; the caller rebuilds).
     pub(in crate::world) fn sleep(
         &mut self,
         grains: &mut Grains,
         id: usize,
         cutoff: f64,
         scratch: &mut ListScratch,
-    ) {
+    ) -> bool {
         let u = grains.slot(id);
         let l = grains.n_active - 1;
         debug_assert!(u <= l && grains.status[u] == Status::Asleep);
+        if !self.on_half_skin(u) {
+            return false;
+        }
         let touched = &mut scratch.touched;
         touched.clear();
         self.rows_near(self.anchor[u], l + 1, cutoff, touched);
@@ -121,6 +127,7 @@ impl NeighbourList {
         self.count.truncate(l);
         self.sleepers.truncate(l);
         self.list.truncate(l * stride);
+        true
     }
 
     /// Collects into `touched` the active rows (slots below `n_active`) that may name
@@ -159,6 +166,7 @@ impl NeighbourList {
         self.members[mb as usize] = a32;
         self.member_of.swap(a, b);
         self.anchor.swap(a, b);
+        self.drift_scale.swap(a, b);
         grains.swap(a, b);
     }
 }
