@@ -10,7 +10,8 @@
 //! skin that is the Verlet criterion. A grain with an empty row and clearance D (the
 //! distance to the nearest other grain at the build, so D <= L for each of its pairs)
 //! gets b = (D - 2r) / 2: two such grains sum to at most L - 2r, and one with a
-//! half-skin grain to (L - 2r) / 2 + (L - 2r) / 2.
+//! half-skin grain to (L - 2r) / 2 + (L - 2r) / 2. Any lower bound on D serves; the one
+//! taken is whole cells of the grid around the grain that hold no other grain.
 
 use super::NeighbourList;
 
