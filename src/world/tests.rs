@@ -97,11 +97,10 @@ fn bits(w: &World) -> Vec<u64> {
     out
 }
 
-/// Steps `w` up to absolute step `to`, waking grains 3 and 50 (asleep in
-/// [`busy_world`]) at steps 400 and 1500 and putting grain 7 to sleep at 900: these
-/// patch the lists in place.
-/// Steps to `to` with the impact's adaptive step (so the live bound shapes the
-/// trajectory), waking and sleeping a few grains on the way.
+/// Steps `w` up to absolute step `to` with the impact's adaptive step (so the live
+/// bound shapes the trajectory), waking grains 3 and 50 (asleep in [`busy_world`]) at
+/// steps 400 and 1500 and putting grain 7 to sleep at 900: these patch the lists in
+/// place.
 fn run_with_wakes(w: &mut World, to: u64) {
     while w.counters().steps < to {
         match w.counters().steps {
@@ -110,10 +109,16 @@ fn run_with_wakes(w: &mut World, to: u64) {
             1500 => w.set_statuses(&[(50, Status::Active)]),
             _ => {}
         }
-        let v = w.live_approach_speed_bound().max(1e-3);
-        w.set_dt((w.grain_grain_law().hertz_contact_time(v) / MIN_STEPS_PER_CONTACT).min(2e-6));
-        w.step();
+        adaptive_step(w);
     }
+}
+
+/// One step at the impact's adaptive step: `MIN_STEPS_PER_CONTACT` steps over the
+/// contact time of the fastest live approach, at most 2e-6 s.
+fn adaptive_step(w: &mut World) {
+    let v = w.live_approach_speed_bound().max(1e-3);
+    w.set_dt((w.grain_grain_law().hertz_contact_time(v) / MIN_STEPS_PER_CONTACT).min(2e-6));
+    w.step();
 }
 
 /// The same bound from the step's end velocities (what the bound was before the
@@ -355,9 +360,7 @@ fn heap_and_flyers(clearance: bool) -> World {
 /// Steps `w` to absolute step `to` at the impact's adaptive step.
 fn run_adaptive(w: &mut World, to: u64, mut after_step: impl FnMut(&World)) {
     while w.counters().steps < to {
-        let v = w.live_approach_speed_bound().max(1e-3);
-        w.set_dt((w.grain_grain_law().hertz_contact_time(v) / MIN_STEPS_PER_CONTACT).min(2e-6));
-        w.step();
+        adaptive_step(w);
         after_step(w);
     }
 }
