@@ -83,7 +83,7 @@ impl Grid {
     }
 
     /// The largest k <= `k_max` such that no cell within k cells of p's cell (in the
-    /// max norm) is `occupied`: every grain in an unoccupied cell is then at least k
+    /// max norm) is `occupied`: every grain outside those cells is then at least k
     /// edges from p. Grains clamped into the edge cells are farther than their cell,
     /// so the bound holds for them too.
     pub(in crate::world) fn free_cells(
