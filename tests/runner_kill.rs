@@ -152,6 +152,12 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
     assert!(took < Duration::from_secs(5), "exit took {took:?}");
     assert!(err.contains("SIGTERM") && err.contains("resume"), "{err}");
     resume_to_completion(&job, &dir);
+    // The impacts done before the signal are read back from the logs on resume, which
+    // carry no costs: the checkpoints keep theirs (SIGTERM leaves no window between a
+    // log write and its checkpoint, so none is lost).
+    let costs = common::checkpoint_costs(&dir);
+    assert_eq!(costs.len(), 16);
+    assert!(costs.iter().all(|c| c.0.is_some()), "{costs:?}");
 }
 
 /// Runs `job` in `dir` to its end; its logs equal the uninterrupted run's.

@@ -77,6 +77,15 @@ fn baseline() -> &'static PathBuf {
             states(&base).is_empty(),
             "a finished run leaves no impact state"
         );
+        // An impact run from its start by one process has both costs. A thread
+        // cannot use more CPU than the wall time; its CPU clock runs on past the wall
+        // clock only while the finished impact's frames are gathered (0.5 s is far more).
+        let costs = common::checkpoint_costs(&base);
+        assert!(!costs.is_empty());
+        for (wall, cpu) in costs {
+            let (wall, cpu) = (wall.unwrap(), cpu.unwrap());
+            assert!(cpu > 0.0 && cpu <= wall + 0.5, "cpu {cpu} wall {wall}");
+        }
         base
     })
 }
@@ -191,6 +200,18 @@ fn kills_mid_impact_resume_from_the_saved_state_bit_for_bit() {
         "a finished run leaves no impact state"
     );
     common::assert_same_logs(base, &dir);
+    // A resumed impact keeps its wall seconds (saved with its state) and has no CPU
+    // seconds (the killed process's are lost). A kill between an impact's log write
+    // and its checkpoint loses that impact's costs: at most one per kill.
+    let costs = common::checkpoint_costs(&dir);
+    assert!(
+        costs.iter().any(|c| c.0.is_some() && c.1.is_none()),
+        "{costs:?}"
+    );
+    assert!(
+        costs.iter().filter(|c| c.0.is_none()).count() <= kills,
+        "{costs:?}"
+    );
 
     // SIGTERM mid-impact: the impact in flight is saved, exit 3 within 5 s.
     std::fs::remove_dir_all(&dir).unwrap();

@@ -17,6 +17,7 @@ from pathlib import Path
 # are not checked against the order (the cycle check still covers them).
 LAYERS = [
     "store",
+    "clock",
     "model",
     "world",
     "bed",

@@ -376,6 +376,7 @@ impl<'b> ImpactRun<'b> {
         let cost = ImpactCost {
             wall_seconds: self.tally.wall_seconds(),
             list_builds: self.tally.list_builds(&self.world),
+            cpu_seconds: None,
         };
         let frames = self.recorder.finish(&self.world, self.detector.captured());
         let found = self.detector.crossings;

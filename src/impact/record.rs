@@ -102,4 +102,9 @@ pub struct ImpactCost {
     /// rebuilds, so this says where the time went.
     #[serde(default)]
     pub list_builds: u64,
+    /// CPU seconds of the runner thread that ran the impact from its start
+    /// (`clock::thread_cpu_seconds`); `None` where it was resumed from a saved state
+    /// (the CPU of the process that started it is not saved) or not measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
 }

@@ -6,6 +6,7 @@
 //! `DIR/results.jsonl`; a re-run skips what is there.
 
 use crate::bed::Bed;
+use crate::clock::process_cpu_seconds;
 use crate::impact::record::{ImpactRecord, StopRule};
 use crate::impact::StopRuleKind;
 use crate::impact::{summarize, ImpactOptions, ImpactRun, ImpactSummary, ReachWatch, Shortcuts};
@@ -193,18 +194,6 @@ impl Row {
     pub fn grain_steps(&self) -> Option<f64> {
         Some(self.steps? as f64 * self.mean_active_grains?)
     }
-}
-
-/// Seconds of CPU used by this process so far (every thread), or `None` where the
-/// clock is not available.
-pub fn process_cpu_seconds() -> Option<f64> {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec; clock_gettime only writes into it.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
-    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
 fn row(
@@ -942,17 +931,5 @@ mod tests {
         let row: Row = serde_json::from_str(old).unwrap();
         assert_eq!(row.cpu_seconds, None);
         assert_eq!(row.grain_steps(), None);
-    }
-
-    #[test]
-    fn process_cpu_time_advances_with_work() {
-        let a = process_cpu_seconds().expect("CLOCK_PROCESS_CPUTIME_ID on Linux");
-        let mut x = 0.0f64;
-        for i in 0..5_000_000u64 {
-            x += (i as f64).sqrt();
-        }
-        std::hint::black_box(x);
-        let b = process_cpu_seconds().unwrap();
-        assert!(b > a, "{a} -> {b}");
     }
 }

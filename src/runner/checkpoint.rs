@@ -35,6 +35,33 @@ pub struct ImpactDone {
     pub e_r: Option<f64>,
     pub n_ejected: usize,
     pub theta_e_mean_deg: Option<f64>,
+    /// What the impact cost on the machine that ran it (`ImpactCost`): wall seconds
+    /// over every process that ran it, and CPU seconds where one process ran it from
+    /// its start. Absent in checkpoints written before the fields existed; kept from
+    /// the last checkpoint when a resume rebuilds the list from the log (the log does
+    /// not carry costs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_seconds: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
+}
+
+impl ImpactDone {
+    /// Takes the costs of the same impact (index and seed) from `earlier`, where this
+    /// entry has none.
+    pub fn keep_costs(done: &mut [ImpactDone], earlier: Option<&Checkpoint>) {
+        let Some(earlier) = earlier else { return };
+        for d in done.iter_mut() {
+            let same = earlier
+                .done
+                .iter()
+                .find(|e| e.index == d.index && e.seed == d.seed);
+            if let Some(e) = same {
+                d.wall_seconds = d.wall_seconds.or(e.wall_seconds);
+                d.cpu_seconds = d.cpu_seconds.or(e.cpu_seconds);
+            }
+        }
+    }
 }
 
 /// What a checkpoint records about one shard.
@@ -167,9 +194,28 @@ mod tests {
                 e_r: Some(0.5),
                 n_ejected: 3,
                 theta_e_mean_deg: None,
+                wall_seconds: Some(20.5),
+                cpu_seconds: Some(20.25),
             }],
             finished: false,
         }
+    }
+
+    #[test]
+    fn a_checkpoint_without_costs_reads_and_a_resume_keeps_the_costs_it_had() {
+        let old = r#"{"job_fingerprint":"ab","shard":"s","impacts_total":2,"done":[{"index":2,"seed":99,"e_r":0.5,"n_ejected":3,"theta_e_mean_deg":null}],"finished":false}"#;
+        let read: Checkpoint = serde_json::from_str(old).unwrap();
+        assert_eq!(read.done[0].wall_seconds, None);
+        // Rebuilt from the log (no costs): the same impact's costs come back; another
+        // seed at the same index is another impact and gets none.
+        let earlier = sample();
+        let mut rebuilt = read.done.clone();
+        ImpactDone::keep_costs(&mut rebuilt, Some(&earlier));
+        assert_eq!(rebuilt[0], earlier.done[0]);
+        let mut other = read.done.clone();
+        other[0].seed = 100;
+        ImpactDone::keep_costs(&mut other, Some(&earlier));
+        assert_eq!((other[0].wall_seconds, other[0].cpu_seconds), (None, None));
     }
 
     #[test]

@@ -8,6 +8,7 @@ use super::checkpoint::{Checkpoint, ImpactDone};
 use super::error::RunError;
 use super::{remove_spent, Ctx, ShardEnd};
 use crate::bed::Bed;
+use crate::clock;
 use crate::impact::{self, record::ImpactCost, record::ImpactRecord, record::TrajectoryFrame};
 use crate::job::{Job, PlannedImpact, ShardRef, SweepPlan};
 use crate::log::{Container, LoggedImpact, ShardOptions, ShardWriter};
@@ -31,13 +32,21 @@ fn shard_options(bed: &Bed) -> ShardOptions {
     }
 }
 
-fn done_of(planned: &PlannedImpact, s: &impact::ImpactSummary) -> ImpactDone {
+/// The checkpoint entry of `planned`, with its cost where it was just run (a record
+/// read back from a log has none).
+fn done_of(
+    planned: &PlannedImpact,
+    s: &impact::ImpactSummary,
+    cost: Option<&ImpactCost>,
+) -> ImpactDone {
     ImpactDone {
         index: planned.id.index,
         seed: planned.seed,
         e_r: s.e_r,
         n_ejected: s.n_ejected,
         theta_e_mean_deg: s.theta_e_mean_deg,
+        wall_seconds: cost.map(|c| c.wall_seconds),
+        cpu_seconds: cost.and_then(|c| c.cpu_seconds),
     }
 }
 
@@ -62,17 +71,17 @@ pub(super) fn finished_checkpoint(
     let mass = job
         .bed_params(&job.beds[plan.ensembles[shard.ensemble].bed_index])
         .map_or(job.params.mass, |p| p.mass);
-    let done = shard
+    let mut done: Vec<ImpactDone> = shard
         .impacts
         .iter()
         .zip(&impacts)
         .map(|(p, i)| {
-            done_of(
-                p,
-                &impact::summarize(&i.record, &ImpactCost::default(), mass),
-            )
+            let s = impact::summarize(&i.record, &ImpactCost::default(), mass);
+            done_of(p, &s, None)
         })
         .collect();
+    let ckpt_path = dir.shard_checkpoint(&shard.id);
+    ImpactDone::keep_costs(&mut done, Checkpoint::read(&ckpt_path)?.as_ref());
     Checkpoint {
         job_fingerprint: plan.fingerprint.clone(),
         shard: shard.id.clone(),
@@ -80,7 +89,7 @@ pub(super) fn finished_checkpoint(
         done,
         finished: true,
     }
-    .write(&dir.shard_checkpoint(&shard.id))?;
+    .write(&ckpt_path)?;
     Ok(())
 }
 
@@ -114,10 +123,8 @@ fn recovered_done(
                 planned.seed
             )));
         }
-        done.push(done_of(
-            planned,
-            &impact::summarize(&got.record, &ImpactCost::default(), mass),
-        ));
+        let s = impact::summarize(&got.record, &ImpactCost::default(), mass);
+        done.push(done_of(planned, &s, None));
     }
     Ok(done)
 }
@@ -136,7 +143,8 @@ pub(super) fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd, R
     let previous = Checkpoint::read(&ckpt_path)?;
     let (mut writer, recovered) = ShardWriter::resume(&log, &ctx.meta, &shard_options(bed))?;
     let mass = bed.params.mass;
-    let done = recovered_done(&writer, &shard.impacts, &recovered, mass)?;
+    let mut done = recovered_done(&writer, &shard.impacts, &recovered, mass)?;
+    ImpactDone::keep_costs(&mut done, previous.as_ref());
     if let Some(p) = &previous {
         if p.done.len() > recovered.len() {
             ctx.progress.line(&format!(
@@ -171,8 +179,8 @@ pub(super) fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd, R
         };
         writer.write_impact(&record, &frames, ctx.plan.impact.sample_interval_s)?;
         fsync_path(writer.partial_path())?;
-        ckpt.done
-            .push(done_of(planned, &impact::summarize(&record, &cost, mass)));
+        let s = impact::summarize(&record, &cost, mass);
+        ckpt.done.push(done_of(planned, &s, Some(&cost)));
         ckpt.write(&ckpt_path)?;
         // The impact is in the log and the checkpoint: its state file is spent.
         remove_spent(&ctx.dir.impact_state(&shard.id))?;
@@ -249,9 +257,10 @@ fn run_one_impact(
     opts: &impact::ImpactOptions,
 ) -> Result<Option<Finished>, RunError> {
     let state_path = ctx.dir.impact_state(shard_id);
-    let mut run = match resume_saved(ctx, shard_id, planned, bed, opts)? {
-        Some(r) => r,
-        None => impact::ImpactRun::new(bed, opts),
+    let cpu_start = clock::thread_cpu_seconds();
+    let (mut run, resumed) = match resume_saved(ctx, shard_id, planned, bed, opts)? {
+        Some(r) => (r, true),
+        None => (impact::ImpactRun::new(bed, opts), false),
     };
     let every = std::time::Duration::from_secs_f64(ctx.job.checkpoint_every_s);
     let mut last_save = Instant::now();
@@ -278,5 +287,9 @@ fn run_one_impact(
             return Ok(None);
         }
     };
-    Ok(Some(run.finish(rule)))
+    let (record, frames, mut cost) = run.finish(rule);
+    if !resumed {
+        cost.cpu_seconds = cpu_start.and_then(|a| Some(clock::thread_cpu_seconds()? - a));
+    }
+    Ok(Some((record, frames, cost)))
 }

@@ -111,3 +111,15 @@ pub fn small_bed_with(
     .unwrap()
     .bed
 }
+
+/// Every checkpoint entry under the run directory: (wall seconds, CPU seconds).
+pub fn checkpoint_costs(dir: &Path) -> Vec<(Option<f64>, Option<f64>)> {
+    let mut out = Vec::new();
+    for log in final_logs(dir) {
+        let ckpt = splash::runner::checkpoint::Checkpoint::read(&log.with_extension("ckpt"))
+            .unwrap()
+            .unwrap();
+        out.extend(ckpt.done.iter().map(|d| (d.wall_seconds, d.cpu_seconds)));
+    }
+    out
+}

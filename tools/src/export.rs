@@ -10,8 +10,10 @@
 //! logged f64 bit for bit; a missing value (the rebound of a trapped grain) is an empty
 //! field. Rows follow the shards in plan order and the impacts in shard order, so the
 //! same logs give the same CSV text, and the same compressed bytes for a given zstd
-//! library. Machine-dependent costs (CPU and wall seconds) are not in the logs, so not
-//! here either (the manifest records the last invocation's impact wall seconds).
+//! library. The last two columns, the impact's wall and CPU seconds on the machine
+//! that ran it, are not in the logs (they differ from machine to machine): they come
+//! from the shard's checkpoint beside its log, where it records them, and are empty
+//! otherwise.
 
 use std::fmt::Display;
 use std::io::Write;
@@ -19,6 +21,7 @@ use std::path::{Path, PathBuf};
 
 use splash::impact::record::ImpactRecord;
 use splash::log::LoggedImpact;
+use splash::runner::checkpoint::{Checkpoint, ImpactDone};
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze, ImpactAnalysis};
@@ -73,8 +76,9 @@ pub const EJECTION_COLUMNS: [&str; 17] = [
 /// and per group, the mean theta_E and the ejection period; the energies (E_I = m V_I^2
 /// / 2; E_b = E_I (1 - e_R^2), empty when trapped; E_E as the exact sum of m |V_E|^2 /
 /// 2 and as the paper's m n mean(|V_E|)^2 / 2, in all and per group); the stop rule,
-/// simulated end time, steps, mean integrated grains and grains that left the box.
-pub const IMPACT_COLUMNS: [&str; 53] = [
+/// simulated end time, steps, mean integrated grains and grains that left the box;
+/// the cost ([`Costs`]).
+pub const IMPACT_COLUMNS: [&str; 55] = [
     IDENTITY[0],
     IDENTITY[1],
     IDENTITY[2],
@@ -128,6 +132,8 @@ pub const IMPACT_COLUMNS: [&str; 53] = [
     "steps",
     "mean_active_grains",
     "grains_left",
+    "wall_s",
+    "cpu_s",
 ];
 
 /// Why an export failed: the input (exit 2) or writing a table (exit 1).
@@ -318,7 +324,13 @@ fn ejecta_fields(line: &mut Line, a: &ImpactAnalysis, mass: f64) {
         .all(g.iter().map(|g| g.energy_paper_j));
 }
 
-fn impact_line(li: &LoggedImpact, a: &ImpactAnalysis, kind: &str, mass: f64) -> Line {
+fn impact_line(
+    li: &LoggedImpact,
+    a: &ImpactAnalysis,
+    kind: &str,
+    mass: f64,
+    cost: Option<&ImpactDone>,
+) -> Line {
     let r = &li.record;
     let mut line = Line::new();
     identity(&mut line, a, kind);
@@ -330,8 +342,39 @@ fn impact_line(li: &LoggedImpact, a: &ImpactAnalysis, kind: &str, mass: f64) -> 
         .put(r.end_time)
         .put(r.steps)
         .put(r.mean_active_grains)
-        .put(r.grains_left);
+        .put(r.grains_left)
+        .opt(cost.and_then(|c| c.wall_seconds))
+        .opt(cost.and_then(|c| c.cpu_seconds));
     line
+}
+
+/// The costs of a shard's impacts, read from the checkpoint beside its log (`.ckpt`
+/// for `.mcap` and `.mcap.partial`), one shard at a time. A log without a readable
+/// checkpoint has no costs: they are not part of the data, and a copied or damaged
+/// checkpoint must not stop the export of the logs.
+#[derive(Default)]
+struct Costs {
+    log: PathBuf,
+    checkpoint: Option<Checkpoint>,
+}
+
+impl Costs {
+    /// The checkpoint entry of `li`, read from the checkpoint of the log at `path`.
+    fn of(&mut self, path: &Path, li: &LoggedImpact) -> Option<&ImpactDone> {
+        if self.log != path {
+            self.log = path.to_path_buf();
+            let log = path.to_string_lossy();
+            let stem = log.strip_suffix(".partial").unwrap_or(&log);
+            let ckpt = PathBuf::from(stem).with_extension("ckpt");
+            self.checkpoint = Checkpoint::read(&ckpt).ok().flatten();
+        }
+        let s = &li.record.setup;
+        self.checkpoint
+            .as_ref()?
+            .done
+            .iter()
+            .find(|d| d.index == s.impact_index && d.seed == s.seed)
+    }
 }
 
 /// The grain mass of `li`'s job (kg).
@@ -350,6 +393,7 @@ fn mass_of(path: &Path, li: &LoggedImpact) -> Result<f64, BadInput> {
 struct Tables {
     ejections: Table,
     impacts: Table,
+    costs: Costs,
     /// The compressor's failure, which stops the reading (an output error, not the
     /// input's).
     failed: Option<std::io::Error>,
@@ -360,6 +404,7 @@ impl Tables {
         Ok(Tables {
             ejections: Table::new(&EJECTION_COLUMNS)?,
             impacts: Table::new(&IMPACT_COLUMNS)?,
+            costs: Costs::default(),
             failed: None,
         })
     }
@@ -368,10 +413,11 @@ impl Tables {
         let mass = mass_of(path, li)?;
         let a = analyze(&li.record, mass);
         let kind = bed_kind(&li.job_meta, &a.bed);
+        let line = impact_line(li, &a, &kind, mass, self.costs.of(path, li));
         let written = ejection_lines(&a, &kind)
             .into_iter()
             .try_for_each(|line| self.ejections.write(line))
-            .and_then(|()| self.impacts.write(impact_line(li, &a, &kind, mass)));
+            .and_then(|()| self.impacts.write(line));
         written.map_err(|e| {
             let stop = BadInput(format!("compressing the tables: {e}"));
             self.failed = Some(e);
@@ -437,7 +483,7 @@ mod tests {
         let m = 1e-4;
         let li = logged(hand_made());
         let a = analyze(&li.record, m);
-        let line = impact_line(&li, &a, "rp", m);
+        let line = impact_line(&li, &a, "rp", m, None);
         assert_eq!(line.fields, IMPACT_COLUMNS.len());
         let at = |name: &str| IMPACT_COLUMNS.iter().position(|c| *c == name).unwrap();
         let f = fields(&line);
@@ -454,11 +500,18 @@ mod tests {
         trapped.rebound = None;
         let li = logged(trapped);
         let a = analyze(&li.record, m);
-        let line = impact_line(&li, &a, "rp", m);
+        let line = impact_line(&li, &a, "rp", m, None);
         assert_eq!(line.fields, IMPACT_COLUMNS.len());
         let f = fields(&line);
         assert_eq!(f[at("outcome")], "trapped");
-        for empty in ["rebound_time_s", "rebound_vz_m_s", "e_r", "e_b_j"] {
+        for empty in [
+            "rebound_time_s",
+            "rebound_vz_m_s",
+            "e_r",
+            "e_b_j",
+            "wall_s",
+            "cpu_s",
+        ] {
             assert_eq!(f[at(empty)], "", "{empty}");
         }
         let rows = ejection_lines(&a, "rp");

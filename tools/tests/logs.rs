@@ -479,6 +479,11 @@ fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
         None => assert_eq!(cell(&ih, row, "outcome"), "trapped"),
     }
     assert_eq!(f("e_e_exact_j"), analysis.energy_exact_j);
+    // The costs come from the shard's checkpoint (one process ran every impact). A
+    // thread cannot use more CPU than the wall time; its clock runs on past the wall
+    // clock only while the finished impact's frames are gathered (0.5 s is far more).
+    let (wall, cpu) = (f("wall_s"), f("cpu_s"));
+    assert!(cpu > 0.0 && cpu <= wall + 0.5, "cpu {cpu} wall {wall}");
     let first = &r.ejections[0];
     let erow = ejections
         .iter()
