@@ -292,7 +292,7 @@ fn run_share(
     for r in share.iter().filter(|r| !todo.contains(r)) {
         let c = checkpoints.get(r).cloned().flatten();
         if !c.as_ref().is_some_and(|c| c.finished) {
-            shard::finished_checkpoint(dir, job, plan, *r)?;
+            shard::finished_checkpoint(dir, job, plan, *r, c.as_ref())?;
         }
     }
     let (impacts_total, impacts_done) = impact_counts(plan, share, &todo, &checkpoints);

@@ -58,12 +58,14 @@ fn fsync_path(path: &Path) -> Result<(), RunError> {
         .map_err(RunError::io(format!("{}: fsync", path.display())))
 }
 
-/// Writes the finished checkpoint of a shard whose log is already under its final name.
+/// Writes the finished checkpoint of a shard whose log is already under its final name,
+/// keeping the costs that its last checkpoint, `earlier`, lists.
 pub(super) fn finished_checkpoint(
     dir: &RunDir,
     job: &Job,
     plan: &SweepPlan,
     r: ShardRef,
+    earlier: Option<&Checkpoint>,
 ) -> Result<(), RunError> {
     let shard = plan.shard(r);
     let log = dir.shard_log(&shard.id);
@@ -80,8 +82,7 @@ pub(super) fn finished_checkpoint(
             done_of(p, &s, None)
         })
         .collect();
-    let ckpt_path = dir.shard_checkpoint(&shard.id);
-    ImpactDone::keep_costs(&mut done, Checkpoint::read(&ckpt_path)?.as_ref());
+    ImpactDone::keep_costs(&mut done, earlier);
     Checkpoint {
         job_fingerprint: plan.fingerprint.clone(),
         shard: shard.id.clone(),
@@ -89,7 +90,7 @@ pub(super) fn finished_checkpoint(
         done,
         finished: true,
     }
-    .write(&ckpt_path)?;
+    .write(&dir.shard_checkpoint(&shard.id))?;
     Ok(())
 }
 
