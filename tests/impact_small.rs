@@ -195,4 +195,15 @@ fn the_reach_rule_ends_an_impact_once_no_grain_can_reach_z_th() {
             .collect()
     };
     assert_eq!(before(&reach), before(&on));
+
+    // On the richest neighbour's energy the bed can rise on no more than on the
+    // pooled energy, and both runs are one run until the first finds it quiet: the
+    // richest finds it quiet no later.
+    opts.shortcuts.reach_energy = splash::impact::ReachEnergy::Richest;
+    let mut run = ImpactRun::new(&b, &opts);
+    run.watch_reach();
+    let rule = run.run_to_end();
+    let richest = run.reach_watch().unwrap().bed_quiet_s.unwrap();
+    let _ = run.finish(rule);
+    assert!(richest <= quiet, "richest {richest} pooled {quiet}");
 }

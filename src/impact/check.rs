@@ -3,7 +3,7 @@
 //! asleep, and the stop rule.
 
 use super::active_set::ActiveSet;
-use super::shortcuts::StopRuleKind;
+use super::shortcuts::{ReachEnergy, StopRuleKind};
 use super::state::Saved;
 use super::{ImpactError, ImpactOptions};
 use crate::impact::record::StopRule;
@@ -84,8 +84,10 @@ pub(crate) struct Reach {
 
 impl Reach {
     /// Looks at every active grain's neighbourhood. A grain can still reach z_th when
-    /// its neighbourhood's top plus the height its whole kinetic energy buys reaches
-    /// it: top + sum(|v|^2 / 2) / g >= z_th. Energy reaches a grain through its
+    /// its neighbourhood's top plus the height its kinetic energy buys reaches it:
+    /// top + sum(|v|^2 / 2) / g >= z_th, the sum over the whole neighbourhood
+    /// ([`ReachEnergy::Pooled`]) or over the grain and its richest neighbour
+    /// ([`ReachEnergy::Richest`]). Energy reaches a grain through its
     /// contacts, so energy from farther away shows in a nearer neighbourhood first, at
     /// a later check (checks are far closer than a grain's rise). A grain in flight is
     /// its own neighbourhood: z + |v|^2 / 2g, the energy it lands with, and counts only
@@ -97,6 +99,7 @@ impl Reach {
         world: &World,
         z_th: f64,
         max_time: f64,
+        energy: ReachEnergy,
         eligible: impl Fn(usize) -> bool,
         into: Reach,
     ) -> Reach {
@@ -109,7 +112,11 @@ impl Reach {
         };
         r.resting.clear();
         world.for_each_neighbourhood(eligible, |n: &Neighbourhood| {
-            let can_reach = n.top + n.kinetic_per_mass / g >= z_th;
+            let per_mass = match energy {
+                ReachEnergy::Pooled => n.kinetic_per_mass,
+                ReachEnergy::Richest => n.richest_per_mass,
+            };
+            let can_reach = n.top + per_mass / g >= z_th;
             if n.in_contact {
                 r.bed |= can_reach;
                 r.resting.push(n.id);

@@ -32,7 +32,7 @@ mod summary;
 pub use audit::Audit;
 pub use error::ImpactError;
 pub use launch::{check_launch_fits, ejection_threshold, launch, INCIDENT_CIRCLE_D};
-pub use shortcuts::{records_match, Shortcuts, StopRuleKind};
+pub use shortcuts::{records_match, ReachEnergy, Shortcuts, StopRuleKind};
 pub use state::IMPACT_STATE;
 pub use summary::{summarize, timing_groups, ImpactSummary};
 
@@ -324,7 +324,8 @@ impl<'b> ImpactRun<'b> {
         let eligible = |id: usize| !spent(id);
         let into = std::mem::take(&mut self.reach);
         let (z_th, max_time) = (self.setup.z_th, self.stop.max_time());
-        self.reach = Reach::take(&self.world, z_th, max_time, eligible, into);
+        let energy = self.opts.shortcuts.reach_energy;
+        self.reach = Reach::take(&self.world, z_th, max_time, energy, eligible, into);
     }
 
     /// Puts the grains in contact to sleep (only grains in flight can still eject; they

@@ -43,6 +43,28 @@ pub struct Shortcuts {
     /// field existed read as false, the rule they ran with.
     #[serde(default, skip_serializing_if = "is_false")]
     pub clearance_budgets: bool,
+    /// The energy the reach rule lets a grain in contact rise on (see `impact::check`).
+    /// Records made before the field existed read as [`ReachEnergy::Pooled`], the rule
+    /// they ran with.
+    #[serde(default, skip_serializing_if = "ReachEnergy::is_pooled")]
+    pub reach_energy: ReachEnergy,
+}
+
+/// What kinetic energy the reach rule lets a grain in contact rise on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReachEnergy {
+    /// Its own and all of its Verlet neighbours', pooled.
+    #[default]
+    Pooled,
+    /// Its own and its richest neighbour's: what one collision can hand it whole.
+    Richest,
+}
+
+impl ReachEnergy {
+    fn is_pooled(&self) -> bool {
+        *self == ReachEnergy::Pooled
+    }
 }
 
 fn is_false(b: &bool) -> bool {
@@ -92,6 +114,7 @@ impl Shortcuts {
             early_stop: true,
             stop_rule: StopRuleKind::Reach,
             clearance_budgets: true,
+            reach_energy: ReachEnergy::Pooled,
         }
     }
 
@@ -109,6 +132,7 @@ impl Shortcuts {
             early_stop: false,
             stop_rule: StopRuleKind::KineticEnergy,
             clearance_budgets: false,
+            reach_energy: ReachEnergy::Pooled,
         }
     }
 }

@@ -8,8 +8,8 @@
 use crate::bed::Bed;
 use crate::clock::process_cpu_seconds;
 use crate::impact::record::{ImpactRecord, StopRule};
-use crate::impact::StopRuleKind;
 use crate::impact::{summarize, ImpactOptions, ImpactRun, ImpactSummary, ReachWatch, Shortcuts};
+use crate::impact::{ReachEnergy, StopRuleKind};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -84,6 +84,29 @@ pub fn settings() -> Vec<Setting> {
                 ..half_skin()
             },
         ),
+        // The reach rule on the energy one collision can hand a grain (its own and its
+        // richest neighbour's) instead of its whole neighbourhood's: the bed in contact
+        // is found quiet, and sleeps, earlier. A fifth to a quarter less work on the
+        // 9.4k ensemble and no missed ejection, but the G1 share +0.025 at 90 deg,
+        // outside two reference standard errors: the sleeping bed, a fixed obstacle,
+        // brings later ejections.
+        setting(
+            "reach on the richest neighbour",
+            Shortcuts {
+                reach_energy: ReachEnergy::Richest,
+                ..Shortcuts::default_mode()
+            },
+        ),
+        Setting {
+            run_on: true,
+            ..setting(
+                "reach on the richest neighbour run on",
+                Shortcuts {
+                    reach_energy: ReachEnergy::Richest,
+                    ..Shortcuts::default_mode()
+                },
+            )
+        },
         setting("kinetic-energy stop", ke()),
         setting(
             "no active set",
