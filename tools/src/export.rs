@@ -77,7 +77,7 @@ pub const EJECTION_COLUMNS: [&str; 17] = [
 /// / 2; E_b = E_I (1 - e_R^2), empty when trapped; E_E as the exact sum of m |V_E|^2 /
 /// 2 and as the paper's m n mean(|V_E|)^2 / 2, in all and per group); the stop rule,
 /// simulated end time, steps, mean integrated grains and grains that left the box;
-/// the cost ([`Costs`]).
+/// the cost, from the shard's checkpoint (`wall_s`, `cpu_s`; see the module doc).
 pub const IMPACT_COLUMNS: [&str; 55] = [
     IDENTITY[0],
     IDENTITY[1],
