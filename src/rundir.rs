@@ -28,6 +28,14 @@ pub const MODE_FILE: &str = "mode.json";
 pub const MANIFEST_FORMAT: &str = "splash.manifest";
 pub const MANIFEST_VERSION: u32 = 1;
 
+/// The checkpoint beside a shard log, final (`shard-003.mcap`) or partial
+/// (`shard-003.mcap.partial`): `shard-003.ckpt`, as [`RunDir::shard_checkpoint`] names it.
+pub fn checkpoint_beside(log: &Path) -> PathBuf {
+    let name = log.to_string_lossy();
+    let final_name = name.strip_suffix(".partial").unwrap_or(&name);
+    Path::new(final_name).with_extension("ckpt")
+}
+
 /// Why a run directory cannot be opened, checked or written. Each message names the
 /// file and says what to do; the display is the whole of it.
 #[derive(Debug, thiserror::Error)]
@@ -450,4 +458,19 @@ pub fn utc_now() -> String {
         rem % 3600 / 60,
         rem % 60
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_checkpoint_beside_a_final_or_partial_log_is_the_shards() {
+        let dir = RunDir::new("/runs/paper");
+        let id = "rp_v25_a90/shard-003";
+        let log = dir.shard_log(id);
+        assert_eq!(checkpoint_beside(&log), dir.shard_checkpoint(id));
+        let partial = crate::log::partial_path(&log);
+        assert_eq!(checkpoint_beside(&partial), dir.shard_checkpoint(id));
+    }
 }

@@ -45,6 +45,10 @@ pub fn settings() -> Vec<Setting> {
         clearance_budgets: false,
         ..Shortcuts::default_mode()
     };
+    let richest = || Shortcuts {
+        reach_energy: ReachEnergy::Richest,
+        ..Shortcuts::default_mode()
+    };
     let ke = || Shortcuts {
         stop_rule: StopRuleKind::KineticEnergy,
         sleep_speed: 0.02,
@@ -90,22 +94,10 @@ pub fn settings() -> Vec<Setting> {
         // 9.4k ensemble and no missed ejection, but the G1 share +0.025 at 90 deg,
         // outside two reference standard errors: the sleeping bed, a fixed obstacle,
         // brings later ejections.
-        setting(
-            "reach on the richest neighbour",
-            Shortcuts {
-                reach_energy: ReachEnergy::Richest,
-                ..Shortcuts::default_mode()
-            },
-        ),
+        setting("reach on the richest neighbour", richest()),
         Setting {
             run_on: true,
-            ..setting(
-                "reach on the richest neighbour run on",
-                Shortcuts {
-                    reach_energy: ReachEnergy::Richest,
-                    ..Shortcuts::default_mode()
-                },
-            )
+            ..setting("reach on the richest neighbour run on", richest())
         },
         setting("kinetic-energy stop", ke()),
         setting(

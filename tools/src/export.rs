@@ -363,9 +363,7 @@ impl Costs {
     fn of(&mut self, path: &Path, li: &LoggedImpact) -> Option<&ImpactDone> {
         if self.log != path {
             self.log = path.to_path_buf();
-            let log = path.to_string_lossy();
-            let stem = log.strip_suffix(".partial").unwrap_or(&log);
-            let ckpt = PathBuf::from(stem).with_extension("ckpt");
+            let ckpt = splash::rundir::checkpoint_beside(path);
             self.checkpoint = Checkpoint::read(&ckpt).ok().flatten();
         }
         let s = &li.record.setup;
