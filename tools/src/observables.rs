@@ -43,6 +43,14 @@ pub const BOOTSTRAP_REPLICATES: usize = 500;
 /// maximum-likelihood exponent's error is (alpha - 1)/sqrt(n_tail), about 30 % at 10.
 pub const POWER_LAW_MIN_TAIL: usize = 10;
 
+/// Width of the bins of P(theta_E) (deg): the resolution of its peak.
+pub const THETA_E_BIN_DEG: f64 = 5.0;
+
+/// P(theta_E) over 0-90 degrees in bins of [`THETA_E_BIN_DEG`].
+pub fn theta_e_histogram(thetas_deg: &[f64]) -> Histogram {
+    Histogram::new(thetas_deg, 0.0, 90.0, (90.0 / THETA_E_BIN_DEG) as usize)
+}
+
 /// The impacts of one (bed, V_I, theta_I).
 #[derive(Clone, Debug)]
 pub struct Ensemble {
@@ -56,6 +64,15 @@ pub struct Ensemble {
 impl Ensemble {
     pub fn id(&self) -> String {
         format!("{}_v{}_a{}", self.bed, self.speed_m_s, self.angle_deg)
+    }
+    /// Every ejecta's theta_E (deg), of `group` (1, 2, 3) or of all.
+    pub fn ejection_angles_deg(&self, group: Option<u8>) -> Vec<f64> {
+        self.impacts
+            .iter()
+            .flat_map(|a| a.ejecta.iter())
+            .filter(|x| group.is_none_or(|g| x.group == g))
+            .map(|x| x.theta_e_deg)
+            .collect()
     }
     /// Every ejecta's velocity (m/s) with its group (1, 2, 3).
     pub fn velocities(&self) -> impl Iterator<Item = ([f64; 3], u8)> + '_ {
@@ -137,6 +154,8 @@ pub struct EnsembleStats {
     pub ejected_total: usize,
     pub theta_e_mean_deg: Option<f64>,
     pub theta_e_std_deg: Option<f64>,
+    /// theta_e_std_deg / sqrt(splashes with ejecta): the error of the ensemble's mean.
+    pub theta_e_sem_deg: Option<f64>,
     pub theta_e_pooled_mean_deg: Option<f64>,
     /// Centre of the fullest 5-degree bin of P(theta_E).
     pub theta_e_peak_deg: Option<f64>,
@@ -160,7 +179,12 @@ pub struct EnsembleStats {
     pub vx_abs_norm_mean: Option<f64>,
     pub vy_abs_norm_mean: Option<f64>,
     pub vz_abs_norm_mean: Option<f64>,
+    /// The error of `speed_norm_mean`: the splashes' spread / sqrt(splashes with ejecta).
+    pub speed_norm_sem: Option<f64>,
     pub g1_energy_share: Option<f64>,
+    /// Bootstrap error of `g1_energy_share` over the ensemble's impacts
+    /// ([`BOOTSTRAP_REPLICATES`] replicates, seed [`BOOTSTRAP_SEED`]).
+    pub g1_energy_share_sem: Option<f64>,
     pub g2_energy_share: Option<f64>,
     pub g3_energy_share: Option<f64>,
     pub g1_energy_share_exact: Option<f64>,
@@ -240,6 +264,8 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
     let n: Vec<f64> = e.impacts.iter().map(|a| a.ejecta.len() as f64).collect();
     let nm = Moments::of(&n).expect("an ensemble has impacts");
     let (theta_means, thetas) = ejection_angles(e);
+    let theta = Moments::of(&theta_means);
+    let speed = Moments::of(&splash_mean_speeds(e, sc.velocity_m_s));
     let (e_b, e_e) = energies(&c, e.speed_m_s, m);
     let e_e = e_e.unwrap_or(0.0);
     let e_e_exact = mean_of(&e.impacts, |a| Some(a.energy_exact_j)).unwrap_or(0.0);
@@ -267,10 +293,11 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         n_std: nm.std,
         n_sem: nm.sem,
         ejected_total: thetas.len(),
-        theta_e_mean_deg: stats::mean(&theta_means),
-        theta_e_std_deg: stats::std_dev(&theta_means),
+        theta_e_mean_deg: theta.map(|t| t.mean),
+        theta_e_std_deg: theta.and_then(|t| t.std),
+        theta_e_sem_deg: theta.and_then(|t| t.sem),
         theta_e_pooled_mean_deg: stats::mean(&thetas),
-        theta_e_peak_deg: Histogram::new(&thetas, 0.0, 90.0, 18).peak(),
+        theta_e_peak_deg: theta_e_histogram(&thetas).peak(),
         e_i_j: 0.5 * m * e.speed_m_s * e.speed_m_s,
         e_b_j: e_b,
         e_e_j: e_e,
@@ -286,7 +313,9 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         vx_abs_norm_mean: comp_mean(Some(0)),
         vy_abs_norm_mean: comp_mean(Some(1)),
         vz_abs_norm_mean: comp_mean(Some(2)),
+        speed_norm_sem: speed.and_then(|s| s.sem),
         g1_energy_share: share(0),
+        g1_energy_share_sem: g1_share_stderr(e),
         g2_energy_share: share(1),
         g3_energy_share: share(2),
         g1_energy_share_exact: share_x(0),
@@ -307,12 +336,7 @@ fn ejection_angles(e: &Ensemble) -> (Vec<f64>, Vec<f64>) {
         .iter()
         .filter_map(|a| a.theta_e_mean_deg)
         .collect();
-    let thetas: Vec<f64> = e
-        .impacts
-        .iter()
-        .flat_map(|a| a.ejecta.iter().map(|x| x.theta_e_deg))
-        .collect();
-    (theta_means, thetas)
+    (theta_means, e.ejection_angles_deg(None))
 }
 
 /// How many of the ensemble's impacts ended by `rule`.
@@ -336,6 +360,60 @@ fn component_norm_mean(e: &Ensemble, k: Option<usize>, vs: f64) -> Option<f64> {
                 / vs
         })
     })
+}
+
+/// Each splash's mean |V_E| divided by `vs` (splashes without ejecta left out).
+fn splash_mean_speeds(e: &Ensemble, vs: f64) -> Vec<f64> {
+    e.impacts
+        .iter()
+        .filter(|a| !a.ejecta.is_empty())
+        .map(|a| a.ejecta.iter().map(|x| x.speed_m_s).sum::<f64>() / a.ejecta.len() as f64 / vs)
+        .collect()
+}
+
+/// G1's share of the paper's E_E (paper, Fig. 10 caption) from per-impact sums: each
+/// group's count and speed sum, `[(count, speed sum); 3]` per impact.
+fn g1_share_of(per_impact: &[[(usize, f64); 3]], picks: &[usize]) -> Option<f64> {
+    let mut sums = [(0usize, 0.0f64); 3];
+    for &i in picks {
+        for (acc, (n, s)) in sums.iter_mut().zip(per_impact[i]) {
+            acc.0 += n;
+            acc.1 += s;
+        }
+    }
+    // E^alpha = m mean(n^alpha) mean(|V^alpha|)^2 / 2 = m S^2 / (2 N N_impacts) for a
+    // group of N ejecta with speed sum S; m and N_impacts cancel in the share.
+    let energy = |(n, s): (usize, f64)| if n > 0 { s * s / n as f64 } else { 0.0 };
+    let total: f64 = sums.iter().map(|&g| energy(g)).sum();
+    (total > 0.0).then(|| energy(sums[0]) / total)
+}
+
+/// Each impact's (count, speed sum) of its ejecta in G1, G2 and G3.
+fn group_sums(e: &Ensemble) -> Vec<[(usize, f64); 3]> {
+    e.impacts
+        .iter()
+        .map(|a| {
+            let mut g = [(0usize, 0.0f64); 3];
+            for x in &a.ejecta {
+                let k = usize::from(x.group) - 1;
+                g[k].0 += 1;
+                g[k].1 += x.speed_m_s;
+            }
+            g
+        })
+        .collect()
+}
+
+/// Bootstrap standard error of G1's energy share over the ensemble's impacts.
+fn g1_share_stderr(e: &Ensemble) -> Option<f64> {
+    let per_impact = group_sums(e);
+    let (se, _) = stats::bootstrap_stderr(
+        &[per_impact.len()],
+        BOOTSTRAP_REPLICATES,
+        BOOTSTRAP_SEED,
+        |picks| g1_share_of(&per_impact, &picks[0]),
+    );
+    se
 }
 
 /// Velocity component `k` of every ejected grain (of `group`, or all) divided by `vs`.
@@ -676,7 +754,7 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
             vz_lognormal_m_s: fit_lognormal(&comp(2)),
             theta_e_mean_deg: stats::mean(&thetas),
             theta_e_std_deg: stats::std_dev(&thetas),
-            theta_e_histogram: Histogram::new(&thetas, 0.0, 90.0, 18),
+            theta_e_histogram: theta_e_histogram(&thetas),
         },
     }
 }
@@ -896,5 +974,33 @@ mod tests {
         assert!((s.e_b_j.unwrap() - 0.75 * 0.5 * P.mass_kg * 100.0).abs() < 1e-15);
         // Fig. 7 scale sqrt(2 g H) = sqrt(0.2).
         assert!((sc.velocity_m_s - 0.2f64.sqrt()).abs() < 1e-15);
+        // Identical impacts: every bootstrap replicate gives the same share.
+        assert!(s.g1_energy_share_sem.unwrap() < 1e-12);
+    }
+
+    /// The bootstrap's share formula, on all impacts once, is the share the ensemble
+    /// reports; impacts that differ give the share an error.
+    #[test]
+    fn g1_share_from_group_sums_is_the_reported_share_and_has_an_error() {
+        let r = crate::impact::tests_support::hand_made();
+        let mut an = Vec::new();
+        for k in 0..8 {
+            let mut b = r.clone();
+            b.setup.impact_index = k;
+            let mut a = analyze(&b, P.mass_kg);
+            // Every other impact loses its G1 ejecta.
+            if k % 2 == 1 {
+                a.ejecta.retain(|x| x.group != 1);
+            }
+            an.push(a);
+        }
+        let ens = ensembles(an, |_| "rp".into());
+        let s = ensemble_stats(&ens[0], &P, &Scales::new(&P, 0.01));
+        let per_impact = group_sums(&ens[0]);
+        let all: Vec<usize> = (0..8).collect();
+        let direct = g1_share_of(&per_impact, &all).unwrap();
+        assert!((direct - s.g1_energy_share.unwrap()).abs() < 1e-12);
+        // Half the impacts carry G1: resampling moves the share by several per cent.
+        assert!(s.g1_energy_share_sem.unwrap() > 0.01);
     }
 }

@@ -203,6 +203,18 @@ fn erfc(x: f64) -> f64 {
     }
 }
 
+/// The 5 % critical value of the KS distance between a sample of `n` and the normal law
+/// fitted to it, 0.886 / sqrt(n) (Lilliefors 1967, J. Am. Stat. Assoc. 62, 399, Table 1,
+/// n > 30). A law fitted to the sample sits closer to it than one fixed in advance, so
+/// the plain KS value 1.36 / sqrt(n) would pass too much. It holds for a log-normal fit
+/// too: the KS distance is the same on the logarithms.
+pub fn lilliefors_critical_5pc(n: usize) -> f64 {
+    0.886 / (n as f64).sqrt()
+}
+
+/// Fewest samples for [`lilliefors_critical_5pc`].
+pub const LILLIEFORS_MIN_SAMPLES: usize = 30;
+
 /// KS distance between sorted samples and a CDF.
 fn ks_distance(sorted: &[f64], cdf: impl Fn(f64) -> f64) -> f64 {
     let n = sorted.len() as f64;
@@ -572,6 +584,30 @@ mod tests {
         let f2 = fit_line(&x, &y2).unwrap();
         assert!((f2.intercept - a).abs() < 1e-12 && (f2.slope + b).abs() < 1e-12);
         assert!(fit_line(&[1.0, 1.0], &[2.0, 3.0]).is_none());
+    }
+
+    /// The Lilliefors value rejects about 5 % of true Gaussian samples against their own
+    /// fit, and nearly every heavy-tailed one.
+    #[test]
+    fn lilliefors_value_rejects_five_per_cent_of_gaussian_samples() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (trials, n) = (400, 200);
+        let mut gauss_pass = 0;
+        let mut pareto_pass = 0;
+        for _ in 0..trials {
+            let g: Vec<f64> = (0..n).map(|_| normal(&mut rng)).collect();
+            let p: Vec<f64> = (0..n).map(|_| pareto(&mut rng, 3.0, 1.0)).collect();
+            let crit = lilliefors_critical_5pc(n);
+            gauss_pass += usize::from(fit_gaussian(&g).unwrap().ks_distance <= crit);
+            pareto_pass += usize::from(fit_gaussian(&p).unwrap().ks_distance <= crit);
+        }
+        // 95 % of 400 passes is 380 with a binomial deviation of 4.4: 366..394 is three
+        // deviations either way. The plain KS value 1.36 / sqrt(n) would pass ~400.
+        assert!(
+            (366..=394).contains(&gauss_pass),
+            "{gauss_pass} of {trials}"
+        );
+        assert!(pareto_pass <= 4, "{pareto_pass} of {trials}");
     }
 
     #[test]

@@ -1,12 +1,11 @@
 //! Figs. 5-6: distributions of the ejection angle, for every ensemble and by timing group.
 
 use super::series::{
-    bed_names, hist_series, kind_label, marker_of, reference, setting, thetas, vline, GROUP_COLORS,
+    bed_names, hist_series, kind_label, marker_of, reference, setting, vline, GROUP_COLORS,
 };
-use crate::observables::{Ensemble, Observables};
+use crate::observables::{theta_e_histogram, Ensemble, Observables};
 use crate::paper;
 use crate::plot::{Figure, Panel, Series, PALETTE};
-use crate::stats::Histogram;
 
 pub(super) fn fig5(ens: &[Ensemble]) -> Figure {
     let mut panels = Vec::new();
@@ -19,7 +18,7 @@ pub(super) fn fig5(ens: &[Ensemble]) -> Figure {
         ..Default::default()
     };
     for (k, e) in reference(ens, 25.0, 60.0).into_iter().enumerate() {
-        let h = Histogram::new(&thetas(e, None), 0.0, 90.0, 18);
+        let h = theta_e_histogram(&e.ejection_angles_deg(None));
         a.series.push(hist_series(
             &setting(e),
             PALETTE[k % 8],
@@ -60,7 +59,7 @@ pub(super) fn fig5(ens: &[Ensemble]) -> Figure {
             ..Default::default()
         };
         for (k, e) in sel.iter().enumerate() {
-            let h = Histogram::new(&thetas(e, None), 0.0, 90.0, 18);
+            let h = theta_e_histogram(&e.ejection_angles_deg(None));
             p.series.push(hist_series(
                 &format!(
                     "V_I {} m/s, theta_I {} deg (n = {})",
@@ -122,7 +121,7 @@ pub(super) fn fig6(ens: &[Ensemble], o: &Observables) -> Figure {
             ..Default::default()
         };
         for g in 1..=3u8 {
-            let h = Histogram::new(&thetas(e, Some(g)), 0.0, 90.0, 18);
+            let h = theta_e_histogram(&e.ejection_angles_deg(Some(g)));
             p.series.push(hist_series(
                 &format!("G{g} (n = {})", h.total),
                 GROUP_COLORS[usize::from(g) - 1],

@@ -208,15 +208,6 @@ pub(super) fn hist_series(
     s
 }
 
-pub(super) fn thetas(e: &Ensemble, group: Option<u8>) -> Vec<f64> {
-    e.impacts
-        .iter()
-        .flat_map(|a| a.ejecta.iter())
-        .filter(|x| group.is_none_or(|g| x.group == g))
-        .map(|x| x.theta_e_deg)
-        .collect()
-}
-
 /// The beds' names in the order of the ensembles (which come grouped by bed).
 pub(super) fn bed_names(ens: &[Ensemble]) -> Vec<&str> {
     let mut names: Vec<&str> = ens.iter().map(|e| e.bed.as_str()).collect();

@@ -7,7 +7,7 @@ use serde::Serialize;
 use std::fmt::Write;
 
 use super::compare::Comparison;
-use super::markdown::pm;
+use super::markdown::ours_text;
 
 /// How a cause is supported.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -75,14 +75,39 @@ const FEW_EJECTA: Cause = Cause {
     evidence: Evidence::Measurable("the ensembles table: mean n and the G1 / G2 / G3 shares per ensemble"),
 };
 
+const CROSSING: Cause = Cause {
+    text: "V_E is read where a grain's centre crosses z_th, 2r above the surface (the paper records it there or earlier; it does not say). Gravity has taken 2 g z_th off v_z^2 by then, so the angle at the crossing is below the angle a grain left the surface with, most for the slow ones.",
+    evidence: Evidence::Measured("raising each crossing's v_z ballistically to the surface, sqrt(v_z^2 + 2 g z_th), moves RP's mean theta_E (of the splashes' means) from 55.0 to 65.1 deg and FCC's from 76.3 to 81.4 deg, on the 1,069 impacts of results/ejections.csv.zst (2026-12-21, d2377eb); the paper's 60 lies between the two readings"),
+};
+
+const MIXED_GROUPS: Cause = Cause {
+    text: "An ensemble's ejecta mix the three timing groups, whose V_z laws differ (Fig. 9: G1's tail is a power law), so the pooled V_z cannot be one log-normal.",
+    evidence: Evidence::Measurable("the Fig. 9 rows: the groups' own fits"),
+};
+
+const LARGE_SAMPLES: Cause = Cause {
+    text: "A KS test on hundreds to thousands of ejecta resolves departures of a few per cent in the cumulative distribution, which the paper's histograms do not; the paper names the forms by eye.",
+    evidence: Evidence::Measurable("the largest KS distance in the row, against 0.886 / sqrt(n)"),
+};
+
+const LATTICE: Cause = Cause {
+    text: "On the FCC bed the ejecta leave along the lattice's directions, so their horizontal velocities cluster instead of spreading as one Gaussian.",
+    evidence: Evidence::Argued,
+};
+
 /// The candidate causes of a disagreement in the row `c`, most likely first.
 fn causes_of(c: &Comparison) -> Vec<Cause> {
     let fcc = c.bed.contains("fcc");
+    let form = c.observable.contains("Lilliefors") || c.observable.contains("closer");
     let mut v: Vec<Cause> = match c.figure {
         "Fig. 2" => vec![TRAPPED, BOX_AT_10_DEG],
         "Fig. 3" => vec![THRESHOLD, STOP_RULE],
-        "Fig. 4" | "Fig. 5" | "Fig. 6" => vec![THRESHOLD, BOX_AT_10_DEG],
-        "Fig. 7" | "Fig. 8" | "Fig. 9" => vec![THRESHOLD],
+        "Fig. 4" | "Fig. 5" | "Fig. 6" => vec![CROSSING, THRESHOLD, BOX_AT_10_DEG],
+        "Fig. 8" if form && c.observable.contains("V_z") => vec![MIXED_GROUPS, LARGE_SAMPLES],
+        "Fig. 8" if form && fcc => vec![LATTICE, LARGE_SAMPLES],
+        "Fig. 8" | "Fig. 9" if form => vec![LARGE_SAMPLES, THRESHOLD],
+        "Fig. 7" => vec![BOX_AT_10_DEG, THRESHOLD],
+        "Fig. 8" | "Fig. 9" => vec![THRESHOLD],
         "Fig. 10a" => vec![PAPER_ENERGY, THRESHOLD],
         "Fig. 10b,c" => vec![FEW_EJECTA, GROUP_PERIOD, THRESHOLD],
         _ => vec![THRESHOLD],
@@ -96,7 +121,7 @@ fn causes_of(c: &Comparison) -> Vec<Cause> {
 /// Whether the row's verdict is a disagreement: beyond two standard errors, or a
 /// statement of the paper that this run does not bear out.
 fn disagrees(c: &Comparison) -> bool {
-    c.verdict.starts_with("differs") || c.verdict == "no" || c.verdict.starts_with("no ")
+    c.verdict.starts_with("differs") || c.verdict == "no" || c.verdict.starts_with("no (")
 }
 
 /// The rows of `cmp` that disagree with the paper, with their candidate causes.
@@ -122,22 +147,27 @@ pub fn markdown(s: &mut String, diffs: &[Difference]) {
     }
     let _ = writeln!(
         s,
-        "Each row of the comparison above that disagrees with the paper, with the causes that could explain it, most likely first. \
+        "Every row of the comparison above that disagrees with the paper, grouped by figure and bed, with the causes that could explain it. \
          \"Argued\" is a reason not measured in this report; \"measurable\" names the command that measures it; \"measured\" says where it was."
     );
-    for d in diffs {
-        let r = &d.row;
-        let _ = writeln!(
-            s,
-            "\n**{} {} ({})**: this run {}, the paper {}; {}.",
-            r.figure,
-            r.observable,
-            r.bed,
-            pm(r.ours, r.ours_stderr, 3),
-            r.paper,
-            r.verdict
-        );
-        for c in &d.causes {
+    for group in diffs.chunk_by(|a, b| {
+        a.row.figure == b.row.figure && a.row.bed == b.row.bed && same_causes(a, b)
+    }) {
+        let first = &group[0].row;
+        let _ = writeln!(s, "\n**{} ({})**", first.figure, first.bed);
+        for d in group {
+            let r = &d.row;
+            let _ = writeln!(
+                s,
+                "- {}: this run {}, the paper {}; {}.",
+                r.observable,
+                ours_text(r),
+                r.paper,
+                r.verdict
+            );
+        }
+        let _ = writeln!(s, "\nCauses, most likely first:");
+        for c in &group[0].causes {
             let how = match c.evidence {
                 Evidence::Argued => "argued".to_string(),
                 Evidence::Measurable(cmd) => format!("measurable: `{cmd}`"),
@@ -146,6 +176,14 @@ pub fn markdown(s: &mut String, diffs: &[Difference]) {
             let _ = writeln!(s, "- {} ({how})", c.text);
         }
     }
+}
+
+fn same_causes(a: &Difference, b: &Difference) -> bool {
+    a.causes.len() == b.causes.len()
+        && a.causes
+            .iter()
+            .zip(&b.causes)
+            .all(|(x, y)| x.text == y.text)
 }
 
 #[cfg(test)]
@@ -184,5 +222,22 @@ mod tests {
         markdown(&mut s, &d);
         assert!(s.contains("## Where we differ from the paper"));
         assert!(s.contains("measurable: `splash-tools report RUN_DIR --z-th-above-surface H"));
+    }
+
+    /// Rows of one figure and bed with the same causes share one heading and one list of
+    /// causes; another bed starts a new group.
+    #[test]
+    fn rows_of_one_figure_and_bed_share_their_causes() {
+        let cmp = [
+            row("Fig. 4", "rp", "differs by -5.4 standard errors"),
+            row("Fig. 4", "rp", "differs by -12.8 standard errors"),
+            row("Fig. 4", "fcc", "differs by +3.0 standard errors"),
+        ];
+        let mut s = String::new();
+        markdown(&mut s, &differences(&cmp));
+        assert_eq!(s.matches("**Fig. 4 (rp)**").count(), 1);
+        assert_eq!(s.matches("**Fig. 4 (fcc)**").count(), 1);
+        assert_eq!(s.matches("Causes, most likely first:").count(), 2);
+        assert_eq!(s.matches(CROSSING.text).count(), 2);
     }
 }

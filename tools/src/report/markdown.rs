@@ -298,10 +298,18 @@ fn comparison_table(s: &mut String, cmp: &[Comparison]) {
             c.figure,
             c.observable,
             c.bed,
-            pm(c.ours, c.ours_stderr, 3),
+            ours_text(c),
             c.paper,
             c.verdict
         );
+    }
+}
+
+/// A comparison's value: a count as a whole number, anything else to three decimals.
+pub(super) fn ours_text(c: &Comparison) -> String {
+    match (c.ours, c.ours_stderr) {
+        (Some(x), None) if x.fract() == 0.0 && x.abs() < 1e6 => format!("{x:.0}"),
+        _ => pm(c.ours, c.ours_stderr, 3),
     }
 }
 
