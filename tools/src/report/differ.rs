@@ -77,7 +77,7 @@ const FEW_EJECTA: Cause = Cause {
 
 const CROSSING: Cause = Cause {
     text: "V_E is read where a grain's centre crosses z_th, 2r above the surface (the paper records it there or earlier; it does not say). Gravity has taken 2 g z_th off v_z^2 by then, so the angle at the crossing is below the angle a grain left the surface with, most for the slow ones.",
-    evidence: Evidence::Measured("raising each crossing's v_z ballistically to the surface, sqrt(v_z^2 + 2 g z_th), moves RP's mean theta_E (of the splashes' means) from 55.0 to 65.1 deg and FCC's from 76.3 to 81.4 deg, on the 1,069 impacts of results/ejections.csv.zst (2026-12-21, d2377eb); the paper's 60 lies between the two readings"),
+    evidence: Evidence::Measured("the Fig. 4 row \"raised ballistically to the surface\" of the comparison above: on the 1,069 impacts of 2026-12-21 (d2377eb) it moves RP's mean from 55.0 to 65.1 deg and FCC's from 76.3 to 81.4, so the paper's 60 lies between the two readings"),
 };
 
 const MIXED_GROUPS: Cause = Cause {

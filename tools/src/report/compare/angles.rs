@@ -16,8 +16,15 @@ fn theta(s: &EnsembleStats) -> Option<(f64, Option<f64>)> {
 }
 
 /// Figs. 4-6 for one bed.
-pub(super) fn angle_rows(rows: &mut Rows, b: &BedFits, e: &[&EnsembleStats], ens: &[Ensemble]) {
+pub(super) fn angle_rows(
+    rows: &mut Rows,
+    b: &BedFits,
+    e: &[&EnsembleStats],
+    ens: &[Ensemble],
+    lift: f64,
+) {
     let mine: Vec<&Ensemble> = ens.iter().filter(|x| x.bed == b.bed).collect();
+    surface_angle_row(rows, &b.bed, e, &mine, lift);
     match b.bed_kind.as_str() {
         "rp" => {
             mean_angle_rows_rp(rows, &b.bed, e);
@@ -38,6 +45,57 @@ pub(super) fn angle_rows(rows: &mut Rows, b: &BedFits, e: &[&EnsembleStats], ens
         _ => {}
     }
     group_rows(rows, b, &mine);
+}
+
+/// A grain's theta_E (deg) with its v_z raised ballistically by `lift` = 2 g z_th: the
+/// angle it would have had at the surface in free flight.
+fn surface_angle_deg(v: [f64; 3], lift: f64) -> f64 {
+    let vz = (v[2] * v[2] + lift).sqrt();
+    vz.atan2(v[0].hypot(v[1])).to_degrees()
+}
+
+/// Fig. 4, a diagnostic of where V_E is read: the mean theta_E (of the splashes' means,
+/// over the ensembles) with each crossing's v_z raised ballistically to the surface,
+/// beside the mean at the crossing. The paper does not say where it reads V_E.
+fn surface_angle_row(
+    rows: &mut Rows,
+    bed: &str,
+    e: &[&EnsembleStats],
+    mine: &[&Ensemble],
+    lift: f64,
+) {
+    let splash_means = |x: &Ensemble| -> Vec<f64> {
+        x.impacts
+            .iter()
+            .filter(|a| !a.ejecta.is_empty())
+            .map(|a| {
+                let sum: f64 = a
+                    .ejecta
+                    .iter()
+                    .map(|j| surface_angle_deg(j.velocity_m_s, lift))
+                    .sum();
+                sum / a.ejecta.len() as f64
+            })
+            .collect()
+    };
+    let per_ensemble: Vec<f64> = mine.iter().filter_map(|x| mean(&splash_means(x))).collect();
+    let at_crossing = mean(
+        &e.iter()
+            .filter_map(|s| s.theta_e_mean_deg)
+            .collect::<Vec<_>>(),
+    );
+    let raised = mean(&per_ensemble);
+    rows.qual(
+        "Fig. 4",
+        "mean theta_E (deg) with each crossing's v_z raised ballistically to the surface, sqrt(v_z^2 + 2 g z_th), mean over ensembles (where V_E is read)".into(),
+        bed,
+        (raised, None),
+        if bed.contains("fcc") { "higher than RP" } else { "about 60" },
+        match (raised, at_crossing) {
+            (Some(r), Some(c)) => format!("a diagnostic: {c:.1} deg at the crossing, {r:.1} at the surface"),
+            _ => "not measured".into(),
+        },
+    );
 }
 
 /// Fig. 4, RP: each case's mean theta_E against the paper's 60 degrees, and its change
@@ -233,4 +291,18 @@ pub(super) fn bed_pair_rows(rows: &mut Rows, names: &str, pairs: &[Pair]) {
             " settings above by more than two standard errors",
         ),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grain crossing horizontally at 1 m/s had v_z^2 = 2 g z_th at the surface; with
+    /// 2 g z_th = 1 m^2/s^2 it left at 45 degrees. No lift leaves the angle as it is.
+    #[test]
+    fn raising_to_the_surface_adds_two_g_z_th_to_vz_squared() {
+        assert!((surface_angle_deg([1.0, 0.0, 0.0], 1.0) - 45.0).abs() < 1e-12);
+        assert!((surface_angle_deg([0.6, 0.8, 1.0], 0.0) - 45.0).abs() < 1e-12);
+        assert!(surface_angle_deg([0.3, 0.0, 0.4], 0.2) > surface_angle_deg([0.3, 0.0, 0.4], 0.0));
+    }
 }

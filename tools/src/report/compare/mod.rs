@@ -48,7 +48,9 @@ pub fn compare(o: &Observables, ens: &[crate::observables::Ensemble]) -> Vec<Com
     }
     for b in &o.beds {
         let e = ens_of(o, &b.bed);
-        angles::angle_rows(&mut rows, b, &e, ens);
+        // Raising a crossing's v_z to the surface adds 2 g z_th to v_z^2.
+        let lift = 2.0 * o.physics.gravity_m_s2 * o.scales.threshold_height_m;
+        angles::angle_rows(&mut rows, b, &e, ens, lift);
         velocities::velocity_rows(&mut rows, b, &e, ens);
         energy::energy_share_rows(&mut rows, b, &e);
     }
