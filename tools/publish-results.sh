@@ -2,7 +2,9 @@
 # Publishes a sweep's run directory into a results folder, from the logs alone: the
 # report (report.md, report.json, the figures as PNG and SVG, one picture of a typical
 # splash per ensemble) and the tables (ejections.csv.zst, impacts.csv.zst). The
-# pictures' SVGs are removed (11 MB for 24 ensembles; their PNGs stay).
+# pictures' SVGs are removed (11 MB for 24 ensembles; their PNGs stay). The report is
+# also written with the threshold 1.5 and 2 cm above the surface (threshold/), which
+# measures how much of each disagreement the threshold's reading can explain.
 #
 # Usage: tools/publish-results.sh RUN_DIR [OUT]     OUT defaults to results/
 # Uses target/release/splash and splash-tools (built if missing); prints the run's status.
@@ -18,4 +20,8 @@ mkdir -p "$out"
 "$tools" report "$run" --out "$out" > /dev/null
 "$tools" export "$run" --out "$out"
 rm -f "$out"/splash_*.svg
+mkdir -p "$out/threshold"
+for h in 0.015 0.02; do
+  "$tools" report "$run" --z-th-above-surface "$h" > "$out/threshold/report-z-th-${h}m.md"
+done
 "$bin/splash" status "$run"

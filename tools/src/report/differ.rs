@@ -80,6 +80,16 @@ const CROSSING: Cause = Cause {
     evidence: Evidence::Measured("the Fig. 4 row \"raised ballistically to the surface\" of the comparison above: on the 1,069 impacts of 2026-12-21 (d2377eb) it moves RP's mean from 55.0 to 65.1 deg and FCC's from 76.3 to 81.4, so the paper's 60 lies between the two readings"),
 };
 
+const THRESHOLD_COUNT: Cause = Cause {
+    text: THRESHOLD.text,
+    evidence: Evidence::Measured("on the paper's sweep at about 1,300 impacts (2026-12-21, d2377eb; results/threshold/), z_th 1.5 cm above the surface instead of 1.0 gives n0 = 40.3 ± 0.8 (RP) and 17.1 ± 0.4 (FCC), and 2.0 cm gives 34.4 ± 0.7 and 13.6 ± 0.6: the paper's 43 and 18 lie between 1.0 and 1.5 cm. zeta rises with the height, to 28.8 ± 0.3 and 30.0 ± 0.3 on RP"),
+};
+
+const THRESHOLD_ENERGY: Cause = Cause {
+    text: "The threshold's height moves r little.",
+    evidence: Evidence::Measured("at z_th 1.5 and 2.0 cm above the surface, r (paper's E_E) is 0.108 and 0.105 on RP and 0.037 and 0.036 on FCC, against 0.111 and 0.038 at 1.0 cm (the paper's sweep at about 1,300 impacts, 2026-12-21; results/threshold/)"),
+};
+
 const MIXED_GROUPS: Cause = Cause {
     text: "An ensemble's ejecta mix the three timing groups, whose V_z laws differ (Fig. 9: G1's tail is a power law), so the pooled V_z cannot be one log-normal.",
     evidence: Evidence::Measurable("the Fig. 9 rows: the groups' own fits"),
@@ -101,14 +111,14 @@ fn causes_of(c: &Comparison) -> Vec<Cause> {
     let form = c.observable.contains("Lilliefors") || c.observable.contains("closer");
     let mut v: Vec<Cause> = match c.figure {
         "Fig. 2" => vec![TRAPPED, BOX_AT_10_DEG],
-        "Fig. 3" => vec![THRESHOLD, STOP_RULE],
+        "Fig. 3" => vec![THRESHOLD_COUNT, STOP_RULE],
         "Fig. 4" | "Fig. 5" | "Fig. 6" => vec![CROSSING, THRESHOLD, BOX_AT_10_DEG],
         "Fig. 8" if form && c.observable.contains("V_z") => vec![MIXED_GROUPS, LARGE_SAMPLES],
         "Fig. 8" if form && fcc => vec![LATTICE, LARGE_SAMPLES],
         "Fig. 8" | "Fig. 9" if form => vec![LARGE_SAMPLES, THRESHOLD],
         "Fig. 7" => vec![BOX_AT_10_DEG, THRESHOLD],
         "Fig. 8" | "Fig. 9" => vec![THRESHOLD],
-        "Fig. 10a" => vec![PAPER_ENERGY, THRESHOLD],
+        "Fig. 10a" => vec![PAPER_ENERGY, THRESHOLD_ENERGY],
         "Fig. 10b,c" => vec![FEW_EJECTA, GROUP_PERIOD, THRESHOLD],
         _ => vec![THRESHOLD],
     };
