@@ -22,8 +22,10 @@
 //! the impacts, with standard errors from its covariance; the ejection-number law
 //! (paper, Eq. 8) and E_E = r E_b are least squares over the ensembles' means, with
 //! standard errors from a bootstrap over impacts within each ensemble (fixed seed
-//! [`BOOTSTRAP_SEED`], [`BOOTSTRAP_REPLICATES`] replicates); distribution fits are maximum
-//! likelihood with errors from the Fisher information (see [`crate::stats`]).
+//! [`BOOTSTRAP_SEED`], [`BOOTSTRAP_REPLICATES`] replicates), as is G1's energy share
+//! of each ensemble; the means of e_R, n, theta_E and |V_E| carry their standard errors
+//! over impacts (splashes); distribution fits are maximum likelihood with errors from the
+//! Fisher information (see [`crate::stats`]).
 
 use std::collections::BTreeMap;
 
