@@ -28,19 +28,12 @@ pub(super) fn angle_rows(
     match b.bed_kind.as_str() {
         "rp" => {
             mean_angle_rows_rp(rows, &b.bed, e);
-            peak_rows_rp(rows, b, &mine);
+            pooled_peak_row(rows, b);
+            peaks_by_angle_row_rp(rows, &b.bed, &mine);
         }
         "fcc" => {
             mean_angle_rows_fcc(rows, &b.bed, e);
-            let peak = b.pooled.theta_e_histogram.peak();
-            rows.qual(
-                "Fig. 5",
-                format!("peak of P(theta_E) (deg, {THETA_E_BIN_DEG}-degree bins), all ensembles"),
-                &b.bed,
-                (peak, None),
-                "above 80",
-                measured(peak, |p| yes_no(p > paper::THETA_E_PEAK_FCC_MIN_DEG)),
-            );
+            pooled_peak_row(rows, b);
         }
         _ => {}
     }
@@ -153,25 +146,35 @@ fn mean_angle_rows_fcc(rows: &mut Rows, bed: &str, e: &[&EnsembleStats]) {
     }
 }
 
-/// Fig. 5, RP: the peak of P(theta_E) pooled, and per theta_I, near 60 degrees and the
-/// same at every theta_I, to the resolution of the bins.
-fn peak_rows_rp(rows: &mut Rows, b: &BedFits, mine: &[&Ensemble]) {
-    let near = |p: f64| (p - paper::THETA_E_RP_DEG).abs() <= THETA_E_BIN_DEG;
+/// Fig. 5: the peak of P(theta_E) over all the bed's ejecta, near 60 degrees on RP (to
+/// the resolution of the bins) and above 80 on FCC.
+fn pooled_peak_row(rows: &mut Rows, b: &BedFits) {
     let peak = b.pooled.theta_e_histogram.peak();
+    let rp = b.bed_kind == "rp";
+    let verdict = measured(peak, |p| {
+        if rp {
+            let off = p - paper::THETA_E_RP_DEG;
+            format!(
+                "{} ({off:+.1} deg from 60; one bin is {THETA_E_BIN_DEG})",
+                yes_no(off.abs() <= THETA_E_BIN_DEG)
+            )
+        } else {
+            yes_no(p > paper::THETA_E_PEAK_FCC_MIN_DEG)
+        }
+    });
     rows.qual(
         "Fig. 5",
         format!("peak of P(theta_E) (deg, {THETA_E_BIN_DEG}-degree bins), all ensembles"),
         &b.bed,
         (peak, None),
-        "about 60",
-        measured(peak, |p| {
-            format!(
-                "{} ({:+.1} deg from 60; one bin is {THETA_E_BIN_DEG})",
-                yes_no(near(p)),
-                p - paper::THETA_E_RP_DEG
-            )
-        }),
+        if rp { "about 60" } else { "above 80" },
+        verdict,
     );
+}
+
+/// Fig. 5, RP: the peak of P(theta_E) of each theta_I, pooled over speeds, the same at
+/// every theta_I to the resolution of the bins.
+fn peaks_by_angle_row_rp(rows: &mut Rows, bed: &str, mine: &[&Ensemble]) {
     let mut angles: Vec<f64> = mine.iter().map(|x| x.angle_deg).collect();
     angles.sort_by(f64::total_cmp);
     angles.dedup();
@@ -199,7 +202,7 @@ fn peak_rows_rp(rows: &mut Rows, b: &BedFits, mine: &[&Ensemble]) {
                 "peak of P(theta_E) (deg) by theta_I (deg), pooled over speeds: {}",
                 text.join(", ")
             ),
-            &b.bed,
+            bed,
             (Some(hi - lo), None),
             "independent of theta_I",
             format!(
