@@ -90,6 +90,11 @@ const THRESHOLD_ENERGY: Cause = Cause {
     evidence: Evidence::Measured("at z_th 1.5 and 2.0 cm above the surface, r (paper's E_E) is 0.108 and 0.105 on RP and 0.037 and 0.036 on FCC, against 0.111 and 0.038 at 1.0 cm (the paper's sweep at about 1,300 impacts, 2026-12-21; results/threshold/)"),
 };
 
+const ONE_R_FOR_BOTH_BEDS: Cause = Cause {
+    text: "The paper gives one r = 0.12 (Sect. 3.5) without naming a bed, and its own laws make FCC's lower. With E_E = m n |V_E|^2 / 2, E_b = E_I (1 - e_R^2) and n = n0 (1 - e_R^2)(V_I / (zeta sqrt(g d)) - 1), the (1 - e_R^2) cancels: r = m n0 (V_I / (zeta sqrt(g d)) - 1) |V_E|^2 / (2 E_I). The paper's n0 and zeta then give r_FCC / r_RP = (18 / 43) x 0.89 (at 25 m/s) x (|V_E,FCC| / |V_E,RP|)^2, 0.37 at equal ejection speeds: FCC's r would be 0.045 beside RP's 0.12. Ours are 0.038 and 0.111 (ratio 0.34) on the partial sweep of 2026-12-21.",
+    evidence: Evidence::Argued,
+};
+
 const MIXED_GROUPS: Cause = Cause {
     text: "An ensemble's ejecta mix the three timing groups, whose V_z laws differ (Fig. 9: G1's tail is a power law), so the pooled V_z cannot be one log-normal.",
     evidence: Evidence::Measurable("the Fig. 9 rows: the groups' own fits"),
@@ -124,6 +129,9 @@ fn causes_of(c: &Comparison) -> Vec<Cause> {
     };
     if fcc {
         v.insert(0, FCC_COUNT);
+        if c.figure == "Fig. 10a" {
+            v.insert(0, ONE_R_FOR_BOTH_BEDS);
+        }
     }
     v
 }
