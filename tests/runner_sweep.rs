@@ -112,6 +112,10 @@ fn one_shard_and_four_shards_give_the_same_impact_records() {
     assert_eq!(doc["impacts_done"], 4);
     assert_eq!(doc["complete"], true);
     assert_eq!(doc["ensembles"][0]["shards_finished"], 4);
+    // Every impact ran in one go, so every one has its CPU seconds.
+    assert_eq!(doc["cost"]["impacts_costed"], 4);
+    assert!(doc["cost"]["cpu_hours_costed"].as_f64().unwrap() > 0.0);
+    assert_eq!(doc["cost"]["impacts_left"], 0);
     let s = splash().arg("slurm").arg(&four).output().unwrap();
     assert!(s.status.success(), "{}", stderr(&s));
     let script = String::from_utf8_lossy(&s.stdout);

@@ -177,6 +177,7 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
             "impacts_done": done,
             "complete": done == total,
             "ensembles": ens,
+            "cost": status::cost_estimate(&ens),
             "last_invocation": manifest.last_invocation,
         }))?;
     } else {
@@ -208,6 +209,7 @@ fn print_status(dir: &Path, manifest: &Manifest, ens: &[EnsembleStatus]) {
     );
     println!("{}", manifest.last_invocation.describe());
     print!("{}", status::table(ens));
+    println!("{}", status::cost_estimate(ens).describe());
     for s in ens.iter().flat_map(|e| &e.shards) {
         if s.state == ShardState::Partial {
             println!(

@@ -1,5 +1,6 @@
 //! What a run directory holds: per shard finished / partial / left, read without
-//! touching anything, and the per-ensemble table of results.
+//! touching anything, the per-ensemble table of results, and what the impacts cost and
+//! the rest will.
 
 use serde::Serialize;
 
@@ -53,7 +54,77 @@ pub struct EnsembleStatus {
     pub n_ejected_mean: Option<f64>,
     /// Mean ejection angle over every ejected grain of the finished impacts.
     pub theta_e_mean_deg: Option<f64>,
+    /// Finished impacts whose checkpoint entry holds the CPU seconds of the thread that
+    /// ran them (not those resumed from a saved state, nor those checkpointed before
+    /// costs were recorded), and those seconds' sum.
+    pub impacts_costed: usize,
+    pub cpu_seconds: f64,
     pub shards: Vec<ShardStatus>,
+}
+
+impl EnsembleStatus {
+    /// Mean CPU seconds per impact, over the impacts that have them.
+    pub fn cpu_seconds_per_impact(&self) -> Option<f64> {
+        (self.impacts_costed > 0).then(|| self.cpu_seconds / self.impacts_costed as f64)
+    }
+}
+
+/// What the finished impacts cost, and the estimate for the rest at each ensemble's own
+/// mean CPU seconds per impact (ensembles differ by 20x in cost, so one mean would not do).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CostEstimate {
+    pub impacts_costed: usize,
+    pub cpu_hours_costed: f64,
+    pub impacts_left: u32,
+    /// Core-hours for the impacts left in the ensembles that have costs.
+    pub cpu_hours_left: f64,
+    /// Impacts left in ensembles with no costed impact yet: not in `cpu_hours_left`.
+    pub impacts_left_unestimated: u32,
+}
+
+pub fn cost_estimate(ensembles: &[EnsembleStatus]) -> CostEstimate {
+    let mut c = CostEstimate {
+        impacts_costed: 0,
+        cpu_hours_costed: 0.0,
+        impacts_left: 0,
+        cpu_hours_left: 0.0,
+        impacts_left_unestimated: 0,
+    };
+    for e in ensembles {
+        let left = e.impacts.saturating_sub(e.impacts_done);
+        c.impacts_costed += e.impacts_costed;
+        c.cpu_hours_costed += e.cpu_seconds / 3600.0;
+        c.impacts_left += left;
+        match e.cpu_seconds_per_impact() {
+            Some(s) => c.cpu_hours_left += f64::from(left) * s / 3600.0,
+            None => c.impacts_left_unestimated += left,
+        }
+    }
+    c
+}
+
+impl CostEstimate {
+    /// One line for `splash status`.
+    pub fn describe(&self) -> String {
+        let mut s = format!(
+            "cost: {} impacts with recorded CPU time took {:.2} core-hours",
+            self.impacts_costed, self.cpu_hours_costed
+        );
+        if self.impacts_left > 0 {
+            s += &format!(
+                "; the {} left take about {:.1} core-hours more at each ensemble's mean",
+                self.impacts_left - self.impacts_left_unestimated,
+                self.cpu_hours_left
+            );
+            if self.impacts_left_unestimated > 0 {
+                s += &format!(
+                    " ({} more in ensembles with no recorded cost yet)",
+                    self.impacts_left_unestimated
+                );
+            }
+        }
+        s
+    }
 }
 
 /// Status of every shard in the run directory, from the manifest's layout, the logs'
@@ -77,6 +148,7 @@ pub fn collect(dir: &RunDir, manifest: &Manifest) -> Vec<EnsembleStatus> {
                 .iter()
                 .filter_map(|d| d.theta_e_mean_deg.map(|t| t * d.n_ejected as f64))
                 .sum();
+            let costs: Vec<f64> = done.iter().filter_map(|d| d.cpu_seconds).collect();
             EnsembleStatus {
                 id: e.id.clone(),
                 impacts: e.impacts,
@@ -89,6 +161,8 @@ pub fn collect(dir: &RunDir, manifest: &Manifest) -> Vec<EnsembleStatus> {
                 rebounds: rebounds.len(),
                 n_ejected_mean: (!done.is_empty()).then(|| ejected as f64 / done.len() as f64),
                 theta_e_mean_deg: (ejected > 0).then(|| theta_sum / ejected as f64),
+                impacts_costed: costs.len(),
+                cpu_seconds: costs.iter().sum(),
                 shards,
             }
         })
@@ -148,18 +222,19 @@ pub fn table(ensembles: &[EnsembleStatus]) -> String {
         .unwrap_or(8)
         .max(8);
     let mut out = format!(
-        "{:w$}  {:>9}  {:>8}  {:>8}  {:>12}  {:>14}  {:>21}\n",
+        "{:w$}  {:>9}  {:>8}  {:>8}  {:>12}  {:>14}  {:>12}  {:>21}\n",
         "ensemble",
         "impacts",
         "mean e_R",
         "rebounds",
         "mean ejected",
         "mean theta_E",
+        "CPU s/impact",
         "shards done/part/left"
     );
     for e in ensembles {
         out += &format!(
-            "{:w$}  {:>9}  {:>8}  {:>8}  {:>12}  {:>14}  {:>21}\n",
+            "{:w$}  {:>9}  {:>8}  {:>8}  {:>12}  {:>14}  {:>12}  {:>21}\n",
             e.id,
             format!("{}/{}", e.impacts_done, e.impacts),
             opt(e.e_r_mean, 3),
@@ -169,6 +244,7 @@ pub fn table(ensembles: &[EnsembleStatus]) -> String {
             opt(e.n_ejected_mean, 2),
             e.theta_e_mean_deg
                 .map_or_else(|| "-".into(), |t| format!("{t:.1} deg")),
+            opt(e.cpu_seconds_per_impact(), 1),
             format!(
                 "{}/{}/{}{}",
                 e.shards_finished,
@@ -183,4 +259,51 @@ pub fn table(ensembles: &[EnsembleStatus]) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ensemble(impacts: u32, done: u32, costed: usize, cpu: f64) -> EnsembleStatus {
+        EnsembleStatus {
+            id: "e".into(),
+            impacts,
+            impacts_done: done,
+            shards_finished: 0,
+            shards_partial: 0,
+            shards_left: 0,
+            shards_damaged: 0,
+            e_r_mean: None,
+            rebounds: 0,
+            n_ejected_mean: None,
+            theta_e_mean_deg: None,
+            impacts_costed: costed,
+            cpu_seconds: cpu,
+            shards: Vec::new(),
+        }
+    }
+
+    /// Each ensemble's impacts left are priced at its own mean; an ensemble without
+    /// costs is counted apart, not priced at another's.
+    #[test]
+    fn the_estimate_prices_each_ensemble_at_its_own_mean() {
+        let c = cost_estimate(&[
+            ensemble(100, 50, 10, 36.0),    // 3.6 s each, 50 left: 180 s
+            ensemble(100, 40, 20, 1440.0),  // 72 s each, 60 left: 4,320 s
+            ensemble(100, 10, 0, 0.0),      // 90 left, no cost yet
+            ensemble(100, 100, 100, 360.0), // finished
+        ]);
+        assert_eq!(c.impacts_costed, 130);
+        assert!((c.cpu_hours_costed - (36.0 + 1440.0 + 360.0) / 3600.0).abs() < 1e-12);
+        assert_eq!(c.impacts_left, 200);
+        assert!((c.cpu_hours_left - 4500.0 / 3600.0).abs() < 1e-12);
+        assert_eq!(c.impacts_left_unestimated, 90);
+        assert!(c
+            .describe()
+            .contains("the 110 left take about 1.2 core-hours more"));
+        assert!(c
+            .describe()
+            .contains("(90 more in ensembles with no recorded cost yet)"));
+    }
 }
