@@ -57,7 +57,12 @@ const TRAPPED: Cause = Cause {
 
 const BOX_AT_10_DEG: Cause = Cause {
     text: "At theta_I = 10 deg the incident grain and its forward ejecta travel far along x in the 35 cm box; rebounds and ejecta that reach a wall are turned back into the scene.",
-    evidence: Evidence::Argued,
+    evidence: Evidence::Measured("the ejections themselves stay clear of the walls: at 10 deg 1 of 751 FCC ejecta and 6 of 4,715 RP ejecta cross z_th more than 12.5 cm from the collision (`python3 tools/edge-ejecta.py results`, the 1,069 impacts of 2026-12-21)"),
+};
+
+const FCC_EDGE: Cause = Cause {
+    text: "On the FCC bed the impact's wave runs through the lattice to the box's walls and lifts grains at its edges over z_th, 15 cm and more from the collision and a median 36 ms after launch: ejections of the box, not of the splash, counted in n and in the groups.",
+    evidence: Evidence::Measured("3.1 to 6.2 % of the FCC ejecta at 40 m/s and 40 to 90 deg cross more than 12.5 cm from the collision, 0.4 to 1.1 % at 25 m/s, none at 10 m/s, and at most 0.2 % of RP's; leaving them out moves G1's energy share by 0.003 at most (`python3 tools/edge-ejecta.py results`, the 1,069 impacts of 2026-12-21)"),
 };
 
 const PAPER_ENERGY: Cause = Cause {
@@ -127,6 +132,9 @@ fn causes_of(c: &Comparison) -> Vec<Cause> {
         "Fig. 10b,c" => vec![FEW_EJECTA, GROUP_PERIOD, THRESHOLD],
         _ => vec![THRESHOLD],
     };
+    if fcc && matches!(c.figure, "Fig. 3" | "Fig. 10b,c") {
+        v.insert(1, FCC_EDGE);
+    }
     if fcc {
         v.insert(0, FCC_COUNT);
         if c.figure == "Fig. 10a" {
