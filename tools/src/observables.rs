@@ -267,7 +267,7 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
     let nm = Moments::of(&n).expect("an ensemble has impacts");
     let (theta_means, thetas) = ejection_angles(e);
     let theta = Moments::of(&theta_means);
-    let speed = Moments::of(&splash_mean_speeds(e, sc.velocity_m_s));
+    let speed = Moments::of(&splash_means(e, None, sc.velocity_m_s));
     let (e_b, e_e) = energies(&c, e.speed_m_s, m);
     let e_e = e_e.unwrap_or(0.0);
     let e_e_exact = mean_of(&e.impacts, |a| Some(a.energy_exact_j)).unwrap_or(0.0);
@@ -346,31 +346,29 @@ fn stopped_by(e: &Ensemble, rule: StopRule) -> usize {
     e.impacts.iter().filter(|a| a.stop_rule == rule).count()
 }
 
-/// Mean over impacts of each splash's mean |V_E,k| (or |V_E| for `None`) divided by `vs`.
-fn component_norm_mean(e: &Ensemble, k: Option<usize>, vs: f64) -> Option<f64> {
-    mean_of(&e.impacts, |a| {
-        let n = a.ejecta.len();
-        (n > 0).then(|| {
-            a.ejecta
+/// Each splash's mean |V_E,k| (or |V_E| for `None`) divided by `vs`, splashes without
+/// ejecta left out.
+fn splash_means(e: &Ensemble, k: Option<usize>, vs: f64) -> Vec<f64> {
+    e.impacts
+        .iter()
+        .filter(|a| !a.ejecta.is_empty())
+        .map(|a| {
+            let sum: f64 = a
+                .ejecta
                 .iter()
                 .map(|x| match k {
                     Some(k) => x.velocity_m_s[k].abs(),
                     None => x.speed_m_s,
                 })
-                .sum::<f64>()
-                / n as f64
-                / vs
+                .sum();
+            sum / a.ejecta.len() as f64 / vs
         })
-    })
+        .collect()
 }
 
-/// Each splash's mean |V_E| divided by `vs` (splashes without ejecta left out).
-fn splash_mean_speeds(e: &Ensemble, vs: f64) -> Vec<f64> {
-    e.impacts
-        .iter()
-        .filter(|a| !a.ejecta.is_empty())
-        .map(|a| a.ejecta.iter().map(|x| x.speed_m_s).sum::<f64>() / a.ejecta.len() as f64 / vs)
-        .collect()
+/// Mean over the splashes of [`splash_means`].
+fn component_norm_mean(e: &Ensemble, k: Option<usize>, vs: f64) -> Option<f64> {
+    stats::mean(&splash_means(e, k, vs))
 }
 
 /// G1's share of the paper's E_E (paper, Fig. 10 caption) from per-impact sums: each
