@@ -783,10 +783,7 @@ fn report_of_a_partial_run_is_labelled_partial_everywhere() {
     report_into(&run_dir, &out);
     let label = "partial: 6 of 8 planned impacts";
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(
-        md.contains(&format!("**This report is partial ({label}).**")),
-        "{md}"
-    );
+    assert!(md.contains(&format!("**This report is {label}.**")), "{md}");
     for n in 2..=10 {
         let svg = &figure_files(&out, n, ".svg")[0];
         assert!(

@@ -45,7 +45,7 @@ fn summary(s: &mut String, l: &Loaded) {
     if let Some(label) = l.partial_label() {
         let _ = writeln!(
             s,
-            "**This report is partial ({label}).** Its numbers and figures are those of the impacts run so far; the run continues.\n"
+            "**This report is {label}.** Its numbers and figures are those of the impacts run so far; the run continues.\n"
         );
     }
     let _ = writeln!(
