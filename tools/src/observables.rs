@@ -82,6 +82,15 @@ impl Ensemble {
             .iter()
             .flat_map(|a| a.ejecta.iter().map(|e| (e.velocity_m_s, e.group)))
     }
+    /// Each splash's mean of `f` over its ejecta, splashes without ejecta left out:
+    /// the per-impact values whose mean and standard error an ensemble reports.
+    pub fn splash_means(&self, f: impl Fn(&Ejecta) -> f64) -> Vec<f64> {
+        self.impacts
+            .iter()
+            .filter(|a| !a.ejecta.is_empty())
+            .map(|a| a.ejecta.iter().map(&f).sum::<f64>() / a.ejecta.len() as f64)
+            .collect()
+    }
 }
 
 /// Groups analyses by (bed, V_I, theta_I), sorted by bed, speed, angle.
@@ -349,21 +358,11 @@ fn stopped_by(e: &Ensemble, rule: StopRule) -> usize {
 /// Each splash's mean |V_E,k| (or |V_E| for `None`) divided by `vs`, splashes without
 /// ejecta left out.
 fn splash_means(e: &Ensemble, k: Option<usize>, vs: f64) -> Vec<f64> {
-    e.impacts
-        .iter()
-        .filter(|a| !a.ejecta.is_empty())
-        .map(|a| {
-            let sum: f64 = a
-                .ejecta
-                .iter()
-                .map(|x| match k {
-                    Some(k) => x.velocity_m_s[k].abs(),
-                    None => x.speed_m_s,
-                })
-                .sum();
-            sum / a.ejecta.len() as f64 / vs
-        })
-        .collect()
+    let speed = |x: &Ejecta| match k {
+        Some(k) => x.velocity_m_s[k].abs(),
+        None => x.speed_m_s,
+    };
+    e.splash_means(speed).into_iter().map(|m| m / vs).collect()
 }
 
 /// Mean over the splashes of [`splash_means`].

@@ -57,21 +57,10 @@ fn surface_angle_row(
     mine: &[&Ensemble],
     lift: f64,
 ) {
-    let splash_means = |x: &Ensemble| -> Vec<f64> {
-        x.impacts
-            .iter()
-            .filter(|a| !a.ejecta.is_empty())
-            .map(|a| {
-                let sum: f64 = a
-                    .ejecta
-                    .iter()
-                    .map(|j| surface_angle_deg(j.velocity_m_s, lift))
-                    .sum();
-                sum / a.ejecta.len() as f64
-            })
-            .collect()
-    };
-    let per_ensemble: Vec<f64> = mine.iter().filter_map(|x| mean(&splash_means(x))).collect();
+    let per_ensemble: Vec<f64> = mine
+        .iter()
+        .filter_map(|x| mean(&x.splash_means(|j| surface_angle_deg(j.velocity_m_s, lift))))
+        .collect();
     let at_crossing = mean(
         &e.iter()
             .filter_map(|s| s.theta_e_mean_deg)
