@@ -25,7 +25,7 @@ use splash::runner::checkpoint::{Checkpoint, ImpactDone};
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze, ImpactAnalysis};
-use crate::BadInput;
+use crate::{BadInput, ToolError};
 
 /// The per-grain table, in the output folder.
 pub const EJECTIONS_FILE: &str = "ejections.csv.zst";
@@ -135,18 +135,6 @@ pub const IMPACT_COLUMNS: [&str; 55] = [
     "wall_s",
     "cpu_s",
 ];
-
-/// Why an export failed: the input (exit 2) or writing a table (exit 1).
-#[derive(Debug, thiserror::Error)]
-pub enum ExportError {
-    #[error("{0}")]
-    Input(#[from] BadInput),
-    #[error("{}: cannot write: {source}", path.display())]
-    Output {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-}
 
 /// What an export wrote.
 #[derive(Debug)]
@@ -427,10 +415,10 @@ impl Tables {
 /// Reads every impact of `source` (a run directory's finished and `.partial` logs, or
 /// MCAP files; `salvage` as in `report`) and writes both tables into `out`, creating
 /// it. Each file is written atomically: a reader sees the old table or the new one.
-pub fn export(source: &Source, salvage: bool, out: &Path) -> Result<ExportOutput, ExportError> {
+pub fn export(source: &Source, salvage: bool, out: &Path) -> Result<ExportOutput, ToolError> {
     let output = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| ExportError::Output { path, source }
+        move |e| ToolError::write(&path, e)
     };
     let mut tables = Tables::new().map_err(output(out))?;
     let read = for_each_impact(source, salvage, |path, li| tables.add(path, &li));

@@ -49,3 +49,20 @@ impl std::fmt::Display for BadInput {
 }
 
 impl std::error::Error for BadInput {}
+
+/// Why a command failed: its input (exit 2) or writing its output (exit 1). Every
+/// message names the file it is about.
+#[derive(Debug, thiserror::Error)]
+pub enum ToolError {
+    #[error("{0}")]
+    Input(#[from] BadInput),
+    #[error("{0}")]
+    Output(String),
+}
+
+impl ToolError {
+    /// Writing or creating `path` failed with `e`.
+    pub fn write(path: &std::path::Path, e: impl std::fmt::Display) -> ToolError {
+        ToolError::Output(format!("{}: cannot write: {e}", path.display()))
+    }
+}

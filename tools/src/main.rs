@@ -8,12 +8,12 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use splash_tools::data::Source;
-use splash_tools::export::{export, ExportError};
-use splash_tools::picture::{picture, PictureError};
+use splash_tools::export::export;
+use splash_tools::picture::picture;
 use splash_tools::replay::{replay, ReplayOptions};
-use splash_tools::report::{report, LoadOptions, ReportError, ReportOptions};
-use splash_tools::vtk::{export_vtk, VtkError};
-use splash_tools::BadInput;
+use splash_tools::report::{report, LoadOptions, ReportOptions};
+use splash_tools::vtk::export_vtk;
+use splash_tools::{BadInput, ToolError};
 
 #[derive(Parser)]
 #[command(
@@ -168,6 +168,14 @@ fn failed(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(EXIT_FAILED)
 }
 
+/// A command's error on stderr, with its exit code.
+fn exit_of(e: ToolError) -> ExitCode {
+    match e {
+        ToolError::Input(e) => bad(e),
+        ToolError::Output(e) => failed(e),
+    }
+}
+
 fn check_height(h: Option<f64>) -> Result<(), BadInput> {
     match h {
         Some(h) if !(h.is_finite() && h > 0.0) => Err(BadInput(format!(
@@ -274,8 +282,7 @@ fn run_report(logs: &Logs, out: Option<PathBuf>, json: bool) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(ReportError::Input(e)) => bad(e),
-        Err(ReportError::Output(e)) => failed(e),
+        Err(e) => exit_of(e),
     }
 }
 
@@ -300,8 +307,7 @@ fn run_compare(a: &Path, b: &Path, out: Option<&Path>, json: bool, salvage: bool
             }
             ExitCode::SUCCESS
         }
-        Err(ReportError::Input(e)) => bad(e),
-        Err(ReportError::Output(e)) => failed(e),
+        Err(e) => exit_of(e),
     }
 }
 
@@ -318,9 +324,8 @@ fn run_splash_function(logs: &Logs, out: &Path) -> ExitCode {
     let doc = splash_tools::splash_function::document(&loaded, &o);
     let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
     text.push('\n');
-    if let Err(e) = std::fs::write(out, text) {
-        eprintln!("splash-tools: error: {}: cannot write: {e}", out.display());
-        return ExitCode::from(EXIT_FAILED);
+    if let Err(e) = splash::store::write_atomic(out, text.as_bytes()) {
+        return exit_of(ToolError::write(out, e));
     }
     eprintln!(
         "splash-tools: wrote {} ({} impacts, {} beds)",
@@ -351,8 +356,7 @@ fn run_export(inputs: &[PathBuf], out: &Path, salvage: bool) -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Err(ExportError::Input(e)) => bad(e),
-        Err(e) => failed(e),
+        Err(e) => exit_of(e),
     }
 }
 
@@ -383,8 +387,7 @@ fn run_export_vtk(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCo
             }
             ExitCode::SUCCESS
         }
-        Err(VtkError::Input(e)) => bad(e),
-        Err(e) => failed(e),
+        Err(e) => exit_of(e),
     }
 }
 
@@ -398,7 +401,6 @@ fn run_picture(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode 
             eprintln!("splash-tools: wrote {}", out.display());
             ExitCode::SUCCESS
         }
-        Err(PictureError::Input(e)) => bad(e),
-        Err(e) => failed(e),
+        Err(e) => exit_of(e),
     }
 }

@@ -230,18 +230,18 @@ pub fn compare_runs(
     b: &crate::data::Source,
     opts: &crate::report::LoadOptions,
     out: Option<&std::path::Path>,
-) -> Result<CompareOutput, crate::report::ReportError> {
-    use crate::report::ReportError;
-    let load = |s| crate::report::load(s, opts).map_err(ReportError::Input);
-    let comparison = compare(&load(a)?, &load(b)?).map_err(ReportError::Input)?;
+) -> Result<CompareOutput, crate::ToolError> {
+    use crate::ToolError;
+    let load = |s| crate::report::load(s, opts).map_err(ToolError::Input);
+    let comparison = compare(&load(a)?, &load(b)?)?;
     let markdown = markdown(&comparison);
     let mut json = serde_json::to_string_pretty(&comparison).expect("JSON serialises");
     json.push('\n');
     let mut files = Vec::new();
     if let Some(dir) = out {
         let output = |p: &std::path::Path| {
-            let p = p.display().to_string();
-            move |e: std::io::Error| ReportError::Output(format!("{p}: cannot write: {e}"))
+            let p = p.to_path_buf();
+            move |e: std::io::Error| ToolError::write(&p, e)
         };
         std::fs::create_dir_all(dir).map_err(output(dir))?;
         for (name, text) in [("compare.md", &markdown), ("compare.json", &json)] {

@@ -18,16 +18,7 @@ use crate::plot;
 use crate::replay::read_one_impact;
 use crate::report::Loaded;
 use crate::rethreshold::rethreshold;
-use crate::BadInput;
-
-/// Why a picture failed: the input (exit 2) or drawing the file (exit 1).
-#[derive(Debug, thiserror::Error)]
-pub enum PictureError {
-    #[error("{0}")]
-    Input(#[from] BadInput),
-    #[error("{0}")]
-    Output(String),
-}
+use crate::{BadInput, ToolError};
 
 /// The picture's title: the impact, its setting, its ejecta by group and its rebound.
 fn title(a: &ImpactAnalysis) -> String {
@@ -64,7 +55,7 @@ pub fn picture(
     k: u32,
     salvage: bool,
     out: &Path,
-) -> Result<Option<String>, PictureError> {
+) -> Result<Option<String>, ToolError> {
     if !out.extension().is_some_and(|e| e == "png" || e == "svg") {
         return Err(BadInput(format!(
             "--out {}: the file name must end in .png or .svg",
@@ -83,7 +74,7 @@ pub fn picture(
         stem.as_deref().unwrap_or("splash"),
         &title(&a),
     );
-    plot::write_to(&f, out).map_err(PictureError::Output)?;
+    plot::write_to(&f, out).map_err(ToolError::Output)?;
     Ok(warning)
 }
 
@@ -150,7 +141,7 @@ fn record_at(loaded: &Loaded, li: &splash::log::LoggedImpact, g: f64) -> ImpactR
 
 /// Draws each ensemble's typical impact as `dir/splash_<ensemble>.png` and `.svg`,
 /// reading its trajectories back from the log it came from.
-pub fn report_pictures(loaded: &Loaded, dir: &Path) -> Result<Vec<ReportPicture>, PictureError> {
+pub fn report_pictures(loaded: &Loaded, dir: &Path) -> Result<Vec<ReportPicture>, ToolError> {
     let mut out = Vec::new();
     for e in &loaded.ensembles {
         let Some((a, n_mean)) = typical(e) else {
@@ -169,7 +160,7 @@ pub fn report_pictures(loaded: &Loaded, dir: &Path) -> Result<Vec<ReportPicture>
         let record = record_at(loaded, &li, g);
         let name = format!("splash_{}", e.id());
         let f = one_splash::figure(&record, &li.frames, g, &name, &title(a));
-        let files = plot::write(&f, dir).map_err(PictureError::Output)?;
+        let files = plot::write(&f, dir).map_err(ToolError::Output)?;
         out.push(ReportPicture {
             ensemble: e.id(),
             impact_index: a.impact_index,

@@ -17,8 +17,8 @@ pub use markdown::markdown;
 
 use crate::data::Source;
 use crate::observables::{self, Observables, Scales};
-use crate::picture::{self, PictureError};
-use crate::BadInput;
+use crate::picture;
+use crate::{BadInput, ToolError};
 
 /// The `--json` document.
 pub fn json_doc(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[PathBuf]) -> Value {
@@ -60,27 +60,17 @@ pub struct ReportOutput {
     pub loaded: Loaded,
 }
 
-/// Errors writing the report's files (exit 1), apart from bad input (exit 2).
-#[derive(Debug)]
-pub enum ReportError {
-    Input(BadInput),
-    Output(String),
-}
-
 /// Loads, analyses and compares; writes the figures and both documents under `opts.out`.
-pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, ReportError> {
-    let (loaded, o) = observables_of(source, &opts.load).map_err(ReportError::Input)?;
+pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, ToolError> {
+    let (loaded, o) = observables_of(source, &opts.load).map_err(ToolError::Input)?;
     let cmp = compare(&o, &loaded.ensembles);
     let mut files = Vec::new();
     let mut pictures = Vec::new();
     if let Some(dir) = &opts.out {
         let label = loaded.partial_label();
         files = crate::figures::write_all(&loaded.ensembles, &o, dir, label.as_deref())
-            .map_err(ReportError::Output)?;
-        pictures = picture::report_pictures(&loaded, dir).map_err(|e| match e {
-            PictureError::Input(e) => ReportError::Input(e),
-            PictureError::Output(e) => ReportError::Output(e),
-        })?;
+            .map_err(ToolError::Output)?;
+        pictures = picture::report_pictures(&loaded, dir)?;
     }
     let mut md = markdown(&loaded, &o, &cmp, &files);
     md.push_str(&picture::markdown(&pictures));
@@ -96,8 +86,8 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Rep
     if let Some(dir) = &opts.out {
         for (name, text) in [("report.md", &md), ("report.json", &json_text)] {
             let p = dir.join(name);
-            std::fs::write(&p, text)
-                .map_err(|e| ReportError::Output(format!("{}: cannot write: {e}", p.display())))?;
+            splash::store::write_atomic(&p, text.as_bytes())
+                .map_err(|e| ToolError::write(&p, e))?;
             files.push(p);
         }
     }

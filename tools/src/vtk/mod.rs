@@ -29,20 +29,8 @@ use splash::log::Container;
 
 use crate::data::{container, Physics};
 use crate::replay::read_one_impact;
-use crate::BadInput;
+use crate::{BadInput, ToolError};
 pub use xml::{collection, polydata, Cells, CollectionEntry, DataArray, PolyData, Values};
-
-/// Why an export failed: the input (exit 2) or writing a file (exit 1).
-#[derive(Debug, thiserror::Error)]
-pub enum VtkError {
-    #[error("{0}")]
-    Input(#[from] BadInput),
-    #[error("{}: cannot write: {source}", path.display())]
-    Output {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-}
 
 /// What an export wrote.
 #[derive(Clone, Debug)]
@@ -151,11 +139,8 @@ pub fn stem(record: &ImpactRecord) -> String {
     )
 }
 
-fn write(path: &Path, text: &str) -> Result<(), VtkError> {
-    std::fs::write(path, text).map_err(|source| VtkError::Output {
-        path: path.to_path_buf(),
-        source,
-    })
+fn write(path: &Path, text: &str) -> Result<(), ToolError> {
+    std::fs::write(path, text).map_err(|e| ToolError::write(path, e))
 }
 
 /// What writing the frames gave: the collection's entries and the point counts.
@@ -173,7 +158,7 @@ fn write_frames(
     frames: &[TrajectoryFrame],
     groups: &HashMap<u32, i32>,
     radius: f64,
-) -> Result<Frames, VtkError> {
+) -> Result<Frames, ToolError> {
     let mut out = Frames {
         entries: Vec::with_capacity(frames.len()),
         points: 0,
@@ -195,7 +180,7 @@ fn write_frames(
 
 /// Writes impact `k` of the shard at `path` under `out` (created if missing); the
 /// collection is written last, so it exists only once every frame does.
-pub fn export_vtk(path: &Path, k: u32, salvage: bool, out: &Path) -> Result<VtkOutput, VtkError> {
+pub fn export_vtk(path: &Path, k: u32, salvage: bool, out: &Path) -> Result<VtkOutput, ToolError> {
     let (li, warning) = read_one_impact(path, k, salvage)?;
     let physics = Physics::from_job_meta(&li.job_meta).ok_or_else(|| {
         BadInput(format!(
@@ -205,10 +190,7 @@ pub fn export_vtk(path: &Path, k: u32, salvage: bool, out: &Path) -> Result<VtkO
     })?;
     let stem = stem(&li.record);
     let folder = out.join(&stem);
-    std::fs::create_dir_all(&folder).map_err(|source| VtkError::Output {
-        path: folder.clone(),
-        source,
-    })?;
+    std::fs::create_dir_all(&folder).map_err(|e| ToolError::write(&folder, e))?;
     let groups = group_of_grains(&li.record);
     let frames = write_frames(&folder, &stem, &li.frames, &groups, physics.radius_m)?;
     let container = match container(&li.job_meta, &li.record.setup.bed) {
