@@ -316,15 +316,20 @@ fn rethreshold_at_the_runners_height_reproduces_the_logged_events() {
     );
 }
 
-/// `splash-tools report RUN_DIR --out OUT`, which must succeed.
-fn report_into(run_dir: &Path, out: &Path) {
+/// `splash-tools COMMAND RUN_DIR --out OUT`, which must succeed.
+fn run_into(command: &str, run_dir: &Path, out: &Path) {
     let (code, _, err) = run(&[
-        "report",
+        command,
         run_dir.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
+}
+
+/// `splash-tools report RUN_DIR --out OUT`, which must succeed.
+fn report_into(run_dir: &Path, out: &Path) {
+    run_into("report", run_dir, out);
 }
 
 /// The files of figure `n` under `out` ending in `ext` (`figNN_*.ext`).
@@ -417,13 +422,7 @@ fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
     use splash_tools::export::{EJECTION_COLUMNS, IMPACT_COLUMNS};
     let dir = smoke();
     let out = tmp("export");
-    let (code, _, err) = run(&[
-        "export",
-        dir.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{err}");
+    run_into("export", dir, &out);
     let (eh, ejections) = csv_table(&out.join("ejections.csv.zst"));
     let (ih, impacts) = csv_table(&out.join("impacts.csv.zst"));
     assert_eq!(eh, EJECTION_COLUMNS);
@@ -503,13 +502,7 @@ fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
 
     // The same logs give the same bytes.
     let again = tmp("export-again");
-    let (code, _, err) = run(&[
-        "export",
-        dir.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{err}");
+    run_into("export", dir, &again);
     for name in ["ejections.csv.zst", "impacts.csv.zst"] {
         assert_eq!(
             std::fs::read(out.join(name)).unwrap(),
@@ -721,13 +714,7 @@ fn picture_draws_one_impact_and_the_report_one_per_ensemble_closest_to_its_mean_
 
     // The report: per ensemble, the impact whose n is closest to the mean (lowest index
     // on a tie), found here from the logs directly.
-    let (code, _, err) = run(&[
-        "report",
-        smoke().to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{err}");
+    report_into(smoke(), &out);
     let doc: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let pictures = doc["pictures"].as_array().unwrap();
