@@ -72,32 +72,20 @@ enum Cmd {
     /// (grains as points with radius, velocity, speed, timing group, grain id; the
     /// container as a box) and a .pvd collection, from the log alone.
     ExportVtk {
-        /// One MCAP shard log.
-        file: PathBuf,
-        /// The impact with this index in its ensemble (as `replay` lists).
-        #[arg(long)]
-        impact: u32,
+        #[command(flatten)]
+        one: OneImpact,
         /// Write the .pvd and a folder of .vtp files here (created if missing).
         #[arg(long)]
         out: PathBuf,
-        /// Read a damaged log up to the damage instead of refusing it.
-        #[arg(long)]
-        salvage: bool,
     },
     /// Draw one impact: its ejecta trajectories from the side and from above and their
     /// heights over time, coloured by timing group, the incident grain in black.
     Picture {
-        /// One MCAP shard log.
-        file: PathBuf,
-        /// The impact with this index in its ensemble (as `replay` lists).
-        #[arg(long)]
-        impact: u32,
+        #[command(flatten)]
+        one: OneImpact,
         /// The picture to write: FILE.png or FILE.svg.
         #[arg(long)]
         out: PathBuf,
-        /// Read a damaged log up to the damage instead of refusing it.
-        #[arg(long)]
-        salvage: bool,
     },
     /// Two runs of the same impacts (same seeds) under two models, pair by pair: every
     /// ensemble's e_R, n, theta_E, r (paper's, translational, with rotation) and
@@ -137,6 +125,19 @@ struct Logs {
     #[arg(long, value_name = "H")]
     z_th_above_surface: Option<f64>,
     /// Read damaged logs up to the damage instead of refusing them.
+    #[arg(long)]
+    salvage: bool,
+}
+
+/// The one impact `export-vtk` and `picture` read.
+#[derive(Args)]
+struct OneImpact {
+    /// One MCAP shard log.
+    file: PathBuf,
+    /// The impact with this index in its ensemble (as `replay` lists).
+    #[arg(long)]
+    impact: u32,
+    /// Read a damaged log up to the damage instead of refusing it.
     #[arg(long)]
     salvage: bool,
 }
@@ -224,18 +225,8 @@ fn main() -> ExitCode {
             out,
             salvage,
         } => run_export(&inputs, &out, salvage),
-        Cmd::ExportVtk {
-            file,
-            impact,
-            out,
-            salvage,
-        } => run_export_vtk(&file, impact, &out, salvage),
-        Cmd::Picture {
-            file,
-            impact,
-            out,
-            salvage,
-        } => run_picture(&file, impact, &out, salvage),
+        Cmd::ExportVtk { one, out } => run_export_vtk(&one, &out),
+        Cmd::Picture { one, out } => run_picture(&one, &out),
     }
 }
 
@@ -361,8 +352,8 @@ fn run_export(inputs: &[PathBuf], out: &Path, salvage: bool) -> ExitCode {
 }
 
 /// `export-vtk`: the collection and frames written into `out`; what was written on stderr.
-fn run_export_vtk(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode {
-    match export_vtk(file, impact, salvage, out) {
+fn run_export_vtk(one: &OneImpact, out: &Path) -> ExitCode {
+    match export_vtk(&one.file, one.impact, one.salvage, out) {
         Ok(o) => {
             if let Some(w) = &o.warning {
                 eprintln!("splash-tools: warning: {w}");
@@ -392,8 +383,8 @@ fn run_export_vtk(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCo
 }
 
 /// `picture`: the file written, on stderr.
-fn run_picture(file: &Path, impact: u32, out: &Path, salvage: bool) -> ExitCode {
-    match picture(file, impact, salvage, out) {
+fn run_picture(one: &OneImpact, out: &Path) -> ExitCode {
+    match picture(&one.file, one.impact, one.salvage, out) {
         Ok(warning) => {
             if let Some(w) = warning {
                 eprintln!("splash-tools: warning: {w}");
