@@ -96,7 +96,7 @@ const THRESHOLD_ENERGY: Cause = Cause {
 };
 
 const ONE_R_FOR_BOTH_BEDS: Cause = Cause {
-    text: "The paper gives one r = 0.12 (Sect. 3.5) without naming a bed, and its own laws make FCC's lower. With E_E = m n |V_E|^2 / 2, E_b = E_I (1 - e_R^2) and n = n0 (1 - e_R^2)(V_I / (zeta sqrt(g d)) - 1), the (1 - e_R^2) cancels: r = m n0 (V_I / (zeta sqrt(g d)) - 1) |V_E|^2 / (2 E_I). The paper's n0 and zeta then give r_FCC / r_RP = (18 / 43) x 0.89 (at 25 m/s) x (|V_E,FCC| / |V_E,RP|)^2, 0.37 at equal ejection speeds: FCC's r would be 0.045 beside RP's 0.12. Ours are 0.038 and 0.111 (ratio 0.34) on the partial sweep of 2026-12-21.",
+    text: "The paper gives one r = 0.12 (Sect. 3.5) without naming a bed, and its own laws make FCC's lower. With E_E = m n |V_E|^2 / 2, E_b = E_I (1 - e_R^2) and n = n0 (1 - e_R^2)(V_I / (zeta sqrt(g d)) - 1), the (1 - e_R^2) cancels: r = m n0 (V_I / (zeta sqrt(g d)) - 1) |V_E|^2 / (2 E_I). The paper's n0 and zeta then give r_FCC / r_RP = (18 / 43) x 0.89 (at 25 m/s) x (|V_E,FCC| / |V_E,RP|)^2, 0.37 at equal ejection speeds: FCC's r would be 0.045 beside RP's 0.12. Our ratio is that of the two beds' r rows above.",
     evidence: Evidence::Argued,
 };
 
