@@ -137,7 +137,7 @@ fn register_font() {
 
 /// Range of the data: on the y axis only the marked series count when there are any,
 /// so a fitted curve's far tail does not stretch the axis.
-fn data_range(p: &Panel, y: bool) -> (f64, f64) {
+pub(crate) fn data_range(p: &Panel, y: bool) -> (f64, f64) {
     let log = if y { p.y_log } else { p.x_log };
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;

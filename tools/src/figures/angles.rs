@@ -1,7 +1,8 @@
 //! Figs. 5-6: distributions of the ejection angle, for every ensemble and by timing group.
 
 use super::series::{
-    bed_names, hist_series, kind_label, marker_of, reference, setting, vline, GROUP_COLORS,
+    bed_names, hist_series, kind_label, marker_of, place_legend, reference, setting, vline,
+    SettingKey, GROUP_COLORS,
 };
 use crate::observables::{theta_e_histogram, Ensemble, Observables};
 use crate::paper;
@@ -43,6 +44,7 @@ pub(super) fn fig5(ens: &[Ensemble]) -> Figure {
         paper::THETA_E_PEAK_FCC_MIN_DEG,
         (0.0, ymax),
     ));
+    place_legend(&mut a);
     panels.push(a);
     for (bi, b) in bed_names(ens).iter().enumerate() {
         let sel: Vec<&Ensemble> = ens.iter().filter(|e| e.bed == *b).collect();
@@ -58,19 +60,13 @@ pub(super) fn fig5(ens: &[Ensemble]) -> Figure {
             x_range: Some((0.0, 90.0)),
             ..Default::default()
         };
-        for (k, e) in sel.iter().enumerate() {
+        let key = SettingKey::of(&sel);
+        for e in &sel {
             let h = theta_e_histogram(&e.ejection_angles_deg(None));
-            p.series.push(hist_series(
-                &format!(
-                    "V_I {} m/s, theta_I {} deg (n = {})",
-                    e.speed_m_s, e.angle_deg, h.total
-                ),
-                PALETTE[k % 8],
-                &kind,
-                &h,
-                false,
-            ));
+            p.series.push(key.histogram(e, &h, false));
         }
+        p.series.extend(key.legend());
+        place_legend(&mut p);
         panels.push(p);
     }
     Figure {
@@ -130,6 +126,7 @@ pub(super) fn fig6(ens: &[Ensemble], o: &Observables) -> Figure {
                 false,
             ));
         }
+        place_legend(&mut p);
         panels.push(p);
     }
     Figure {

@@ -59,7 +59,7 @@ pub(super) fn fig2(o: &Observables) -> Figure {
 pub(super) fn fig3(o: &Observables) -> Figure {
     let st = &o.ensembles;
     let mut p = Panel {
-        title: "n / (1 - e_R^2) versus V_I".into(),
+        title: "n / (1 - e_R^2) versus V_I (error bars: standard deviation)".into(),
         x_label: "incident speed V_I (m/s)".into(),
         y_label: "mean ejected number / (1 - e_R^2)".into(),
         legend: Legend::UpperLeft,

@@ -4,7 +4,7 @@
 use plotters::style::RGBColor;
 
 use crate::observables::{Ensemble, EnsembleStats};
-use crate::plot::{Line, Marker, Panel, Series, PALETTE, PAPER};
+use crate::plot::{Legend, Line, Marker, Panel, Series, PALETTE, PAPER};
 use crate::stats::Histogram;
 
 /// Reads one observable of an ensemble.
@@ -26,9 +26,9 @@ pub(super) fn kind_label(kind: &str) -> String {
     }
 }
 
-/// Distinct values of `f` over the ensembles, sorted.
-pub(super) fn distinct(stats: &[EnsembleStats], f: impl Fn(&EnsembleStats) -> f64) -> Vec<f64> {
-    let mut v: Vec<f64> = stats.iter().map(f).collect();
+/// Distinct values of `f` over the ensembles (or their statistics), sorted.
+pub(super) fn distinct<T>(items: &[T], f: impl Fn(&T) -> f64) -> Vec<f64> {
+    let mut v: Vec<f64> = items.iter().map(f).collect();
     v.sort_by(f64::total_cmp);
     v.dedup();
     v
@@ -206,6 +206,96 @@ pub(super) fn hist_series(
         .map(|(x, &d)| (x, d))
         .collect();
     s
+}
+
+/// Places the legend of a distribution panel off its curves: at the upper left when the
+/// highest point lies in the right quarter of the x range (FCC's ejection angles, which
+/// are near 0 at small angles), else at the upper right over room added above the data.
+/// A legend row takes about 4.5 % of a panel's height, its frame 5 % (Figs. 5, 8, 9).
+pub(super) fn place_legend(p: &mut Panel) {
+    let highest = p
+        .series
+        .iter()
+        .flat_map(|s| &s.points)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .copied();
+    let (lo, hi) = p.x_range.unwrap_or((0.0, 0.0));
+    if highest.is_some_and(|(x, _)| x > lo + 0.75 * (hi - lo)) {
+        p.legend = Legend::UpperLeft;
+        p.headroom = 0.0;
+        return;
+    }
+    let rows = p.series.iter().filter(|s| !s.label.is_empty()).count();
+    let f = (0.05 + 0.045 * rows as f64).min(0.8);
+    let room = f / (1.0 - f);
+    p.legend = Legend::UpperRight;
+    p.headroom = if p.y_log {
+        let (ylo, yhi) = crate::plot::data_range(p, true);
+        (yhi / ylo).powf(room)
+    } else {
+        room
+    };
+}
+
+/// Markers of the speeds, slowest first, in a panel of one bed's ensembles.
+const SPEED_MARKERS: [Marker; 3] = [Marker::Circle, Marker::Square, Marker::Triangle];
+
+/// Grey of the legend's speed markers, which stand for every angle.
+const KEY_GREY: RGBColor = RGBColor(110, 110, 110);
+
+/// One bed's ensembles told apart by setting: colour by theta_I, marker by V_I, and a
+/// legend of a row per angle and a row per speed (7 rows for the paper's 4 x 3 cases,
+/// not 12).
+pub(super) struct SettingKey {
+    speeds: Vec<f64>,
+    angles: Vec<f64>,
+    /// The bed's marker fill ([`marker_of`]), for the speeds' rows.
+    filled: bool,
+}
+
+impl SettingKey {
+    /// The key of `sel`, the ensembles of one bed.
+    pub(super) fn of(sel: &[&Ensemble]) -> SettingKey {
+        SettingKey {
+            speeds: distinct(sel, |e| e.speed_m_s),
+            angles: distinct(sel, |e| e.angle_deg),
+            filled: sel.first().is_some_and(|e| marker_of(&e.bed_kind).1),
+        }
+    }
+
+    /// Histogram `h` of ensemble `e` as a series in its setting's style, unlabelled (the
+    /// key's rows name it); `log_y` as in [`hist_series`].
+    pub(super) fn histogram(&self, e: &Ensemble, h: &Histogram, log_y: bool) -> Series {
+        let color = PALETTE[rank(&self.angles, e.angle_deg) % PALETTE.len()];
+        let mut s = hist_series("", color, &e.bed_kind, h, log_y);
+        s.marker = SPEED_MARKERS[rank(&self.speeds, e.speed_m_s) % SPEED_MARKERS.len()];
+        s
+    }
+
+    /// The legend's rows, as series without points: a line per angle, a marker per speed.
+    pub(super) fn legend(&self) -> Vec<Series> {
+        let angles = self.angles.iter().enumerate().map(|(i, a)| {
+            Series::line(
+                format!("theta_I {a} deg"),
+                PALETTE[i % PALETTE.len()],
+                Line::Solid,
+            )
+        });
+        let speeds = self.speeds.iter().enumerate().map(|(i, v)| {
+            Series::markers(
+                format!("V_I {v} m/s"),
+                KEY_GREY,
+                SPEED_MARKERS[i % SPEED_MARKERS.len()],
+                self.filled,
+            )
+        });
+        angles.chain(speeds).collect()
+    }
+}
+
+/// The position of `x` in the sorted distinct values `v`.
+fn rank(v: &[f64], x: f64) -> usize {
+    v.iter().position(|&y| y == x).unwrap_or(0)
 }
 
 /// The beds' names in the order of the ensembles (which come grouped by bed).

@@ -5,10 +5,11 @@ use plotters::style::RGBColor;
 
 use super::series::{
     bed_names, beds, comp, curve, distinct, hist_series, kind_label, marker_of, nearest,
-    positive_range, reference, setting, sym_range, Getter, Span, GROUP_COLORS,
+    place_legend, positive_range, reference, setting, sym_range, Getter, SettingKey, Span,
+    GROUP_COLORS,
 };
 use crate::observables::{Ensemble, EnsembleStats, Observables};
-use crate::plot::{Figure, Legend, Line, Panel, Series, PALETTE};
+use crate::plot::{Figure, Line, Panel, Series, PALETTE};
 use crate::stats::{self, Histogram};
 
 pub(super) fn fig7(o: &Observables) -> Figure {
@@ -88,6 +89,7 @@ pub(super) fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
         let sel: Vec<&Ensemble> = ens.iter().filter(|e| e.bed == b).collect();
         let kind = sel[0].bed_kind.clone();
         let r = refs.iter().find(|e| e.bed == b).copied();
+        let key = SettingKey::of(&sel);
         for (k, name) in ["V_E,x", "V_E,y", "V_E,z"].iter().enumerate() {
             let all: Vec<f64> = sel.iter().flat_map(|e| comp(e, k, vs, None)).collect();
             let mut p = Panel {
@@ -96,12 +98,6 @@ pub(super) fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
                 y_label: "probability density".into(),
                 y_log: true,
                 x_log: k == 2,
-                legend: if k == 2 {
-                    Legend::LowerLeft
-                } else {
-                    Legend::UpperRight
-                },
-                headroom: if k == 2 { 0.0 } else { 30.0 },
                 ..Default::default()
             };
             let (lo, hi) = if k == 2 {
@@ -111,24 +107,20 @@ pub(super) fn fig8(ens: &[Ensemble], o: &Observables) -> Figure {
                 (-w, w)
             };
             p.x_range = Some((lo, hi));
-            for (i, e) in sel.iter().enumerate() {
+            for e in &sel {
                 let x = comp(e, k, vs, None);
                 let h = if k == 2 {
                     Histogram::log_bins(&x, lo, hi, 16)
                 } else {
                     Histogram::new(&x, lo, hi, 24)
                 };
-                p.series.push(hist_series(
-                    &format!("V_I {} m/s, theta_I {} deg", e.speed_m_s, e.angle_deg),
-                    PALETTE[i % 8],
-                    &kind,
-                    &h,
-                    true,
-                ));
+                p.series.push(key.histogram(e, &h, true));
             }
             if let Some(r) = r {
                 p.series.extend(component_fit(r, k, vs, (lo, hi)));
             }
+            p.series.extend(key.legend());
+            place_legend(&mut p);
             panels.push(p);
         }
     }
@@ -254,7 +246,6 @@ fn vertical_by_group(e: &Ensemble, vs: f64) -> Panel {
         x_log: true,
         y_log: true,
         x_range: Some((lo, hi)),
-        legend: Legend::LowerLeft,
         ..Default::default()
     };
     for g in 1..=3u8 {
@@ -293,5 +284,6 @@ fn vertical_by_group(e: &Ensemble, vs: f64) -> Panel {
             }
         }
     }
+    place_legend(&mut p);
     p
 }
