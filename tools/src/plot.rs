@@ -6,6 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+use image::codecs::png::PngEncoder;
+use image::{ColorType, ImageEncoder};
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -492,16 +494,44 @@ pub fn size(f: &Figure) -> (u32, u32) {
     (PANEL_W * cols, PANEL_H * rows.max(1) + TITLE_H)
 }
 
-/// Writes `f` to `path`: PNG or SVG by its extension (any other is an error).
+/// Writes `f` to `path`, PNG or SVG by its extension (any other is an error), drawn in
+/// memory and written atomically: a reader sees the old figure or the whole new one.
 pub fn write_to(f: &Figure, path: &Path) -> Result<(), String> {
-    register_font();
-    let dims = size(f);
-    let drawn = match path.extension().and_then(|e| e.to_str()) {
-        Some("png") => draw_figure(BitMapBackend::new(path, dims).into_drawing_area(), f),
-        Some("svg") => draw_figure(SVGBackend::new(path, dims).into_drawing_area(), f),
+    let bytes = match path.extension().and_then(|e| e.to_str()) {
+        Some("png") => png(f),
+        Some("svg") => svg(f),
         _ => Err("the file name must end in .png or .svg".into()),
     };
-    drawn.map_err(|e| format!("{}: {e}", path.display()))
+    let bytes = bytes.map_err(|e| format!("{}: {e}", path.display()))?;
+    splash::store::write_atomic(path, &bytes)
+        .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// `f` as a PNG file's bytes.
+fn png(f: &Figure) -> Result<Vec<u8>, DrawErr> {
+    register_font();
+    let (w, h) = size(f);
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    draw_figure(
+        BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area(),
+        f,
+    )?;
+    let mut bytes = Vec::new();
+    PngEncoder::new(&mut bytes)
+        .write_image(&rgb, w, h, ColorType::Rgb8)
+        .map_err(|e| format!("cannot encode the PNG: {e}"))?;
+    Ok(bytes)
+}
+
+/// `f` as an SVG file's bytes.
+fn svg(f: &Figure) -> Result<Vec<u8>, DrawErr> {
+    register_font();
+    let mut text = String::new();
+    draw_figure(
+        SVGBackend::with_string(&mut text, size(f)).into_drawing_area(),
+        f,
+    )?;
+    Ok(text.into_bytes())
 }
 
 /// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
