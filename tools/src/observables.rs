@@ -320,7 +320,7 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         e_b_norm: e_b.map(|x| x / sc.energy_j),
         e_e_norm: e_e / sc.energy_j,
         e_e_exact_norm: e_e_exact / sc.energy_j,
-        speed_norm_mean: comp_mean(None),
+        speed_norm_mean: speed.map(|s| s.mean),
         vx_abs_norm_mean: comp_mean(Some(0)),
         vy_abs_norm_mean: comp_mean(Some(1)),
         vz_abs_norm_mean: comp_mean(Some(2)),
