@@ -2,7 +2,7 @@
 //! mid-splash is bit-identical to one never stopped, on any thread count, and it is a
 //! different impact from the frictionless one on the same seed.
 
-mod common;
+use crate::common;
 
 use common::{small_bed, small_bed_with};
 use glam::DVec3;

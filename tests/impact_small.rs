@@ -1,7 +1,7 @@
 //! One impact on a small bed: launch geometry, detection and the record's invariants.
 
+use crate::common;
 use glam::DVec3;
-mod common;
 
 use common::small_bed;
 use splash::impact::{self, ImpactOptions, Shortcuts};

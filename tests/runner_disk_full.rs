@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::process::Command;
 
-mod common;
+use crate::common;
 use common::{final_logs, temp_dir};
 
 fn splash_run(dir: &Path) -> std::process::Output {

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
-mod common;
+use crate::common;
 use common::{final_logs, signal, splash_run, temp_dir};
 
 /// The smoke job with 8 impacts per ensemble in shards of 3 (an uneven last shard):

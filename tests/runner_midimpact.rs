@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
-mod common;
+use crate::common;
 use common::{signal, splash_run, temp_dir};
 
 /// The smoke job with impacts four times longer (20 ms cap) that save their state

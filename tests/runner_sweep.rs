@@ -1,7 +1,7 @@
 //! `splash run` on small copies of `jobs/smoke.toml`: shard-size invariance, refusals,
 //! damaged checkpoints, `status` and `slurm`.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

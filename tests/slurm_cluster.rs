@@ -25,7 +25,7 @@ use splash::job::Job;
 use splash::rundir::RunDir;
 use splash::runner::checkpoint::Checkpoint;
 
-mod common;
+use crate::common;
 use common::{assert_same_logs, signal, temp_dir};
 
 fn root() -> &'static Path {

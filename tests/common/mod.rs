@@ -1,6 +1,4 @@
-//! Helpers shared by the integration tests (`mod common;` in each).
-//! Each test crate uses only some of them.
-#![allow(dead_code)]
+//! Helpers shared by the integration tests (`use crate::common;` in each module).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
