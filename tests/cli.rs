@@ -1,17 +1,7 @@
 //! The `splash` binary's face: validate's JSON document, bad input, bed files.
 
+use crate::common::{splash, temp_dir};
 use std::path::Path;
-use std::process::Command;
-
-fn splash() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_splash"))
-}
-
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("splash-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// `splash bed fcc --layers 3 --box 8` written to `dir/name`.
 fn small_fcc_bed(dir: &Path, name: &str) -> std::path::PathBuf {
@@ -93,7 +83,7 @@ fn small_bed_round_trips_through_a_bed_file_and_lammps() {
 
 #[test]
 fn bad_input_is_named_and_exits_2() {
-    let dir = temp_dir("bad");
+    let dir = temp_dir("bad-bed-file");
     let out = splash()
         .args(["bed", "rp", "--grains", "0", "--out"])
         .arg(dir.join("x.bed"))

@@ -14,13 +14,14 @@
 //! Coulomb limit while a contact slides, so the sliding grain is compared with the
 //! tangential damping on, the collision, which sticks after it slid, without).
 
+use crate::common::temp_dir;
 use glam::DVec3;
 use splash::lab::crosscheck::lammps_tsuji_input;
 use splash::model::friction::FrictionModel;
 use splash::model::Params;
 use splash::world::World;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 /// Sampling times (s).
@@ -167,13 +168,6 @@ fn worst(a: &[Vec<Grain>], b: &[Vec<Grain>], r: f64, v_scale: f64) -> [f64; 3] {
         }
     }
     m
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("splash-xfric-{name}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
 }
 
 #[test]

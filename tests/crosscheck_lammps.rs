@@ -2,20 +2,14 @@
 //! the exported initial state, Splash's traces, the shared metrics, and, where `lmp` is
 //! installed, the two codes against each other on a small bed.
 
+use crate::common::temp_dir;
 use glam::DVec3;
 use splash::bed::{lammps, Bed, BedKind};
 use splash::lab::crosscheck::{self, Code, PrepareOptions, Traces};
 use splash::model::Params;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("splash-xc-{}-{name}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// Three loose square layers of 7 x 7 grains in an 8 cm box, 0.1 mm apart, at rest: no
 /// settling needed for a cross-check (both codes start from the same state).

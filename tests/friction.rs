@@ -4,11 +4,10 @@
 
 use crate::common;
 
-use common::{small_bed, small_bed_with};
+use common::{run_with_resumes, small_bed, small_bed_with, temp_dir};
 use glam::DVec3;
-use splash::impact::{self, ImpactOptions, ImpactRun, IMPACT_STATE};
+use splash::impact::{self, ImpactOptions, ImpactRun};
 use splash::model::friction::FrictionModel;
-use splash::store::{read_state, write_state};
 use splash::world::{in_pool, World};
 
 fn frictional_options() -> ImpactOptions {
@@ -26,26 +25,10 @@ fn a_frictional_impact_resumes_bit_for_bit_on_any_thread_count() {
     assert!(want.steps > 2000, "a busy impact: {want:?}");
     let (two, _, _) = in_pool(2, || impact::run_impact(&b, &opts)).unwrap();
     assert_eq!(two, want, "two threads");
-    let dir = std::env::temp_dir().join(format!("splash-friction-state-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("friction-state");
     let path = dir.join("impact.state");
-    let mut run = ImpactRun::new(&b, &opts);
-    let mut rule = None;
-    for cut in [want.steps / 3, want.steps / 2, 2 * want.steps / 3] {
-        while run.steps() < cut && rule.is_none() {
-            rule = run.advance();
-        }
-        write_state(&path, IMPACT_STATE, &run.save()).unwrap();
-        drop(run);
-        let payload = read_state(&path, IMPACT_STATE).unwrap().unwrap();
-        run = ImpactRun::resume(&b, &opts, &payload).unwrap();
-    }
-    let rule = loop {
-        if let Some(r) = rule.or_else(|| run.advance()) {
-            break r;
-        }
-    };
-    let (got, got_frames, _) = run.finish(rule);
+    let cuts = [want.steps / 3, want.steps / 2, 2 * want.steps / 3];
+    let (got, got_frames) = run_with_resumes(&b, &opts, &cuts, &path);
     assert_eq!(got, want);
     assert!(got_frames == want_frames, "frames differ");
     // A frictionless state is not a frictional impact's, and the reverse.

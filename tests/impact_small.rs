@@ -3,7 +3,7 @@
 use crate::common;
 use glam::DVec3;
 
-use common::small_bed;
+use common::{run_with_resumes, small_bed, temp_dir};
 use splash::impact::{self, ImpactOptions, Shortcuts};
 
 #[test]
@@ -74,8 +74,7 @@ fn a_head_on_impact_ejects_and_records_consistently() {
 /// times, gives exactly the record and frames of an uninterrupted run.
 #[test]
 fn an_impact_saved_and_resumed_anywhere_is_bit_identical() {
-    use splash::impact::{ImpactRun, IMPACT_STATE};
-    use splash::store::{read_state, write_state};
+    use splash::impact::ImpactRun;
     let b = small_bed();
     let mut opts = ImpactOptions::new(25.0, 40.0, 3);
     opts.max_time = 0.02;
@@ -84,35 +83,14 @@ fn an_impact_saved_and_resumed_anywhere_is_bit_identical() {
         want.ejections.len() > 2 && want.steps > 2000,
         "a busy impact: {want:?}"
     );
-    let dir = std::env::temp_dir().join(format!("splash-impact-state-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("impact.state");
+    let path = temp_dir("impact-state").join("impact.state");
     // Cut early (before the hit), mid-splash, and every 997 steps in one run.
     for cuts in [
         vec![40],
         vec![want.steps / 2],
         (1..want.steps / 997).map(|k| k * 997).collect(),
     ] {
-        let mut run = ImpactRun::new(&b, &opts);
-        let mut rule = None;
-        for &cut in &cuts {
-            while run.steps() < cut && rule.is_none() {
-                rule = run.advance();
-            }
-            if rule.is_some() {
-                break;
-            }
-            write_state(&path, IMPACT_STATE, &run.save()).unwrap();
-            drop(run);
-            let payload = read_state(&path, IMPACT_STATE).unwrap().unwrap();
-            run = ImpactRun::resume(&b, &opts, &payload).unwrap();
-        }
-        let rule = loop {
-            if let Some(r) = rule.or_else(|| run.advance()) {
-                break r;
-            }
-        };
-        let (got, got_frames, _) = run.finish(rule);
+        let (got, got_frames) = run_with_resumes(&b, &opts, &cuts, &path);
         assert_eq!(got, want, "cuts {cuts:?}");
         assert!(got_frames == want_frames, "frames differ, cuts {cuts:?}");
     }

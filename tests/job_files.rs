@@ -178,7 +178,7 @@ fn unreadable_job_names_the_file() {
 
 #[test]
 fn file_beds_resolve_from_the_job_folder() {
-    let dir = std::env::temp_dir().join(format!("splash-job-files-{}", std::process::id()));
+    let dir = crate::common::temp_dir("job-files");
     std::fs::create_dir_all(dir.join("beds")).unwrap();
     std::fs::write(dir.join("beds/mine.bed"), b"placeholder").unwrap();
     let job = dir.join("j.toml");

@@ -2,30 +2,17 @@
 //! resume refused for a damaged checkpoint leaves it `refused (bad input)` with the
 //! reason, never `running` with a dead pid, and `splash status` shows that.
 
+use crate::common::{smoke_job, splash, temp_dir};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn splash() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_splash"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("splash-ending-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::Output;
 
 /// `jobs/smoke.toml` cut to one ensemble of two impacts, written to `dir/job.toml`.
 fn small_job(dir: &Path) -> PathBuf {
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/smoke.toml"))
-            .unwrap()
-            .replace("impacts_per_ensemble = 4", "impacts_per_ensemble = 2")
-            .replace("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]");
-    let p = dir.join("job.toml");
-    std::fs::write(&p, text).unwrap();
-    p
+    let edits = [
+        ("impacts_per_ensemble = 4", "impacts_per_ensemble = 2"),
+        ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
+    ];
+    smoke_job(dir, "job", &edits)
 }
 
 fn run(job: &Path, dir: &Path) -> Output {

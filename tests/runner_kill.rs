@@ -10,19 +10,16 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 
 use crate::common;
-use common::{final_logs, signal, splash_run, temp_dir};
+use common::{final_logs, signal, smoke_job, splash_run, temp_dir};
 
 /// The smoke job with 8 impacts per ensemble in shards of 3 (an uneven last shard):
 /// 16 impacts in 6 shards.
 fn job_file(dir: &Path) -> PathBuf {
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/smoke.toml"))
-            .unwrap()
-            .replace("impacts_per_ensemble = 4", "impacts_per_ensemble = 8")
-            .replace("shard_size = 2", "shard_size = 3");
-    let p = dir.join("kill.toml");
-    std::fs::write(&p, text).unwrap();
-    p
+    let edits = [
+        ("impacts_per_ensemble = 4", "impacts_per_ensemble = 8"),
+        ("shard_size = 2", "shard_size = 3"),
+    ];
+    smoke_job(dir, "kill", &edits)
 }
 
 fn spawn(job: &Path, dir: &Path) -> Child {

@@ -10,21 +10,17 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 
 use crate::common;
-use common::{signal, splash_run, temp_dir};
+use common::{signal, smoke_job, splash_run, temp_dir};
 
 /// The smoke job with impacts four times longer (20 ms cap) that save their state
 /// every 1 ms of wall time, i.e. every look at the clock (256 steps): every kill after
 /// the first save lands on a saved impact.
 fn job_file(dir: &Path) -> PathBuf {
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/smoke.toml"))
-            .unwrap()
-            .replace("checkpoint_every_s = 1\n", "checkpoint_every_s = 0.001\n")
-            .replace("max_time_s = 0.005 ", "max_time_s = 0.02 ");
-    assert!(text.contains("checkpoint_every_s = 0.001") && text.contains("max_time_s = 0.02"));
-    let p = dir.join("midimpact.toml");
-    std::fs::write(&p, text).unwrap();
-    p
+    let edits = [
+        ("checkpoint_every_s = 1\n", "checkpoint_every_s = 0.001\n"),
+        ("max_time_s = 0.005 ", "max_time_s = 0.02 "),
+    ];
+    smoke_job(dir, "midimpact", &edits)
 }
 
 fn spawn(job: &Path, dir: &Path, stderr: &Path) -> Child {

@@ -1,35 +1,10 @@
 //! `splash run` on small copies of `jobs/smoke.toml`: shard-size invariance, refusals,
 //! damaged checkpoints, `status` and `slurm`.
 
-use crate::common;
+use crate::common::{self, smoke_job, splash, temp_dir};
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn splash() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_splash"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("splash-runner-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// `jobs/smoke.toml` with text replacements, written to `dir/NAME.toml`.
-fn job_file(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
-    let mut text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/smoke.toml"))
-            .unwrap();
-    for (from, to) in edits {
-        assert!(text.contains(from), "smoke.toml lacks {from:?}");
-        text = text.replace(from, to);
-    }
-    let p = dir.join(format!("{name}.toml"));
-    std::fs::write(&p, text).unwrap();
-    p
-}
+use std::process::Output;
 
 fn run(job: &Path, dir: &Path, extra: &[&str]) -> Output {
     splash()
@@ -63,7 +38,7 @@ fn records(dir: &Path, ens: &str) -> Vec<splash::impact::record::ImpactRecord> {
 #[test]
 fn one_shard_and_four_shards_give_the_same_impact_records() {
     let t = temp_dir("shards");
-    let one = job_file(
+    let one = smoke_job(
         &t,
         "one",
         &[
@@ -71,7 +46,7 @@ fn one_shard_and_four_shards_give_the_same_impact_records() {
             ("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]"),
         ],
     );
-    let four = job_file(
+    let four = smoke_job(
         &t,
         "four",
         &[
@@ -133,7 +108,7 @@ fn one_shard_and_four_shards_give_the_same_impact_records() {
 #[test]
 fn array_tasks_split_the_shards_and_refuse_a_bad_index() {
     let t = temp_dir("array");
-    let job = job_file(
+    let job = smoke_job(
         &t,
         "job",
         &[("angles_deg = [40.0, 90.0]", "angles_deg = [90.0]")],
@@ -155,7 +130,7 @@ fn array_tasks_split_the_shards_and_refuse_a_bad_index() {
 /// One ensemble of `jobs/smoke.toml` (90 deg, 2 impacts, one shard) run to the end in
 /// `t/run`: the job file and the run directory.
 fn one_ensemble_run(t: &Path) -> (PathBuf, PathBuf) {
-    let job = job_file(
+    let job = smoke_job(
         t,
         "job",
         &[
@@ -174,7 +149,7 @@ fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reporte
     let t = temp_dir("changed");
     let (_, dir) = one_ensemble_run(&t);
 
-    let changed = job_file(
+    let changed = smoke_job(
         &t,
         "job",
         &[
@@ -188,7 +163,7 @@ fn a_changed_job_is_refused_naming_the_field_and_a_damaged_checkpoint_is_reporte
     assert!(stderr(&o).contains("`seed`: 42 -> 43"), "{}", stderr(&o));
 
     // Restore the job; damage the checkpoint: reported, exit 2, file left as it was.
-    let job = job_file(
+    let job = smoke_job(
         &t,
         "job",
         &[
@@ -291,7 +266,7 @@ fn a_run_started_with_other_model_settings_is_refused_naming_the_field() {
 #[test]
 fn pins_in_the_job_file_are_what_the_impacts_run_with() {
     let t = temp_dir("pins");
-    let job = job_file(
+    let job = smoke_job(
         &t,
         "job",
         &[
@@ -331,7 +306,7 @@ fn a_bad_job_exits_2_and_creates_nothing() {
         ("unknown", ("seed = 42", "seed = 42\nsead = 1"), "sead"),
         ("type", ("seed = 42", "seed = \"x\""), "seed"),
     ] {
-        let job = job_file(&t, name, &[edit]);
+        let job = smoke_job(&t, name, &[edit]);
         let dir = t.join(format!("run-{name}"));
         let o = run(&job, &dir, &[]);
         assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
@@ -339,7 +314,7 @@ fn a_bad_job_exits_2_and_creates_nothing() {
         assert!(!dir.exists(), "{name}: the run dir was created");
     }
     // A run directory that cannot be created: a clear error, exit 2.
-    let job = job_file(&t, "ok", &[]);
+    let job = smoke_job(&t, "ok", &[]);
     std::fs::write(t.join("file"), b"x").unwrap();
     let o = run(&job, &t.join("file/run"), &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
@@ -368,7 +343,7 @@ fn shards_finished_in(line: &str) -> Option<String> {
 fn a_sweep_stopped_early_holds_every_ensemble_within_one_shard() {
     use std::io::BufRead;
     let t = temp_dir("breadth");
-    let job = job_file(
+    let job = smoke_job(
         &t,
         "job",
         &[

@@ -1,19 +1,50 @@
 //! Helpers shared by the integration tests (`use crate::common;` in each module).
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::Mutex;
 
-/// A fresh directory `$TMPDIR/splash-runner-PID-NAME`.
+/// A fresh, empty directory `$TMPDIR/splash-test-PID-NAME`. Every integration test runs
+/// in one process, and a second taker of a name would delete the first one's files, so
+/// a name may be taken once: a second call with it panics.
 pub fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("splash-runner-{}-{name}", std::process::id()));
+    static TAKEN: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
+    let fresh = TAKEN.lock().unwrap().insert(name.to_string());
+    assert!(
+        fresh,
+        "temp_dir({name:?}) is taken twice in this test process"
+    );
+    let d = std::env::temp_dir().join(format!("splash-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
+/// The `splash` binary under test.
+pub fn splash() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_splash"))
+}
+
+/// `jobs/smoke.toml` with text replacements, written to `dir/NAME.toml`. Each
+/// replacement must apply, so that a changed smoke job cannot leave a test running
+/// the unedited one.
+pub fn smoke_job(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let mut text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/smoke.toml"))
+            .unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "smoke.toml lacks {from:?}");
+        text = text.replace(from, to);
+    }
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
 /// `splash run JOB --dir DIR --threads 2` with stdout discarded; the caller routes stderr.
 pub fn splash_run(job: &Path, dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_splash"));
+    let mut c = splash();
     c.arg("run")
         .arg(job)
         .arg("--dir")
@@ -108,6 +139,43 @@ pub fn small_bed_with(
     })
     .unwrap()
     .bed
+}
+
+/// One impact of `opts` on `bed` that writes its state to `path`, drops itself and
+/// resumes from the file at each step count of `cuts` (in order; the cuts past its end
+/// are skipped), run to its stop rule: the record and the trajectory frames.
+pub fn run_with_resumes(
+    bed: &splash::bed::Bed,
+    opts: &splash::impact::ImpactOptions,
+    cuts: &[u64],
+    path: &Path,
+) -> (
+    splash::impact::record::ImpactRecord,
+    Vec<splash::impact::record::TrajectoryFrame>,
+) {
+    use splash::impact::{ImpactRun, IMPACT_STATE};
+    use splash::store::{read_state, write_state};
+    let mut run = ImpactRun::new(bed, opts);
+    let mut rule = None;
+    for &cut in cuts {
+        while run.steps() < cut && rule.is_none() {
+            rule = run.advance();
+        }
+        if rule.is_some() {
+            break;
+        }
+        write_state(path, IMPACT_STATE, &run.save()).unwrap();
+        drop(run);
+        let payload = read_state(path, IMPACT_STATE).unwrap().unwrap();
+        run = ImpactRun::resume(bed, opts, &payload).unwrap();
+    }
+    let rule = loop {
+        if let Some(r) = rule.or_else(|| run.advance()) {
+            break r;
+        }
+    };
+    let (record, frames, _) = run.finish(rule);
+    (record, frames)
 }
 
 /// Every checkpoint entry under the run directory: (wall seconds, CPU seconds).
