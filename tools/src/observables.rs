@@ -654,11 +654,27 @@ fn law_fits(ens: &[&Ensemble], picks: Option<&[Vec<usize>]>, p: &Physics) -> Law
     (law, r, r_exact, r_total)
 }
 
+/// The fits of one bed's ensembles: the restitution law per speed and over all speeds,
+/// the ejection law, the energy ratio and the pooled ejection velocities.
 pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
     let mut speeds: Vec<f64> = ens.iter().map(|e| e.speed_m_s).collect();
     speeds.sort_by(f64::total_cmp);
     speeds.dedup();
-    let restitution_by_speed = speeds
+    let (ejection_number, energy_ratio) = law_and_energy_fits(ens, p, speeds.len());
+    BedFits {
+        bed: bed.to_string(),
+        bed_kind: ens.first().map(|e| e.bed_kind.clone()).unwrap_or_default(),
+        restitution_by_speed: restitution_by_speed(ens, &speeds),
+        restitution_all_speeds: restitution_fit(ens, None),
+        ejection_number,
+        energy_ratio,
+        pooled: pooled_velocities(ens),
+    }
+}
+
+/// e_R = A - B sin theta_I fitted at each of `speeds` on that speed's ensembles alone.
+fn restitution_by_speed(ens: &[&Ensemble], speeds: &[f64]) -> Vec<Fit<RestitutionFit>> {
+    speeds
         .iter()
         .map(|&v| {
             let sel: Vec<&Ensemble> = ens.iter().copied().filter(|e| e.speed_m_s == v).collect();
@@ -667,48 +683,37 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
                 f => f,
             }
         })
-        .collect();
-    let restitution_all_speeds = restitution_fit(ens, None);
-    let sizes: Vec<usize> = ens.iter().map(|e| e.impacts.len()).collect();
+        .collect()
+}
+
+const LAW_METHOD: &str = "least squares over the ensembles' means; standard errors from a bootstrap over impacts within each ensemble";
+
+/// The ejection law (paper, Eq. 8) and the energy ratio E_E = r E_b (Fig. 10a) over
+/// the ensembles of `speeds` distinct incident speeds, each with bootstrap errors.
+fn law_and_energy_fits(
+    ens: &[&Ensemble],
+    p: &Physics,
+    speeds: usize,
+) -> (Fit<EjectionLawFit>, Fit<EnergyRatioFit>) {
     let (law, r, r_exact, r_total) = law_fits(ens, None, p);
-    let outputs = if r_total.is_some() { 5 } else { 4 };
-    let (errs, used) = stats::bootstrap_stderrs(
-        &sizes,
-        BOOTSTRAP_REPLICATES,
-        BOOTSTRAP_SEED,
-        outputs,
-        |picks| {
-            let (l, r, rx, rt) = law_fits(ens, Some(picks), p);
-            let (n0, z) = l.unwrap_or((f64::NAN, f64::NAN));
-            let mut v = vec![n0, z, r.unwrap_or(f64::NAN), rx.unwrap_or(f64::NAN)];
-            // Only with rotation, so that a frictionless run draws what it drew before.
-            if r_total.is_some() {
-                v.push(rt.unwrap_or(f64::NAN));
-            }
-            Some(v)
-        },
-    );
-    let method_boot = "least squares over the ensembles' means; standard errors from a bootstrap over impacts within each ensemble";
-    let ejection_number = if speeds.len() < 2 {
-        Fit::no("needs ensembles at two or more incident speeds")
-    } else {
-        match law {
-            None => Fit::no("the ensembles' means do not determine a line"),
-            Some((n0, zeta)) => Fit::Done(EjectionLawFit {
-                n0: Param {
-                    value: n0,
-                    stderr: errs[0],
-                },
-                zeta: Param {
-                    value: zeta,
-                    stderr: errs[1],
-                },
-                ensembles: ens.len(),
-                speeds: speeds.len(),
-                bootstrap_replicates_used: used[0].min(used[1]),
-                method: method_boot,
-            }),
-        }
+    let (errs, used) = law_fit_stderrs(ens, p, r_total.is_some());
+    let ejection_number = match law {
+        _ if speeds < 2 => Fit::no("needs ensembles at two or more incident speeds"),
+        None => Fit::no("the ensembles' means do not determine a line"),
+        Some((n0, zeta)) => Fit::Done(EjectionLawFit {
+            n0: Param {
+                value: n0,
+                stderr: errs[0],
+            },
+            zeta: Param {
+                value: zeta,
+                stderr: errs[1],
+            },
+            ensembles: ens.len(),
+            speeds,
+            bootstrap_replicates_used: used[0].min(used[1]),
+            method: LAW_METHOD,
+        }),
     };
     let energy_ratio = match (r, r_exact) {
         (Some(r), Some(rx)) => Fit::Done(EnergyRatioFit {
@@ -726,10 +731,43 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
             }),
             ensembles: ens.len(),
             bootstrap_replicates_used: used[2..].iter().copied().min().unwrap_or(0),
-            method: method_boot,
+            method: LAW_METHOD,
         }),
         _ => Fit::no("needs an ensemble with a rebound"),
     };
+    (ejection_number, energy_ratio)
+}
+
+/// Bootstrap standard errors of [`law_fits`] over impacts within each ensemble, with the
+/// replicates each used: n0, zeta, r, r_exact and, `with_rotation`, r_total.
+fn law_fit_stderrs(
+    ens: &[&Ensemble],
+    p: &Physics,
+    with_rotation: bool,
+) -> (Vec<Option<f64>>, Vec<usize>) {
+    let sizes: Vec<usize> = ens.iter().map(|e| e.impacts.len()).collect();
+    let outputs = if with_rotation { 5 } else { 4 };
+    stats::bootstrap_stderrs(
+        &sizes,
+        BOOTSTRAP_REPLICATES,
+        BOOTSTRAP_SEED,
+        outputs,
+        |picks| {
+            let (l, r, rx, rt) = law_fits(ens, Some(picks), p);
+            let (n0, z) = l.unwrap_or((f64::NAN, f64::NAN));
+            let mut v = vec![n0, z, r.unwrap_or(f64::NAN), rx.unwrap_or(f64::NAN)];
+            // Only with rotation, so that a frictionless run draws what it drew before.
+            if with_rotation {
+                v.push(rt.unwrap_or(f64::NAN));
+            }
+            Some(v)
+        },
+    )
+}
+
+/// Every ejected grain's velocity over the ensembles: the forms of V_x, V_y and V_z
+/// and the distribution of theta_E.
+fn pooled_velocities(ens: &[&Ensemble]) -> PooledVelocities {
     let all_v: Vec<[f64; 3]> = ens
         .iter()
         .flat_map(|e| e.velocities().map(|x| x.0))
@@ -739,22 +777,14 @@ pub fn bed_fits(bed: &str, ens: &[&Ensemble], p: &Physics) -> BedFits {
         .iter()
         .map(|v| crate::impact::ejection_angle_deg(*v))
         .collect();
-    BedFits {
-        bed: bed.to_string(),
-        bed_kind: ens.first().map(|e| e.bed_kind.clone()).unwrap_or_default(),
-        restitution_by_speed,
-        restitution_all_speeds,
-        ejection_number,
-        energy_ratio,
-        pooled: PooledVelocities {
-            samples: all_v.len(),
-            vx_gaussian_m_s: fit_gaussian(&comp(0)),
-            vy_gaussian_m_s: fit_gaussian(&comp(1)),
-            vz_lognormal_m_s: fit_lognormal(&comp(2)),
-            theta_e_mean_deg: stats::mean(&thetas),
-            theta_e_std_deg: stats::std_dev(&thetas),
-            theta_e_histogram: theta_e_histogram(&thetas),
-        },
+    PooledVelocities {
+        samples: all_v.len(),
+        vx_gaussian_m_s: fit_gaussian(&comp(0)),
+        vy_gaussian_m_s: fit_gaussian(&comp(1)),
+        vz_lognormal_m_s: fit_lognormal(&comp(2)),
+        theta_e_mean_deg: stats::mean(&thetas),
+        theta_e_std_deg: stats::std_dev(&thetas),
+        theta_e_histogram: theta_e_histogram(&thetas),
     }
 }
 
