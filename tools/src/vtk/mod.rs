@@ -139,8 +139,10 @@ pub fn stem(record: &ImpactRecord) -> String {
     )
 }
 
+/// Every VTK file is written atomically, like the tools' other outputs: a viewer that
+/// has an earlier export open never reads a half-written frame.
 fn write(path: &Path, text: &str) -> Result<(), ToolError> {
-    std::fs::write(path, text).map_err(|e| ToolError::write(path, e))
+    splash::store::write_atomic(path, text.as_bytes()).map_err(|e| ToolError::write(path, e))
 }
 
 /// What writing the frames gave: the collection's entries and the point counts.
