@@ -74,7 +74,7 @@ pub fn picture(
         stem.as_deref().unwrap_or("splash"),
         &title(&a),
     );
-    plot::write_to(&f, out).map_err(ToolError::Output)?;
+    plot::write_to(&f, out)?;
     Ok(warning)
 }
 
@@ -160,7 +160,7 @@ pub fn report_pictures(loaded: &Loaded, dir: &Path) -> Result<Vec<ReportPicture>
         let record = record_at(loaded, &li, g);
         let name = format!("splash_{}", e.id());
         let f = one_splash::figure(&record, &li.frames, g, &name, &title(a));
-        let files = plot::write(&f, dir).map_err(ToolError::Output)?;
+        let files = plot::write(&f, dir)?;
         out.push(ReportPicture {
             ensemble: e.id(),
             impact_index: a.impact_index,

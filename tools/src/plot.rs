@@ -12,6 +12,8 @@ use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
+use crate::{BadInput, ToolError};
+
 /// How a series marks its points.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Marker {
@@ -496,15 +498,17 @@ pub fn size(f: &Figure) -> (u32, u32) {
 
 /// Writes `f` to `path`, PNG or SVG by its extension (any other is an error), drawn in
 /// memory and written atomically: a reader sees the old figure or the whole new one.
-pub fn write_to(f: &Figure, path: &Path) -> Result<(), String> {
+pub fn write_to(f: &Figure, path: &Path) -> Result<(), ToolError> {
     let bytes = match path.extension().and_then(|e| e.to_str()) {
         Some("png") => png(f),
         Some("svg") => svg(f),
-        _ => Err("the file name must end in .png or .svg".into()),
+        _ => {
+            let why = "the file name must end in .png or .svg";
+            return Err(BadInput(format!("{}: {why}", path.display())).into());
+        }
     };
-    let bytes = bytes.map_err(|e| format!("{}: {e}", path.display()))?;
-    splash::store::write_atomic(path, &bytes)
-        .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    let bytes = bytes.map_err(|e| ToolError::Output(format!("{}: {e}", path.display())))?;
+    splash::store::write_atomic(path, &bytes).map_err(|e| ToolError::write(path, e))
 }
 
 /// `f` as a PNG file's bytes.
@@ -535,7 +539,7 @@ fn svg(f: &Figure) -> Result<Vec<u8>, DrawErr> {
 }
 
 /// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
-pub fn write(f: &Figure, dir: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn write(f: &Figure, dir: &Path) -> Result<Vec<PathBuf>, ToolError> {
     let png = dir.join(format!("{}.png", f.name));
     let svg = dir.join(format!("{}.svg", f.name));
     write_to(f, &png)?;

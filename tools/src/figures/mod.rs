@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 
 use crate::observables::{Ensemble, Observables};
 use crate::plot::{self, Figure};
+use crate::ToolError;
 
 /// Every figure of the report.
 pub fn figures(ens: &[Ensemble], o: &Observables) -> Vec<Figure> {
@@ -43,8 +44,8 @@ pub fn write_all(
     o: &Observables,
     dir: &Path,
     label: Option<&str>,
-) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+) -> Result<Vec<PathBuf>, ToolError> {
+    std::fs::create_dir_all(dir).map_err(|e| ToolError::write(dir, e))?;
     let mut out = Vec::new();
     for mut f in figures(ens, o) {
         if let Some(label) = label {

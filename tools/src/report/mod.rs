@@ -68,8 +68,7 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Too
     let mut pictures = Vec::new();
     if let Some(dir) = &opts.out {
         let label = loaded.partial_label();
-        files = crate::figures::write_all(&loaded.ensembles, &o, dir, label.as_deref())
-            .map_err(ToolError::Output)?;
+        files = crate::figures::write_all(&loaded.ensembles, &o, dir, label.as_deref())?;
         pictures = picture::report_pictures(&loaded, dir)?;
     }
     let mut md = markdown(&loaded, &o, &cmp, &files);
