@@ -353,41 +353,8 @@ fn decode(path: &Path, bytes: &[u8]) -> Result<Bed, BedFileError> {
 }
 
 fn decode_payload(path: &Path, version: u32, payload: &[u8]) -> Result<Bed, BedFileError> {
-    let corrupt = |what: String| BedFileError::Corrupt {
-        path: path.to_owned(),
-        what,
-    };
-    let bad_header = |source| BedFileError::BadHeader {
-        path: path.to_owned(),
-        source,
-    };
-
-    let (len, rest) = payload
-        .split_first_chunk::<4>()
-        .ok_or_else(|| corrupt("payload shorter than its JSON length prefix".into()))?;
-    let json_len = u32::from_le_bytes(*len) as usize;
-    if rest.len() < json_len {
-        return Err(corrupt(format!(
-            "JSON header of {json_len} bytes overruns the {}-byte payload",
-            payload.len()
-        )));
-    }
-    let (json, floats) = rest.split_at(json_len);
-    let header: Header = serde_json::from_slice(json).map_err(bad_header)?;
-    let springs = match (version, &header.friction) {
-        (BED_FORMAT_VERSION, None) => None,
-        (BED_FORMAT_VERSION_FRICTION, Some(f)) => Some(f.springs),
-        _ => {
-            return Err(corrupt(format!(
-                "a version-{version} file {} a friction header",
-                if header.friction.is_some() {
-                    "with"
-                } else {
-                    "without"
-                }
-            )))
-        }
-    };
+    let (header, floats) = split_header(path, payload)?;
+    let springs = friction_springs(path, version, &header)?;
     let sizes = Sizes::of(&header, springs);
     if sizes.total() != Some(floats.len()) {
         return Err(BedFileError::GrainCount {
@@ -405,31 +372,7 @@ fn decode_payload(path: &Path, version: u32, payload: &[u8]) -> Result<Bed, BedF
     let grains = header.grains as usize;
     let (param_bytes, rest) = floats.split_at(8 * header.param_floats as usize);
     let (state, friction_bytes) = rest.split_at(2 * grains * VEC3_BYTES);
-
-    // Patch the JSON floats with their stored bits, then type-check into Params.
-    let mut params_value = header.params;
-    let slots = float_slots(&mut params_value);
-    if slots.len() != param_bytes.len() / 8 {
-        return Err(corrupt(format!(
-            "params hold {} floats but {} exact values are stored",
-            slots.len(),
-            param_bytes.len() / 8
-        )));
-    }
-    for (slot, bits) in slots.into_iter().zip(param_bytes.chunks_exact(8)) {
-        let x = f64::from_le_bytes(bits.try_into().expect("chunks of 8"));
-        *slot = Value::Number(
-            Number::from_f64(x).ok_or_else(|| corrupt(format!("parameter value {x} stored")))?,
-        );
-    }
-    let params: Params = serde_json::from_value(params_value).map_err(bad_header)?;
-    params
-        .validate()
-        .map_err(|source| BedFileError::InvalidParams {
-            path: path.to_owned(),
-            source,
-        })?;
-
+    let params = exact_params(path, header.params, param_bytes)?;
     let (pos_bytes, vel_bytes) = state.split_at(grains * VEC3_BYTES);
     let positions = vec3s(pos_bytes);
     let velocities = vec3s(vel_bytes);
@@ -448,6 +391,93 @@ fn decode_payload(path: &Path, version: u32, payload: &[u8]) -> Result<Bed, BedF
         notes: header.notes.into_owned(),
         friction,
     })
+}
+
+fn corrupt(path: &Path, what: String) -> BedFileError {
+    BedFileError::Corrupt {
+        path: path.to_owned(),
+        what,
+    }
+}
+
+fn bad_header(path: &Path) -> impl FnOnce(serde_json::Error) -> BedFileError + '_ {
+    move |source| BedFileError::BadHeader {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// The payload's JSON header (after its u32 length) and the bytes after it.
+fn split_header<'p>(
+    path: &Path,
+    payload: &'p [u8],
+) -> Result<(Header<'p>, &'p [u8]), BedFileError> {
+    let (len, rest) = payload
+        .split_first_chunk::<4>()
+        .ok_or_else(|| corrupt(path, "payload shorter than its JSON length prefix".into()))?;
+    let json_len = u32::from_le_bytes(*len) as usize;
+    if rest.len() < json_len {
+        return Err(corrupt(
+            path,
+            format!(
+                "JSON header of {json_len} bytes overruns the {}-byte payload",
+                payload.len()
+            ),
+        ));
+    }
+    let (json, floats) = rest.split_at(json_len);
+    let header: Header = serde_json::from_slice(json).map_err(bad_header(path))?;
+    Ok((header, floats))
+}
+
+/// The spring count of a version-2 file's friction header, `None` for version 1; a
+/// version and header that disagree are corrupt.
+fn friction_springs(
+    path: &Path,
+    version: u32,
+    header: &Header,
+) -> Result<Option<u64>, BedFileError> {
+    match (version, &header.friction) {
+        (BED_FORMAT_VERSION, None) => Ok(None),
+        (BED_FORMAT_VERSION_FRICTION, Some(f)) => Ok(Some(f.springs)),
+        (_, f) => {
+            let with = if f.is_some() { "with" } else { "without" };
+            Err(corrupt(
+                path,
+                format!("a version-{version} file {with} a friction header"),
+            ))
+        }
+    }
+}
+
+/// The header's params with every JSON float replaced by its stored bits
+/// (`param_bytes`, in the order [`float_slots`] walks them), type-checked and validated.
+fn exact_params(path: &Path, mut value: Value, param_bytes: &[u8]) -> Result<Params, BedFileError> {
+    let slots = float_slots(&mut value);
+    if slots.len() != param_bytes.len() / 8 {
+        return Err(corrupt(
+            path,
+            format!(
+                "params hold {} floats but {} exact values are stored",
+                slots.len(),
+                param_bytes.len() / 8
+            ),
+        ));
+    }
+    for (slot, bits) in slots.into_iter().zip(param_bytes.chunks_exact(8)) {
+        let x = f64::from_le_bytes(bits.try_into().expect("chunks of 8"));
+        let stored = Number::from_f64(x)
+            .ok_or_else(|| corrupt(path, format!("parameter value {x} stored")))?;
+        *slot = Value::Number(stored);
+    }
+    let params: Params = serde_json::from_value(value).map_err(bad_header(path))?;
+    params
+        .validate()
+        .map_err(|source| BedFileError::InvalidParams {
+            path: path.to_owned(),
+            source,
+        })?;
+    Ok(params)
 }
 
 /// The byte sizes of a payload's parts after its JSON header, as the header gives
