@@ -49,76 +49,94 @@ pub(crate) struct Context {
 pub(crate) fn context(text: &str, span: std::ops::Range<usize>) -> Context {
     let offset = span.start.min(text.len());
     let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
-    let mut table = String::new();
-    let mut counts: Vec<(String, usize)> = Vec::new();
     // Headers up to and including the error's line.
     let upto = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
-    for line in text[..upto].split('\n') {
-        if let Some((name, array)) = header(line) {
-            table = if array {
-                let n = match counts.iter_mut().find(|(k, _)| k == name) {
-                    Some((_, n)) => {
-                        *n += 1;
-                        *n
-                    }
-                    None => {
-                        counts.push((name.to_string(), 0));
-                        0
-                    }
-                };
-                format!("{name}[{n}]")
-            } else {
-                name.to_string()
-            };
-        }
-    }
+    let table = table_of(&text[..upto]);
     let (_, _, line) = line_col(text, offset);
     let on_header = header(line).is_some();
-    let mut field = None;
-    if !on_header {
-        if let Some(eq) = line.find('=') {
-            let key = line[..eq].trim();
-            let col = offset - line_start;
-            if is_bare_key(key) {
-                let mut path = if table.is_empty() {
-                    key.to_string()
-                } else {
-                    format!("{table}.{key}")
-                };
-                let value = &line[eq + 1..];
-                let value_start = eq + 1 + (value.len() - value.trim_start().len());
-                if col >= value_start && value.trim_start().starts_with('[') {
-                    // One-line array: count the commas at depth 1 before the span.
-                    let mut depth = 0i32;
-                    let mut index = 0usize;
-                    let mut in_string = false;
-                    let mut ok = false;
-                    for (i, c) in line.char_indices().skip_while(|(i, _)| *i < value_start) {
-                        if i >= col {
-                            ok = depth == 1;
-                            break;
-                        }
-                        match c {
-                            '"' => in_string = !in_string,
-                            '[' | '{' if !in_string => depth += 1,
-                            ']' | '}' if !in_string => depth -= 1,
-                            ',' if !in_string && depth == 1 => index += 1,
-                            _ => {}
-                        }
-                    }
-                    if ok {
-                        path = format!("{path}[{index}]");
-                    }
-                }
-                field = Some(path);
-            }
-        }
-    }
+    let field = if on_header {
+        None
+    } else {
+        field_at(line, offset - line_start, &table)
+    };
     Context {
         table,
         on_header,
         field,
     }
+}
+
+/// The table the last line of `text` is in: its last header, with the element index
+/// for an array of tables (`bed[1]`); "" before any header.
+fn table_of(text: &str) -> String {
+    let mut table = String::new();
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for line in text.split('\n') {
+        let Some((name, array)) = header(line) else {
+            continue;
+        };
+        table = if array {
+            let n = match counts.iter_mut().find(|(k, _)| k == name) {
+                Some((_, n)) => {
+                    *n += 1;
+                    *n
+                }
+                None => {
+                    counts.push((name.to_string(), 0));
+                    0
+                }
+            };
+            format!("{name}[{n}]")
+        } else {
+            name.to_string()
+        };
+    }
+    table
+}
+
+/// The dotted path of the field at column `col` of the `key = value` line `line` in
+/// `table`, with the element index when `col` lies in a one-line array; `None` for
+/// another kind of line.
+fn field_at(line: &str, col: usize, table: &str) -> Option<String> {
+    let eq = line.find('=')?;
+    let key = line[..eq].trim();
+    if !is_bare_key(key) {
+        return None;
+    }
+    let path = if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    };
+    let value = &line[eq + 1..];
+    let value_start = eq + 1 + (value.len() - value.trim_start().len());
+    if col >= value_start && value.trim_start().starts_with('[') {
+        if let Some(index) = array_index(line, value_start, col) {
+            return Some(format!("{path}[{index}]"));
+        }
+    }
+    Some(path)
+}
+
+/// The index of the one-line array element (starting at `value_start`) that column
+/// `col` lies in: the commas at depth 1 before it; `None` outside the elements.
+fn array_index(line: &str, value_start: usize, col: usize) -> Option<usize> {
+    let mut depth = 0i32;
+    let mut index = 0usize;
+    let mut in_string = false;
+    for (i, c) in line.char_indices().skip_while(|(i, _)| *i < value_start) {
+        if i >= col {
+            return (depth == 1).then_some(index);
+        }
+        match c {
+            '"' => in_string = !in_string,
+            '[' | '{' if !in_string => depth += 1,
+            ']' | '}' if !in_string => depth -= 1,
+            ',' if !in_string && depth == 1 => index += 1,
+            _ => {}
+        }
+    }
+    None
 }
 
 #[cfg(test)]
