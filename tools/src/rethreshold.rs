@@ -25,7 +25,7 @@
 //!
 //! The threshold must be at or above the capture height: below it grains are not logged.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use glam::DVec3;
 use serde::Serialize;
@@ -173,6 +173,36 @@ fn extrapolated_crossing(b: Sample, h: f64, g: f64) -> Recomputed {
     }
 }
 
+/// A grain first seen above the threshold whose ballistic crossing falls before the
+/// frame it was last below the capture height at: its crossing is not in the log.
+struct Unresolved;
+
+/// The upward crossing of `h` by a grain other than the incident one: between its
+/// samples `prev` and `s`, or, at its first sample `s`, extrapolated back along its
+/// flight (it was below the capture height, <= h, at the frame before, at
+/// `prev_frame_time`, so a crossing earlier than that is [`Unresolved`]).
+fn ejecta_crossing(
+    prev: Option<Sample>,
+    s: Sample,
+    h: f64,
+    g: f64,
+    prev_frame_time: Option<f64>,
+) -> Result<Option<Recomputed>, Unresolved> {
+    match prev {
+        Some(a) => Ok(interpolated_crossing(a, s, h, g, f64::NEG_INFINITY)),
+        None if s.x.z >= h => {
+            let r = extrapolated_crossing(s, h, g);
+            let earliest = prev_frame_time.unwrap_or(f64::NEG_INFINITY);
+            if r.crossing.time >= earliest {
+                Ok(Some(r))
+            } else {
+                Err(Unresolved)
+            }
+        }
+        None => Ok(None),
+    }
+}
+
 /// Recomputes rebound and ejections of `record` from `frames` at height
 /// `height_above_surface` (m) above the record's surface, with gravity `g`.
 pub fn rethreshold(
@@ -188,7 +218,7 @@ pub fn rethreshold(
     // Per grain: its last sample and the time of the frame before the one it first
     // appeared in.
     let mut last: HashMap<u32, Sample> = HashMap::new();
-    let mut done: HashMap<u32, ()> = HashMap::new();
+    let mut done: HashSet<u32> = HashSet::new();
     let mut ejections: Vec<Recomputed> = Vec::new();
     let mut rebound: Option<Recomputed> = None;
     let mut unresolved = 0;
@@ -201,7 +231,7 @@ pub fn rethreshold(
                 v: DVec3::from(f.velocities[i]),
             };
             let prev = last.insert(grain, s);
-            if done.contains_key(&grain) {
+            if done.contains(&grain) {
                 continue;
             }
             let found = if grain == incident {
@@ -211,27 +241,18 @@ pub fn rethreshold(
                     prev.and_then(|a| interpolated_crossing(a, s, h, g, impact_time))
                 }
             } else {
-                match prev {
-                    Some(a) => interpolated_crossing(a, s, h, g, f64::NEG_INFINITY),
-                    None if s.x.z >= h => {
-                        let r = extrapolated_crossing(s, h, g);
-                        // The grain was below the capture height (<= h) at the previous
-                        // frame; a ballistic crossing before that frame is impossible.
-                        let earliest = prev_frame_time.unwrap_or(f64::NEG_INFINITY);
-                        if r.crossing.time >= earliest {
-                            Some(r)
-                        } else {
-                            unresolved += 1;
-                            done.insert(grain, ());
-                            None
-                        }
+                match ejecta_crossing(prev, s, h, g, prev_frame_time) {
+                    Ok(r) => r,
+                    Err(Unresolved) => {
+                        unresolved += 1;
+                        done.insert(grain);
+                        None
                     }
-                    None => None,
                 }
             };
             if let Some(mut r) = found {
                 r.crossing.grain = grain;
-                done.insert(grain, ());
+                done.insert(grain);
                 if grain == incident {
                     rebound = Some(r);
                 } else {
