@@ -6,6 +6,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use serde_json::{json, Value};
+use splash::impact::record::ImpactRecord;
 use splash::log::{read_shard, read_shard_salvage, LoggedImpact};
 
 use crate::data::Physics;
@@ -207,7 +208,14 @@ fn opt(x: Option<f64>, digits: usize) -> String {
 }
 
 fn listing(s: &mut String, slot: usize, li: &LoggedImpact, a: &ImpactAnalysis) {
-    let r = &li.record;
+    setup_lines(s, slot, &li.record);
+    rebound_line(s, &li.record, a);
+    stop_line(s, li);
+    ejecta_lines(s, a);
+}
+
+/// The impact's identity, launch geometry and first contact.
+fn setup_lines(s: &mut String, slot: usize, r: &ImpactRecord) {
     let st = &r.setup;
     let _ = writeln!(
         s,
@@ -225,23 +233,28 @@ fn listing(s: &mut String, slot: usize, li: &LoggedImpact, a: &ImpactAnalysis) {
         r.impact_time
             .map_or_else(|| "never".into(), |t| format!("at {:.4} ms", t * 1e3))
     );
-    match r.rebound {
-        Some(c) => {
-            let _ = writeln!(
-                s,
-                "  rebound: grain {} at {:.4} ms, V_R = ({:.3}, {:.3}, {:.3}) m/s, e_R = {:.4}",
-                c.grain,
-                c.time * 1e3,
-                c.velocity[0],
-                c.velocity[1],
-                c.velocity[2],
-                a.e_r.unwrap_or(f64::NAN)
-            );
-        }
-        None => {
-            let _ = writeln!(s, "  rebound: none (trapped: never rose back through z_th)");
-        }
-    }
+}
+
+fn rebound_line(s: &mut String, r: &ImpactRecord, a: &ImpactAnalysis) {
+    let Some(c) = r.rebound else {
+        let _ = writeln!(s, "  rebound: none (trapped: never rose back through z_th)");
+        return;
+    };
+    let _ = writeln!(
+        s,
+        "  rebound: grain {} at {:.4} ms, V_R = ({:.3}, {:.3}, {:.3}) m/s, e_R = {:.4}",
+        c.grain,
+        c.time * 1e3,
+        c.velocity[0],
+        c.velocity[1],
+        c.velocity[2],
+        a.e_r.unwrap_or(f64::NAN)
+    );
+}
+
+/// How the impact ended, and what was logged of it.
+fn stop_line(s: &mut String, li: &LoggedImpact) {
+    let r = &li.record;
     let _ = writeln!(
         s,
         "  stop rule: {} at {:.3} ms after {} steps (mean {:.0} active grains); {} grains left the box; {} frames every {} ms",
@@ -256,6 +269,10 @@ fn listing(s: &mut String, slot: usize, li: &LoggedImpact, a: &ImpactAnalysis) {
         li.frames.len(),
         li.sample_interval * 1e3
     );
+}
+
+/// The ejection summary and a row per ejected grain.
+fn ejecta_lines(s: &mut String, a: &ImpactAnalysis) {
     let g = &a.groups;
     let _ = writeln!(
         s,
@@ -271,25 +288,26 @@ fn listing(s: &mut String, slot: usize, li: &LoggedImpact, a: &ImpactAnalysis) {
         opt(g[1].energy_share, 3),
         opt(g[2].energy_share, 3),
     );
-    if !a.ejecta.is_empty() {
+    if a.ejecta.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "    {:>7} {:>10} {:>8} {:>8} {:>8} {:>9} {:>5}",
+        "grain", "t (ms)", "V_x", "V_y", "V_z (m/s)", "th_E(deg)", "group"
+    );
+    for e in &a.ejecta {
         let _ = writeln!(
             s,
-            "    {:>7} {:>10} {:>8} {:>8} {:>8} {:>9} {:>5}",
-            "grain", "t (ms)", "V_x", "V_y", "V_z (m/s)", "th_E(deg)", "group"
+            "    {:>7} {:>10.4} {:>8.3} {:>8.3} {:>8.3} {:>9.1} {:>5}",
+            e.grain,
+            e.time_s * 1e3,
+            e.velocity_m_s[0],
+            e.velocity_m_s[1],
+            e.velocity_m_s[2],
+            e.theta_e_deg,
+            format!("G{}", e.group)
         );
-        for e in &a.ejecta {
-            let _ = writeln!(
-                s,
-                "    {:>7} {:>10.4} {:>8.3} {:>8.3} {:>8.3} {:>9.1} {:>5}",
-                e.grain,
-                e.time_s * 1e3,
-                e.velocity_m_s[0],
-                e.velocity_m_s[1],
-                e.velocity_m_s[2],
-                e.theta_e_deg,
-                format!("G{}", e.group)
-            );
-        }
     }
 }
 
