@@ -2,9 +2,8 @@
 //! mid-splash is bit-identical to one never stopped, on any thread count, and it is a
 //! different impact from the frictionless one on the same seed.
 
-use crate::common;
+use crate::common::{run_with_resumes, small_bed, small_bed_with, temp_dir};
 
-use common::{run_with_resumes, small_bed, small_bed_with, temp_dir};
 use glam::DVec3;
 use splash::impact::{self, ImpactOptions, ImpactRun};
 use splash::model::friction::FrictionModel;

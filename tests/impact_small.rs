@@ -1,9 +1,8 @@
 //! One impact on a small bed: launch geometry, detection and the record's invariants.
 
-use crate::common;
+use crate::common::{run_with_resumes, small_bed, temp_dir};
 use glam::DVec3;
 
-use common::{run_with_resumes, small_bed, temp_dir};
 use splash::impact::{self, ImpactOptions, Shortcuts};
 
 #[test]

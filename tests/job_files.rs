@@ -3,6 +3,7 @@
 //! (`# expect: ...`), and the plan is deterministic, independent of the shard size
 //! and split exactly once across array tasks.
 
+use crate::common::temp_dir;
 use splash::job::{impact_seed, BedSource, ImpactId, Job, SweepPlan};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -178,7 +179,7 @@ fn unreadable_job_names_the_file() {
 
 #[test]
 fn file_beds_resolve_from_the_job_folder() {
-    let dir = crate::common::temp_dir("job-files");
+    let dir = temp_dir("job-files");
     std::fs::create_dir_all(dir.join("beds")).unwrap();
     std::fs::write(dir.join("beds/mine.bed"), b"placeholder").unwrap();
     let job = dir.join("j.toml");

@@ -6,8 +6,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use crate::common;
-use common::{final_logs, temp_dir};
+use crate::common::{self, final_logs, temp_dir};
 
 fn splash_run(dir: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_splash"))

@@ -9,8 +9,7 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
-use crate::common;
-use common::{final_logs, signal, smoke_job, splash_run, temp_dir};
+use crate::common::{self, final_logs, signal, smoke_job, splash_run, temp_dir};
 
 /// The smoke job with 8 impacts per ensemble in shards of 3 (an uneven last shard):
 /// 16 impacts in 6 shards.

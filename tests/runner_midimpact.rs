@@ -9,8 +9,7 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
-use crate::common;
-use common::{signal, smoke_job, splash_run, temp_dir};
+use crate::common::{self, signal, smoke_job, splash_run, temp_dir};
 
 /// The smoke job with impacts four times longer (20 ms cap) that save their state
 /// every 1 ms of wall time, i.e. every look at the clock (256 steps): every kill after

@@ -25,8 +25,7 @@ use splash::job::Job;
 use splash::rundir::RunDir;
 use splash::runner::checkpoint::Checkpoint;
 
-use crate::common;
-use common::{assert_same_logs, signal, temp_dir};
+use crate::common::{assert_same_logs, signal, temp_dir};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -1,4 +1,4 @@
-//! Helpers shared by the integration tests (`use crate::common;` in each module).
+//! Helpers shared by the integration tests (`use crate::common::{...}` in each module).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
