@@ -133,18 +133,55 @@ fn recovered_done(
 /// Runs shard `r` on `bed` from where its `.partial` log ends.
 pub(super) fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd, RunError> {
     let shard = ctx.plan.shard(r);
-    let log = ctx.dir.shard_log(&shard.id);
-    let ckpt_path = ctx.dir.shard_checkpoint(&shard.id);
     if ctx.stop.requested().is_some() {
         return Ok(ShardEnd::Stopped);
     }
+    let (mut writer, mut ckpt) = open_shard(ctx, r, bed)?;
+    let ckpt_path = ctx.dir.shard_checkpoint(&shard.id);
+    let n = shard.impacts.len();
+    let bar = ctx.progress.shard(&shard.id, n, ckpt.done.len());
+    for planned in &shard.impacts[ckpt.done.len()..] {
+        if ctx.stop.requested().is_some() {
+            ctx.progress.shard_finished(bar);
+            return Ok(ShardEnd::Stopped);
+        }
+        let opts = ctx.plan.impact_options(planned);
+        let Some(finished) = run_one_impact(ctx, &shard.id, planned, bed, &opts)? else {
+            ctx.progress.shard_finished(bar);
+            return Ok(ShardEnd::Stopped);
+        };
+        let wall = finished.2.wall_seconds;
+        record_impact(
+            ctx,
+            &mut writer,
+            &mut ckpt,
+            planned,
+            finished,
+            bed.params.mass,
+        )?;
+        ctx.progress
+            .impact_done(&bar, &shard.id, ckpt.done.len(), n, wall);
+    }
+    writer.finish()?;
+    ckpt.finished = true;
+    ckpt.write(&ckpt_path)?;
+    ctx.progress.shard_finished(bar);
+    Ok(ShardEnd::Finished)
+}
+
+/// Opens shard `r` to go on: its `.partial` log resumed after its last complete
+/// impact, and a checkpoint that lists exactly those impacts (with the costs its last
+/// checkpoint recorded), written once the log is on disk.
+fn open_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<(ShardWriter, Checkpoint), RunError> {
+    let shard = ctx.plan.shard(r);
+    let log = ctx.dir.shard_log(&shard.id);
+    let ckpt_path = ctx.dir.shard_checkpoint(&shard.id);
     let folder = log.parent().expect("shard logs live in ensemble folders");
     std::fs::create_dir_all(folder)
         .map_err(RunError::io(format!("cannot create {}", folder.display())))?;
     let previous = Checkpoint::read(&ckpt_path)?;
-    let (mut writer, recovered) = ShardWriter::resume(&log, &ctx.meta, &shard_options(bed))?;
-    let mass = bed.params.mass;
-    let mut done = recovered_done(&writer, &shard.impacts, &recovered, mass)?;
+    let (writer, recovered) = ShardWriter::resume(&log, &ctx.meta, &shard_options(bed))?;
+    let mut done = recovered_done(&writer, &shard.impacts, &recovered, bed.params.mass)?;
     ImpactDone::keep_costs(&mut done, previous.as_ref());
     if let Some(p) = &previous {
         if p.done.len() > recovered.len() {
@@ -156,7 +193,7 @@ pub(super) fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd, R
             ));
         }
     }
-    let mut ckpt = Checkpoint {
+    let ckpt = Checkpoint {
         job_fingerprint: ctx.plan.fingerprint.clone(),
         shard: shard.id.clone(),
         impacts_total: shard.impacts.len() as u32,
@@ -165,39 +202,30 @@ pub(super) fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd, R
     };
     fsync_path(writer.partial_path())?;
     ckpt.write(&ckpt_path)?;
-    let n = shard.impacts.len();
-    let bar = ctx.progress.shard(&shard.id, n, ckpt.done.len());
-    for planned in &shard.impacts[recovered.len()..] {
-        if ctx.stop.requested().is_some() {
-            ctx.progress.shard_finished(bar);
-            return Ok(ShardEnd::Stopped);
-        }
-        let opts = ctx.plan.impact_options(planned);
-        let Some((record, frames, cost)) = run_one_impact(ctx, &shard.id, planned, bed, &opts)?
-        else {
-            ctx.progress.shard_finished(bar);
-            return Ok(ShardEnd::Stopped);
-        };
-        writer.write_impact(&record, &frames, ctx.plan.impact.sample_interval_s)?;
-        fsync_path(writer.partial_path())?;
-        let s = impact::summarize(&record, &cost, mass);
-        ckpt.done.push(done_of(planned, &s, Some(&cost)));
-        ckpt.write(&ckpt_path)?;
-        // The impact is in the log and the checkpoint: its state file is spent.
-        remove_spent(&ctx.dir.impact_state(&shard.id))?;
-        {
-            let mut w = ctx.wall.lock().expect("wall lock");
-            w.0 += 1;
-            w.1 += cost.wall_seconds;
-        }
-        ctx.progress
-            .impact_done(&bar, &shard.id, ckpt.done.len(), n, cost.wall_seconds);
-    }
-    writer.finish()?;
-    ckpt.finished = true;
-    ckpt.write(&ckpt_path)?;
-    ctx.progress.shard_finished(bar);
-    Ok(ShardEnd::Finished)
+    Ok((writer, ckpt))
+}
+
+/// Puts a finished impact on disk in the order a crash at any point survives: the log
+/// (fsynced), then the checkpoint that lists it, then the removal of its spent state.
+fn record_impact(
+    ctx: &Ctx,
+    writer: &mut ShardWriter,
+    ckpt: &mut Checkpoint,
+    planned: &PlannedImpact,
+    (record, frames, cost): Finished,
+    mass: f64,
+) -> Result<(), RunError> {
+    writer.write_impact(&record, &frames, ctx.plan.impact.sample_interval_s)?;
+    fsync_path(writer.partial_path())?;
+    let s = impact::summarize(&record, &cost, mass);
+    ckpt.done.push(done_of(planned, &s, Some(&cost)));
+    ckpt.write(&ctx.dir.shard_checkpoint(&ckpt.shard))?;
+    // The impact is in the log and the checkpoint: its state file is spent.
+    remove_spent(&ctx.dir.impact_state(&ckpt.shard))?;
+    let mut w = ctx.wall.lock().expect("wall lock");
+    w.0 += 1;
+    w.1 += cost.wall_seconds;
+    Ok(())
 }
 
 /// The saved state of `planned` in `state_path`, resumed; `None` when there is none or
