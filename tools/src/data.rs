@@ -188,6 +188,57 @@ fn planned_shards(source: &Source) -> Result<(Vec<Planned>, Option<Manifest>), B
     }
 }
 
+/// The file of planned shard `p` and whether it is a `.partial` log: its final name,
+/// else its `.partial`; `None` for a run directory's shard with neither (not started),
+/// an error for a named file that does not exist.
+fn locate(p: &Planned, source: &Source) -> Result<Option<(PathBuf, bool)>, BadInput> {
+    if p.path.exists() {
+        let named_partial = p.path.extension().is_some_and(|e| e == "partial");
+        return Ok(Some((p.path.clone(), named_partial)));
+    }
+    let partial = splash::log::partial_path(&p.path);
+    if partial.exists() {
+        Ok(Some((partial, true)))
+    } else if matches!(source, Source::Files(_)) {
+        Err(BadInput(format!("{}: no such file", p.path.display())))
+    } else {
+        Ok(None)
+    }
+}
+
+/// The impacts of the log at `path`, its state and, where it was salvaged, the damage.
+/// A `.partial` log, or any log with `salvage`, gives its impacts before the first
+/// damage; a finished log read without `salvage` must be whole.
+fn read_impacts(
+    path: &Path,
+    is_partial: bool,
+    salvage: bool,
+) -> Result<(Vec<LoggedImpact>, ShardState, Option<String>), BadInput> {
+    if !(is_partial || salvage) {
+        let impacts = read_shard(path).map_err(|e| {
+            BadInput(match e.offset() {
+                Some(_) => {
+                    format!("{e} (run with --salvage to read the impacts before the damage)")
+                }
+                None => e.to_string(),
+            })
+        })?;
+        return Ok((impacts, ShardState::Complete, None));
+    }
+    let (impacts, err) = read_shard_salvage(path);
+    if let Some(e @ LogError::Io { .. }) = &err {
+        return Err(BadInput(e.to_string()));
+    }
+    let state = if is_partial {
+        ShardState::Partial
+    } else if err.is_some() {
+        ShardState::Salvaged
+    } else {
+        ShardState::Complete
+    };
+    Ok((impacts, state, err.map(|e| e.to_string())))
+}
+
 /// Reads every shard of `source` in turn and hands each impact to `visit`. A finished
 /// log that is damaged is an error (bad input, naming the file and the byte offset)
 /// unless `salvage`, which reads its impacts before the damage. A run directory's
@@ -205,15 +256,7 @@ where
     let (planned, manifest) = planned_shards(source)?;
     let mut infos = Vec::new();
     for p in planned {
-        let partial = splash::log::partial_path(&p.path);
-        let (path, is_partial) = if p.path.exists() {
-            let named_partial = p.path.extension().is_some_and(|e| e == "partial");
-            (p.path.clone(), named_partial)
-        } else if partial.exists() {
-            (partial, true)
-        } else if matches!(source, Source::Files(_)) {
-            return Err(BadInput(format!("{}: no such file", p.path.display())));
-        } else {
+        let Some((path, is_partial)) = locate(&p, source)? else {
             infos.push(ShardInfo {
                 path: p.path.clone(),
                 state: ShardState::Missing,
@@ -225,30 +268,7 @@ where
             continue;
         };
         let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-        let (impacts, state, damage) = if is_partial || salvage {
-            let (impacts, err) = read_shard_salvage(&path);
-            if let Some(LogError::Io { .. }) = err {
-                return Err(BadInput(err.map(|e| e.to_string()).unwrap_or_default()));
-            }
-            let state = if is_partial {
-                ShardState::Partial
-            } else if err.is_some() {
-                ShardState::Salvaged
-            } else {
-                ShardState::Complete
-            };
-            (impacts, state, err.map(|e| e.to_string()))
-        } else {
-            let impacts = read_shard(&path).map_err(|e| {
-                BadInput(match e.offset() {
-                    Some(_) => {
-                        format!("{e} (run with --salvage to read the impacts before the damage)")
-                    }
-                    None => e.to_string(),
-                })
-            })?;
-            (impacts, ShardState::Complete, None)
-        };
+        let (impacts, state, damage) = read_impacts(&path, is_partial, salvage)?;
         infos.push(ShardInfo {
             path: path.clone(),
             state,
