@@ -22,6 +22,14 @@ pub fn ejection_angle_deg(v: [f64; 3]) -> f64 {
     (v.truncate().length() / len).min(1.0).acos().to_degrees()
 }
 
+/// Ejecta that cross z_th farther than this from the collision point (horizontally, m)
+/// are counted apart ([`ImpactAnalysis::ejected_far`]). A splash's own ejecta cross
+/// within it: on the 32k RP bed at most 0.2 % cross beyond, in every ensemble of the
+/// paper's sweep, while on the FCC bed the impact's wave lifts grains at the box's edges
+/// (the collision is within 3 d of the centre of the 35 cm box, so 12.5 cm from it is
+/// 2 to 8 cm from the nearest wall).
+pub const FAR_FROM_COLLISION_M: f64 = 0.125;
+
 /// One ejected grain.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Ejecta {
@@ -29,6 +37,8 @@ pub struct Ejecta {
     /// Crossing time, s since launch.
     pub time_s: f64,
     pub position_m: [f64; 3],
+    /// Horizontal distance of the crossing from the collision point (m).
+    pub from_collision_m: f64,
     pub velocity_m_s: [f64; 3],
     pub speed_m_s: f64,
     pub theta_e_deg: f64,
@@ -74,6 +84,12 @@ pub struct ImpactAnalysis {
     /// From the first contact to the last ejection (s); `None` without ejecta.
     pub ejection_period_s: Option<[f64; 2]>,
     pub groups: [GroupSummary; 3],
+    /// Ejecta that crossed z_th more than [`FAR_FROM_COLLISION_M`] from the collision.
+    pub ejected_far: usize,
+    /// The timing groups of the other ejecta alone, their period ending at the last of
+    /// them: the groups as they would be without the box's edges.
+    #[serde(skip)]
+    pub groups_near: [GroupSummary; 3],
     /// Sums over all ejecta (J).
     pub energy_paper_j: f64,
     pub energy_exact_j: f64,
@@ -144,6 +160,29 @@ pub fn set_shares(groups: &mut [GroupSummary; 3]) {
     }
 }
 
+/// The summaries of the three timing groups of `record`'s ejections, `groups[i]` the
+/// group (0, 1, 2) of ejection `i`, with their energy shares.
+fn group_summaries(record: &ImpactRecord, groups: &[usize], mass: f64) -> [GroupSummary; 3] {
+    let mut out: [GroupSummary; 3] = Default::default();
+    for (k, g) in out.iter_mut().enumerate() {
+        let v: Vec<[f64; 3]> = record
+            .ejections
+            .iter()
+            .zip(groups)
+            .filter(|(_, &i)| i == k)
+            .map(|(c, _)| c.velocity)
+            .collect();
+        *g = summarize_group(&v, mass);
+    }
+    set_shares(&mut out);
+    out
+}
+
+/// The horizontal distance of crossing `c` from the collision point `at` (m).
+fn from_collision(c: &Crossing, at: [f64; 2]) -> f64 {
+    (c.position[0] - at[0]).hypot(c.position[1] - at[1])
+}
+
 /// Analyses one impact record with the grain mass `mass` (kg).
 pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
     let s = &record.setup;
@@ -156,22 +195,19 @@ pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
             grain: c.grain,
             time_s: c.time,
             position_m: c.position,
+            from_collision_m: from_collision(c, s.collision_point),
             velocity_m_s: c.velocity,
             speed_m_s: DVec3::from(c.velocity).length(),
             theta_e_deg: ejection_angle_deg(c.velocity),
             group: g as u8 + 1,
         })
         .collect();
-    let mut groups: [GroupSummary; 3] = Default::default();
-    for (k, g) in groups.iter_mut().enumerate() {
-        let v: Vec<[f64; 3]> = ejecta
-            .iter()
-            .filter(|e| e.group as usize == k + 1)
-            .map(|e| e.velocity_m_s)
-            .collect();
-        *g = summarize_group(&v, mass);
-    }
-    set_shares(&mut groups);
+    let groups = group_summaries(record, &groups_idx, mass);
+    let mut near = record.clone();
+    near.ejections
+        .retain(|c| from_collision(c, s.collision_point) <= FAR_FROM_COLLISION_M);
+    let ejected_far = record.ejections.len() - near.ejections.len();
+    let groups_near = group_summaries(&near, &splash::impact::timing_groups(&near), mass);
     let all: Vec<[f64; 3]> = ejecta.iter().map(|e| e.velocity_m_s).collect();
     let whole = summarize_group(&all, mass);
     let t0 = record.impact_time.unwrap_or(0.0);
@@ -194,6 +230,8 @@ pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
             .reduce(f64::max)
             .map(|t1| [t0, t1]),
         groups,
+        ejected_far,
+        groups_near,
         energy_paper_j: whole.energy_paper_j,
         energy_exact_j: whole.energy_exact_j,
         energy_rotational_j: None,
@@ -299,6 +337,23 @@ mod tests {
         assert!((a.energy_exact_j - 12.5 * m).abs() < tol);
         let ms = (2.0 + 4.0 + 1.0 + 2.0 * 2f64.sqrt()) / 5.0;
         assert!((a.energy_paper_j - 0.5 * m * 5.0 * ms * ms).abs() < tol);
+    }
+
+    /// An ejection more than FAR_FROM_COLLISION_M from the collision is counted apart,
+    /// and the near-only groups end their period at the last ejection kept.
+    #[test]
+    fn far_ejection_is_counted_apart() {
+        let mut r = hand_made();
+        r.ejections[4].position = [0.2, 0.0, 0.1];
+        let a = analyze(&r, 1e-4);
+        assert_eq!(a.ejected_far, 1);
+        assert_eq!(a.ejecta[4].from_collision_m, 0.2);
+        // Still in the impact's own groups: G1 = {1.5, 2}, G2 = {4}, G3 = {6.9, 7} ms.
+        let counts = |g: &[GroupSummary; 3]| g.each_ref().map(|g| g.count);
+        assert_eq!(counts(&a.groups), [2, 1, 2]);
+        // Without it the period is [1, 6.9] ms, thirds at 2.97 and 4.93 ms.
+        assert_eq!(counts(&a.groups_near), [2, 1, 1]);
+        assert_eq!(counts(&analyze(&hand_made(), 1e-4).groups_near), [2, 1, 2]);
     }
 
     #[test]

@@ -33,7 +33,7 @@ use serde::Serialize;
 use splash::impact::record::StopRule;
 
 use crate::data::Physics;
-use crate::impact::{Ejecta, ImpactAnalysis};
+use crate::impact::{Ejecta, ImpactAnalysis, FAR_FROM_COLLISION_M};
 use crate::stats::{
     self, fit_gaussian, fit_lognormal, fit_power_law_tail, GaussianFit, Histogram, LogNormalFit,
     Moments, PowerLawFit,
@@ -201,6 +201,12 @@ pub struct EnsembleStats {
     pub g1_energy_share_exact: Option<f64>,
     pub g2_energy_share_exact: Option<f64>,
     pub g3_energy_share_exact: Option<f64>,
+    /// Ejecta that crossed z_th more than [`FAR_FROM_COLLISION_M`] from the collision
+    /// (the box's edges), the median of their crossing times (s since launch), and G1's
+    /// share of the paper's E_E with them left out and the groups drawn again.
+    pub ejected_far: usize,
+    pub far_time_median_s: Option<f64>,
+    pub g1_energy_share_near: Option<f64>,
     pub groups: Vec<GroupStats>,
     /// Normalised V_E,x and V_E,y: Gaussian; V_E,z: log-normal (paper, Fig. 8).
     pub vx_norm_gaussian: Option<GaussianFit>,
@@ -332,12 +338,52 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         g1_energy_share_exact: share_x(0),
         g2_energy_share_exact: share_x(1),
         g3_energy_share_exact: share_x(2),
+        ejected_far: e.impacts.iter().map(|a| a.ejected_far).sum(),
+        far_time_median_s: far_time_median(e),
+        g1_energy_share_near: g1_share_near(e, m),
         vx_norm_gaussian: fit_gaussian(&norm(0, None)),
         vy_norm_gaussian: fit_gaussian(&norm(1, None)),
         vz_norm_lognormal: fit_lognormal(&norm(2, None)),
         g1_vz_norm_power_law: fit_power_law_tail(&norm(2, Some(1)), POWER_LAW_MIN_TAIL),
         groups,
     }
+}
+
+/// The median crossing time of the ensemble's ejecta far from the collision.
+fn far_time_median(e: &Ensemble) -> Option<f64> {
+    let mut t: Vec<f64> = e
+        .impacts
+        .iter()
+        .flat_map(|a| &a.ejecta)
+        .filter(|x| x.from_collision_m > FAR_FROM_COLLISION_M)
+        .map(|x| x.time_s)
+        .collect();
+    stats::median(&mut t)
+}
+
+/// G1's share of the paper's E_E over the ensemble from each impact's groups without
+/// its far ejecta: per group E = m (N / impacts) (S / N)^2 / 2 with N the group's
+/// ejecta and S their summed speeds, as [`group_stats`] pools them.
+fn g1_share_near(e: &Ensemble, m: f64) -> Option<f64> {
+    let impacts = e.impacts.len() as f64;
+    let energy: Vec<f64> = (0..3)
+        .map(|k| {
+            let (n, sum) = e.impacts.iter().fold((0usize, 0.0), |(n, sum), a| {
+                let g = &a.groups_near[k];
+                (
+                    n + g.count,
+                    sum + g.count as f64 * g.speed_mean_m_s.unwrap_or(0.0),
+                )
+            });
+            if n == 0 {
+                return 0.0;
+            }
+            let mean = sum / n as f64;
+            0.5 * m * (n as f64 / impacts) * mean * mean
+        })
+        .collect();
+    let total: f64 = energy.iter().sum();
+    (total > 0.0).then(|| energy[0] / total)
 }
 
 /// Each splash's mean ejection angle, and every ejected grain's angle (deg).
@@ -820,7 +866,7 @@ pub fn observables(ens: &[Ensemble], p: &Physics, sc: &Scales) -> Observables {
 mod tests {
     use super::*;
     use crate::impact::{analyze, Ejecta, GroupSummary};
-    use splash::impact::record::StopRule;
+    use splash::impact::record::{ImpactRecord, StopRule};
 
     const P: Physics = Physics {
         mass_kg: 1e-4,
@@ -835,6 +881,7 @@ mod tests {
                 grain: k as u32,
                 time_s: 1e-3,
                 position_m: [0.0; 3],
+                from_collision_m: 0.0,
                 velocity_m_s: [0.0, 0.0, 1.0],
                 speed_m_s: 1.0,
                 theta_e_deg: 90.0,
@@ -863,7 +910,9 @@ mod tests {
             energy_rotational_j: None,
             theta_e_mean_deg: (n > 0).then_some(90.0),
             ejection_period_s: None,
+            groups_near: groups.clone(),
             groups,
+            ejected_far: 0,
             ejecta,
             stop_rule: StopRule::Settled,
             end_time_s: 0.01,
@@ -1005,6 +1054,34 @@ mod tests {
         assert!((sc.velocity_m_s - 0.2f64.sqrt()).abs() < 1e-15);
         // Identical impacts: every bootstrap replicate gives the same share.
         assert!(s.g1_energy_share_sem.unwrap() < 1e-12);
+    }
+
+    /// Without far ejecta the near-only share is the reported share (the same pooling);
+    /// an ejection moved to the box's edge is counted apart and the groups of its
+    /// impact are drawn again without it.
+    #[test]
+    fn far_ejecta_are_counted_apart_and_the_near_share_regroups() {
+        let r = crate::impact::tests_support::hand_made();
+        let mut b = r.clone();
+        b.setup.impact_index = 1;
+        let both = |b: &ImpactRecord| {
+            let an = vec![analyze(&r, P.mass_kg), analyze(b, P.mass_kg)];
+            let ens = ensembles(an, |_| "rp".into());
+            ensemble_stats(&ens[0], &P, &Scales::new(&P, 0.01))
+        };
+        let s = both(&b);
+        assert_eq!((s.ejected_far, s.far_time_median_s), (0, None));
+        assert!((s.g1_energy_share_near.unwrap() - s.g1_energy_share.unwrap()).abs() < 1e-12);
+        // Impact 1's last ejection (7 ms) crosses 20 cm from the collision.
+        b.ejections[4].position[0] = 0.2;
+        let s = both(&b);
+        assert_eq!((s.ejected_far, s.far_time_median_s), (1, Some(7e-3)));
+        // Impact 1 without it: period [1, 6.9] ms, G1 {2, 4}, G2 {1}, G3 {sqrt 2} m/s.
+        // Pooled with impact 0: G1 4 ejecta of mean speed 3, G2 2 of 1, G3 3 of sqrt 2,
+        // so E = m/2 (N/2) mean^2 gives 9 : 0.5 : 1.5.
+        assert!((s.g1_energy_share_near.unwrap() - 9.0 / 11.0).abs() < 1e-12);
+        // The reported share keeps every ejection, the far one too.
+        assert!((s.g1_energy_share.unwrap() - 9.0 / 11.5).abs() < 1e-12);
     }
 
     /// The bootstrap's share formula, on all impacts once, is the share the ensemble

@@ -14,6 +14,21 @@ pub fn mean(x: &[f64]) -> Option<f64> {
     (!x.is_empty()).then(|| x.iter().sum::<f64>() / x.len() as f64)
 }
 
+/// The median of `x` (the mean of the two middle values for an even count); `None`
+/// when empty. Sorts `x` in place.
+pub fn median(x: &mut [f64]) -> Option<f64> {
+    if x.is_empty() {
+        return None;
+    }
+    x.sort_unstable_by(f64::total_cmp);
+    let h = x.len() / 2;
+    Some(if x.len() % 2 == 1 {
+        x[h]
+    } else {
+        0.5 * (x[h - 1] + x[h])
+    })
+}
+
 /// Sample standard deviation (divisor n - 1); `None` for fewer than two values.
 pub fn std_dev(x: &[f64]) -> Option<f64> {
     if x.len() < 2 {

@@ -19,6 +19,8 @@ pub enum Evidence {
     Measurable(&'static str),
     /// Measured elsewhere, with the figure and where it was measured.
     Measured(&'static str),
+    /// Measured by this report on the run it reads: the table or rows that show it.
+    InThisReport(&'static str),
 }
 
 /// One candidate cause of a disagreement.
@@ -57,12 +59,12 @@ const TRAPPED: Cause = Cause {
 
 const BOX_AT_10_DEG: Cause = Cause {
     text: "At theta_I = 10 deg the incident grain and its forward ejecta travel far along x in the 35 cm box; rebounds and ejecta that reach a wall are turned back into the scene.",
-    evidence: Evidence::Measured("the ejections themselves stay clear of the walls: at 10 deg 1 of 751 FCC ejecta and 6 of 4,715 RP ejecta cross z_th more than 12.5 cm from the collision (`python3 tools/edge-ejecta.py results`, the 1,069 impacts of 2026-12-21)"),
+    evidence: Evidence::InThisReport("the 10-deg rows of the table \"Ejections far from the collision\": how many ejecta cross z_th more than 12.5 cm from the collision, near the walls"),
 };
 
 const FCC_EDGE: Cause = Cause {
-    text: "On the FCC bed the impact's wave runs through the lattice to the box's walls and lifts grains at its edges over z_th, 15 cm and more from the collision and a median 36 ms after launch: ejections of the box, not of the splash, counted in n and in the groups.",
-    evidence: Evidence::Measured("3.1 to 6.2 % of the FCC ejecta at 40 m/s and 40 to 90 deg cross more than 12.5 cm from the collision, 0.4 to 1.1 % at 25 m/s, none at 10 m/s, and at most 0.2 % of RP's; leaving them out moves G1's energy share by 0.003 at most (`python3 tools/edge-ejecta.py results`, the 1,069 impacts of 2026-12-21)"),
+    text: "On the FCC bed the impact's wave runs through the lattice to the box's walls and lifts grains at its edges over z_th, far from the collision and late: ejections of the box, not of the splash, counted in n and in the groups.",
+    evidence: Evidence::InThisReport("the table \"Ejections far from the collision\": per ensemble, the ejecta that cross z_th more than 12.5 cm from the collision, when they cross, and G1's energy share without them"),
 };
 
 const PAPER_ENERGY: Cause = Cause {
@@ -77,12 +79,12 @@ const GROUP_PERIOD: Cause = Cause {
 
 const FEW_EJECTA: Cause = Cause {
     text: "The last ejection always falls in G3 (it ends the period), so an impact with one ejection has no G1; ensembles of few ejecta (low V_I, FCC) have G1 shares near 0 by the definition.",
-    evidence: Evidence::Measurable("the ensembles table: mean n and the G1 / G2 / G3 shares per ensemble"),
+    evidence: Evidence::InThisReport("the ensembles table: mean n and the G1 / G2 / G3 shares per ensemble"),
 };
 
 const CROSSING: Cause = Cause {
     text: "V_E is read where a grain's centre crosses z_th, 2r above the surface (the paper records it there or earlier; it does not say). Gravity has taken 2 g z_th off v_z^2 by then, so the angle at the crossing is below the angle a grain left the surface with, most for the slow ones.",
-    evidence: Evidence::Measured("the Fig. 4 row \"raised ballistically to the surface\" of the comparison above: on the 1,069 impacts of 2026-12-21 (d2377eb) it moves RP's mean from 55.0 to 65.1 deg and FCC's from 76.3 to 81.4, so the paper's 60 lies between the two readings"),
+    evidence: Evidence::InThisReport("the Fig. 4 rows \"... raised ballistically to the surface\" of the comparison above, which give the mean at the crossing and at the surface"),
 };
 
 const THRESHOLD_COUNT: Cause = Cause {
@@ -102,12 +104,12 @@ const ONE_R_FOR_BOTH_BEDS: Cause = Cause {
 
 const MIXED_GROUPS: Cause = Cause {
     text: "An ensemble's ejecta mix the three timing groups, whose V_z laws differ (Fig. 9: G1's tail is a power law), so the pooled V_z cannot be one log-normal.",
-    evidence: Evidence::Measurable("the Fig. 9 rows: the groups' own fits"),
+    evidence: Evidence::InThisReport("the Fig. 9 rows: the groups' own fits"),
 };
 
 const LARGE_SAMPLES: Cause = Cause {
     text: "A KS test on hundreds to thousands of ejecta resolves departures of a few per cent in the cumulative distribution, which the paper's histograms do not; the paper names the forms by eye.",
-    evidence: Evidence::Measurable("the largest KS distance in the row, against 0.886 / sqrt(n)"),
+    evidence: Evidence::InThisReport("the largest KS distance in the row, against 0.886 / sqrt(n)"),
 };
 
 const LATTICE: Cause = Cause {
@@ -174,7 +176,7 @@ pub fn markdown(s: &mut String, diffs: &[Difference]) {
     let _ = writeln!(
         s,
         "Every row of the comparison above that disagrees with the paper, grouped by figure and bed, with the causes that could explain it. \
-         \"Argued\" is a reason not measured in this report; \"measurable\" names the command that measures it; \"measured\" says where it was."
+         \"Argued\" is a reason not measured in this report; \"measurable\" names the command that measures it; \"measured\" says where it was; \"measured in this report\" names the rows of this report that measure it."
     );
     for group in diffs.chunk_by(|a, b| {
         a.row.figure == b.row.figure && a.row.bed == b.row.bed && same_causes(a, b)
@@ -198,6 +200,7 @@ pub fn markdown(s: &mut String, diffs: &[Difference]) {
                 Evidence::Argued => "argued".to_string(),
                 Evidence::Measurable(cmd) => format!("measurable: `{cmd}`"),
                 Evidence::Measured(what) => format!("measured: {what}"),
+                Evidence::InThisReport(what) => format!("measured in this report: {what}"),
             };
             let _ = writeln!(s, "- {} ({how})", c.text);
         }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use super::compare::Comparison;
 use super::load::Loaded;
 use crate::data::ShardState;
+use crate::impact::FAR_FROM_COLLISION_M;
 use crate::observables::{Fit, Observables, BOOTSTRAP_SEED};
 use crate::rethreshold::Agreement;
 use crate::stats::GaussianFit;
@@ -32,6 +33,7 @@ pub fn markdown(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[Path
     }
     ensembles_table(&mut s, o);
     velocities_table(&mut s, o);
+    far_table(&mut s, o);
     fits_table(&mut s, o);
     comparison_table(&mut s, cmp);
     super::differ::markdown(&mut s, &super::differ::differences(cmp));
@@ -237,6 +239,34 @@ fn velocities_table(s: &mut String, o: &Observables) {
             g(&e.vy_norm_gaussian),
             ln,
             pl
+        );
+    }
+}
+
+/// The ejecta far from the collision (the box's edges) per ensemble, and G1's energy
+/// share with and without them.
+fn far_table(s: &mut String, o: &Observables) {
+    let cm = FAR_FROM_COLLISION_M * 100.0;
+    let _ = writeln!(s, "\n### Ejections far from the collision\n");
+    let _ = writeln!(
+        s,
+        "Ejecta that cross z_th more than {cm} cm (horizontally) from the collision point, the median of their crossing times, \
+         and G1's share of E_E (the paper's) with all ejecta and without those, the timing groups drawn again over the ejecta kept.\n"
+    );
+    let _ = writeln!(s, "| ensemble | ejecta | beyond {cm} cm | their median crossing (ms) | G1 share | G1 share without them |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for e in &o.ensembles {
+        let frac = e.ejected_far as f64 / e.ejected_total.max(1) as f64;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} ({:.1} %) | {} | {} | {} |",
+            e.id,
+            e.ejected_total,
+            e.ejected_far,
+            100.0 * frac,
+            fmt_opt(e.far_time_median_s.map(|t| t * 1e3), 0),
+            fmt_opt(e.g1_energy_share, 3),
+            fmt_opt(e.g1_energy_share_near, 3),
         );
     }
 }
