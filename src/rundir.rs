@@ -8,6 +8,9 @@
 //!   mode.json             the model settings of the job's mode as this run resolved them
 //!   manifest.json         the plan's layout, the beds, and the last invocation
 //!   beds/KEY.bed          one prepared bed per bed spec (Job::bed_key), KEY.json its report
+//!   locks/run.lock        flock of the invocation running the whole job (its pid in it),
+//!                         shared by array tasks (runner::lock)
+//!   locks/task-I-of-N.lock  flock of array task I of N
 //!   ENSEMBLE/shard-NNN.mcap           a finished shard log
 //!   ENSEMBLE/shard-NNN.mcap.partial   a shard log being written (or interrupted)
 //!   ENSEMBLE/shard-NNN.ckpt           the shard's checkpoint

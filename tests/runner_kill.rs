@@ -1,10 +1,12 @@
 //! Nothing lost, nothing twice: a smoke sweep killed with SIGKILL at random moments and
 //! resumed each time ends with exactly the logs of an uninterrupted run, message for
-//! message; SIGTERM stops it within 5 s with exit 3, and it resumes.
+//! message; SIGTERM stops it within 5 s with exit 3, and it resumes; a second run of
+//! a run in progress is refused.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
 use std::sync::OnceLock;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
@@ -106,22 +108,19 @@ fn sigkill_at_random_moments_loses_nothing_and_logs_nothing_twice() {
     resume_to_completion(&job, &dir);
 }
 
-#[test]
-fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
-    baseline();
-    let t = temp_dir("term");
-    let job = job_file(&t);
-    let dir = t.join("run");
-    // Copy the cached bed so the signal lands among impacts.
+/// A run of `job` in a fresh `dir` that holds the baseline's bed, once it has finished
+/// its first impact, and the thread that gathers its stderr.
+fn spawn_until_first_impact(job: &Path, dir: &Path) -> (Child, JoinHandle<String>) {
+    // Copy the cached bed so the run is among impacts at once.
     let beds = baseline().join("beds");
     std::fs::create_dir_all(dir.join("beds")).unwrap();
     for e in std::fs::read_dir(&beds).unwrap() {
         let p = e.unwrap().path();
         std::fs::copy(&p, dir.join("beds").join(p.file_name().unwrap())).unwrap();
     }
-    let mut child = spawn(&job, &dir);
-    // Signal as soon as the first impact is done, so it lands among impacts however fast
-    // the engine is (a fixed delay let the whole run finish first once impacts got faster).
+    let mut child = spawn(job, dir);
+    // Wait for the first impact's line, so the run is among impacts however fast the
+    // engine is (a fixed delay let the whole run finish first once impacts got faster).
     let (tx, rx) = std::sync::mpsc::channel();
     let stderr = child.stderr.take().unwrap();
     let reader = std::thread::spawn(move || {
@@ -139,6 +138,15 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
     });
     rx.recv_timeout(Duration::from_secs(120))
         .expect("the runner finished no impact within 120 s");
+    (child, reader)
+}
+
+#[test]
+fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
+    let t = temp_dir("term");
+    let job = job_file(&t);
+    let dir = t.join("run");
+    let (mut child, reader) = spawn_until_first_impact(&job, &dir);
     let sent = Instant::now();
     signal("-TERM", &child.id().to_string());
     let status = child.wait().unwrap();
@@ -154,6 +162,32 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
     let costs = common::checkpoint_costs(&dir);
     assert_eq!(costs.len(), 16);
     assert!(costs.iter().all(|c| c.0.is_some()), "{costs:?}");
+}
+
+/// A second `splash run` on a run in progress is refused (exit 2, naming the first by
+/// its pid) and leaves the manifest to the first; the run then ends as if alone.
+#[test]
+fn a_second_run_of_a_run_in_progress_is_refused() {
+    let t = temp_dir("twice");
+    let job = job_file(&t);
+    let dir = t.join("run");
+    let (mut child, reader) = spawn_until_first_impact(&job, &dir);
+    let second = splash_run(&job, &dir).output().unwrap();
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    let holder = format!("in use by `splash run` (pid {} on", child.id());
+    assert!(err.contains("run.lock") && err.contains(&holder), "{err}");
+    let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    assert_eq!(manifest["last_invocation"]["pid"], child.id());
+    signal("-TERM", &child.id().to_string());
+    assert_eq!(
+        child.wait().unwrap().code(),
+        Some(3),
+        "{}",
+        reader.join().unwrap()
+    );
+    resume_to_completion(&job, &dir);
 }
 
 /// Runs `job` in `dir` to its end; its logs equal the uninterrupted run's.

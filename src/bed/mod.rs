@@ -3,7 +3,7 @@
 pub mod file;
 pub mod lammps;
 #[cfg(test)]
-mod test_support;
+pub(crate) mod test_support;
 
 use crate::model::friction::FrictionModel;
 use crate::model::{ParamError, Params};

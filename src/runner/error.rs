@@ -73,6 +73,12 @@ pub enum RunError {
     /// A checkpoint cannot be written.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    /// Another invocation runs the same shards ([`super::lock`]).
+    #[error(
+        "{}: the run directory is in use by {holder}. Nothing was changed; re-run when          it has ended (or stop it first: SIGTERM checkpoints and exits).",
+        path.display()
+    )]
+    InUse { path: PathBuf, holder: String },
     /// A shard's `.partial` log disagrees with the plan.
     #[error("{0}")]
     Mismatch(String),
@@ -90,6 +96,7 @@ impl RunError {
                 | RunError::RunDir(_)
                 | RunError::DamagedCheckpoint { .. }
                 | RunError::ForeignCheckpoint { .. }
+                | RunError::InUse { .. }
         )
     }
 

@@ -2,7 +2,8 @@
 //! checkpoints after every impact, resumes, and stops cleanly on a signal.
 //!
 //! [`run`] does, in order: open (or create) the run directory, refusing one that holds
-//! another job ([`crate::rundir`]); check every checkpoint of the shards to run, refusing a
+//! another job ([`crate::rundir`]); lock its share, refusing one that another
+//! invocation runs ([`lock`]); check every checkpoint of the shards to run, refusing a
 //! damaged one ([`checkpoint`]); prepare each bed once per bed spec, cached under
 //! `beds/` by [`Job::bed_key`]; run the shards in a rayon pool of `threads` threads,
 //! each thread taking the next shard in run order (breadth-first across ensembles,
@@ -36,6 +37,7 @@
 
 pub mod checkpoint;
 mod error;
+pub mod lock;
 pub mod progress;
 mod shard;
 
@@ -136,9 +138,11 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport, RunError> {
         return Err(RunError::NoThreads);
     }
     let dir = RunDir::open_for(&opts.dir, job, &plan.impact.shortcuts)?;
+    // Before the manifest, which records this invocation in place of the last.
+    let lock = lock::acquire(&dir, opts.array_task)?;
     let mut manifest = new_manifest(job, &plan, opts);
     manifest.write(&dir)?;
-    let outcome = run_share(job, opts, &plan, &share, &dir);
+    let outcome = run_share(job, opts, &plan, &share, &dir, lock.unlocked.as_deref());
     let statuses = status::collect(&dir, &manifest);
     let inv = &mut manifest.last_invocation;
     inv.impacts_done = statuses.iter().map(|e| e.impacts_done as usize).sum();
@@ -280,6 +284,7 @@ fn run_share(
     plan: &SweepPlan,
     share: &[ShardRef],
     dir: &RunDir,
+    unlocked: Option<&str>,
 ) -> Result<Outcome, RunError> {
     let checkpoints = read_checkpoints(plan, share, dir)?;
     let todo: Vec<ShardRef> = share
@@ -308,6 +313,9 @@ fn run_share(
         impacts_total,
         opts.threads
     ));
+    if let Some(why) = unlocked {
+        progress.line(why);
+    }
     let ctx = Ctx {
         job,
         plan,

@@ -49,7 +49,8 @@ pub fn script(job: &Job, job_path: &Path, dir: &Path, splash: &Path, o: &SlurmOp
 # `splash slurm`; submit with `sbatch THIS_FILE`.
 #
 # Every task writes only its own shards' files in the shared run directory (renamed
-# into place within their directory; no locks across nodes). On SIGUSR1 (sent by SLURM
+# into place within their directory) and holds a flock on locks/task-I-of-N.lock
+# there, so a second copy of a task still running is refused (exit 2). On SIGUSR1 (sent by SLURM
 # 120 s before the time limit, or by `scancel --batch --signal=USR1 JOBID_TASK`) splash
 # stops after the impacts in flight (at most 4 s later), checkpoints and exits 3, and
 # this script requeues its task: SLURM runs it again and it resumes where it stopped.

@@ -1,0 +1,168 @@
+//! One invocation at a time on each share of a run directory: [`RunLock`].
+//!
+//! Two `splash run`s on the same shards would run every impact twice, rewrite each
+//! other's checkpoints and record the wrong invocation in the manifest. So a run of the
+//! whole job holds `locks/run.lock` exclusively, and an array task holds it shared (the
+//! tasks run side by side) and its own `locks/task-I-of-N.lock` exclusively. They are
+//! `flock(2)` locks: the kernel drops them when the process ends, however it ends, so a
+//! kill leaves none behind; on NFS the client passes them to the server, so nodes see
+//! each other's. A file system without locks runs unlocked, with a note saying so.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, Read, Seek, Write};
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
+
+use super::RunError;
+use crate::rundir::{utc_now, RunDir};
+use crate::store;
+
+/// The locks an invocation holds until it is dropped.
+#[derive(Debug)]
+pub struct RunLock {
+    _files: Vec<File>,
+    /// Why the share runs unlocked, when the file system has no locks.
+    pub unlocked: Option<String>,
+}
+
+#[derive(Clone, Copy)]
+enum Kind {
+    Shared,
+    Exclusive,
+}
+
+/// Takes the locks of the share `array_task` (`None`: the whole job) of `dir`, or
+/// refuses with [`RunError::InUse`] naming who holds them. Nothing in `dir` but
+/// `locks/` is touched.
+pub fn acquire(dir: &RunDir, array_task: Option<(u32, u32)>) -> Result<RunLock, RunError> {
+    let locks = dir.root.join("locks");
+    std::fs::create_dir_all(&locks)
+        .map_err(RunError::io(format!("cannot create {}", locks.display())))?;
+    let holder = format!(
+        "pid {} on {}, since {}",
+        std::process::id(),
+        store::host_name(),
+        utc_now()
+    );
+    let run = locks.join("run.lock");
+    let mut files = Vec::new();
+    let wanted = match array_task {
+        None => vec![(run, Kind::Exclusive, format!("`splash run` ({holder})"))],
+        Some((i, n)) => vec![
+            (run, Kind::Shared, "array tasks of this job".into()),
+            (
+                task_lock_path(dir, i, n),
+                Kind::Exclusive,
+                format!("array task {i} of {n} ({holder})"),
+            ),
+        ],
+    };
+    for (path, kind, who) in wanted {
+        match lock(&path, kind, &who)? {
+            Some(f) => files.push(f),
+            None => {
+                return Ok(RunLock {
+                    _files: files,
+                    unlocked: Some(format!(
+                        "{}: this file system has no locks; nothing stops a second \
+                         `splash run` on the same shards",
+                        path.display()
+                    )),
+                })
+            }
+        }
+    }
+    Ok(RunLock {
+        _files: files,
+        unlocked: None,
+    })
+}
+
+/// Locks `path` without waiting and writes `who` in it; `None` where the file system
+/// has no locks.
+fn lock(path: &Path, kind: Kind, who: &str) -> Result<Option<File>, RunError> {
+    let io_err = |what: &str| RunError::io(format!("{what} {}", path.display()));
+    let mut f = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .map_err(io_err("cannot open the lock"))?;
+    let op = match kind {
+        Kind::Shared => libc::LOCK_SH,
+        Kind::Exclusive => libc::LOCK_EX,
+    };
+    // SAFETY: flock on a descriptor this function owns; no memory is passed.
+    if unsafe { libc::flock(f.as_raw_fd(), op | libc::LOCK_NB) } != 0 {
+        let e = io::Error::last_os_error();
+        return match e.raw_os_error() {
+            Some(libc::EWOULDBLOCK) => Err(RunError::InUse {
+                path: path.to_path_buf(),
+                holder: read_holder(&mut f),
+            }),
+            Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP) => Ok(None),
+            _ => Err(io_err("cannot lock")(e)),
+        };
+    }
+    write_holder(&mut f, who).map_err(io_err("cannot write the lock"))?;
+    Ok(Some(f))
+}
+
+/// Who holds the lock, as its holder wrote it.
+fn read_holder(f: &mut File) -> String {
+    let mut s = String::new();
+    match f.read_to_string(&mut s) {
+        Ok(_) if !s.trim().is_empty() => s.trim().to_string(),
+        _ => "another `splash run`".into(),
+    }
+}
+
+fn write_holder(f: &mut File, who: &str) -> io::Result<()> {
+    f.set_len(0)?;
+    f.rewind()?;
+    writeln!(f, "{who}")
+}
+
+/// The lock file of array task `i` of `n`.
+pub fn task_lock_path(dir: &RunDir, i: u32, n: u32) -> PathBuf {
+    dir.root.join("locks").join(format!("task-{i}-of-{n}.lock"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// flock locks belong to the open file, so a second acquire in the same process
+    /// conflicts like a second process would.
+    #[test]
+    fn a_share_in_use_is_refused_and_freed_when_its_holder_ends() {
+        let dir = RunDir::new(crate::bed::test_support::scratch("lock", "share"));
+        let whole = acquire(&dir, None).unwrap();
+        assert!(whole.unlocked.is_none());
+        let e = acquire(&dir, None).unwrap_err();
+        assert!(e.is_bad_input());
+        let msg = e.to_string();
+        assert!(
+            msg.contains("run.lock") && msg.contains("`splash run` (pid"),
+            "{msg}"
+        );
+        assert!(matches!(
+            acquire(&dir, Some((0, 2))),
+            Err(RunError::InUse { .. })
+        ));
+        drop(whole);
+        let t0 = acquire(&dir, Some((0, 2))).unwrap();
+        let _t1 = acquire(&dir, Some((1, 2))).unwrap();
+        let msg = acquire(&dir, Some((0, 2))).unwrap_err().to_string();
+        assert!(
+            msg.contains("task-0-of-2.lock") && msg.contains("array task 0 of 2"),
+            "{msg}"
+        );
+        let msg = acquire(&dir, None).unwrap_err().to_string();
+        assert!(msg.contains("array tasks of this job"), "{msg}");
+        drop(t0);
+        assert!(acquire(&dir, Some((0, 2))).is_ok());
+        assert!(task_lock_path(&dir, 0, 2).exists());
+    }
+}
