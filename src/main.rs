@@ -9,6 +9,10 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // A reader that stops reading (`splash status DIR | head`) ends the process quietly,
+    // as it ends any Unix filter, instead of a panic at the next print.
+    // SAFETY: sets a signal's disposition before any thread is started.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     match cli::dispatch(cli::Cli::parse()) {
         Ok(code) => code,
         Err(err) => {

@@ -15,6 +15,23 @@ fn small_fcc_bed(dir: &Path, name: &str) -> std::path::PathBuf {
     bed
 }
 
+/// A closed pipe on stdout ends the command by SIGPIPE, as it ends `cat`, not with a
+/// panic's backtrace on stderr.
+#[test]
+fn a_reader_that_stops_reading_ends_the_command_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = splash()
+        .args(["slurm", "jobs/smoke.toml"])
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
 #[test]
 fn validate_json_lists_cases() {
     let out = splash()

@@ -165,11 +165,15 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
 }
 
 /// A second `splash run` on a run in progress is refused (exit 2, naming the first by
-/// its pid) and leaves the manifest to the first; the run then ends as if alone.
+/// its pid) and leaves the manifest to the first; `splash status` names the run while
+/// it holds the directory, and says so when it was killed without a word.
 #[test]
 fn a_second_run_of_a_run_in_progress_is_refused() {
     let t = temp_dir("twice");
-    let job = job_file(&t);
+    // Long enough that the first run is among impacts whatever the engine's speed;
+    // it is stopped once the second is refused.
+    let long = [("impacts_per_ensemble = 4", "impacts_per_ensemble = 400")];
+    let job = smoke_job(&t, "twice", &long);
     let dir = t.join("run");
     let (mut child, reader) = spawn_until_first_impact(&job, &dir);
     let second = splash_run(&job, &dir).output().unwrap();
@@ -180,14 +184,23 @@ fn a_second_run_of_a_run_in_progress_is_refused() {
     let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
     let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
     assert_eq!(manifest["last_invocation"]["pid"], child.id());
-    signal("-TERM", &child.id().to_string());
-    assert_eq!(
-        child.wait().unwrap().code(),
-        Some(3),
-        "{}",
-        reader.join().unwrap()
+    let status = || {
+        let out = common::splash().arg("status").arg(&dir).output().unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let now = status();
+    assert!(
+        now.contains(&format!("in use now by `splash run` (pid {}", child.id())),
+        "{now}"
     );
-    resume_to_completion(&job, &dir);
+    // Killed without a word, the run still reads `running` in the manifest; its lock
+    // tells the truth.
+    child.kill().unwrap();
+    child.wait().unwrap();
+    reader.join().unwrap();
+    let after = status();
+    assert!(after.contains("last invocation: running"), "{after}");
+    assert!(after.contains("no process holds its lock"), "{after}");
 }
 
 /// Runs `job` in `dir` to its end; its logs equal the uninterrupted run's.

@@ -5,7 +5,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use splash::job::Job;
-use splash::rundir::{Manifest, RunDir};
+use splash::rundir::{InvocationState, Manifest, RunDir};
+use splash::runner::lock::{self, InUse};
 use splash::runner::signals::{self, Stop, EXIT_INTERRUPTED};
 use splash::runner::slurm::{self, SlurmOptions};
 use splash::runner::status::{EnsembleStatus, ShardState, ShardStatus};
@@ -179,9 +180,13 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
             "ensembles": ens,
             "cost": status::cost_estimate(&ens),
             "last_invocation": manifest.last_invocation,
+            "in_use_by": match lock::in_use(&dir) {
+                InUse::By(holder) => Some(holder),
+                InUse::Free | InUse::Unknown => None,
+            },
         }))?;
     } else {
-        print_status(&args.dir, &manifest, &ens);
+        print_status(&args.dir, &manifest, &ens, lock::in_use(&dir));
     }
     let damaged: Vec<&ShardStatus> = ens
         .iter()
@@ -197,8 +202,9 @@ pub fn status(args: StatusArgs) -> Result<ExitCode> {
     Ok(super::success_if(damaged.is_empty()))
 }
 
-/// `splash status` as text: the job, the last invocation, the table, the partial shards.
-fn print_status(dir: &Path, manifest: &Manifest, ens: &[EnsembleStatus]) {
+/// `splash status` as text: the job, the last invocation and whether a run holds the
+/// directory now, the table, the partial shards.
+fn print_status(dir: &Path, manifest: &Manifest, ens: &[EnsembleStatus], in_use: InUse) {
     let done: u32 = ens.iter().map(|e| e.impacts_done).sum();
     let total: u32 = ens.iter().map(|e| e.impacts).sum();
     println!(
@@ -208,6 +214,15 @@ fn print_status(dir: &Path, manifest: &Manifest, ens: &[EnsembleStatus]) {
         dir.display()
     );
     println!("{}", manifest.last_invocation.describe());
+    let said_running = manifest.last_invocation.state == InvocationState::Running.to_string();
+    match in_use {
+        InUse::By(holder) => println!("in use now by {holder}"),
+        InUse::Free if said_running => println!(
+            "no process holds its lock: it ended without a word (SIGKILL, a crash, a lost \
+             node); `splash run` resumes it"
+        ),
+        InUse::Free | InUse::Unknown => {}
+    }
     print!("{}", status::table(ens));
     println!("{}", status::cost_estimate(ens).describe());
     for s in ens.iter().flat_map(|e| &e.shards) {

@@ -12,6 +12,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{self, Read, Seek, Write};
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use super::RunError;
 use crate::rundir::{utc_now, RunDir};
@@ -44,7 +45,7 @@ pub fn acquire(dir: &RunDir, array_task: Option<(u32, u32)>) -> Result<RunLock, 
         store::host_name(),
         utc_now()
     );
-    let run = locks.join("run.lock");
+    let run = run_lock_path(dir);
     let mut files = Vec::new();
     let wanted = match array_task {
         None => vec![(run, Kind::Exclusive, format!("`splash run` ({holder})"))],
@@ -78,8 +79,37 @@ pub fn acquire(dir: &RunDir, array_task: Option<(u32, u32)>) -> Result<RunLock, 
     })
 }
 
-/// Locks `path` without waiting and writes `who` in it; `None` where the file system
-/// has no locks.
+/// Who is running in `dir` now, as far as its lock tells.
+#[derive(Debug, PartialEq, Eq)]
+pub enum InUse {
+    /// The holder of `locks/run.lock`, as it wrote itself.
+    By(String),
+    /// No process holds it.
+    Free,
+    /// No lock file (a run directory made before runs locked) or no locks on its file
+    /// system.
+    Unknown,
+}
+
+/// Probes `locks/run.lock` of `dir` with an exclusive lock held for a moment (which
+/// [`acquire`] waits out), changing nothing.
+pub fn in_use(dir: &RunDir) -> InUse {
+    let Ok(mut f) = File::open(run_lock_path(dir)) else {
+        return InUse::Unknown;
+    };
+    match try_flock(&f, libc::LOCK_EX) {
+        Ok(()) => InUse::Free,
+        Err(e) if e.raw_os_error() == Some(libc::EWOULDBLOCK) => InUse::By(read_holder(&mut f)),
+        Err(_) => InUse::Unknown,
+    }
+}
+
+/// How long [`lock`] tries again while a lock is held: long enough for an [`in_use`]
+/// probe to end, short enough that a refusal comes at once.
+const PATIENCE: Duration = Duration::from_millis(250);
+
+/// Locks `path` and writes `who` in it, refusing when another holds it for longer than
+/// [`PATIENCE`]; `None` where the file system has no locks.
 fn lock(path: &Path, kind: Kind, who: &str) -> Result<Option<File>, RunError> {
     let io_err = |what: &str| RunError::io(format!("{what} {}", path.display()));
     let mut f = OpenOptions::new()
@@ -93,20 +123,34 @@ fn lock(path: &Path, kind: Kind, who: &str) -> Result<Option<File>, RunError> {
         Kind::Shared => libc::LOCK_SH,
         Kind::Exclusive => libc::LOCK_EX,
     };
-    // SAFETY: flock on a descriptor this function owns; no memory is passed.
-    if unsafe { libc::flock(f.as_raw_fd(), op | libc::LOCK_NB) } != 0 {
-        let e = io::Error::last_os_error();
-        return match e.raw_os_error() {
-            Some(libc::EWOULDBLOCK) => Err(RunError::InUse {
-                path: path.to_path_buf(),
-                holder: read_holder(&mut f),
-            }),
-            Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP) => Ok(None),
-            _ => Err(io_err("cannot lock")(e)),
-        };
+    let since = Instant::now();
+    while let Err(e) = try_flock(&f, op) {
+        match e.raw_os_error() {
+            Some(libc::EWOULDBLOCK) if since.elapsed() < PATIENCE => {
+                std::thread::sleep(Duration::from_millis(50))
+            }
+            Some(libc::EWOULDBLOCK) => {
+                return Err(RunError::InUse {
+                    path: path.to_path_buf(),
+                    holder: read_holder(&mut f),
+                })
+            }
+            Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP) => return Ok(None),
+            _ => return Err(io_err("cannot lock")(e)),
+        }
     }
     write_holder(&mut f, who).map_err(io_err("cannot write the lock"))?;
     Ok(Some(f))
+}
+
+/// `flock(op | LOCK_NB)` on `f`; the lock lasts as long as `f` is open.
+fn try_flock(f: &File, op: libc::c_int) -> io::Result<()> {
+    // SAFETY: flock on a descriptor `f` owns; no memory is passed.
+    if unsafe { libc::flock(f.as_raw_fd(), op | libc::LOCK_NB) } == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
 }
 
 /// Who holds the lock, as its holder wrote it.
@@ -122,6 +166,10 @@ fn write_holder(f: &mut File, who: &str) -> io::Result<()> {
     f.set_len(0)?;
     f.rewind()?;
     writeln!(f, "{who}")
+}
+
+fn run_lock_path(dir: &RunDir) -> PathBuf {
+    dir.root.join("locks").join("run.lock")
 }
 
 /// The lock file of array task `i` of `n`.
@@ -164,5 +212,29 @@ mod tests {
         drop(t0);
         assert!(acquire(&dir, Some((0, 2))).is_ok());
         assert!(task_lock_path(&dir, 0, 2).exists());
+    }
+
+    /// The probe names the holder, sees a lock released, and a run that starts while
+    /// it probes waits it out instead of being refused.
+    #[test]
+    fn the_probe_names_the_holder_and_never_refuses_a_run() {
+        let dir = RunDir::new(crate::bed::test_support::scratch("lock", "probe"));
+        assert_eq!(in_use(&dir), InUse::Unknown);
+        let run = acquire(&dir, None).unwrap();
+        let InUse::By(holder) = in_use(&dir) else {
+            panic!("a held lock is not seen")
+        };
+        assert!(holder.starts_with("`splash run` (pid "), "{holder}");
+        drop(run);
+        assert_eq!(in_use(&dir), InUse::Free);
+        // A probe's hold, made long: 0.1 s against the run's patience of 0.25 s.
+        let probe = File::open(run_lock_path(&dir)).unwrap();
+        try_flock(&probe, libc::LOCK_EX).unwrap();
+        let release = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(100));
+            drop(probe)
+        });
+        assert!(acquire(&dir, None).is_ok());
+        release.join().unwrap();
     }
 }
