@@ -4,6 +4,7 @@
 //! With a friction model the same scene runs the frictional force pass, its springs
 //! starting unstretched on the bed's contacts: what the option costs per grain-step.
 
+use super::median;
 use crate::bed::Bed;
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
@@ -193,15 +194,6 @@ pub fn logging_overhead(
     Ok(rows)
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
-}
-
 /// The human table of [`logging_overhead`]: every impact, then the medians of the
 /// per-impact overheads (paired, so the machine's drift between impacts cancels).
 pub fn logging_table(rows: &[LoggingRow]) -> String {
@@ -217,16 +209,17 @@ pub fn logging_table(rows: &[LoggingRow]) -> String {
     });
     let rel = |f: fn(&LoggingRow) -> f64| {
         median(
-            rows.iter()
+            &mut rows
+                .iter()
                 .map(|r| 100.0 * (f(r) / r.bare_s - 1.0))
-                .collect(),
+                .collect::<Vec<_>>(),
         )
     };
     s += &format!(
         "median overhead vs bare: sampling {:+.2} %, sampling + writing {:+.2} %; median {:.0} bytes per impact\n",
         rel(|r| r.sampled_s),
         rel(|r| r.logged_s),
-        median(rows.iter().map(|r| r.bytes as f64).collect())
+        median(&mut rows.iter().map(|r| r.bytes as f64).collect::<Vec<_>>())
     );
     s
 }

@@ -5,6 +5,7 @@
 //! Resumable: every finished impact is appended (and fsynced) as one JSON line to
 //! `DIR/results.jsonl`; a re-run skips what is there.
 
+use super::median;
 use crate::bed::Bed;
 use crate::clock::process_cpu_seconds;
 use crate::impact::record::{ImpactRecord, StopRule};
@@ -591,19 +592,6 @@ fn mean_se(xs: &[f64]) -> (f64, f64) {
         f64::NAN
     };
     (m, (var / n).sqrt())
-}
-
-fn median(xs: &mut [f64]) -> f64 {
-    if xs.is_empty() {
-        return f64::NAN;
-    }
-    xs.sort_by(f64::total_cmp);
-    let m = xs.len() / 2;
-    if xs.len() % 2 == 1 {
-        xs[m]
-    } else {
-        0.5 * (xs[m - 1] + xs[m])
-    }
 }
 
 /// One observable of one setting against the reference, over the impacts both ran
