@@ -316,6 +316,50 @@ fn rethreshold_at_the_runners_height_reproduces_the_logged_events() {
     );
 }
 
+/// The report's law at other thresholds: a row per height, each the fits a report
+/// re-read at that height gives (the same computation, so the same bits).
+#[test]
+fn report_gives_the_law_at_other_thresholds_as_reports_there_do() {
+    let dir = smoke();
+    let (code, out, err) = run(&["report", dir.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    let rows = doc["thresholds"].as_array().unwrap();
+    let heights: Vec<f64> = rows
+        .iter()
+        .map(|r| r["height_above_surface_m"].as_f64().unwrap())
+        .collect();
+    // The logged height is z_th - surface, 2r to the rounding of that subtraction.
+    assert!((heights[0] - 0.01).abs() < 1e-15, "{heights:?}");
+    assert_eq!(heights[1..], [0.015, 0.02]);
+    assert_eq!(rows[0]["energy_ratio"], doc["beds"][0]["energy_ratio"]);
+    let src = Source::RunDir(dir.to_path_buf());
+    for (row, h) in rows[1..].iter().zip([0.015, 0.02]) {
+        let at = LoadOptions {
+            salvage: false,
+            z_th_above_surface: Some(h),
+        };
+        let (_, o) = observables_of(&src, &at).unwrap();
+        let there = serde_json::to_value(&o.beds[0]).unwrap();
+        assert_eq!(row["energy_ratio"], there["energy_ratio"], "at {h} m");
+        assert_eq!(row["ejection_number"], there["ejection_number"], "at {h} m");
+    }
+    // Heights differ, so do the fits: a row copied from another height would not.
+    assert_ne!(rows[0]["energy_ratio"], rows[2]["energy_ratio"]);
+    // A report re-read at a height of its own leaves the table to the report at the
+    // logged height.
+    let (code, out, err) = run(&[
+        "report",
+        dir.to_str().unwrap(),
+        "--json",
+        "--z-th-above-surface",
+        "0.015",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["thresholds"].as_array().unwrap().len(), 0);
+}
+
 /// `splash-tools COMMAND RUN_DIR --out OUT`, which must succeed.
 fn run_into(command: &str, run_dir: &Path, out: &Path) {
     let (code, _, err) = run(&[

@@ -89,12 +89,12 @@ const CROSSING: Cause = Cause {
 
 const THRESHOLD_COUNT: Cause = Cause {
     text: THRESHOLD.text,
-    evidence: Evidence::Measured("on the paper's sweep at about 1,300 impacts (2026-12-21, d2377eb; results/threshold/), z_th 1.5 cm above the surface instead of 1.0 gives n0 = 40.3 ± 0.8 (RP) and 17.1 ± 0.4 (FCC), and 2.0 cm gives 34.4 ± 0.7 and 13.6 ± 0.6: the paper's 43 and 18 lie between 1.0 and 1.5 cm. zeta rises with the height, to 28.8 ± 0.3 and 30.0 ± 0.3 on RP"),
+    evidence: Evidence::InThisReport("the table \"The ejection law at other thresholds\" (of the report at the logged threshold): n0 and zeta with z_th 1.5 and 2 cm above the surface beside 1 cm"),
 };
 
 const THRESHOLD_ENERGY: Cause = Cause {
-    text: "The threshold's height moves r little.",
-    evidence: Evidence::Measured("at z_th 1.5 and 2.0 cm above the surface, r (paper's E_E) is 0.108 and 0.105 on RP and 0.037 and 0.036 on FCC, against 0.111 and 0.038 at 1.0 cm (the paper's sweep at about 1,300 impacts, 2026-12-21; results/threshold/)"),
+    text: "The threshold's height sets which ejecta E_E counts and the speeds they are read at, so r moves with it as n does.",
+    evidence: Evidence::InThisReport("the table \"The ejection law at other thresholds\" (of the report at the logged threshold): r with z_th 1.5 and 2 cm above the surface beside 1 cm"),
 };
 
 const ONE_R_FOR_BOTH_BEDS: Cause = Cause {

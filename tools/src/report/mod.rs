@@ -5,6 +5,7 @@ mod compare;
 mod differ;
 mod load;
 mod markdown;
+pub mod threshold;
 
 use std::path::{Path, PathBuf};
 
@@ -64,6 +65,8 @@ pub struct ReportOutput {
 pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, ToolError> {
     let (loaded, o) = observables_of(source, &opts.load).map_err(ToolError::Input)?;
     let cmp = compare(&o, &loaded.ensembles);
+    let thresholds = threshold::sensitivity(source, &opts.load, &o, loaded.threshold_height_m)
+        .map_err(ToolError::Input)?;
     let mut files = Vec::new();
     let mut pictures = Vec::new();
     if let Some(dir) = &opts.out {
@@ -72,8 +75,10 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Too
         pictures = picture::report_pictures(&loaded, dir)?;
     }
     let mut md = markdown(&loaded, &o, &cmp, &files);
+    md.push_str(&threshold::markdown(&thresholds));
     md.push_str(&picture::markdown(&pictures));
     let mut doc = json_doc(&loaded, &o, &cmp, &files);
+    doc["thresholds"] = serde_json::to_value(&thresholds).expect("rows serialise");
     doc["pictures"] = serde_json::to_value(&pictures).expect("pictures serialise");
     doc["partial"] = serde_json::json!(loaded.partial_label().map(|_| serde_json::json!({
         "impacts": loaded.impacts(),
