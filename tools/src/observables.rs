@@ -207,6 +207,7 @@ pub struct EnsembleStats {
     pub ejected_far: usize,
     pub far_time_median_s: Option<f64>,
     pub g1_energy_share_near: Option<f64>,
+    pub late: LateEjections,
     pub groups: Vec<GroupStats>,
     /// Normalised V_E,x and V_E,y: Gaussian; V_E,z: log-normal (paper, Fig. 8).
     pub vx_norm_gaussian: Option<GaussianFit>,
@@ -214,6 +215,43 @@ pub struct EnsembleStats {
     pub vz_norm_lognormal: Option<LogNormalFit>,
     /// Power-law tail of G1's normalised V_E,z (paper, Fig. 9).
     pub g1_vz_norm_power_law: Option<PowerLawFit>,
+}
+
+/// Bounds (s after the first contact) past which an ejection counts as late.
+pub const LATE_AFTER_S: [f64; 2] = [0.06, 0.08];
+
+/// The ensemble's late ejections, which stretch the period the timing groups divide
+/// into thirds (paper, Fig. 10b,c): how many cross z_th later than each of
+/// [`LATE_AFTER_S`] after the first contact, the latest crossing (s after it), and
+/// the median speed of those later than the first bound (m/s).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LateEjections {
+    pub after_s: [f64; 2],
+    pub counts: [usize; 2],
+    pub latest_s: Option<f64>,
+    pub speed_median_m_s: Option<f64>,
+}
+
+fn late_ejections(e: &Ensemble) -> LateEjections {
+    let since_contact: Vec<(f64, f64)> = e
+        .impacts
+        .iter()
+        .flat_map(|a| {
+            let t0 = a.impact_time_s.unwrap_or(0.0);
+            a.ejecta.iter().map(move |x| (x.time_s - t0, x.speed_m_s))
+        })
+        .collect();
+    let mut late_speeds: Vec<f64> = since_contact
+        .iter()
+        .filter(|(t, _)| *t > LATE_AFTER_S[0])
+        .map(|x| x.1)
+        .collect();
+    LateEjections {
+        after_s: LATE_AFTER_S,
+        counts: LATE_AFTER_S.map(|b| since_contact.iter().filter(|(t, _)| *t > b).count()),
+        latest_s: since_contact.iter().map(|x| x.0).reduce(f64::max),
+        speed_median_m_s: stats::median(&mut late_speeds),
+    }
 }
 
 fn mean_of<T>(items: &[T], f: impl Fn(&T) -> Option<f64>) -> Option<f64> {
@@ -341,6 +379,7 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         ejected_far: e.impacts.iter().map(|a| a.ejected_far).sum(),
         far_time_median_s: far_time_median(e),
         g1_energy_share_near: g1_share_near(e, m),
+        late: late_ejections(e),
         vx_norm_gaussian: fit_gaussian(&norm(0, None)),
         vy_norm_gaussian: fit_gaussian(&norm(1, None)),
         vz_norm_lognormal: fit_lognormal(&norm(2, None)),
@@ -1082,6 +1121,25 @@ mod tests {
         assert!((s.g1_energy_share_near.unwrap() - 9.0 / 11.0).abs() < 1e-12);
         // The reported share keeps every ejection, the far one too.
         assert!((s.g1_energy_share.unwrap() - 9.0 / 11.5).abs() < 1e-12);
+    }
+
+    /// Late ejections are counted from the first contact (1 ms in the hand-made impact),
+    /// not from launch.
+    #[test]
+    fn late_ejections_are_timed_from_the_first_contact() {
+        let mut r = crate::impact::tests_support::hand_made();
+        r.ejections[3].time = 0.0705; // 69.5 ms after contact: late once
+        r.ejections[4].time = 0.0815; // 80.5 ms after contact: late twice
+        let mut early = r.clone();
+        early.setup.impact_index = 1;
+        early.ejections[4].time = 0.0805; // 79.5 ms after contact
+        let an = vec![analyze(&r, P.mass_kg), analyze(&early, P.mass_kg)];
+        let ens = ensembles(an, |_| "rp".into());
+        let late = ensemble_stats(&ens[0], &P, &Scales::new(&P, 0.01)).late;
+        assert_eq!(late.counts, [4, 1]);
+        assert!((late.latest_s.unwrap() - 0.0805).abs() < 1e-15);
+        // Speeds of the four late ones: sqrt 2 each.
+        assert!((late.speed_median_m_s.unwrap() - 2f64.sqrt()).abs() < 1e-15);
     }
 
     /// The bootstrap's share formula, on all impacts once, is the share the ensemble

@@ -73,8 +73,8 @@ const PAPER_ENERGY: Cause = Cause {
 };
 
 const GROUP_PERIOD: Cause = Cause {
-    text: "The timing groups are thirds of the period from the impact to the last ejection, which the paper does not bound in time; a late ejection moves both boundaries, and with them the energy shares. Late ejections are mostly not splashes but grains of the rough RP surface creeping over z_th.",
-    evidence: Evidence::Measured("of the 18,470 ejections of the first 356 impacts of the paper's sweep (2026-12-21, d2377eb), 0.56 % cross z_th after 60 ms and 0.10 % after 80 ms, up to 193 ms; 19 of the 24 after 70 ms rise at 0.01 to 0.2 m/s (benches/results/README.md, \"Clearance budgets\")"),
+    text: "The timing groups are thirds of the period from the impact to the last ejection, which the paper does not bound in time; a late ejection moves both boundaries, and with them the energy shares. A late ejection that rises slowly is a grain of the rough surface creeping over z_th more than a splashed one.",
+    evidence: Evidence::InThisReport("the table \"Late ejections\": per ensemble the ejecta that cross z_th more than 60 and 80 ms after the first contact, the latest, and how fast those after 60 ms rise"),
 };
 
 const FEW_EJECTA: Cause = Cause {

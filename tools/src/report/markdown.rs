@@ -7,7 +7,7 @@ use super::compare::Comparison;
 use super::load::Loaded;
 use crate::data::ShardState;
 use crate::impact::FAR_FROM_COLLISION_M;
-use crate::observables::{Fit, Observables, BOOTSTRAP_SEED};
+use crate::observables::{Fit, Observables, BOOTSTRAP_SEED, LATE_AFTER_S};
 use crate::rethreshold::Agreement;
 use crate::stats::GaussianFit;
 
@@ -34,6 +34,7 @@ pub fn markdown(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[Path
     ensembles_table(&mut s, o);
     velocities_table(&mut s, o);
     far_table(&mut s, o);
+    late_table(&mut s, o);
     fits_table(&mut s, o);
     comparison_table(&mut s, cmp);
     super::differ::markdown(&mut s, &super::differ::differences(cmp));
@@ -239,6 +240,39 @@ fn velocities_table(s: &mut String, o: &Observables) {
             g(&e.vy_norm_gaussian),
             ln,
             pl
+        );
+    }
+}
+
+/// The late ejections per ensemble, which stretch the timing groups' period.
+fn late_table(s: &mut String, o: &Observables) {
+    let ms = LATE_AFTER_S.map(|t| t * 1e3);
+    let _ = writeln!(s, "\n### Late ejections\n");
+    let _ = writeln!(
+        s,
+        "Ejecta that cross z_th more than {} and {} ms after the first contact, the latest crossing, and how fast those after {} ms rise: \
+         each late ejection stretches the period whose thirds are the timing groups.\n",
+        ms[0], ms[1], ms[0]
+    );
+    let _ = writeln!(
+        s,
+        "| ensemble | ejecta | after {} ms | after {} ms | latest (ms) | median speed after {} ms (m/s) |\n|---|---|---|---|---|---|",
+        ms[0], ms[1], ms[0]
+    );
+    for e in &o.ensembles {
+        let l = &e.late;
+        let pct = |k: usize| 100.0 * l.counts[k] as f64 / e.ejected_total.max(1) as f64;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} ({:.2} %) | {} ({:.2} %) | {} | {} |",
+            e.id,
+            e.ejected_total,
+            l.counts[0],
+            pct(0),
+            l.counts[1],
+            pct(1),
+            fmt_opt(l.latest_s.map(|t| t * 1e3), 0),
+            fmt_opt(l.speed_median_m_s, 2),
         );
     }
 }
