@@ -5,8 +5,9 @@
 //! whole job holds `locks/run.lock` exclusively, and an array task holds it shared (the
 //! tasks run side by side) and its own `locks/task-I-of-N.lock` exclusively. They are
 //! `flock(2)` locks: the kernel drops them when the process ends, however it ends, so a
-//! kill leaves none behind; on NFS the client passes them to the server, so nodes see
-//! each other's. A file system without locks runs unlocked, with a note saying so.
+//! kill leaves none behind; on NFS a Linux client passes them to the server (unless
+//! mounted with `local_lock`), so nodes see each other's. A file system without locks
+//! runs unlocked, with a note saying so.
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, Read, Seek, Write};
