@@ -75,7 +75,8 @@ pub enum RunError {
     Checkpoint(#[from] CheckpointError),
     /// Another invocation runs the same shards ([`super::lock`]).
     #[error(
-        "{}: the run directory is in use by {holder}. Nothing was changed; re-run when          it has ended (or stop it first: SIGTERM checkpoints and exits).",
+        "{}: the run directory is in use by {holder}. Nothing was changed; re-run when \
+         it has ended (or stop it first: SIGTERM checkpoints and exits).",
         path.display()
     )]
     InUse { path: PathBuf, holder: String },
