@@ -378,7 +378,7 @@ pub fn ensemble_stats(e: &Ensemble, p: &Physics, sc: &Scales) -> EnsembleStats {
         g3_energy_share_exact: share_x(2),
         ejected_far: e.impacts.iter().map(|a| a.ejected_far).sum(),
         far_time_median_s: far_time_median(e),
-        g1_energy_share_near: g1_share_near(e, m),
+        g1_energy_share_near: g1_share_near(e),
         late: late_ejections(e),
         vx_norm_gaussian: fit_gaussian(&norm(0, None)),
         vy_norm_gaussian: fit_gaussian(&norm(1, None)),
@@ -401,28 +401,19 @@ fn far_time_median(e: &Ensemble) -> Option<f64> {
 }
 
 /// G1's share of the paper's E_E over the ensemble from each impact's groups without
-/// its far ejecta: per group E = m (N / impacts) (S / N)^2 / 2 with N the group's
-/// ejecta and S their summed speeds, as [`group_stats`] pools them.
-fn g1_share_near(e: &Ensemble, m: f64) -> Option<f64> {
-    let impacts = e.impacts.len() as f64;
-    let energy: Vec<f64> = (0..3)
-        .map(|k| {
-            let (n, sum) = e.impacts.iter().fold((0usize, 0.0), |(n, sum), a| {
-                let g = &a.groups_near[k];
-                (
-                    n + g.count,
-                    sum + g.count as f64 * g.speed_mean_m_s.unwrap_or(0.0),
-                )
-            });
-            if n == 0 {
-                return 0.0;
-            }
-            let mean = sum / n as f64;
-            0.5 * m * (n as f64 / impacts) * mean * mean
+/// its far ejecta, pooled as [`g1_share_of`] pools the reported share.
+fn g1_share_near(e: &Ensemble) -> Option<f64> {
+    let per_impact: Vec<[(usize, f64); 3]> = e
+        .impacts
+        .iter()
+        .map(|a| {
+            a.groups_near
+                .each_ref()
+                .map(|g| (g.count, g.count as f64 * g.speed_mean_m_s.unwrap_or(0.0)))
         })
         .collect();
-    let total: f64 = energy.iter().sum();
-    (total > 0.0).then(|| energy[0] / total)
+    let all: Vec<usize> = (0..per_impact.len()).collect();
+    g1_share_of(&per_impact, &all)
 }
 
 /// Each splash's mean ejection angle, and every ejected grain's angle (deg).
