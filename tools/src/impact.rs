@@ -10,7 +10,9 @@
 
 use glam::DVec3;
 use serde::Serialize;
-use splash::impact::record::{Crossing, ImpactRecord, StopRule};
+use splash::impact::record::{Crossing, ImpactRecord, StopRule, TrajectoryFrame};
+
+use crate::data::Physics;
 
 /// Ejection angle theta_E = arccos(|V_xy| / |V|) (paper, Eq. 6), in degrees.
 pub fn ejection_angle_deg(v: [f64; 3]) -> f64 {
@@ -97,6 +99,10 @@ pub struct ImpactAnalysis {
     /// friction option; see `rotation`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub energy_rotational_j: Option<f64>,
+    /// When the incident grain came back down through z_th after its rebound (s since
+    /// launch), from the trajectories ([`crate::landing`]); `None` when it did not
+    /// inside the record, or the analysis had no trajectories.
+    pub incident_lands_again_s: Option<f64>,
     pub theta_e_mean_deg: Option<f64>,
     pub stop_rule: StopRule,
     pub end_time_s: f64,
@@ -235,6 +241,7 @@ pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
         energy_paper_j: whole.energy_paper_j,
         energy_exact_j: whole.energy_exact_j,
         energy_rotational_j: None,
+        incident_lands_again_s: None,
         theta_e_mean_deg: whole.theta_e_mean_deg,
         ejecta,
         stop_rule: record.stop_rule,
@@ -242,6 +249,21 @@ pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
         steps: record.steps,
         grains_left: record.grains_left,
     }
+}
+
+/// [`analyze`], with what only the trajectories `frames` tell: the ejecta's rotational
+/// energy and the incident grain's second landing.
+pub fn analyze_logged(
+    record: &ImpactRecord,
+    frames: &[TrajectoryFrame],
+    p: &Physics,
+) -> ImpactAnalysis {
+    let mut a = analyze(record, p.mass_kg);
+    let r = p.radius_m;
+    let inertia = 0.4 * p.mass_kg * r * r;
+    a.energy_rotational_j = crate::rotation::ejected_rotational_energy(record, frames, inertia);
+    a.incident_lands_again_s = crate::landing::incident_lands_again(record, frames, p.gravity_m_s2);
+    a
 }
 
 #[cfg(test)]

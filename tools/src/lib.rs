@@ -7,6 +7,7 @@
 //! | [`data`] | finding shards (run directory manifest or named files), reading them one at a time, job constants |
 //! | [`impact`] | one impact: ejecta, timing groups G1-G3, energies (paper's and exact) |
 //! | [`rethreshold`] | ejection recomputed from the trajectories at another height, with error estimates |
+//! | [`landing`] | the incident grain coming down again after its rebound, from the trajectories |
 //! | [`rotation`] | the ejecta's rotational energy from the logged spins (the friction option) |
 //! | [`stats`] | moments, least squares, maximum-likelihood distribution fits, power-law tails, bootstrap |
 //! | [`observables`] | per-ensemble observables and the fits across ensembles |
@@ -24,6 +25,7 @@ pub mod data;
 pub mod export;
 pub mod figures;
 pub mod impact;
+pub mod landing;
 pub mod observables;
 pub mod paired;
 pub mod paper;

@@ -223,13 +223,17 @@ pub const LATE_AFTER_S: [f64; 2] = [0.06, 0.08];
 /// The ensemble's late ejections, which stretch the period the timing groups divide
 /// into thirds (paper, Fig. 10b,c): how many cross z_th later than each of
 /// [`LATE_AFTER_S`] after the first contact, the latest crossing (s after it), and
-/// the median speed of those later than the first bound (m/s).
+/// the median speed of those later than the first bound (m/s); and the impacts whose
+/// incident grain came down through z_th again ([`crate::landing`]) with the ejecta that
+/// crossed after it, a second splash counted in the first.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LateEjections {
     pub after_s: [f64; 2],
     pub counts: [usize; 2],
     pub latest_s: Option<f64>,
     pub speed_median_m_s: Option<f64>,
+    pub incident_lands_again: usize,
+    pub after_incident_lands: usize,
 }
 
 fn late_ejections(e: &Ensemble) -> LateEjections {
@@ -246,11 +250,20 @@ fn late_ejections(e: &Ensemble) -> LateEjections {
         .filter(|(t, _)| *t > LATE_AFTER_S[0])
         .map(|x| x.1)
         .collect();
+    let landed = || {
+        e.impacts
+            .iter()
+            .filter_map(|a| a.incident_lands_again_s.map(|t| (a, t)))
+    };
     LateEjections {
         after_s: LATE_AFTER_S,
         counts: LATE_AFTER_S.map(|b| since_contact.iter().filter(|(t, _)| *t > b).count()),
         latest_s: since_contact.iter().map(|x| x.0).reduce(f64::max),
         speed_median_m_s: stats::median(&mut late_speeds),
+        incident_lands_again: landed().count(),
+        after_incident_lands: landed()
+            .map(|(a, t)| a.ejecta.iter().filter(|x| x.time_s > t).count())
+            .sum(),
     }
 }
 
@@ -938,6 +951,7 @@ mod tests {
             energy_paper_j: groups[0].energy_paper_j,
             energy_exact_j: groups[0].energy_exact_j,
             energy_rotational_j: None,
+            incident_lands_again_s: None,
             theta_e_mean_deg: (n > 0).then_some(90.0),
             ejection_period_s: None,
             groups_near: groups.clone(),
@@ -1131,6 +1145,24 @@ mod tests {
         assert!((late.latest_s.unwrap() - 0.0805).abs() < 1e-15);
         // Speeds of the four late ones: sqrt 2 each.
         assert!((late.speed_median_m_s.unwrap() - 2f64.sqrt()).abs() < 1e-15);
+    }
+
+    /// The ejecta after the incident grain came down again are counted in the impacts
+    /// where it did, and only after its landing.
+    #[test]
+    fn ejecta_after_the_incident_grain_lands_again_are_counted() {
+        let r = crate::impact::tests_support::hand_made();
+        let mut landed = analyze(&r, P.mass_kg);
+        // Between the ejections at 4 and 6.9 ms: those at 6.9 and 7 ms follow it.
+        landed.incident_lands_again_s = Some(0.005);
+        let mut other = analyze(&r, P.mass_kg);
+        other.impact_index = 1;
+        let ens = ensembles(vec![landed, other], |_| "rp".into());
+        let late = ensemble_stats(&ens[0], &P, &Scales::new(&P, 0.01)).late;
+        assert_eq!(
+            (late.incident_lands_again, late.after_incident_lands),
+            (1, 2)
+        );
     }
 
     /// The bootstrap's share formula, on all impacts once, is the share the ensemble

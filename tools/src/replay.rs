@@ -10,7 +10,7 @@ use splash::impact::record::ImpactRecord;
 use splash::log::{read_shard, read_shard_salvage, LoggedImpact};
 
 use crate::data::Physics;
-use crate::impact::{analyze, ImpactAnalysis};
+use crate::impact::{analyze_logged, ImpactAnalysis};
 use crate::BadInput;
 
 /// What `replay` was asked for.
@@ -115,7 +115,7 @@ fn analyze_all(path: &Path, impacts: &[LoggedImpact]) -> Result<Vec<ImpactAnalys
     Ok(match physics {
         Some(p) => impacts
             .iter()
-            .map(|i| analyze(&i.record, p.mass_kg))
+            .map(|i| analyze_logged(&i.record, &i.frames, &p))
             .collect(),
         None => Vec::new(),
     })

@@ -80,26 +80,52 @@ fn hermite(p0: f64, m0: f64, p1: f64, m1: f64, h: f64, s: f64) -> (f64, f64) {
     (value, deriv)
 }
 
+/// One logged sample of a grain: time, position, velocity.
 #[derive(Clone, Copy)]
-struct Sample {
-    t: f64,
-    x: DVec3,
-    v: DVec3,
+pub(crate) struct Sample {
+    pub t: f64,
+    pub x: DVec3,
+    pub v: DVec3,
 }
 
-/// Sub-intervals scanned for the first upward crossing of the interpolant, so a rise
-/// and fall inside one sampling interval (a quadratic arc, which the cubic holds) is
-/// found too.
+/// Which way a crossing of a height goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Direction {
+    Up,
+    Down,
+}
+
+/// Sub-intervals scanned for the first crossing of the interpolant, so a rise and fall
+/// inside one sampling interval (a quadratic arc, which the cubic holds) is found too.
 const SCAN: usize = 32;
 
 /// First upward crossing of height `h` by the interpolant between samples a and b, at a
 /// time not before `t_min`.
 fn interpolated_crossing(a: Sample, b: Sample, h: f64, g: f64, t_min: f64) -> Option<Recomputed> {
+    crossing_between(a, b, h, g, t_min, Direction::Up)
+}
+
+/// First crossing of height `h` in direction `dir` by the interpolant between samples a
+/// and b, at a time not before `t_min`.
+pub(crate) fn crossing_between(
+    a: Sample,
+    b: Sample,
+    h: f64,
+    g: f64,
+    t_min: f64,
+    dir: Direction,
+) -> Option<Recomputed> {
     let dt = b.t - a.t;
     if dt <= 0.0 {
         return None;
     }
-    let z = |s: f64| hermite(a.x.z, a.v.z, b.x.z, b.v.z, dt, s).0 - h;
+    // Height above h, negated for a downward crossing: its sign change from below to
+    // at-or-above is then the crossing either way.
+    let sign = match dir {
+        Direction::Up => 1.0,
+        Direction::Down => -1.0,
+    };
+    let z = |s: f64| sign * (hermite(a.x.z, a.v.z, b.x.z, b.v.z, dt, s).0 - h);
     let s_min = (t_min - a.t).max(0.0);
     if s_min >= dt {
         return None;
@@ -138,7 +164,11 @@ fn interpolated_crossing(a: Sample, b: Sample, h: f64, g: f64, t_min: f64) -> Op
     let (_, vz) = axis(2);
     let gvec = DVec3::new(0.0, 0.0, -g);
     let dv = (b.v - a.v - gvec * dt).length();
-    let time_error = if vz > 0.0 { (dv * dt / vz).min(dt) } else { dt };
+    let time_error = if sign * vz > 0.0 {
+        (dv * dt / vz.abs()).min(dt)
+    } else {
+        dt
+    };
     Some(Recomputed {
         crossing: Crossing {
             grain: 0,

@@ -59,7 +59,7 @@ const TRAPPED: Cause = Cause {
 
 const BOX_AT_10_DEG: Cause = Cause {
     text: "At theta_I = 10 deg the incident grain and its forward ejecta travel far along x in the 35 cm box; rebounds and ejecta that reach a wall are turned back into the scene.",
-    evidence: Evidence::InThisReport("the 10-deg rows of the table \"Ejections far from the collision\": how many ejecta cross z_th more than 12.5 cm from the collision, near the walls"),
+    evidence: Evidence::InThisReport("the 10-deg rows of the tables \"Ejections far from the collision\" (how many ejecta cross z_th more than 12.5 cm from the collision, near the walls) and \"Late ejections\" (the impacts whose incident grain comes down again, and the ejecta after it)"),
 };
 
 const FCC_EDGE: Cause = Cause {
@@ -73,8 +73,8 @@ const PAPER_ENERGY: Cause = Cause {
 };
 
 const GROUP_PERIOD: Cause = Cause {
-    text: "The timing groups are thirds of the period from the impact to the last ejection, which the paper does not bound in time; a late ejection moves both boundaries, and with them the energy shares. A late ejection that rises slowly is a grain of the rough surface creeping over z_th more than a splashed one.",
-    evidence: Evidence::InThisReport("the table \"Late ejections\": per ensemble the ejecta that cross z_th more than 60 and 80 ms after the first contact, the latest, and how fast those after 60 ms rise"),
+    text: "The timing groups are thirds of the period from the impact to the last ejection, which the paper does not bound in time; a late ejection moves both boundaries, and with them the energy shares. A late ejection that rises slowly is a grain of the rough surface creeping over z_th more than a splashed one; at a grazing impact the walls keep the rebounding incident grain in the box, and its second landing splashes grains that count in the first impact.",
+    evidence: Evidence::InThisReport("the table \"Late ejections\": per ensemble the ejecta that cross z_th more than 60 and 80 ms after the first contact, the latest, how fast those after 60 ms rise, and those after the incident grain came down again"),
 };
 
 const FEW_EJECTA: Cause = Cause {

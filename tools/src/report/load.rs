@@ -9,7 +9,7 @@ use splash::impact::record::ImpactRecord;
 use splash::log::LoggedImpact;
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
-use crate::impact::{analyze, ImpactAnalysis};
+use crate::impact::{analyze_logged, ImpactAnalysis};
 use crate::observables::{self, Ensemble};
 use crate::rethreshold::{rethreshold, Agreement};
 use crate::BadInput;
@@ -181,13 +181,7 @@ impl<'o> Reading<'o> {
             }
             Some(h) => self.rethresholded(path, li, own, h, p.gravity_m_s2)?,
         };
-        let mut analysis = analyze(&record, p.mass_kg);
-        let radius = 0.5 * p.diameter_m();
-        analysis.energy_rotational_j = crate::rotation::ejected_rotational_energy(
-            &record,
-            &li.frames,
-            0.4 * p.mass_kg * radius * radius,
-        );
+        let analysis = analyze_logged(&record, &li.frames, &p);
         self.files
             .insert(ImpactKey::of(&analysis), path.to_path_buf());
         self.analyses.push(analysis);

@@ -251,12 +251,14 @@ fn late_table(s: &mut String, o: &Observables) {
     let _ = writeln!(
         s,
         "Ejecta that cross z_th more than {} and {} ms after the first contact, the latest crossing, and how fast those after {} ms rise: \
-         each late ejection stretches the period whose thirds are the timing groups.\n",
+         each late ejection stretches the period whose thirds are the timing groups. \
+         The last two columns give the impacts whose incident grain came back down through z_th inside the record \
+         (kept in by the box's walls) and the ejecta that crossed after it: a second splash, counted in the first.\n",
         ms[0], ms[1], ms[0]
     );
     let _ = writeln!(
         s,
-        "| ensemble | ejecta | after {} ms | after {} ms | latest (ms) | median speed after {} ms (m/s) |\n|---|---|---|---|---|---|",
+        "| ensemble | ejecta | after {} ms | after {} ms | latest (ms) | median speed after {} ms (m/s) | incident grain lands again (impacts) | ejecta after it lands |\n|---|---|---|---|---|---|---|---|",
         ms[0], ms[1], ms[0]
     );
     for e in &o.ensembles {
@@ -264,7 +266,7 @@ fn late_table(s: &mut String, o: &Observables) {
         let pct = |k: usize| 100.0 * l.counts[k] as f64 / e.ejected_total.max(1) as f64;
         let _ = writeln!(
             s,
-            "| {} | {} | {} ({:.2} %) | {} ({:.2} %) | {} | {} |",
+            "| {} | {} | {} ({:.2} %) | {} ({:.2} %) | {} | {} | {} of {} | {} ({:.2} %) |",
             e.id,
             e.ejected_total,
             l.counts[0],
@@ -273,6 +275,10 @@ fn late_table(s: &mut String, o: &Observables) {
             pct(1),
             fmt_opt(l.latest_s.map(|t| t * 1e3), 0),
             fmt_opt(l.speed_median_m_s, 2),
+            l.incident_lands_again,
+            e.impacts,
+            l.after_incident_lands,
+            100.0 * l.after_incident_lands as f64 / e.ejected_total.max(1) as f64,
         );
     }
 }

@@ -1,0 +1,104 @@
+//! The incident grain coming down again. The box keeps a grazing rebound in: at 10 m/s
+//! and 10 deg the incident grain leaves at about 9 m/s with under 1 m/s upward, far
+//! below the 35 cm walls, which send it back over the bed until it lands and splashes a
+//! second time, 0.1 to 0.2 s after the first contact. That second splash's ejecta count
+//! in the impact's n and stretch the period its timing groups divide. The landing is
+//! found from the logged trajectories (the incident grain is logged at every frame), so
+//! the report can count the ejecta that follow it.
+
+use glam::DVec3;
+use splash::impact::record::{ImpactRecord, TrajectoryFrame};
+
+use crate::rethreshold::{crossing_between, Direction, Sample};
+
+/// When the incident grain of `record` comes back down through the record's z_th after
+/// its rebound (s since launch), by the Hermite interpolant of its logged samples
+/// ([`crate::rethreshold`]) with gravity `g`; `None` when it was trapped, or is still
+/// above z_th or out of the log when the record ends. The search starts at the first
+/// sample after the rebound crossing: a grain that fell back inside that sampling
+/// interval would have risen at under g dt / 2 (2.5 mm/s at 0.5 ms), which a rebound
+/// from a splash never does.
+pub fn incident_lands_again(
+    record: &ImpactRecord,
+    frames: &[TrajectoryFrame],
+    g: f64,
+) -> Option<f64> {
+    let rebound = record.rebound?;
+    let incident = record.setup.incident_grain;
+    let mut prev: Option<Sample> = None;
+    for f in frames.iter().filter(|f| f.time > rebound.time) {
+        let Some(k) = f.grains.iter().position(|&grain| grain == incident) else {
+            continue;
+        };
+        let s = Sample {
+            t: f.time,
+            x: DVec3::from(f.positions[k]),
+            v: DVec3::from(f.velocities[k]),
+        };
+        if let Some(a) = prev {
+            let down = crossing_between(a, s, record.setup.z_th, g, a.t, Direction::Down);
+            if let Some(r) = down {
+                return Some(r.crossing.time);
+            }
+        }
+        prev = Some(s);
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use splash::impact::record::Crossing;
+
+    const G: f64 = 10.0;
+
+    /// A record whose incident grain (id 7) rebounds through z_th = 0.1 m at t = 0.01 s
+    /// with `vz` upward, and its ballistic flight logged every 0.5 ms until `end`.
+    fn flight(vz: f64, end: f64) -> (ImpactRecord, Vec<TrajectoryFrame>) {
+        let mut r = crate::impact::tests_support::hand_made();
+        r.setup.incident_grain = 7;
+        r.setup.z_th = 0.1;
+        let t0 = 0.01;
+        r.rebound = Some(Crossing {
+            grain: 7,
+            time: t0,
+            position: [0.0, 0.0, 0.1],
+            velocity: [5.0, 0.0, vz],
+        });
+        let frames = (0..)
+            .map(|k| t0 + 5e-4 * k as f64)
+            .take_while(|&t| t <= end)
+            .map(|t| {
+                let tau = t - t0;
+                TrajectoryFrame {
+                    time: t,
+                    grains: vec![7],
+                    positions: vec![[5.0 * tau, 0.0, 0.1 + vz * tau - 0.5 * G * tau * tau]],
+                    velocities: vec![[5.0, 0.0, vz - G * tau]],
+                    spins: Vec::new(),
+                }
+            })
+            .collect();
+        (r, frames)
+    }
+
+    #[test]
+    fn a_ballistic_return_is_found_at_its_exact_time() {
+        // Up at 0.8 m/s, back through z_th 2 vz / g = 0.16 s later; the cubic holds the
+        // parabola, so the time is exact to the bisection's rounding (1e-12 s is far
+        // above it and far below the 0.5 ms sampling).
+        let (r, frames) = flight(0.8, 0.3);
+        let t = incident_lands_again(&r, &frames, G).unwrap();
+        assert!((t - (0.01 + 0.16)).abs() < 1e-12, "{t}");
+    }
+
+    #[test]
+    fn no_landing_while_it_is_still_up_or_trapped() {
+        let (r, frames) = flight(0.8, 0.15);
+        assert_eq!(incident_lands_again(&r, &frames, G), None);
+        let (mut trapped, frames) = flight(0.8, 0.3);
+        trapped.rebound = None;
+        assert_eq!(incident_lands_again(&trapped, &frames, G), None);
+    }
+}
