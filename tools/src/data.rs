@@ -33,6 +33,16 @@ impl Physics {
             gravity_m_s2: p.get("gravity")?.as_f64()?,
         })
     }
+
+    /// [`Physics::from_job_meta`] of the log at `path`, or the error that names it.
+    pub fn of_log(path: &Path, meta: &Value) -> Result<Physics, BadInput> {
+        Physics::from_job_meta(meta).ok_or_else(|| {
+            BadInput(format!(
+                "{}: the job meta lacks params.mass/radius/gravity",
+                path.display()
+            ))
+        })
+    }
 }
 
 /// What a bed is, for telling RP from FCC in tables and figures.

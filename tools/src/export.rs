@@ -24,7 +24,7 @@ use splash::log::LoggedImpact;
 use splash::runner::checkpoint::{Checkpoint, ImpactDone};
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
-use crate::impact::{analyze, ImpactAnalysis};
+use crate::impact::{analyze_logged, ImpactAnalysis};
 use crate::{BadInput, ToolError};
 
 /// The per-grain table, in the output folder.
@@ -72,13 +72,14 @@ pub const EJECTION_COLUMNS: [&str; 17] = [
 /// Columns of [`IMPACTS_FILE`]: the identity; the set-up (collision point, bed top
 /// z_b, mean surface, ejection threshold z_th, capture height, contact time t_c, the
 /// incident grain's start state and id); the first contact; the outcome (`rebound` or
-/// `trapped`) with the rebound crossing and e_R = |V_R| / V_I; the ejected count in all
+/// `trapped`) with the rebound crossing, e_R = |V_R| / V_I and when the incident grain
+/// came down through z_th again, from the trajectories ([`crate::landing`]); the ejected count in all
 /// and per group, the mean theta_E and the ejection period; the energies (E_I = m V_I^2
 /// / 2; E_b = E_I (1 - e_R^2), empty when trapped; E_E as the exact sum of m |V_E|^2 /
 /// 2 and as the paper's m n mean(|V_E|)^2 / 2, in all and per group); the stop rule,
 /// simulated end time, steps, mean integrated grains and grains that left the box;
 /// the cost, from the shard's checkpoint (`wall_s`, `cpu_s`; see the module doc).
-pub const IMPACT_COLUMNS: [&str; 55] = [
+pub const IMPACT_COLUMNS: [&str; 56] = [
     IDENTITY[0],
     IDENTITY[1],
     IDENTITY[2],
@@ -110,6 +111,7 @@ pub const IMPACT_COLUMNS: [&str; 55] = [
     "rebound_vy_m_s",
     "rebound_vz_m_s",
     "e_r",
+    "incident_lands_again_s",
     "n_ejected",
     "n_g1",
     "n_g2",
@@ -290,7 +292,7 @@ fn outcome_fields(line: &mut Line, r: &ImpactRecord, a: &ImpactAnalysis) {
             }
         }
     }
-    line.opt(a.e_r);
+    line.opt(a.e_r).opt(a.incident_lands_again_s);
 }
 
 /// Counts, angle, period and energies.
@@ -364,17 +366,6 @@ impl Costs {
 }
 
 /// The grain mass of `li`'s job (kg).
-fn mass_of(path: &Path, li: &LoggedImpact) -> Result<f64, BadInput> {
-    Physics::from_job_meta(&li.job_meta)
-        .map(|p| p.mass_kg)
-        .ok_or_else(|| {
-            BadInput(format!(
-                "{}: the job meta lacks params.mass/radius/gravity",
-                path.display()
-            ))
-        })
-}
-
 /// Both tables as they fill, impact by impact.
 struct Tables {
     ejections: Table,
@@ -396,10 +387,10 @@ impl Tables {
     }
 
     fn add(&mut self, path: &Path, li: &LoggedImpact) -> Result<(), BadInput> {
-        let mass = mass_of(path, li)?;
-        let a = analyze(&li.record, mass);
+        let p = Physics::of_log(path, &li.job_meta)?;
+        let a = analyze_logged(&li.record, &li.frames, &p);
         let kind = bed_kind(&li.job_meta, &a.bed);
-        let line = impact_line(li, &a, &kind, mass, self.costs.of(path, li));
+        let line = impact_line(li, &a, &kind, p.mass_kg, self.costs.of(path, li));
         let written = ejection_lines(&a, &kind)
             .into_iter()
             .try_for_each(|line| self.ejections.write(line))
@@ -449,6 +440,7 @@ pub fn export(source: &Source, salvage: bool, out: &Path) -> Result<ExportOutput
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::impact::analyze;
     use crate::impact::tests_support::hand_made;
 
     fn logged(record: ImpactRecord) -> LoggedImpact {
@@ -494,6 +486,7 @@ mod tests {
             "rebound_time_s",
             "rebound_vz_m_s",
             "e_r",
+            "incident_lands_again_s",
             "e_b_j",
             "wall_s",
             "cpu_s",

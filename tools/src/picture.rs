@@ -39,15 +39,6 @@ fn title(a: &ImpactAnalysis) -> String {
     )
 }
 
-fn physics(path: &Path, meta: &serde_json::Value) -> Result<Physics, BadInput> {
-    Physics::from_job_meta(meta).ok_or_else(|| {
-        BadInput(format!(
-            "{}: the job meta lacks params.mass/radius/gravity",
-            path.display()
-        ))
-    })
-}
-
 /// Draws impact `k` of the shard at `path` to `out` (PNG or SVG by its extension);
 /// returns the damage warning when salvaging.
 pub fn picture(
@@ -64,7 +55,7 @@ pub fn picture(
         .into());
     }
     let (li, warning) = read_one_impact(path, k, salvage)?;
-    let p = physics(path, &li.job_meta)?;
+    let p = Physics::of_log(path, &li.job_meta)?;
     let a = analyze(&li.record, p.mass_kg);
     let stem = out.file_stem().map(|s| s.to_string_lossy().to_string());
     let f = one_splash::figure(

@@ -99,26 +99,16 @@ pub(crate) fn read_one_impact(
     Ok((impacts.swap_remove(slot), warning))
 }
 
-/// Analyses every impact with the grain mass of the first one's job meta.
+/// Analyses every impact with the grain parameters of the first one's job meta.
 fn analyze_all(path: &Path, impacts: &[LoggedImpact]) -> Result<Vec<ImpactAnalysis>, BadInput> {
-    let physics = impacts
-        .first()
-        .map(|i| {
-            Physics::from_job_meta(&i.job_meta).ok_or_else(|| {
-                BadInput(format!(
-                    "{}: the job meta lacks params.mass/radius/gravity",
-                    path.display()
-                ))
-            })
-        })
-        .transpose()?;
-    Ok(match physics {
-        Some(p) => impacts
-            .iter()
-            .map(|i| analyze_logged(&i.record, &i.frames, &p))
-            .collect(),
-        None => Vec::new(),
-    })
+    let Some(first) = impacts.first() else {
+        return Ok(Vec::new());
+    };
+    let p = Physics::of_log(path, &first.job_meta)?;
+    Ok(impacts
+        .iter()
+        .map(|i| analyze_logged(&i.record, &i.frames, &p))
+        .collect())
 }
 
 /// The slots to show: all, or the one holding impact index `wanted`.

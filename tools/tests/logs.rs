@@ -509,10 +509,14 @@ fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
     assert_eq!(f("end_time_s"), r.end_time);
     assert_eq!(cell(&ih, row, "steps"), r.steps.to_string());
     assert_eq!(cell(&ih, row, "n_ejected"), r.ejections.len().to_string());
-    let mass = splash_tools::data::Physics::from_job_meta(&li.job_meta)
-        .unwrap()
-        .mass_kg;
-    let analysis = splash_tools::impact::analyze(r, mass);
+    let physics = splash_tools::data::Physics::from_job_meta(&li.job_meta).unwrap();
+    let analysis = splash_tools::impact::analyze_logged(r, &li.frames, &physics);
+    // The second landing, from the trajectories; empty where the grain did not land.
+    let lands = analysis.incident_lands_again_s.map(|t| t.to_string());
+    assert_eq!(
+        cell(&ih, row, "incident_lands_again_s"),
+        lands.as_deref().unwrap_or("")
+    );
     match r.rebound {
         Some(c) => {
             assert_eq!(cell(&ih, row, "outcome"), "rebound");

@@ -190,12 +190,7 @@ impl<'o> Reading<'o> {
 
     /// The grain parameters of `li`'s job, which every log must share.
     fn physics_of(&mut self, path: &Path, li: &LoggedImpact) -> Result<Physics, BadInput> {
-        let p = Physics::from_job_meta(&li.job_meta).ok_or_else(|| {
-            BadInput(format!(
-                "{}: the job meta lacks params.mass/radius/gravity",
-                path.display()
-            ))
-        })?;
+        let p = Physics::of_log(path, &li.job_meta)?;
         match self.physics {
             None => self.physics = Some(p),
             Some(q) if q != p => {

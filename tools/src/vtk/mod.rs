@@ -29,7 +29,7 @@ use splash::log::Container;
 
 use crate::data::{container, Physics};
 use crate::replay::read_one_impact;
-use crate::{BadInput, ToolError};
+use crate::ToolError;
 pub use xml::{collection, polydata, Cells, CollectionEntry, DataArray, PolyData, Values};
 
 /// What an export wrote.
@@ -184,12 +184,7 @@ fn write_frames(
 /// collection is written last, so it exists only once every frame does.
 pub fn export_vtk(path: &Path, k: u32, salvage: bool, out: &Path) -> Result<VtkOutput, ToolError> {
     let (li, warning) = read_one_impact(path, k, salvage)?;
-    let physics = Physics::from_job_meta(&li.job_meta).ok_or_else(|| {
-        BadInput(format!(
-            "{}: the job meta lacks params.mass/radius/gravity",
-            path.display()
-        ))
-    })?;
+    let physics = Physics::of_log(path, &li.job_meta)?;
     let stem = stem(&li.record);
     let folder = out.join(&stem);
     std::fs::create_dir_all(&folder).map_err(|e| ToolError::write(&folder, e))?;
