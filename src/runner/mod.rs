@@ -62,7 +62,7 @@ use crate::rundir::{self, Invocation, InvocationState, Layout, Manifest, RunDir}
 use crate::store::{self, read_state, write_state};
 use crate::world;
 use checkpoint::Checkpoint;
-use progress::Progress;
+use progress::{Progress, Workload};
 use signals::Stop;
 
 /// How to run a job.
@@ -277,6 +277,32 @@ fn impact_counts(
     (total, done)
 }
 
+/// The impacts of `share` left per ensemble (the shards in `todo` less what their
+/// checkpoints hold) and the wall seconds of those the checkpoints time.
+fn workload(
+    plan: &SweepPlan,
+    share: &[ShardRef],
+    todo: &[ShardRef],
+    checkpoints: &BTreeMap<ShardRef, Option<Checkpoint>>,
+) -> Workload {
+    let mut w = Workload::new(plan.ensembles.len());
+    for r in share {
+        let shard = plan.shard(*r);
+        let done = checkpoints.get(r).and_then(|c| c.as_ref());
+        for wall in done
+            .iter()
+            .flat_map(|c| c.done.iter().filter_map(|d| d.wall_seconds))
+        {
+            w.add_timed(shard.ensemble, wall, false);
+        }
+        if todo.contains(r) {
+            let n = done.map_or(0, |c| c.done.len());
+            w.add_left(shard.ensemble, shard.impacts.len().saturating_sub(n));
+        }
+    }
+    w
+}
+
 /// Runs the shards of `share` not yet finished, in a pool of `opts.threads`.
 fn run_share(
     job: &Job,
@@ -301,7 +327,8 @@ fn run_share(
         }
     }
     let (impacts_total, impacts_done) = impact_counts(plan, share, &todo, &checkpoints);
-    let progress = Progress::new(impacts_total, impacts_done);
+    let workload = workload(plan, share, &todo, &checkpoints);
+    let progress = Progress::new(impacts_total, impacts_done, workload);
     progress.line(&format!(
         "job {} in {}: {} of {} shards to run ({} finished), {} of {} impacts left, {} threads",
         job.name,

@@ -139,7 +139,9 @@ pub(super) fn run_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<ShardEnd, R
     let (mut writer, mut ckpt) = open_shard(ctx, r, bed)?;
     let ckpt_path = ctx.dir.shard_checkpoint(&shard.id);
     let n = shard.impacts.len();
-    let bar = ctx.progress.shard(&shard.id, n, ckpt.done.len());
+    let bar = ctx
+        .progress
+        .shard(&shard.id, shard.ensemble, n, ckpt.done.len());
     for planned in &shard.impacts[ckpt.done.len()..] {
         if ctx.stop.requested().is_some() {
             ctx.progress.shard_finished(bar);
