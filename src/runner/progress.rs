@@ -18,7 +18,6 @@ use crate::rundir::utc_now;
 /// Where progress goes.
 pub struct Progress {
     bars: Option<Bars>,
-    started: Instant,
     total: usize,
     state: Mutex<Counts>,
 }
@@ -35,6 +34,9 @@ struct Counts {
     done_here: usize,
     /// The wall seconds of those impacts, summed over the threads.
     work_here_s: f64,
+    /// When the first shard started, after its bed was ready: the clock of the work
+    /// per second (preparing a bed is not impact work).
+    shards_started: Option<Instant>,
     workload: Workload,
 }
 
@@ -127,12 +129,12 @@ impl Progress {
         });
         Progress {
             bars,
-            started: Instant::now(),
             total,
             state: Mutex::new(Counts {
                 done,
                 done_here: 0,
                 work_here_s: 0.0,
+                shards_started: None,
                 workload,
             }),
         }
@@ -149,6 +151,11 @@ impl Progress {
     /// A bar for shard `id` of ensemble `ensemble` with `total` impacts, `done` of them
     /// finished.
     pub fn shard(&self, id: &str, ensemble: usize, total: usize, done: usize) -> ShardBar {
+        self.state
+            .lock()
+            .expect("progress lock")
+            .shards_started
+            .get_or_insert_with(Instant::now);
         match &self.bars {
             Some(b) => {
                 let bar = b
@@ -174,17 +181,21 @@ impl Progress {
 
     /// One impact of `shard` finished (`k` of `n` in the shard).
     pub fn impact_done(&self, bar: &ShardBar, shard: &str, k: usize, n: usize, wall: f64) {
-        let elapsed = self.started.elapsed().as_secs_f64().max(1e-9);
-        let (done, done_here, eta) = {
+        let (done, rate, eta) = {
             let mut c = self.state.lock().expect("progress lock");
             c.done += 1;
             c.done_here += 1;
             c.work_here_s += wall;
             c.workload.add_timed(bar.ensemble, wall, true);
-            // Work done per second: the threads kept busy.
-            let busy = c.work_here_s / elapsed;
+            // Work done per second since the first shard started: the threads kept busy.
+            let working = c
+                .shards_started
+                .map_or(0.0, |t| t.elapsed().as_secs_f64())
+                .max(1e-9);
+            let busy = c.work_here_s / working;
             let eta = c.workload.seconds_left().map(|w| w / busy.max(1e-9));
-            (c.done, c.done_here, eta.unwrap_or(f64::NAN))
+            let rate = c.done_here as f64 / working;
+            (c.done, rate, eta.unwrap_or(f64::NAN))
         };
         if let Some(b) = &bar.bar {
             b.set_position(k as u64);
@@ -196,7 +207,6 @@ impl Progress {
                 b.sweep.set_message(format!("ETA {}", human_seconds(eta)));
             }
             None => {
-                let rate = done_here as f64 / elapsed;
                 eprintln!(
                     "{} splash: {shard} impact {k}/{n} done in {wall:.2} s; {done}/{} impacts, {rate:.2} impacts/s, ETA {}",
                     utc_now(),
