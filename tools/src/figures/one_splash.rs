@@ -5,7 +5,8 @@
 //! contact (the launch state and t_c are in the record), then its logged samples up to
 //! the time view's end (1.5 times the last ejection's time, or past the rebound). The
 //! side and time views draw the mean surface and z_th; the time view marks the first
-//! contact, the group boundaries and the last ejection. A circle marks each ejected
+//! contact, the group boundaries, the last ejection and, where the box kept the rebound
+//! in, the incident grain's second landing ([`crate::landing`]). A circle marks each ejected
 //! grain where it crossed z_th.
 //!
 //! Only grains above the capture height are logged, so each trajectory starts just
@@ -30,6 +31,7 @@ const FLIGHT_POINTS: usize = 24;
 const INCIDENT: RGBColor = RGBColor(0, 0, 0);
 const SURFACE: RGBColor = RGBColor(150, 105, 45);
 const THRESHOLD: RGBColor = RGBColor(110, 110, 110);
+const LANDING: RGBColor = RGBColor(170, 0, 170);
 
 /// A path in time: (t in s, position in m), in time order.
 type Path = Vec<(f64, [f64; 3])>;
@@ -50,8 +52,9 @@ struct Scene {
     /// First contact, the G1/G2 and G2/G3 boundaries, and the last ejection (s).
     boundaries: Option<[f64; 4]>,
     counts: [usize; 3],
-    /// The incident grain's first contact (s).
+    /// The incident grain's first contact, and when it came down through z_th again (s).
     contact: Option<f64>,
+    lands_again: Option<f64>,
     /// The collision point (x_c, y_c) (m).
     collision: [f64; 2],
     surface: f64,
@@ -129,6 +132,7 @@ fn scene(record: &ImpactRecord, frames: &[TrajectoryFrame], gravity: f64) -> Sce
         boundaries,
         counts,
         contact,
+        lands_again: crate::landing::incident_lands_again(record, frames, gravity),
         collision: record.setup.collision_point,
         surface: record.setup.surface,
         z_th: record.setup.z_th,
@@ -379,8 +383,8 @@ fn top_view(sc: &Scene) -> Panel {
     panel("top view (x-y)", "x (cm)", "y (cm)", w, series)
 }
 
-/// Height over time, with the first contact, the group boundaries and the last
-/// ejection marked.
+/// Height over time, with the first contact, the group boundaries, the last ejection
+/// and the incident grain's second landing marked.
 fn time_view(sc: &Scene) -> Panel {
     let t_end = sc.t_end * 1e3;
     let heights = sc
@@ -405,6 +409,9 @@ fn time_view(sc: &Scene) -> Panel {
         series.push(mark("G1 | G2 | G3 boundaries", THRESHOLD, t1));
         series.push(mark("", THRESHOLD, t2));
         series.push(mark("last ejection", GROUP_COLORS[2], t3));
+    }
+    if let Some(t) = sc.lands_again.filter(|t| *t <= sc.t_end) {
+        series.push(mark("incident grain lands again", LANDING, t));
     }
     panel(
         "height over time",
