@@ -4,8 +4,9 @@
 //! - [`EJECTIONS_FILE`]: one row per ejected grain ([`EJECTION_COLUMNS`]);
 //! - [`IMPACTS_FILE`]: one row per impact ([`IMPACT_COLUMNS`]).
 //!
-//! Every value comes from the logged records through [`analyze`], the function `replay`
-//! and `report` use (timing groups, e_R, energies). Column names carry their units;
+//! Every value comes from the logged records and trajectories through
+//! [`analyze_logged`], the function `replay` and `report` use (timing groups, e_R,
+//! energies, the incident grain's second landing). Column names carry their units;
 //! floats are written in Rust's shortest round-trip form, so a parser reads back the
 //! logged f64 bit for bit; a missing value (the rebound of a trapped grain) is an empty
 //! field. Rows follow the shards in plan order and the impacts in shard order, so the
