@@ -105,6 +105,41 @@ fn interpolated_crossing(a: Sample, b: Sample, h: f64, g: f64, t_min: f64) -> Op
     crossing_between(a, b, h, g, t_min, Direction::Up)
 }
 
+/// The first s in [s_min, dt] where `z` goes from below zero to at-or-above it: a scan
+/// of [`SCAN`] sub-intervals, then bisection to the last representable bit (about 60
+/// halvings of 1e-3 s).
+fn first_rise_through_zero(z: impl Fn(f64) -> f64, s_min: f64, dt: f64) -> Option<f64> {
+    if s_min >= dt {
+        return None;
+    }
+    let mut lo = s_min;
+    let mut zlo = z(lo);
+    let mut found = None;
+    for k in 1..=SCAN {
+        let hi = s_min + (dt - s_min) * k as f64 / SCAN as f64;
+        let zhi = z(hi);
+        if zlo < 0.0 && zhi >= 0.0 {
+            found = Some((lo, hi));
+            break;
+        }
+        lo = hi;
+        zlo = zhi;
+    }
+    let (mut lo, mut hi) = found?;
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if z(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
+}
+
 /// First crossing of height `h` in direction `dir` by the interpolant between samples a
 /// and b, at a time not before `t_min`.
 pub(crate) fn crossing_between(
@@ -126,38 +161,7 @@ pub(crate) fn crossing_between(
         Direction::Down => -1.0,
     };
     let z = |s: f64| sign * (hermite(a.x.z, a.v.z, b.x.z, b.v.z, dt, s).0 - h);
-    let s_min = (t_min - a.t).max(0.0);
-    if s_min >= dt {
-        return None;
-    }
-    // Scan for the first sign change from below to at-or-above.
-    let mut lo = s_min;
-    let mut zlo = z(lo);
-    let mut found = None;
-    for k in 1..=SCAN {
-        let hi = s_min + (dt - s_min) * k as f64 / SCAN as f64;
-        let zhi = z(hi);
-        if zlo < 0.0 && zhi >= 0.0 {
-            found = Some((lo, hi));
-            break;
-        }
-        lo = hi;
-        zlo = zhi;
-    }
-    let (mut lo, mut hi) = found?;
-    // Bisection to the last representable bit (about 60 halvings of 1e-3 s).
-    for _ in 0..80 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        if z(mid) < 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let s = hi;
+    let s = first_rise_through_zero(z, (t_min - a.t).max(0.0), dt)?;
     let axis = |k: usize| hermite(a.x[k], a.v[k], b.x[k], b.v[k], dt, s);
     let (px, vx) = axis(0);
     let (py, vy) = axis(1);
