@@ -46,6 +46,22 @@ pub fn incident_lands_again(
     None
 }
 
+/// `record` with only the ejections of its first splash: those that crossed z_th no
+/// later than the incident grain came down again (all of them where it did not), and
+/// how many were left out. The report's `--first-splash-only` reads impacts so.
+pub fn first_splash(
+    record: &ImpactRecord,
+    frames: &[TrajectoryFrame],
+    g: f64,
+) -> (ImpactRecord, usize) {
+    let mut first = record.clone();
+    if let Some(t) = incident_lands_again(record, frames, g) {
+        first.ejections.retain(|c| c.time <= t);
+    }
+    let left_out = record.ejections.len() - first.ejections.len();
+    (first, left_out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -91,6 +107,21 @@ mod tests {
         let (r, frames) = flight(0.8, 0.3);
         let t = incident_lands_again(&r, &frames, G).unwrap();
         assert!((t - (0.01 + 0.16)).abs() < 1e-12, "{t}");
+    }
+
+    #[test]
+    fn the_first_splash_keeps_the_ejections_up_to_the_landing() {
+        // hand_made's ejections cross at 1.5 to 7 ms; a rebound at 10 ms cannot land
+        // before them, so the landing is moved by putting the ejections after it.
+        let (mut r, frames) = flight(0.8, 0.3);
+        r.ejections[3].time = 0.2;
+        r.ejections[4].time = 0.25;
+        let (first, left_out) = first_splash(&r, &frames, G);
+        assert_eq!(left_out, 2);
+        assert_eq!(first.ejections[..], r.ejections[..3]);
+        // Without a landing inside the record nothing is left out.
+        let (_, none) = first_splash(&r, &frames[..frames.len() / 2], G);
+        assert_eq!(none, 0);
     }
 
     #[test]

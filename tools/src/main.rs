@@ -124,6 +124,11 @@ struct Logs {
     /// Recompute ejection from the trajectories at this height above the surface (m).
     #[arg(long, value_name = "H")]
     z_th_above_surface: Option<f64>,
+    /// Count only each impact's first splash: leave out the ejecta that cross z_th
+    /// after the incident grain comes down through it again (a grazing rebound the
+    /// box's walls turn back lands and splashes a second time).
+    #[arg(long)]
+    first_splash_only: bool,
     /// Read damaged logs up to the damage instead of refusing them.
     #[arg(long)]
     salvage: bool,
@@ -150,6 +155,7 @@ impl Logs {
         let opts = LoadOptions {
             salvage: self.salvage,
             z_th_above_surface: self.z_th_above_surface,
+            first_splash_only: self.first_splash_only,
         };
         Ok((source, opts))
     }
@@ -287,7 +293,7 @@ fn run_compare(a: &Path, b: &Path, out: Option<&Path>, json: bool, salvage: bool
     };
     let opts = LoadOptions {
         salvage,
-        z_th_above_surface: None,
+        ..LoadOptions::default()
     };
     match splash_tools::paired::compare_runs(&sa, &sb, &opts, out) {
         Ok(o) => {

@@ -121,12 +121,17 @@ fn caption(e: &Ensemble, a: &ImpactAnalysis, n_mean: f64) -> String {
 }
 
 /// The record to draw: the logged one, or with ejection recomputed at the report's
-/// threshold height when the report re-thresholds.
+/// threshold height when the report re-thresholds, and its first splash alone when the
+/// report reads first splashes only.
 fn record_at(loaded: &Loaded, li: &splash::log::LoggedImpact, g: f64) -> ImpactRecord {
-    if loaded.rethresholded {
+    let record = if loaded.rethresholded {
         rethreshold(&li.record, &li.frames, loaded.threshold_height_m, g).record
     } else {
         li.record.clone()
+    };
+    match loaded.second_splash {
+        Some(_) => crate::landing::first_splash(&record, &li.frames, g).0,
+        None => record,
     }
 }
 

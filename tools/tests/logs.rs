@@ -249,8 +249,8 @@ fn rethreshold_at_the_runners_height_reproduces_the_logged_events() {
     let (loaded, _) = observables_of(
         &src,
         &LoadOptions {
-            salvage: false,
             z_th_above_surface: Some(0.01),
+            ..LoadOptions::default()
         },
     )
     .unwrap();
@@ -275,8 +275,8 @@ fn rethreshold_at_the_runners_height_reproduces_the_logged_events() {
     let (high, _) = observables_of(
         &src,
         &LoadOptions {
-            salvage: false,
             z_th_above_surface: Some(0.015),
+            ..LoadOptions::default()
         },
     )
     .unwrap();
@@ -336,8 +336,8 @@ fn report_gives_the_law_at_other_thresholds_as_reports_there_do() {
     let src = Source::RunDir(dir.to_path_buf());
     for (row, h) in rows[1..].iter().zip([0.015, 0.02]) {
         let at = LoadOptions {
-            salvage: false,
             z_th_above_surface: Some(h),
+            ..LoadOptions::default()
         };
         let (_, o) = observables_of(&src, &at).unwrap();
         let there = serde_json::to_value(&o.beds[0]).unwrap();
@@ -935,4 +935,77 @@ fn compare_pairs_the_impacts_of_two_runs_and_refuses_runs_of_other_seeds() {
     for d in [out, part, other] {
         let _ = std::fs::remove_dir_all(d);
     }
+}
+
+/// A vertical 10 m/s impact on a 10 cm box, run until its bed settles (the 1 s cap is
+/// not reached): the incident grain rebounds about 17 cm high and lands again, here and
+/// there splashing a grain. Two impacts of seed 7 land twice and one later ejection
+/// follows a landing.
+const LANDING_JOB: &str = r#"
+name = "land"
+seed = 7
+impacts_per_ensemble = 2
+shard_size = 2
+sample_interval_s = 5e-4
+capture_height_above_surface_m = 0.005
+speeds_m_s = [10.0]
+angles_deg = [90.0]
+[[bed]]
+name = "rp"
+kind = "rp"
+grains = 300
+box_cm = 10.0
+[impact]
+max_time_s = 1.0
+"#;
+
+#[test]
+fn the_second_landing_is_where_the_logged_flight_comes_down_and_first_splashes_end_there() {
+    let dir = tmp("landing");
+    let job_path = dir.join("land.toml");
+    std::fs::write(&job_path, LANDING_JOB).unwrap();
+    let job = splash::job::Job::load(&job_path).unwrap();
+    let run_dir = dir.join("run");
+    let done = splash::runner::run(&job, &splash::runner::RunOptions::new(&run_dir)).unwrap();
+    assert!(done.failures.is_empty() && done.interrupted.is_none());
+
+    let (mut landed, mut after, mut ejected) = (0, 0, 0);
+    for f in shards(&run_dir) {
+        for li in read_shard(&f).unwrap() {
+            let p = splash_tools::data::Physics::from_job_meta(&li.job_meta).unwrap();
+            let a = splash_tools::impact::analyze_logged(&li.record, &li.frames, &p);
+            ejected += a.ejecta.len();
+            let Some(t) = a.incident_lands_again_s else {
+                continue;
+            };
+            landed += 1;
+            // The incident grain's own samples bracket the landing: at or above z_th at
+            // the last frame before it, below at the first after, after its rebound.
+            let s = &li.record.setup;
+            let z = |f: &splash::impact::record::TrajectoryFrame| {
+                let k = f.grains.iter().position(|&g| g == s.incident_grain)?;
+                Some(f.positions[k][2])
+            };
+            let before = li.frames.iter().rev().find(|f| f.time <= t).and_then(z);
+            let next = li.frames.iter().find(|f| f.time > t).and_then(z);
+            assert!(before.unwrap() >= s.z_th && next.unwrap() < s.z_th, "{t}");
+            assert!(t > li.record.rebound.unwrap().time);
+            after += a.ejecta.iter().filter(|e| e.time_s > t).count();
+        }
+    }
+    assert_eq!((landed, after), (2, 1));
+
+    // --first-splash-only leaves out exactly those, in the report and its counts.
+    let run_dir = run_dir.to_str().unwrap();
+    let (code, text, err) = run(&["report", run_dir, "--json", "--first-splash-only"]);
+    assert_eq!(code, 0, "{err}");
+    let doc: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(doc["first_splash_only"]["ejecta_left_out"], after);
+    assert_eq!(doc["ensembles"][0]["ejected_total"], ejected - after);
+    assert_eq!(doc["ensembles"][0]["late"]["after_incident_lands"], 0);
+    let (_, text, _) = run(&["report", run_dir, "--json"]);
+    let all: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(all["first_splash_only"], Value::Null);
+    assert_eq!(all["ensembles"][0]["late"]["incident_lands_again"], landed);
+    assert_eq!(all["ensembles"][0]["late"]["after_incident_lands"], after);
 }

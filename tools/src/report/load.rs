@@ -10,6 +10,7 @@ use splash::log::LoggedImpact;
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze_logged, ImpactAnalysis};
+use crate::landing::first_splash;
 use crate::observables::{self, Ensemble};
 use crate::rethreshold::{rethreshold, Agreement};
 use crate::BadInput;
@@ -20,6 +21,9 @@ pub struct LoadOptions {
     pub salvage: bool,
     /// Recompute ejection at this height (m) above the surface from the trajectories.
     pub z_th_above_surface: Option<f64>,
+    /// Count only the ejecta of each impact's first splash, those before the incident
+    /// grain comes down through z_th again ([`crate::landing::first_splash`]).
+    pub first_splash_only: bool,
 }
 
 /// Which impact an analysis is of: its ensemble (bed, V_I and theta_I by their bits)
@@ -43,6 +47,13 @@ impl ImpactKey {
     }
 }
 
+/// What `first_splash_only` left out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SecondSplash {
+    pub ejecta: usize,
+    pub impacts: usize,
+}
+
 /// Everything read from the logs.
 #[derive(Clone, Debug)]
 pub struct Loaded {
@@ -61,6 +72,9 @@ pub struct Loaded {
     /// could not be resolved (see `rethreshold`).
     pub unresolved: usize,
     pub extrapolated: usize,
+    /// With `first_splash_only`: the ejecta left out (those after the incident grain's
+    /// second landing) and the impacts they were in.
+    pub second_splash: Option<SecondSplash>,
     pub job_fingerprint: Option<String>,
     pub read_seconds: f64,
     /// The log file each impact was read from.
@@ -127,6 +141,7 @@ pub fn load(source: &Source, opts: &LoadOptions) -> Result<Loaded, BadInput> {
         check: reading.check,
         unresolved: reading.unresolved,
         extrapolated: reading.extrapolated,
+        second_splash: reading.second_splash,
         job_fingerprint: reading.fingerprint,
         read_seconds: started.elapsed().as_secs_f64(),
         files,
@@ -143,6 +158,7 @@ struct Reading<'o> {
     heights: Vec<f64>,
     unresolved: usize,
     extrapolated: usize,
+    second_splash: Option<SecondSplash>,
     fingerprint: Option<String>,
     files: HashMap<ImpactKey, PathBuf>,
 }
@@ -158,6 +174,7 @@ impl<'o> Reading<'o> {
             heights: Vec::new(),
             unresolved: 0,
             extrapolated: 0,
+            second_splash: opts.first_splash_only.then(SecondSplash::default),
             fingerprint: None,
             files: HashMap::new(),
         }
@@ -180,6 +197,15 @@ impl<'o> Reading<'o> {
                 li.record.clone()
             }
             Some(h) => self.rethresholded(path, li, own, h, p.gravity_m_s2)?,
+        };
+        let record = match self.second_splash.as_mut() {
+            None => record,
+            Some(left) => {
+                let (first, n) = first_splash(&record, &li.frames, p.gravity_m_s2);
+                left.ejecta += n;
+                left.impacts += usize::from(n > 0);
+                first
+            }
         };
         let analysis = analyze_logged(&record, &li.frames, &p);
         self.files

@@ -61,6 +61,13 @@ fn summary(s: &mut String, l: &Loaded) {
         l.read_seconds,
         l.job_fingerprint.as_deref().unwrap_or("?")
     );
+    if let Some(left) = l.second_splash {
+        let _ = writeln!(
+            s,
+            "\n**First splashes only** (`--first-splash-only`): the {} ejecta that crossed z_th after the incident grain came down through it again, in {} impacts, are left out of every number and figure.",
+            left.ejecta, left.impacts
+        );
+    }
     for sh in &l.shards {
         match sh.state {
             ShardState::Complete => {}

@@ -13,7 +13,7 @@ use serde_json::{json, Value};
 
 pub use compare::{compare, Comparison};
 pub use differ::{differences, Difference};
-pub use load::{load, ImpactKey, LoadOptions, Loaded};
+pub use load::{load, ImpactKey, LoadOptions, Loaded, SecondSplash};
 pub use markdown::markdown;
 
 use crate::data::Source;
@@ -36,6 +36,7 @@ pub fn json_doc(l: &Loaded, o: &Observables, cmp: &[Comparison], figures: &[Path
         "rethreshold_check": l.check,
         "rethreshold_extrapolated": l.extrapolated,
         "rethreshold_unresolved": l.unresolved,
+        "first_splash_only": l.second_splash.map(|s| json!({"ejecta_left_out": s.ejecta, "impacts": s.impacts})),
         "physics": o.physics,
         "scales": o.scales,
         "bootstrap": {"seed": observables::BOOTSTRAP_SEED, "replicates": observables::BOOTSTRAP_REPLICATES},
