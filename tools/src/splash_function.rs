@@ -117,6 +117,8 @@ pub fn document(l: &Loaded, o: &Observables) -> Value {
         "job_fingerprint": l.job_fingerprint,
         "impacts": l.impacts(),
         "threshold_height_above_surface_m": l.threshold_height_m,
+        // Whether the ejecta after the incident grain's second landing were left out.
+        "first_splash_only": l.second_splash.is_some(),
         "grain": {
             "mass_kg": o.physics.mass_kg,
             "diameter_m": o.physics.diameter_m(),

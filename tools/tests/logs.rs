@@ -421,6 +421,7 @@ fn report_draws_the_figures_and_splash_function_writes_its_schema() {
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&sf).unwrap()).unwrap();
     assert_eq!(v["format"], "splash.splash_function");
     assert_eq!(v["version"], 1);
+    assert_eq!(v["first_splash_only"], false);
     let bed = &v["beds"][0];
     assert_eq!(bed["kind"], "rp");
     assert!(bed["restitution"]["by_speed"][0]["a"]["value"].is_f64());
