@@ -262,7 +262,7 @@ pub fn analyze_logged(
     let r = p.radius_m;
     let inertia = 0.4 * p.mass_kg * r * r;
     a.energy_rotational_j = crate::rotation::ejected_rotational_energy(record, frames, inertia);
-    a.incident_lands_again_s = crate::landing::incident_lands_again(record, frames, p.gravity_m_s2);
+    a.incident_lands_again_s = crate::landing::incident_lands_again(record, frames, p);
     a
 }
 

@@ -5,26 +5,36 @@
 //! in the impact's n and stretch the period its timing groups divide. The landing is
 //! found from the logged trajectories (the incident grain is logged at every frame), so
 //! the report can count the ejecta that follow it.
+//!
+//! A landing ends a flight of the grain's own: it must have risen a grain diameter above
+//! z_th first. A rebound that only skims the surface is still part of the splash's own
+//! flow: at 25 m/s and 90 deg a grain thrown sideways at 9 m/s with 0.08 m/s upward
+//! crosses z_th and falls back 16 ms later, while the crater still ejects.
 
 use glam::DVec3;
 use splash::impact::record::{ImpactRecord, TrajectoryFrame};
 
+use crate::data::Physics;
 use crate::rethreshold::{crossing_between, Direction, Sample};
 
 /// When the incident grain of `record` comes back down through the record's z_th after
-/// its rebound (s since launch), by the Hermite interpolant of its logged samples
-/// ([`crate::rethreshold`]) with gravity `g`; `None` when it was trapped, or is still
-/// above z_th or out of the log when the record ends. The search starts at the first
-/// sample after the rebound crossing: a grain that fell back inside that sampling
-/// interval would have risen at under g dt / 2 (2.5 mm/s at 0.5 ms), which a rebound
-/// from a splash never does.
+/// its rebound (s since launch), having risen at least one grain diameter above z_th
+/// since the rebound or its last fall through z_th, by the Hermite interpolant of its
+/// logged samples ([`crate::rethreshold`]; the rise by the samples' heights). `None`
+/// when it was trapped, or is still above z_th or out of the log when the record ends.
+/// The search starts at the first sample after the rebound crossing: a grain that fell
+/// back inside that sampling interval would have risen at under g dt / 2 (2.5 mm/s at
+/// 0.5 ms), which a rebound from a splash never does.
 pub fn incident_lands_again(
     record: &ImpactRecord,
     frames: &[TrajectoryFrame],
-    g: f64,
+    p: &Physics,
 ) -> Option<f64> {
     let rebound = record.rebound?;
     let incident = record.setup.incident_grain;
+    let z_th = record.setup.z_th;
+    let flight_top = z_th + p.diameter_m();
+    let mut top = f64::NEG_INFINITY;
     let mut prev: Option<Sample> = None;
     for f in frames.iter().filter(|f| f.time > rebound.time) {
         let Some(k) = f.grains.iter().position(|&grain| grain == incident) else {
@@ -35,10 +45,15 @@ pub fn incident_lands_again(
             x: DVec3::from(f.positions[k]),
             v: DVec3::from(f.velocities[k]),
         };
+        top = top.max(s.x.z);
         if let Some(a) = prev {
-            let down = crossing_between(a, s, record.setup.z_th, g, a.t, Direction::Down);
+            let down = crossing_between(a, s, z_th, p.gravity_m_s2, a.t, Direction::Down);
             if let Some(r) = down {
-                return Some(r.crossing.time);
+                if top >= flight_top {
+                    return Some(r.crossing.time);
+                }
+                // A skim: the next flight is measured from here.
+                top = s.x.z;
             }
         }
         prev = Some(s);
@@ -52,10 +67,10 @@ pub fn incident_lands_again(
 pub fn first_splash(
     record: &ImpactRecord,
     frames: &[TrajectoryFrame],
-    g: f64,
+    p: &Physics,
 ) -> (ImpactRecord, usize) {
     let mut first = record.clone();
-    if let Some(t) = incident_lands_again(record, frames, g) {
+    if let Some(t) = incident_lands_again(record, frames, p) {
         first.ejections.retain(|c| c.time <= t);
     }
     let left_out = record.ejections.len() - first.ejections.len();
@@ -68,6 +83,12 @@ mod tests {
     use splash::impact::record::Crossing;
 
     const G: f64 = 10.0;
+    /// The paper's grain: d = 1 cm.
+    const P: Physics = Physics {
+        mass_kg: 1e-4,
+        radius_m: 0.005,
+        gravity_m_s2: G,
+    };
 
     /// A record whose incident grain (id 7) rebounds through z_th = 0.1 m at t = 0.01 s
     /// with `vz` upward, and its ballistic flight logged every 0.5 ms until `end`.
@@ -105,7 +126,7 @@ mod tests {
         // parabola, so the time is exact to the bisection's rounding (1e-12 s is far
         // above it and far below the 0.5 ms sampling).
         let (r, frames) = flight(0.8, 0.3);
-        let t = incident_lands_again(&r, &frames, G).unwrap();
+        let t = incident_lands_again(&r, &frames, &P).unwrap();
         assert!((t - (0.01 + 0.16)).abs() < 1e-12, "{t}");
     }
 
@@ -116,20 +137,31 @@ mod tests {
         let (mut r, frames) = flight(0.8, 0.3);
         r.ejections[3].time = 0.2;
         r.ejections[4].time = 0.25;
-        let (first, left_out) = first_splash(&r, &frames, G);
+        let (first, left_out) = first_splash(&r, &frames, &P);
         assert_eq!(left_out, 2);
         assert_eq!(first.ejections[..], r.ejections[..3]);
         // Without a landing inside the record nothing is left out.
-        let (_, none) = first_splash(&r, &frames[..frames.len() / 2], G);
+        let (_, none) = first_splash(&r, &frames[..frames.len() / 2], &P);
         assert_eq!(none, 0);
+    }
+
+    #[test]
+    fn a_skim_below_a_diameter_above_z_th_is_no_landing() {
+        // Up at 0.4 m/s: 8 mm above z_th at the top, under the 1 cm that makes a flight.
+        let (r, frames) = flight(0.4, 0.3);
+        assert_eq!(incident_lands_again(&r, &frames, &P), None);
+        // At 0.45 m/s it tops 1.01 cm above z_th and lands 2 vz / g = 0.09 s later.
+        let (r, frames) = flight(0.45, 0.3);
+        let t = incident_lands_again(&r, &frames, &P).unwrap();
+        assert!((t - (0.01 + 0.09)).abs() < 1e-12, "{t}");
     }
 
     #[test]
     fn no_landing_while_it_is_still_up_or_trapped() {
         let (r, frames) = flight(0.8, 0.15);
-        assert_eq!(incident_lands_again(&r, &frames, G), None);
+        assert_eq!(incident_lands_again(&r, &frames, &P), None);
         let (mut trapped, frames) = flight(0.8, 0.3);
         trapped.rebound = None;
-        assert_eq!(incident_lands_again(&trapped, &frames, G), None);
+        assert_eq!(incident_lands_again(&trapped, &frames, &P), None);
     }
 }

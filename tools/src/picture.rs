@@ -61,7 +61,7 @@ pub fn picture(
     let f = one_splash::figure(
         &li.record,
         &li.frames,
-        p.gravity_m_s2,
+        &p,
         stem.as_deref().unwrap_or("splash"),
         &title(&a),
     );
@@ -123,14 +123,21 @@ fn caption(e: &Ensemble, a: &ImpactAnalysis, n_mean: f64) -> String {
 /// The record to draw: the logged one, or with ejection recomputed at the report's
 /// threshold height when the report re-thresholds, and its first splash alone when the
 /// report reads first splashes only.
-fn record_at(loaded: &Loaded, li: &splash::log::LoggedImpact, g: f64) -> ImpactRecord {
+fn record_at(loaded: &Loaded, li: &splash::log::LoggedImpact) -> ImpactRecord {
+    let p = &loaded.physics;
     let record = if loaded.rethresholded {
-        rethreshold(&li.record, &li.frames, loaded.threshold_height_m, g).record
+        rethreshold(
+            &li.record,
+            &li.frames,
+            loaded.threshold_height_m,
+            p.gravity_m_s2,
+        )
+        .record
     } else {
         li.record.clone()
     };
     match loaded.second_splash {
-        Some(_) => crate::landing::first_splash(&record, &li.frames, g).0,
+        Some(_) => crate::landing::first_splash(&record, &li.frames, p).0,
         None => record,
     }
 }
@@ -152,10 +159,9 @@ pub fn report_pictures(loaded: &Loaded, dir: &Path) -> Result<Vec<ReportPicture>
         })?;
         // The impact was read whole once already; salvage also reads a `.partial` log.
         let (li, _) = read_one_impact(log, a.impact_index, true)?;
-        let g = loaded.physics.gravity_m_s2;
-        let record = record_at(loaded, &li, g);
+        let record = record_at(loaded, &li);
         let name = format!("splash_{}", e.id());
-        let f = one_splash::figure(&record, &li.frames, g, &name, &title(a));
+        let f = one_splash::figure(&record, &li.frames, &loaded.physics, &name, &title(a));
         let files = plot::write(&f, dir)?;
         out.push(ReportPicture {
             ensemble: e.id(),

@@ -18,6 +18,7 @@ use plotters::style::RGBColor;
 use splash::impact::record::{ImpactRecord, TrajectoryFrame};
 
 use super::series::GROUP_COLORS;
+use crate::data::Physics;
 use crate::plot::{Figure, Legend, Line, Marker, Panel, Series};
 
 /// Metres to centimetres, the pictures' length unit.
@@ -83,7 +84,8 @@ fn by_time(path: &mut Path) {
     path.sort_by(|a, b| a.0.total_cmp(&b.0));
 }
 
-fn scene(record: &ImpactRecord, frames: &[TrajectoryFrame], gravity: f64) -> Scene {
+fn scene(record: &ImpactRecord, frames: &[TrajectoryFrame], p: &Physics) -> Scene {
+    let gravity = p.gravity_m_s2;
     let groups = splash::impact::timing_groups(record);
     let mut counts = [0; 3];
     let mut slot: HashMap<u32, usize> = HashMap::new();
@@ -132,7 +134,7 @@ fn scene(record: &ImpactRecord, frames: &[TrajectoryFrame], gravity: f64) -> Sce
         boundaries,
         counts,
         contact,
-        lands_again: crate::landing::incident_lands_again(record, frames, gravity),
+        lands_again: crate::landing::incident_lands_again(record, frames, p),
         collision: record.setup.collision_point,
         surface: record.setup.surface,
         z_th: record.setup.z_th,
@@ -422,16 +424,17 @@ fn time_view(sc: &Scene) -> Panel {
     )
 }
 
-/// The picture of the impact `record` with its logged `frames` (gravity in m/s^2 for
-/// the incident grain's free flight), named `name` and titled `title`.
+/// The picture of the impact `record` with its logged `frames` (the grain and gravity
+/// `p` for the incident grain's free flight and second landing), named `name` and
+/// titled `title`.
 pub fn figure(
     record: &ImpactRecord,
     frames: &[TrajectoryFrame],
-    gravity: f64,
+    p: &Physics,
     name: &str,
     title: &str,
 ) -> Figure {
-    let sc = scene(record, frames, gravity);
+    let sc = scene(record, frames, p);
     Figure {
         name: name.into(),
         title: title.into(),

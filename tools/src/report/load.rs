@@ -201,7 +201,7 @@ impl<'o> Reading<'o> {
         let record = match self.second_splash.as_mut() {
             None => record,
             Some(left) => {
-                let (first, n) = first_splash(&record, &li.frames, p.gravity_m_s2);
+                let (first, n) = first_splash(&record, &li.frames, &p);
                 left.ejecta += n;
                 left.impacts += usize::from(n > 0);
                 first
