@@ -259,7 +259,7 @@ fn late_table(s: &mut String, o: &Observables) {
         s,
         "Ejecta that cross z_th more than {} and {} ms after the first contact, the latest crossing, and how fast those after {} ms rise: \
          each late ejection stretches the period whose thirds are the timing groups. \
-         The last two columns give the impacts whose incident grain came back down through z_th inside the record \
+         The last two columns give the impacts whose incident grain came back down through z_th inside the record, after a flight at least a grain diameter above it \
          (kept in by the box's walls) and the ejecta that crossed after it: a second splash, counted in the first.\n",
         ms[0], ms[1], ms[0]
     );
