@@ -74,7 +74,7 @@ pub const EJECTION_COLUMNS: [&str; 17] = [
 /// z_b, mean surface, ejection threshold z_th, capture height, contact time t_c, the
 /// incident grain's start state and id); the first contact; the outcome (`rebound` or
 /// `trapped`) with the rebound crossing, e_R = |V_R| / V_I and when the incident grain
-/// came down through z_th again, from the trajectories ([`crate::landing`]); the ejected count in all
+/// landed again, from the trajectories ([`crate::landing`]); the ejected count in all
 /// and per group, the mean theta_E and the ejection period; the energies (E_I = m V_I^2
 /// / 2; E_b = E_I (1 - e_R^2), empty when trapped; E_E as the exact sum of m |V_E|^2 /
 /// 2 and as the paper's m n mean(|V_E|)^2 / 2, in all and per group); the stop rule,

@@ -99,9 +99,9 @@ pub struct ImpactAnalysis {
     /// friction option; see `rotation`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub energy_rotational_j: Option<f64>,
-    /// When the incident grain came back down through z_th after its rebound (s since
-    /// launch), from the trajectories ([`crate::landing`]); `None` when it did not
-    /// inside the record, or the analysis had no trajectories.
+    /// When the incident grain landed again after its rebound (s since launch), from
+    /// the trajectories ([`crate::landing`]); `None` when it did not inside the record,
+    /// or the analysis had no trajectories.
     pub incident_lands_again_s: Option<f64>,
     pub theta_e_mean_deg: Option<f64>,
     pub stop_rule: StopRule,

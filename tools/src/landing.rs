@@ -9,7 +9,12 @@
 //! A landing ends a flight of the grain's own: it must have risen a grain diameter above
 //! z_th first. A rebound that only skims the surface is still part of the splash's own
 //! flow: at 25 m/s and 90 deg a grain thrown sideways at 9 m/s with 0.08 m/s upward
-//! crosses z_th and falls back 16 ms later, while the crater still ejects.
+//! crosses z_th and falls back 16 ms later, while the crater still ejects. The grain
+//! lands where it falls through z_th, or where it is first kicked upwards less than a
+//! radius above z_th: it can bounce off a grain that stands out of the surface without
+//! its centre ever falling below z_th (rp_v10_a60 #46 of the paper's sweep, which
+//! splashed a grain so). Walls kick only sideways in the frictionless model; with
+//! friction a wall contact that low would count too.
 
 use glam::DVec3;
 use splash::impact::record::{ImpactRecord, TrajectoryFrame};
@@ -17,11 +22,17 @@ use splash::impact::record::{ImpactRecord, TrajectoryFrame};
 use crate::data::Physics;
 use crate::rethreshold::{crossing_between, Direction, Sample};
 
-/// When the incident grain of `record` comes back down through the record's z_th after
-/// its rebound (s since launch), having risen at least one grain diameter above z_th
-/// since the rebound or its last fall through z_th, by the Hermite interpolant of its
-/// logged samples ([`crate::rethreshold`]; the rise by the samples' heights). `None`
-/// when it was trapped, or is still above z_th or out of the log when the record ends.
+/// Upward change of v_z over a sampling interval beyond gravity's that makes a kick
+/// (m/s): far above rounding (1e-15 m/s), far below a landing's (1 + e) |v_z|, ~1 m/s.
+const KICK_M_S: f64 = 0.01;
+
+/// When the incident grain of `record` lands again after its rebound (s since launch):
+/// the first time, after it rose at least one grain diameter above z_th since the
+/// rebound or its last touch of the surface, that it falls through the record's z_th
+/// (by the Hermite interpolant of its logged samples, [`crate::rethreshold`]) or is
+/// kicked upwards (by [`KICK_M_S`], at the sample before the kick) less than a radius
+/// above z_th; the rise by the samples' heights. `None` when it was trapped, or is
+/// still in flight or out of the log when the record ends.
 /// The search starts at the first sample after the rebound crossing: a grain that fell
 /// back inside that sampling interval would have risen at under g dt / 2 (2.5 mm/s at
 /// 0.5 ms), which a rebound from a splash never does.
@@ -47,10 +58,12 @@ pub fn incident_lands_again(
         };
         top = top.max(s.x.z);
         if let Some(a) = prev {
-            let down = crossing_between(a, s, z_th, p.gravity_m_s2, a.t, Direction::Down);
-            if let Some(r) = down {
+            let g = p.gravity_m_s2;
+            let down = crossing_between(a, s, z_th, g, a.t, Direction::Down);
+            let kicked = a.x.z < z_th + p.radius_m && s.v.z - a.v.z + g * (s.t - a.t) > KICK_M_S;
+            if down.is_some() || kicked {
                 if top >= flight_top {
-                    return Some(r.crossing.time);
+                    return Some(down.map_or(a.t, |r| r.crossing.time));
                 }
                 // A skim: the next flight is measured from here.
                 top = s.x.z;
@@ -154,6 +167,25 @@ mod tests {
         let (r, frames) = flight(0.45, 0.3);
         let t = incident_lands_again(&r, &frames, &P).unwrap();
         assert!((t - (0.01 + 0.09)).abs() < 1e-12, "{t}");
+    }
+
+    #[test]
+    fn a_bounce_off_a_grain_above_z_th_is_a_landing() {
+        // Up at 0.8 m/s; 0.15525 s later, 3.6 mm above z_th on its way down, it bounces
+        // (v_z to 0.9 of its reverse) and never falls through z_th. It lands at the
+        // sample before the bounce, 0.155 s after the rebound.
+        let (r, mut frames) = flight(0.8, 0.3);
+        let (t0, tb) = (0.01, 0.15525);
+        let zb = 0.1 + 0.8 * tb - 0.5 * G * tb * tb;
+        let vb = -0.9 * (0.8 - G * tb);
+        for f in frames.iter_mut().filter(|f| f.time - t0 > tb) {
+            let tau = f.time - t0 - tb;
+            f.positions[0][2] = zb + vb * tau - 0.5 * G * tau * tau;
+            f.velocities[0][2] = vb - G * tau;
+        }
+        let t = incident_lands_again(&r, &frames, &P).unwrap();
+        // Frame times are t0 + k 5e-4: rounding of 1e-17 s, far below 1e-12.
+        assert!((t - (t0 + 0.155)).abs() < 1e-12, "{t}");
     }
 
     #[test]

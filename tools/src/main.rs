@@ -125,7 +125,7 @@ struct Logs {
     #[arg(long, value_name = "H")]
     z_th_above_surface: Option<f64>,
     /// Count only each impact's first splash: leave out the ejecta that cross z_th
-    /// after the incident grain comes down through it again (a grazing rebound the
+    /// after the incident grain lands again (a grazing rebound the
     /// box's walls turn back lands and splashes a second time).
     #[arg(long)]
     first_splash_only: bool,

@@ -224,7 +224,7 @@ pub const LATE_AFTER_S: [f64; 2] = [0.06, 0.08];
 /// into thirds (paper, Fig. 10b,c): how many cross z_th later than each of
 /// [`LATE_AFTER_S`] after the first contact, the latest crossing (s after it), and
 /// the median speed of those later than the first bound (m/s); and the impacts whose
-/// incident grain came down through z_th again ([`crate::landing`]) with the ejecta that
+/// incident grain landed again ([`crate::landing`]) with the ejecta that
 /// crossed after it, a second splash counted in the first.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LateEjections {

@@ -980,16 +980,32 @@ fn the_second_landing_is_where_the_logged_flight_comes_down_and_first_splashes_e
                 continue;
             };
             landed += 1;
-            // The incident grain's own samples bracket the landing: at or above z_th at
-            // the last frame before it, below at the first after, after its rebound.
+            // The incident grain's own samples show the landing, after its rebound:
+            // either it falls through z_th (at or above it at the last frame up to t,
+            // below at the next), or at the frame at t it is less than a radius above
+            // z_th and by the next one kicked upwards (v_z up beyond gravity's change).
             let s = &li.record.setup;
-            let z = |f: &splash::impact::record::TrajectoryFrame| {
+            let state = |f: &splash::impact::record::TrajectoryFrame| {
                 let k = f.grains.iter().position(|&g| g == s.incident_grain)?;
-                Some(f.positions[k][2])
+                Some((f.time, f.positions[k][2], f.velocities[k][2]))
             };
-            let before = li.frames.iter().rev().find(|f| f.time <= t).and_then(z);
-            let next = li.frames.iter().find(|f| f.time > t).and_then(z);
-            assert!(before.unwrap() >= s.z_th && next.unwrap() < s.z_th, "{t}");
+            let (ta, za, va) = li
+                .frames
+                .iter()
+                .rev()
+                .find(|f| f.time <= t)
+                .and_then(state)
+                .unwrap();
+            let (tb, zb, vb) = li
+                .frames
+                .iter()
+                .find(|f| f.time > t)
+                .and_then(state)
+                .unwrap();
+            let fell = za >= s.z_th && zb < s.z_th;
+            let kicked =
+                ta == t && za < s.z_th + p.radius_m && vb - va + p.gravity_m_s2 * (tb - ta) > 0.01;
+            assert!(fell || kicked, "{t}: z {za} -> {zb}, v_z {va} -> {vb}");
             assert!(t > li.record.rebound.unwrap().time);
             after += a.ejecta.iter().filter(|e| e.time_s > t).count();
         }

@@ -53,7 +53,7 @@ struct Scene {
     /// First contact, the G1/G2 and G2/G3 boundaries, and the last ejection (s).
     boundaries: Option<[f64; 4]>,
     counts: [usize; 3],
-    /// The incident grain's first contact, and when it came down through z_th again (s).
+    /// The incident grain's first contact, and when it landed again (s).
     contact: Option<f64>,
     lands_again: Option<f64>,
     /// The collision point (x_c, y_c) (m).

@@ -22,7 +22,7 @@ pub struct LoadOptions {
     /// Recompute ejection at this height (m) above the surface from the trajectories.
     pub z_th_above_surface: Option<f64>,
     /// Count only the ejecta of each impact's first splash, those before the incident
-    /// grain comes down through z_th again ([`crate::landing::first_splash`]).
+    /// grain lands again ([`crate::landing::first_splash`]).
     pub first_splash_only: bool,
 }
 

@@ -64,7 +64,7 @@ fn summary(s: &mut String, l: &Loaded) {
     if let Some(left) = l.second_splash {
         let _ = writeln!(
             s,
-            "\n**First splashes only** (`--first-splash-only`): the {} ejecta that crossed z_th after the incident grain came down through it again, in {} impacts, are left out of every number and figure.",
+            "\n**First splashes only** (`--first-splash-only`): the {} ejecta that crossed z_th after the incident grain landed again, in {} impacts, are left out of every number and figure.",
             left.ejecta, left.impacts
         );
     }
@@ -259,7 +259,7 @@ fn late_table(s: &mut String, o: &Observables) {
         s,
         "Ejecta that cross z_th more than {} and {} ms after the first contact, the latest crossing, and how fast those after {} ms rise: \
          each late ejection stretches the period whose thirds are the timing groups. \
-         The last two columns give the impacts whose incident grain came back down through z_th inside the record, after a flight at least a grain diameter above it \
+         The last two columns give the impacts whose incident grain landed again inside the record (fell through z_th, or bounced less than a radius above it) after a flight at least a grain diameter above z_th \
          (kept in by the box's walls) and the ejecta that crossed after it: a second splash, counted in the first.\n",
         ms[0], ms[1], ms[0]
     );
