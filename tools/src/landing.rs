@@ -24,7 +24,7 @@ use crate::rethreshold::{crossing_between, Direction, Sample};
 
 /// Upward change of v_z over a sampling interval beyond gravity's that makes a kick
 /// (m/s): far above rounding (1e-15 m/s), far below a landing's (1 + e) |v_z|, ~1 m/s.
-const KICK_M_S: f64 = 0.01;
+pub const KICK_M_S: f64 = 0.01;
 
 /// When the incident grain of `record` lands again after its rebound (s since launch):
 /// the first time, after it rose at least one grain diameter above z_th since the
