@@ -328,7 +328,7 @@ fn run_share(
     }
     let (impacts_total, impacts_done) = impact_counts(plan, share, &todo, &checkpoints);
     let workload = workload(plan, share, &todo, &checkpoints);
-    let progress = Progress::new(impacts_total, impacts_done, workload);
+    let progress = Progress::new(impacts_total, impacts_done, workload, opts.threads);
     progress.line(&format!(
         "job {} in {}: {} of {} shards to run ({} finished), {} of {} impacts left, {} threads",
         job.name,

@@ -19,6 +19,7 @@ use crate::rundir::utc_now;
 pub struct Progress {
     bars: Option<Bars>,
     total: usize,
+    threads: usize,
     state: Mutex<Counts>,
 }
 
@@ -109,9 +110,9 @@ pub struct ShardBar {
 }
 
 impl Progress {
-    /// `total` impacts in this invocation's share, `done` of them already finished, and
-    /// the `workload` left.
-    pub fn new(total: usize, done: usize, workload: Workload) -> Progress {
+    /// `total` impacts in this invocation's share, `done` of them already finished, the
+    /// `workload` left, run on `threads` threads.
+    pub fn new(total: usize, done: usize, workload: Workload, threads: usize) -> Progress {
         let bars = std::io::stderr().is_terminal().then(|| {
             let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
             let sweep = multi.add(ProgressBar::new(total as u64));
@@ -130,6 +131,7 @@ impl Progress {
         Progress {
             bars,
             total,
+            threads,
             state: Mutex::new(Counts {
                 done,
                 done_here: 0,
@@ -187,12 +189,14 @@ impl Progress {
             c.done_here += 1;
             c.work_here_s += wall;
             c.workload.add_timed(bar.ensemble, wall, true);
-            // Work done per second since the first shard started: the threads kept busy.
+            // Work done per second since the first shard started: the threads kept busy,
+            // at most all of them (an impact resumed from a saved state brings the wall
+            // time of the processes before).
             let working = c
                 .shards_started
                 .map_or(0.0, |t| t.elapsed().as_secs_f64())
                 .max(1e-9);
-            let busy = c.work_here_s / working;
+            let busy = (c.work_here_s / working).min(self.threads as f64);
             let eta = c.workload.seconds_left().map(|w| w / busy.max(1e-9));
             let rate = c.done_here as f64 / working;
             (c.done, rate, eta.unwrap_or(f64::NAN))
