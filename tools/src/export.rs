@@ -366,7 +366,6 @@ impl Costs {
     }
 }
 
-/// The grain mass of `li`'s job (kg).
 /// Both tables as they fill, impact by impact.
 struct Tables {
     ejections: Table,

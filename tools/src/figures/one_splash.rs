@@ -53,8 +53,9 @@ struct Scene {
     /// First contact, the G1/G2 and G2/G3 boundaries, and the last ejection (s).
     boundaries: Option<[f64; 4]>,
     counts: [usize; 3],
-    /// The incident grain's first contact, and when it landed again (s).
+    /// The incident grain's first contact (s).
     contact: Option<f64>,
+    /// When the incident grain landed again (s).
     lands_again: Option<f64>,
     /// The collision point (x_c, y_c) (m).
     collision: [f64; 2],
