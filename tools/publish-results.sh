@@ -16,12 +16,19 @@ out=${2:-$root/results}
 bin=$root/target/release
 [ -x "$bin/splash" ] && [ -x "$bin/splash-tools" ] || (cd "$root" && cargo build --release --quiet --workspace)
 tools=$bin/splash-tools
-mkdir -p "$out"
-"$tools" report "$run" --out "$out" > /dev/null
-"$tools" export "$run" --out "$out"
-rm -f "$out"/splash_*.svg
 mkdir -p "$out/threshold"
+# Each command reads the logs on one core; run side by side, they use the machine's.
+# The threshold reports go to .part files, moved in place once every command succeeded.
+part() { echo "$out/threshold/report-z-th-${1}m.md.part"; }
+pids=()
+"$tools" report "$run" --out "$out" > /dev/null & pids+=($!)
+"$tools" export "$run" --out "$out" & pids+=($!)
 for h in 0.015 0.02; do
-  "$tools" report "$run" --z-th-above-surface "$h" > "$out/threshold/report-z-th-${h}m.md"
+  "$tools" report "$run" --z-th-above-surface "$h" > "$(part "$h")" & pids+=($!)
 done
+trap 'kill "${pids[@]}" 2> /dev/null; rm -f "$out"/threshold/*.part' EXIT
+for p in "${pids[@]}"; do wait "$p"; done
+trap - EXIT
+for h in 0.015 0.02; do mv "$(part "$h")" "$out/threshold/report-z-th-${h}m.md"; done
+rm -f "$out"/splash_*.svg
 "$bin/splash" status "$run"
