@@ -45,6 +45,7 @@ pub fn incident_lands_again(
     let incident = record.setup.incident_grain;
     let z_th = record.setup.z_th;
     let flight_top = z_th + p.diameter_m();
+    let g = p.gravity_m_s2;
     let mut top = f64::NEG_INFINITY;
     let mut prev: Option<Sample> = None;
     for f in frames.iter().filter(|f| f.time > rebound.time) {
@@ -58,7 +59,6 @@ pub fn incident_lands_again(
         };
         top = top.max(s.x.z);
         if let Some(a) = prev {
-            let g = p.gravity_m_s2;
             let down = crossing_between(a, s, z_th, g, a.t, Direction::Down);
             let kicked = a.x.z < z_th + p.radius_m && s.v.z - a.v.z + g * (s.t - a.t) > KICK_M_S;
             if down.is_some() || kicked {
