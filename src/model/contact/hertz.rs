@@ -66,11 +66,26 @@ impl HertzTsuji {
 }
 
 impl NormalLaw for HertzTsuji {
+    /// delta^{1/2} and delta^{1/4}.
+    type Roots = [f64; 2];
+
+    #[inline(always)]
+    fn roots(delta: [f64; 4]) -> [[f64; 2]; 4] {
+        // Lane by lane in plain loops, so that they compile to vector square roots.
+        let mut sd = [0.0; 4];
+        let mut qd = [0.0; 4];
+        for l in 0..4 {
+            sd[l] = delta[l].sqrt();
+        }
+        for l in 0..4 {
+            qd[l] = sd[l].sqrt();
+        }
+        [[sd[0], qd[0]], [sd[1], qd[1]], [sd[2], qd[2]], [sd[3], qd[3]]]
+    }
+
     /// Eq. (2) + Eq. (4) (Eq. 5 at a wall); the scales delta^{1/2} and delta^{1/4}.
     #[inline(always)]
-    fn force(&self, delta: f64, v_n: f64) -> NormalForce {
-        let sd = delta.sqrt();
-        let qd = sd.sqrt();
+    fn force_from(&self, delta: f64, [sd, qd]: [f64; 2], v_n: f64) -> NormalForce {
         let damping = self.damping * qd * v_n;
         NormalForce {
             total: self.hertz * delta * sd - damping,

@@ -71,10 +71,18 @@ impl Hooke {
 }
 
 impl NormalLaw for Hooke {
+    /// A linear law takes no roots.
+    type Roots = ();
+
+    #[inline(always)]
+    fn roots(_: [f64; 4]) -> [(); 4] {
+        [(); 4]
+    }
+
     /// F = k delta - c v_n; the scales are 1 (stiffness and damping do not depend on
     /// the overlap).
     #[inline(always)]
-    fn force(&self, delta: f64, v_n: f64) -> NormalForce {
+    fn force_from(&self, delta: f64, _: (), v_n: f64) -> NormalForce {
         let damping = self.damping * v_n;
         NormalForce {
             total: self.stiffness * delta - damping,

@@ -51,6 +51,17 @@ impl Contact {
         }
     }
 
+    /// As [`Contact::pair`], with the centres' distance `dist` = |d| and its inverse
+    /// taken beforehand (for a batch of contacts at once): the same bits.
+    #[inline(always)]
+    pub fn pair_from(d: DVec3, dist: f64, inv_dist: f64, two_r: f64, v: DVec3) -> Contact {
+        Contact {
+            n: d * inv_dist,
+            delta: two_r - dist,
+            v,
+        }
+    }
+
     /// A grain moving at `v` overlapping a plane by `delta`, the plane's normal `n`
     /// pointing into the grain.
     #[inline(always)]
@@ -81,9 +92,25 @@ pub struct NormalForce {
 /// A normal contact law for one pairing (grain-grain or grain-wall), its constants
 /// folded so the kernel does no parameter arithmetic per contact.
 pub trait NormalLaw: Copy + Send + Sync + PartialEq + std::fmt::Debug + 'static {
+    /// What the law computes from the overlap alone (the paper's law: delta^{1/2} and
+    /// delta^{1/4}), kept apart from the rest of the force so that the kernel takes it
+    /// for a batch of contacts at once: the roots then run four to a vector
+    /// instruction, each lane bit for bit the scalar root.
+    type Roots: Copy + Default;
+
+    /// The roots of four overlaps.
+    fn roots(delta: [f64; 4]) -> [Self::Roots; 4];
+
+    /// The force for overlap `delta` > 0, its [`Self::roots`], and normal relative
+    /// velocity `v_n` (positive when separating).
+    fn force_from(&self, delta: f64, roots: Self::Roots, v_n: f64) -> NormalForce;
+
     /// The force for overlap `delta` > 0 and normal relative velocity `v_n`
     /// (positive when separating).
-    fn force(&self, delta: f64, v_n: f64) -> NormalForce;
+    #[inline(always)]
+    fn force(&self, delta: f64, v_n: f64) -> NormalForce {
+        self.force_from(delta, Self::roots([delta; 4])[0], v_n)
+    }
 
     /// The constants of a tangential law whose stiffness and damping coefficient are
     /// `stiffness_ratio` and `damping_ratio` times this law's normal contact stiffness

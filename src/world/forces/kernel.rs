@@ -15,6 +15,7 @@ use glam::DVec3;
 /// Contacts filtered per batch in the force kernel (neighbour lists are longer than
 /// this only in pathological packings; longer rows are handled in batches).
 const FILTER_CAP: usize = 32;
+const _: () = assert!(FILTER_CAP % 4 == 0, "contacts are taken four at a time");
 
 /// What a tangential law adds to the force pass: per contact a force (and whatever it
 /// keeps), per slot what it integrates besides the centre (a spin) and the history it
@@ -179,6 +180,44 @@ impl<'a> Gather<'a> {
     }
 }
 
+/// The roots of four contacts, taken together: the centres' distances, their inverses
+/// and the normal law's roots of the overlaps. Written lane by lane in plain loops over
+/// fixed arrays, they compile to vector square roots and divisions (the pass's
+/// costliest arithmetic, latency-bound one contact at a time), each lane the same IEEE
+/// operation as the scalar [`Contact::pair`] and [`NormalLaw::force`]: bit for bit.
+/// Lanes past the last contact hold whatever the filter left; they are computed and
+/// never read.
+struct Quad<N: NormalLaw> {
+    dist: [f64; 4],
+    inv: [f64; 4],
+    roots: [N::Roots; 4],
+}
+
+impl<N: NormalLaw> Quad<N> {
+    /// The four contacts from `d2[q]` (squared centre distances).
+    #[inline(always)]
+    fn new(d2: &[f64; FILTER_CAP], q: usize, two_r: f64) -> Self {
+        let d2: &[f64; 4] = d2[q..q + 4].try_into().expect("FILTER_CAP is a multiple of 4");
+        let mut dist = [0.0; 4];
+        let mut inv = [0.0; 4];
+        let mut delta = [0.0; 4];
+        for l in 0..4 {
+            dist[l] = d2[l].sqrt();
+        }
+        for l in 0..4 {
+            inv[l] = 1.0 / dist[l];
+        }
+        for l in 0..4 {
+            delta[l] = two_r - dist[l];
+        }
+        Quad {
+            dist,
+            inv,
+            roots: N::roots(delta),
+        }
+    }
+}
+
 /// The read-only view of one force pass: the lists, the normal law of each pairing
 /// and the tangential law's pass.
 pub(in crate::world) struct ForceCtx<'a, N, T> {
@@ -228,6 +267,7 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
         // half of them, in no predictable pattern), then the force loop runs over those
         // alone. Contacts keep their list order, so the sum is the same as one loop's.
         let mut hits = [0u32; FILTER_CAP];
+        let mut hit_d2 = [0.0f64; FILTER_CAP];
         let mut nhit = 0usize;
         for chunk in g.row(s).chunks(FILTER_CAP) {
             for &t in chunk {
@@ -236,18 +276,25 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
                     m2 = m2.max((vi - g.vpred[t as usize]).length_squared());
                 }
                 hits[nhit] = t;
+                hit_d2[nhit] = d2;
                 nhit += (d2 < reach2) as usize;
             }
-            for &t in &hits[..nhit] {
-                let t = t as usize;
-                let c = Contact::pair(xi - g.pos[t], two_r, vi - g.vpred[t]);
-                let normal = self.gg.force(c.delta, c.normal_speed());
-                f += c.n * normal.total;
-                if TRACK {
-                    fd -= c.n * normal.damping;
+            // The contacts four at a time: their roots as one batch (see `Quad`), then
+            // each contact's force in list order.
+            for q in (0..nhit).step_by(4) {
+                let quad = Quad::<N>::new(&hit_d2, q, two_r);
+                for (l, &t) in hits[q..nhit.min(q + 4)].iter().enumerate() {
+                    let t = t as usize;
+                    let d = xi - g.pos[t];
+                    let c = Contact::pair_from(d, quad.dist[l], quad.inv[l], two_r, vi - g.vpred[t]);
+                    let normal = self.gg.force_from(c.delta, quad.roots[l], c.normal_speed());
+                    f += c.n * normal.total;
+                    if TRACK {
+                        fd -= c.n * normal.damping;
+                    }
+                    self.tangential
+                        .pair(&mut sums, own, t, &c, &normal, &mut f, &mut fd);
                 }
-                self.tangential
-                    .pair(&mut sums, own, t, &c, &normal, &mut f, &mut fd);
             }
             nhit = 0;
         }
