@@ -8,6 +8,7 @@ use splash::impact::{self, ImpactOptions, ImpactRun, ImpactSummary, Shortcuts};
 
 use splash::job::ranges;
 use splash::lab::memory;
+use splash::model::contact::Arithmetic;
 
 use super::{check_flag, refuse, OrBadInput};
 
@@ -40,6 +41,10 @@ pub struct ImpactArgs {
     /// `impact.steps_per_contact`).
     #[arg(long)]
     steps_per_contact: Option<f64>,
+    /// Grain-grain contacts in mixed precision (as `impact.contact_arithmetic =
+    /// "mixed"`).
+    #[arg(long)]
+    mixed_contacts: bool,
     /// Hard-case checks: energy budget (relative to E_I), largest overlap over r,
     /// grains tunnelled through the floor or a wall (in --json under "audit").
     #[arg(long)]
@@ -121,6 +126,14 @@ fn options(args: &ImpactArgs) -> Result<ImpactOptions> {
             ));
         }
         opts.shortcuts.steps_per_contact = n;
+    }
+    if args.mixed_contacts {
+        if args.reference {
+            return Err(refuse(
+                "--mixed-contacts is a setting of the accelerated mode; --reference keeps f64",
+            ));
+        }
+        opts.shortcuts.contact_arithmetic = Arithmetic::Mixed;
     }
     Ok(opts)
 }

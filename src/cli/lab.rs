@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use splash::bed::{self, Bed, PourOptions};
 use splash::impact::{self, ImpactOptions};
 use splash::lab::{bench as harness, crosscheck as cross, memory, speed_vs_error as sve};
+use splash::model::contact::Arithmetic;
 use splash::model::friction::FrictionModel;
 
 use splash::job::ranges::{self, End, Range};
@@ -173,6 +174,10 @@ pub struct BenchArgs {
     /// frictionless kernel (each in (0, 2]; the other ratios at their defaults).
     #[arg(long, value_delimiter = ',')]
     friction: Vec<f64>,
+    /// Also measure grain-grain contacts in mixed precision (`impact.contact_arithmetic
+    /// = "mixed"`) beside f64.
+    #[arg(long)]
+    mixed_contacts: bool,
 }
 
 /// Times the impact phase on each bed and thread count.
@@ -201,19 +206,27 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
             .map(|p| Ok((p.clone(), super::bed::read_bed(p)?)))
             .collect::<Result<_>>()?
     };
+    let arithmetics: &[Arithmetic] = if args.mixed_contacts {
+        &[Arithmetic::F64, Arithmetic::Mixed]
+    } else {
+        &[Arithmetic::F64]
+    };
     let mut rows = Vec::new();
     for (path, b) in &inputs {
         for &model in &models {
             for &t in &args.threads {
-                eprintln!("splash: bench {} on {t} thread(s)", path.display());
-                rows.push(harness::bench_impact(
-                    b,
-                    model,
-                    t,
-                    args.steps,
-                    200,
-                    args.repeats,
-                )?);
+                for &arith in arithmetics {
+                    eprintln!("splash: bench {} on {t} thread(s)", path.display());
+                    rows.push(harness::bench_impact(
+                        b,
+                        model,
+                        arith,
+                        t,
+                        args.steps,
+                        200,
+                        args.repeats,
+                    )?);
+                }
             }
         }
     }

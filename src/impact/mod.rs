@@ -207,6 +207,7 @@ impl<'b> ImpactRun<'b> {
     ) -> ImpactRun<'b> {
         // A restored world has the option off; its budgets follow from its lists.
         world.set_clearance_budgets(opts.shortcuts.clearance_budgets);
+        world.set_contact_arithmetic(opts.shortcuts.contact_arithmetic);
         let setup = launch(bed, opts, bed.positions.len() as u32);
         ImpactRun {
             bed,

@@ -1,5 +1,6 @@
 //! The shortcuts an impact takes against the reference integration.
 
+use crate::model::contact::Arithmetic;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -48,6 +49,10 @@ pub struct Shortcuts {
     /// they ran with.
     #[serde(default, skip_serializing_if = "ReachEnergy::is_pooled")]
     pub reach_energy: ReachEnergy,
+    /// The arithmetic of grain-grain contacts (`model::contact::Mixed`). Records made
+    /// before the field existed read as f64, the arithmetic they ran with.
+    #[serde(default, skip_serializing_if = "Arithmetic::is_f64")]
+    pub contact_arithmetic: Arithmetic,
 }
 
 /// What kinetic energy the reach rule lets a grain in contact rise on.
@@ -115,6 +120,7 @@ impl Shortcuts {
             stop_rule: StopRuleKind::Reach,
             clearance_budgets: true,
             reach_energy: ReachEnergy::Pooled,
+            contact_arithmetic: Arithmetic::F64,
         }
     }
 
@@ -133,6 +139,7 @@ impl Shortcuts {
             stop_rule: StopRuleKind::KineticEnergy,
             clearance_budgets: false,
             reach_energy: ReachEnergy::Pooled,
+            contact_arithmetic: Arithmetic::F64,
         }
     }
 }

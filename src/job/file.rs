@@ -8,7 +8,7 @@ use std::path::Path;
 use super::error::toml_error;
 use super::validate::Check;
 use super::{BedSource, BedSpec, BedSpecKind, ImpactMode, ImpactSection, Job, JobError};
-use crate::model::contact::NormalModel;
+use crate::model::contact::{Arithmetic, NormalModel};
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
 
@@ -102,6 +102,8 @@ struct ImpactFile {
     steps_per_contact: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     sleep_speed_m_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    contact_arithmetic: Option<Arithmetic>,
 }
 
 /// Overrides of [`Params`], named as its fields are (see `src/model.rs`); the box is a
@@ -323,6 +325,7 @@ impl ImpactFile {
             mode: self.mode.unwrap_or(ImpactMode::Accelerated),
             steps_per_contact: self.steps_per_contact,
             sleep_speed_m_s: self.sleep_speed_m_s,
+            contact_arithmetic: self.contact_arithmetic,
         }
     }
 
@@ -333,6 +336,7 @@ impl ImpactFile {
             mode: Some(s.mode),
             steps_per_contact: s.steps_per_contact,
             sleep_speed_m_s: s.sleep_speed_m_s,
+            contact_arithmetic: s.contact_arithmetic,
         }
     }
 }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use super::plan::PlannedImpact;
 use super::Job;
 use crate::impact::{self, Shortcuts};
-use crate::model::contact::NormalModel;
+use crate::model::contact::{Arithmetic, NormalModel};
 use crate::model::friction::FrictionModel;
 
 /// Which settings the impact simulation runs with.
@@ -34,6 +34,9 @@ pub struct ImpactSection {
     /// Accelerated mode only: the active set's sleep speed in m/s, pinned (None: the
     /// default).
     pub sleep_speed_m_s: Option<f64>,
+    /// Accelerated mode only: the arithmetic of grain-grain contacts, pinned (None: the
+    /// default, f64).
+    pub contact_arithmetic: Option<Arithmetic>,
 }
 
 impl ImpactSection {
@@ -49,6 +52,9 @@ impl ImpactSection {
                 }
                 if let Some(v) = self.sleep_speed_m_s {
                     s.sleep_speed = v;
+                }
+                if let Some(a) = self.contact_arithmetic {
+                    s.contact_arithmetic = a;
                 }
                 s
             }

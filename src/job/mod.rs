@@ -41,6 +41,7 @@
 //! | `impact.mode` | string | `accelerated`, `reference` | `accelerated` |
 //! | `impact.steps_per_contact` | float | accelerated only: [10, 1000] | this splash's default (40) |
 //! | `impact.sleep_speed_m_s` | float | accelerated only: (0, 1] m/s | this splash's default (0.05) |
+//! | `impact.contact_arithmetic` | string | accelerated only: `f64`, `mixed` (grain-grain contacts in f32, `model::contact::Mixed`) | `f64` |
 //! | `params.*` | floats | `radius`, `mass`, `k_n`, `restitution`, `gravity`, `wall_height`, `dt`, `skin`: ranges of [`Params::validate`]; `dt` also at most t_c/30 at the fastest speed | [`Params::default`] |
 //!
 //! | `model.friction` | float | (0, 2]; required in a `[model]` section without `normal` | no section: the paper's frictionless model |

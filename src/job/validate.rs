@@ -227,11 +227,21 @@ impl Job {
             self.impact.ke_stop_fraction,
         )?;
         let pins = [
-            ("impact.steps_per_contact", self.impact.steps_per_contact),
-            ("impact.sleep_speed_m_s", self.impact.sleep_speed_m_s),
+            (
+                "impact.steps_per_contact",
+                self.impact.steps_per_contact.is_some(),
+            ),
+            (
+                "impact.sleep_speed_m_s",
+                self.impact.sleep_speed_m_s.is_some(),
+            ),
+            (
+                "impact.contact_arithmetic",
+                self.impact.contact_arithmetic.is_some(),
+            ),
         ];
-        for (field, pin) in pins {
-            if pin.is_some() && self.impact.mode == ImpactMode::Reference {
+        for (field, pinned) in pins {
+            if pinned && self.impact.mode == ImpactMode::Reference {
                 return Err(c.invalid(
                     field,
                     "pins a setting of the accelerated mode; the reference mode has none \

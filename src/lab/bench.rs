@@ -7,6 +7,8 @@
 
 use super::median;
 use crate::bed::Bed;
+use crate::clock::process_cpu_seconds;
+use crate::model::contact::Arithmetic;
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
 use crate::world::{in_pool, PoolError, StageTimes, World};
@@ -23,8 +25,13 @@ pub struct BenchRow {
     pub repeats: usize,
     /// The Coulomb coefficient of the friction option, when on.
     pub friction: Option<f64>,
+    /// The arithmetic of grain-grain contacts.
+    pub arithmetic: Arithmetic,
     /// Median wall seconds of one timing of `steps` steps.
     pub wall_s: f64,
+    /// The process's CPU seconds in the timing of median wall time: on one thread,
+    /// what a loaded machine's time slicing leaves out of the wall time.
+    pub cpu_s: Option<f64>,
     pub grain_steps_per_s: f64,
     /// Neighbour-list builds during the median timing.
     pub list_builds: u64,
@@ -38,7 +45,7 @@ pub struct BenchRow {
 /// The impact scene on `bed`: the incident grain 1 mm above contact with the top grain,
 /// over the box centre, moving at 25 m/s straight down; with `friction`, the
 /// frictional contact.
-pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>) -> World {
+pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>, arithmetic: Arithmetic) -> World {
     let params = Params {
         dt: 5e-7,
         skin: 1e-3,
@@ -53,6 +60,7 @@ pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>) -> World {
     world
         .set_friction(friction)
         .expect("the friction model is validated by the caller");
+    world.set_contact_arithmetic(arithmetic);
     let top = bed.positions.iter().map(|p| p.z).fold(0.0, f64::max);
     let c = 0.5 * params.box_side;
     world.add_grain(
@@ -68,30 +76,32 @@ pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>) -> World {
 pub fn bench_impact(
     bed: &Bed,
     friction: Option<FrictionModel>,
+    arithmetic: Arithmetic,
     threads: usize,
     steps: u64,
     warmup: u64,
     repeats: usize,
 ) -> Result<BenchRow, PoolError> {
     in_pool(threads, || {
-        let mut start = impact_scene(bed, friction);
+        let mut start = impact_scene(bed, friction, arithmetic);
         start.run(warmup);
-        let mut timings: Vec<(f64, u64, StageTimes)> = (0..repeats.max(1))
+        let mut timings: Vec<(f64, Option<f64>, u64, StageTimes)> = (0..repeats.max(1))
             .map(|_| {
                 let mut w = start.clone();
                 let builds0 = w.counters().list_builds;
                 let stages0 = w.stage_times();
-                let t = Instant::now();
+                let (t, cpu0) = (Instant::now(), process_cpu_seconds());
                 w.run(steps);
                 (
                     t.elapsed().as_secs_f64(),
+                    process_cpu_seconds().zip(cpu0).map(|(a, b)| a - b),
                     w.counters().list_builds - builds0,
                     w.stage_times().since(&stages0),
                 )
             })
             .collect();
         timings.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (wall_s, list_builds, stages) = timings[timings.len() / 2];
+        let (wall_s, cpu_s, list_builds, stages) = timings[timings.len() / 2];
         let grains = start.len();
         BenchRow {
             grains,
@@ -99,7 +109,9 @@ pub fn bench_impact(
             steps,
             repeats: timings.len(),
             friction: friction.map(|m| m.friction),
+            arithmetic,
             wall_s,
+            cpu_s,
             grain_steps_per_s: grains as f64 * steps as f64 / wall_s,
             list_builds,
             kick_drift_s: stages.kick_drift.as_secs_f64(),
@@ -112,13 +124,15 @@ pub fn bench_impact(
 /// The human table, with the median timing's split by stage (seconds).
 pub fn table(rows: &[BenchRow]) -> String {
     let header = format!(
-        "{:>8} {:>8} {:>8} {:>8} {:>6} {:>10} {:>18} {:>8} {:>11} {:>8} {:>11}\n",
+        "{:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>10} {:>8} {:>18} {:>8} {:>11} {:>8} {:>11}\n",
         "grains",
         "threads",
         "steps",
         "repeats",
         "mu",
+        "arith",
         "median s",
+        "cpu s",
         "grain-steps/s",
         "rebuilds",
         "kick-drift",
@@ -127,13 +141,15 @@ pub fn table(rows: &[BenchRow]) -> String {
     );
     with_lines(header, rows, |r| {
         format!(
-            "{:>8} {:>8} {:>8} {:>8} {:>6} {:>10.3} {:>18.3e} {:>8} {:>11.3} {:>8.3} {:>11.3}\n",
+            "{:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>10.3} {:>8} {:>18.3e} {:>8} {:>11.3} {:>8.3} {:>11.3}\n",
             r.grains,
             r.threads,
             r.steps,
             r.repeats,
             r.friction.map_or("-".to_string(), |mu| format!("{mu}")),
+            if r.arithmetic.is_f64() { "f64" } else { "mixed" },
             r.wall_s,
+            r.cpu_s.map_or("-".to_string(), |c| format!("{c:.3}")),
             r.grain_steps_per_s,
             r.list_builds,
             r.kick_drift_s,

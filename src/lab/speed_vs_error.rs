@@ -11,6 +11,7 @@ use crate::clock::process_cpu_seconds;
 use crate::impact::record::{ImpactRecord, StopRule};
 use crate::impact::{summarize, ImpactOptions, ImpactRun, ImpactSummary, ReachWatch, Shortcuts};
 use crate::impact::{ReachEnergy, StopRuleKind};
+use crate::model::contact::Arithmetic;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -62,6 +63,14 @@ pub fn settings() -> Vec<Setting> {
             run_on: true,
             ..setting("default run on", Shortcuts::default_mode())
         },
+        // The default with grain-grain contacts in f32 (`model::contact::Mixed`).
+        setting(
+            "mixed contacts",
+            Shortcuts {
+                contact_arithmetic: Arithmetic::Mixed,
+                ..Shortcuts::default_mode()
+            },
+        ),
         // The default of c382dda to d2377eb: every grain rebuilds the lists after half
         // the skin, a grain in flight far from the bed too.
         setting("half-skin rebuilds", half_skin()),

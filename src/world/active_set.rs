@@ -111,7 +111,7 @@ impl World {
             .filter(|m| m.2 == Status::Active)
             .map(|&(id, _, _)| self.grains.slot(id))
             .collect();
-        let updates = crate::with_laws!(self.forces.laws, |gg, gw| {
+        let updates = crate::with_kernel_laws!(self.forces.laws, self.arithmetic, |gg, gw| {
             evaluate_slots(&self.force_ctx(gg, gw, NoTangential), &woken, |_| ())
         });
         for (s, out) in updates {

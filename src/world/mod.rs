@@ -79,7 +79,7 @@ pub use stages::StageTimes;
 pub use status::Status;
 pub use step_limit::{StepTooLarge, MIN_STEPS_PER_CONTACT};
 
-use crate::model::contact::{Laws, NormalModel};
+use crate::model::contact::{Arithmetic, Laws, NormalModel};
 use crate::model::friction::FrictionModel;
 use crate::model::{HertzTsuji, ParamError, Params};
 use books::Books;
@@ -123,6 +123,9 @@ pub struct World {
     bound: LiveBound,
     /// The compilation the passes run in (the same bits in each).
     isa: Isa,
+    /// The arithmetic of grain-grain contacts: f64 in a new or restored world, mixed
+    /// where the impact's settings say so.
+    arithmetic: Arithmetic,
     /// The back-end that runs the stages of a step.
     stages: Cpu,
     /// Wall time per stage (not part of the state).
@@ -165,6 +168,7 @@ impl World {
             lists: NeighbourList::new(),
             bound: LiveBound::default(),
             isa: Isa::detect(),
+            arithmetic: Arithmetic::F64,
             stages: Cpu,
             times: StageTimes::default(),
             scratch: Scratch::default(),
@@ -323,6 +327,12 @@ impl World {
     pub fn set_drag(&mut self, gamma: f64) {
         self.forces.drag = gamma;
         self.refresh_forces();
+    }
+
+    /// The arithmetic of grain-grain contacts from the next force evaluation on
+    /// ([`Mixed`](crate::model::contact::Mixed): other bits, measured as a setting).
+    pub fn set_contact_arithmetic(&mut self, arithmetic: Arithmetic) {
+        self.arithmetic = arithmetic;
     }
 
     /// The clearance option (see `neighbours::budget`): a grain with no neighbour

@@ -12,7 +12,7 @@ pub use super::snapshot_error::SnapshotError;
 use super::stages::{Cpu, StageTimes};
 use super::step_limit::LiveBound;
 use super::{Scratch, World};
-use crate::model::contact::NormalModel;
+use crate::model::contact::{Arithmetic, NormalModel};
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
 use crate::store::{Decoder, Encoder};
@@ -145,6 +145,7 @@ impl World {
             bound: s.bound,
             // The machine's, not the snapshot's: a restored world may run elsewhere.
             isa: Isa::detect(),
+            arithmetic: Arithmetic::F64,
             stages: Cpu,
             times: StageTimes::default(),
             scratch: Scratch::default(),

@@ -80,7 +80,25 @@ impl NormalLaw for HertzTsuji {
         for l in 0..4 {
             qd[l] = sd[l].sqrt();
         }
-        [[sd[0], qd[0]], [sd[1], qd[1]], [sd[2], qd[2]], [sd[3], qd[3]]]
+        [
+            [sd[0], qd[0]],
+            [sd[1], qd[1]],
+            [sd[2], qd[2]],
+            [sd[3], qd[3]],
+        ]
+    }
+
+    #[inline(always)]
+    fn roots_f32(delta: [f32; 4]) -> [[f64; 2]; 4] {
+        let mut sd = [0.0f32; 4];
+        let mut qd = [0.0f32; 4];
+        for l in 0..4 {
+            sd[l] = delta[l].sqrt();
+        }
+        for l in 0..4 {
+            qd[l] = sd[l].sqrt();
+        }
+        [0, 1, 2, 3].map(|l| [sd[l] as f64, qd[l] as f64])
     }
 
     /// Eq. (2) + Eq. (4) (Eq. 5 at a wall); the scales delta^{1/2} and delta^{1/4}.

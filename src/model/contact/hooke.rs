@@ -79,6 +79,11 @@ impl NormalLaw for Hooke {
         [(); 4]
     }
 
+    #[inline(always)]
+    fn roots_f32(_: [f32; 4]) -> [(); 4] {
+        [(); 4]
+    }
+
     /// F = k delta - c v_n; the scales are 1 (stiffness and damping do not depend on
     /// the overlap).
     #[inline(always)]

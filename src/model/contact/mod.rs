@@ -6,6 +6,7 @@
 //! | geometry    | [`Contact`]                          | normal, overlap, relative velocity, computed once per contact |
 //! | normal      | [`NormalLaw`]: [`HertzTsuji`], [`Hooke`] | the normal force and its dissipative part |
 //! | tangential  | [`Tangential`]: [`NoTangential`], [`Mindlin`] | the tangential force and its history |
+//! | arithmetic  | [`Quad`]; [`Mixed`]                  | four contacts' roots at once; in f32 as a setting |
 //!
 //! A normal law is chosen per world by [`NormalModel`] (the paper's Hertz + Tsuji law
 //! is the default); the force pass is generic over the laws and compiled once per
@@ -16,10 +17,12 @@
 pub mod hertz;
 pub mod hooke;
 pub mod mindlin;
+pub mod mixed;
 
 pub use hertz::HertzTsuji;
 pub use hooke::Hooke;
 pub use mindlin::Mindlin;
+pub use mixed::{Arithmetic, Mixed};
 
 use super::{ParamError, Params};
 use crate::store::{CodecError, Decoder, Encoder};
@@ -51,17 +54,6 @@ impl Contact {
         }
     }
 
-    /// As [`Contact::pair`], with the centres' distance `dist` = |d| and its inverse
-    /// taken beforehand (for a batch of contacts at once): the same bits.
-    #[inline(always)]
-    pub fn pair_from(d: DVec3, dist: f64, inv_dist: f64, two_r: f64, v: DVec3) -> Contact {
-        Contact {
-            n: d * inv_dist,
-            delta: two_r - dist,
-            v,
-        }
-    }
-
     /// A grain moving at `v` overlapping a plane by `delta`, the plane's normal `n`
     /// pointing into the grain.
     #[inline(always)]
@@ -73,6 +65,54 @@ impl Contact {
     #[inline(always)]
     pub fn normal_speed(&self) -> f64 {
         self.v.dot(self.n)
+    }
+}
+
+/// The geometry of four grain-grain contacts taken together, and their normal law's
+/// roots: per lane the inverse centre distance and the overlap. Lanes past the last
+/// contact hold whatever the caller passed in; they are computed and never read.
+#[derive(Clone, Copy, Debug)]
+pub struct Quad<R> {
+    pub inv_dist: [f64; 4],
+    pub delta: [f64; 4],
+    pub roots: [R; 4],
+}
+
+impl<R: Copy> Quad<R> {
+    /// [`Contact::pair`] for four contacts, lane by lane in plain loops over fixed
+    /// arrays so that they compile to vector square roots and divisions (the pass's
+    /// costliest arithmetic, a dependent chain when taken one contact at a time); each
+    /// lane is the same IEEE operation as the scalar code: bit for bit.
+    #[inline(always)]
+    pub fn f64<N: NormalLaw<Roots = R>>(d2: &[f64; 4], two_r: f64) -> Quad<R> {
+        let mut dist = [0.0; 4];
+        let mut inv_dist = [0.0; 4];
+        let mut delta = [0.0; 4];
+        for l in 0..4 {
+            dist[l] = d2[l].sqrt();
+        }
+        for l in 0..4 {
+            inv_dist[l] = 1.0 / dist[l];
+        }
+        for l in 0..4 {
+            delta[l] = two_r - dist[l];
+        }
+        Quad {
+            inv_dist,
+            delta,
+            roots: N::roots(delta),
+        }
+    }
+
+    /// Lane `l` as a [`Contact`] of centre offset `d` (x_i - x_j, whose squared length
+    /// was the lane's `d2`) and relative velocity `v`.
+    #[inline(always)]
+    pub fn contact(&self, l: usize, d: DVec3, v: DVec3) -> Contact {
+        Contact {
+            n: d * self.inv_dist[l],
+            delta: self.delta[l],
+            v,
+        }
     }
 }
 
@@ -94,12 +134,23 @@ pub struct NormalForce {
 pub trait NormalLaw: Copy + Send + Sync + PartialEq + std::fmt::Debug + 'static {
     /// What the law computes from the overlap alone (the paper's law: delta^{1/2} and
     /// delta^{1/4}), kept apart from the rest of the force so that the kernel takes it
-    /// for a batch of contacts at once: the roots then run four to a vector
-    /// instruction, each lane bit for bit the scalar root.
+    /// for four contacts at once ([`Quad`]).
     type Roots: Copy + Default;
 
-    /// The roots of four overlaps.
+    /// The roots of four overlaps, lane by lane (they compile to vector roots, each
+    /// lane bit for bit the scalar root).
     fn roots(delta: [f64; 4]) -> [Self::Roots; 4];
+
+    /// The roots of four overlaps taken in f32 (the [`Mixed`] arithmetic).
+    fn roots_f32(delta: [f32; 4]) -> [Self::Roots; 4];
+
+    /// The geometry and roots of four grain-grain contacts whose squared centre
+    /// distances are `d2`, for spheres of diameter `two_r`: [`Quad::f64`] (the
+    /// [`Contact::pair`] arithmetic); [`Mixed`] takes it in f32.
+    #[inline(always)]
+    fn quad(d2: &[f64; 4], two_r: f64) -> Quad<Self::Roots> {
+        Quad::f64::<Self>(d2, two_r)
+    }
 
     /// The force for overlap `delta` > 0, its [`Self::roots`], and normal relative
     /// velocity `v_n` (positive when separating).
@@ -251,6 +302,28 @@ macro_rules! with_laws {
             $crate::model::contact::Laws::HertzTsuji($gg, $gw) => $body,
             $crate::model::contact::Laws::Hooke($gg, $gw) => $body,
         }
+    };
+}
+
+/// As [`with_laws!`](crate::with_laws), with the laws in the [`Arithmetic`] `$arith`
+/// names (each wrapped in [`Mixed`] for the mixed one): the dispatch of the force pass,
+/// compiled once per kind of law and arithmetic.
+#[macro_export]
+macro_rules! with_kernel_laws {
+    ($laws:expr, $arith:expr, |$gg:ident, $gw:ident| $body:expr) => {
+        $crate::with_laws!($laws, |gg, gw| match $arith {
+            $crate::model::contact::Arithmetic::F64 => {
+                let ($gg, $gw) = (gg, gw);
+                $body
+            }
+            $crate::model::contact::Arithmetic::Mixed => {
+                let ($gg, $gw) = (
+                    $crate::model::contact::Mixed(gg),
+                    $crate::model::contact::Mixed(gw),
+                );
+                $body
+            }
+        })
     };
 }
 

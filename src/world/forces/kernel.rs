@@ -180,44 +180,6 @@ impl<'a> Gather<'a> {
     }
 }
 
-/// The roots of four contacts, taken together: the centres' distances, their inverses
-/// and the normal law's roots of the overlaps. Written lane by lane in plain loops over
-/// fixed arrays, they compile to vector square roots and divisions (the pass's
-/// costliest arithmetic, latency-bound one contact at a time), each lane the same IEEE
-/// operation as the scalar [`Contact::pair`] and [`NormalLaw::force`]: bit for bit.
-/// Lanes past the last contact hold whatever the filter left; they are computed and
-/// never read.
-struct Quad<N: NormalLaw> {
-    dist: [f64; 4],
-    inv: [f64; 4],
-    roots: [N::Roots; 4],
-}
-
-impl<N: NormalLaw> Quad<N> {
-    /// The four contacts from `d2[q]` (squared centre distances).
-    #[inline(always)]
-    fn new(d2: &[f64; FILTER_CAP], q: usize, two_r: f64) -> Self {
-        let d2: &[f64; 4] = d2[q..q + 4].try_into().expect("FILTER_CAP is a multiple of 4");
-        let mut dist = [0.0; 4];
-        let mut inv = [0.0; 4];
-        let mut delta = [0.0; 4];
-        for l in 0..4 {
-            dist[l] = d2[l].sqrt();
-        }
-        for l in 0..4 {
-            inv[l] = 1.0 / dist[l];
-        }
-        for l in 0..4 {
-            delta[l] = two_r - dist[l];
-        }
-        Quad {
-            dist,
-            inv,
-            roots: N::roots(delta),
-        }
-    }
-}
-
 /// The read-only view of one force pass: the lists, the normal law of each pairing
 /// and the tangential law's pass.
 pub(in crate::world) struct ForceCtx<'a, N, T> {
@@ -279,14 +241,16 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
                 hit_d2[nhit] = d2;
                 nhit += (d2 < reach2) as usize;
             }
-            // The contacts four at a time: their roots as one batch (see `Quad`), then
-            // each contact's force in list order.
+            // The contacts four at a time: their geometry and roots as one batch (see
+            // `Quad`), then each contact's force in list order.
             for q in (0..nhit).step_by(4) {
-                let quad = Quad::<N>::new(&hit_d2, q, two_r);
+                let d2 = hit_d2[q..q + 4]
+                    .try_into()
+                    .expect("FILTER_CAP is a multiple of 4");
+                let quad = N::quad(d2, two_r);
                 for (l, &t) in hits[q..nhit.min(q + 4)].iter().enumerate() {
                     let t = t as usize;
-                    let d = xi - g.pos[t];
-                    let c = Contact::pair_from(d, quad.dist[l], quad.inv[l], two_r, vi - g.vpred[t]);
+                    let c = quad.contact(l, xi - g.pos[t], vi - g.vpred[t]);
                     let normal = self.gg.force_from(c.delta, quad.roots[l], c.normal_speed());
                     f += c.n * normal.total;
                     if TRACK {

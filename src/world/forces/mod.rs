@@ -153,7 +153,7 @@ impl World {
         };
         let mut out = std::mem::take(&mut self.scratch.chunks.kick);
         match self.friction {
-            None => crate::with_laws!(self.forces.laws, |gg, gw| {
+            None => crate::with_kernel_laws!(self.forces.laws, self.arithmetic, |gg, gw| {
                 let na = self.grains.n_active;
                 let ctx = ForceCtx {
                     gather: Gather::new(
@@ -179,7 +179,7 @@ impl World {
                 };
                 force_kick_pass(self.isa, &ctx, pass, arrays, &mut out);
             }),
-            Some(model) => crate::with_laws!(self.forces.laws, |gg, gw| {
+            Some(model) => crate::with_kernel_laws!(self.forces.laws, self.arithmetic, |gg, gw| {
                 self.force_kick_frictional(model, [gg, gw], dt, pass, &mut out)
             }),
         }

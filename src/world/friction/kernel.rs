@@ -319,7 +319,7 @@ fn keep(sums: &mut MindlinSums, spring: Spring) {
 /// The forces on `slots` with the option on, evaluated, not stepped (see
 /// `active_set::evaluate_woken`): springs are read, not advanced.
 pub(in crate::world) fn evaluate(w: &mut World, model: FrictionModel, slots: &[usize]) {
-    let updates = crate::with_laws!(w.forces.laws, |gg, gw| {
+    let updates = crate::with_kernel_laws!(w.forces.laws, w.arithmetic, |gg, gw| {
         let ctx: ForceCtx<'_, _, _> = w.force_ctx(gg, gw, w.mindlin_pass(&model, [gg, gw], 0.0));
         evaluate_slots(&ctx, slots, |s| w.spin.slots[s])
     });
