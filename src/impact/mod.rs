@@ -134,9 +134,58 @@ pub struct ImpactRun<'b> {
     /// Whether the impact runs on to the cap past its stop rule ([`ImpactRun::run_on`]).
     run_on: bool,
     tally: Tally,
+    /// Where the work after the last ejection starts (the cost's tail).
+    tail: TailMark,
     audit: Option<Audit>,
     /// Prints a line at every check (`SPLASH_DEBUG` set).
     debug: bool,
+}
+
+/// Where the work after an impact's last ejection starts, as this process saw it: the
+/// grain-steps so far and this thread's CPU seconds when it found the last ejection (or
+/// started the impact). Unknown for a resumed impact until it finds an ejection: what
+/// ran before the resume is not saved.
+#[derive(Clone, Copy, Debug)]
+struct TailMark {
+    /// Ejections found by then.
+    ejections: usize,
+    /// Grain-steps and CPU seconds then.
+    at: Option<(f64, Option<f64>)>,
+}
+
+impl TailMark {
+    /// At the start of a new impact.
+    fn start() -> TailMark {
+        TailMark::at(0, 0.0)
+    }
+
+    /// At the `ejections`-th ejection, after `work` grain-steps.
+    fn at(ejections: usize, work: f64) -> TailMark {
+        TailMark {
+            ejections,
+            at: Some((work, crate::clock::thread_cpu_seconds())),
+        }
+    }
+
+    /// Unknown, with `ejections` found before a resume.
+    fn unknown(ejections: usize) -> TailMark {
+        TailMark {
+            ejections,
+            at: None,
+        }
+    }
+
+    /// The grain-steps and CPU seconds since the mark, `work` grain-steps in all.
+    fn since(&self, work: f64) -> (Option<f64>, Option<f64>) {
+        match self.at {
+            Some((w, cpu)) => (
+                Some(work - w),
+                cpu.zip(crate::clock::thread_cpu_seconds())
+                    .map(|(a, b)| b - a),
+            ),
+            None => (None, None),
+        }
+    }
 }
 
 /// Runs one impact on `bed`. Returns the record, the trajectory frames of the logged
@@ -220,6 +269,7 @@ impl<'b> ImpactRun<'b> {
             watch: None,
             run_on: false,
             tally: Tally::new(&world, started),
+            tail: TailMark::start(),
             audit: None,
             debug: std::env::var_os("SPLASH_DEBUG").is_some(),
             setup,
@@ -278,6 +328,10 @@ impl<'b> ImpactRun<'b> {
         }
         let step = self.tally.step(&mut self.world);
         self.detector.after_step(&self.world, &step);
+        let ejections = self.detector.crossings.ejections.len();
+        if ejections != self.tail.ejections {
+            self.tail = TailMark::at(ejections, self.tally.active_sum);
+        }
         if self.active_set.enabled() {
             let woken = self.active_set.after_step(&mut self.world);
             let ids = woken.iter().map(|w| w.0);
@@ -391,10 +445,13 @@ impl<'b> ImpactRun<'b> {
 
     /// The record, frames and cost of a finished impact.
     pub fn finish(self, stop_rule: StopRule) -> (ImpactRecord, Vec<TrajectoryFrame>, ImpactCost) {
+        let (tail_grain_steps, tail_cpu_seconds) = self.tail.since(self.tally.active_sum);
         let cost = ImpactCost {
             wall_seconds: self.tally.wall_seconds(),
             list_builds: self.tally.list_builds(&self.world),
             cpu_seconds: None,
+            tail_grain_steps,
+            tail_cpu_seconds,
         };
         let frames = self.recorder.finish(&self.world, self.detector.captured());
         let found = self.detector.crossings;

@@ -107,4 +107,11 @@ pub struct ImpactCost {
     /// (the CPU of the process that started it is not saved) or not measured.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cpu_seconds: Option<f64>,
+    /// The work after the impact's last ejection (all of it when none ejected), in
+    /// grain-steps and in this thread's CPU seconds: what a stop at the last ejection
+    /// would save. `None` where a resume came after the last ejection.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tail_grain_steps: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tail_cpu_seconds: Option<f64>,
 }

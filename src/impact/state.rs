@@ -3,7 +3,7 @@
 
 use super::saved::Saved;
 use super::shortcuts::records_match;
-use super::{ImpactError, ImpactOptions, ImpactRun};
+use super::{ImpactError, ImpactOptions, ImpactRun, TailMark};
 use crate::bed::Bed;
 use crate::impact::record::{Crossing, TrajectoryFrame};
 use crate::model::Params;
@@ -89,6 +89,7 @@ impl<'b> ImpactRun<'b> {
             part.restore(&mut d, grains)?;
         }
         d.finish()?;
+        run.tail = TailMark::unknown(run.detector.crossings.ejections.len());
         Ok(run)
     }
 }

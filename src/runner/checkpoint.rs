@@ -44,6 +44,9 @@ pub struct ImpactDone {
     pub wall_seconds: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cpu_seconds: Option<f64>,
+    /// The CPU seconds after the impact's last ejection (`ImpactCost`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tail_cpu_seconds: Option<f64>,
 }
 
 impl ImpactDone {
@@ -59,6 +62,7 @@ impl ImpactDone {
             if let Some(e) = same {
                 d.wall_seconds = d.wall_seconds.or(e.wall_seconds);
                 d.cpu_seconds = d.cpu_seconds.or(e.cpu_seconds);
+                d.tail_cpu_seconds = d.tail_cpu_seconds.or(e.tail_cpu_seconds);
             }
         }
     }
@@ -196,6 +200,7 @@ mod tests {
                 theta_e_mean_deg: None,
                 wall_seconds: Some(20.5),
                 cpu_seconds: Some(20.25),
+                tail_cpu_seconds: Some(4.5),
             }],
             finished: false,
         }

@@ -47,6 +47,7 @@ fn done_of(
         theta_e_mean_deg: s.theta_e_mean_deg,
         wall_seconds: cost.map(|c| c.wall_seconds),
         cpu_seconds: cost.and_then(|c| c.cpu_seconds),
+        tail_cpu_seconds: cost.and_then(|c| c.tail_cpu_seconds),
     }
 }
 

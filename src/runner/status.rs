@@ -59,6 +59,9 @@ pub struct EnsembleStatus {
     /// costs were recorded), and those seconds' sum.
     pub impacts_costed: usize,
     pub cpu_seconds: f64,
+    /// Of the costed impacts those whose entry also holds the CPU seconds after their
+    /// last ejection: both sums over them.
+    pub tail_cpu: TailCpu,
     pub shards: Vec<ShardStatus>,
 }
 
@@ -66,6 +69,38 @@ impl EnsembleStatus {
     /// Mean CPU seconds per impact, over the impacts that have them.
     pub fn cpu_seconds_per_impact(&self) -> Option<f64> {
         (self.impacts_costed > 0).then(|| self.cpu_seconds / self.impacts_costed as f64)
+    }
+}
+
+/// The CPU seconds after the impacts' last ejections, against all of theirs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct TailCpu {
+    pub impacts: usize,
+    pub cpu_seconds: f64,
+    pub tail_cpu_seconds: f64,
+}
+
+impl TailCpu {
+    /// Sums the entries that have both costs.
+    fn of<'a>(done: impl Iterator<Item = &'a ImpactDone>) -> TailCpu {
+        done.fold(TailCpu::default(), |t, d| {
+            match (d.cpu_seconds, d.tail_cpu_seconds) {
+                (Some(all), Some(tail)) => TailCpu {
+                    impacts: t.impacts + 1,
+                    cpu_seconds: t.cpu_seconds + all,
+                    tail_cpu_seconds: t.tail_cpu_seconds + tail,
+                },
+                _ => t,
+            }
+        })
+    }
+
+    fn add(self, o: TailCpu) -> TailCpu {
+        TailCpu {
+            impacts: self.impacts + o.impacts,
+            cpu_seconds: self.cpu_seconds + o.cpu_seconds,
+            tail_cpu_seconds: self.tail_cpu_seconds + o.tail_cpu_seconds,
+        }
     }
 }
 
@@ -80,6 +115,8 @@ pub struct CostEstimate {
     pub cpu_hours_left: f64,
     /// Impacts left in ensembles with no costed impact yet: not in `cpu_hours_left`.
     pub impacts_left_unestimated: u32,
+    /// The CPU after the last ejections, over every ensemble.
+    pub tail: TailCpu,
 }
 
 pub fn cost_estimate(ensembles: &[EnsembleStatus]) -> CostEstimate {
@@ -89,12 +126,14 @@ pub fn cost_estimate(ensembles: &[EnsembleStatus]) -> CostEstimate {
         impacts_left: 0,
         cpu_hours_left: 0.0,
         impacts_left_unestimated: 0,
+        tail: TailCpu::default(),
     };
     for e in ensembles {
         let left = e.impacts.saturating_sub(e.impacts_done);
         c.impacts_costed += e.impacts_costed;
         c.cpu_hours_costed += e.cpu_seconds / 3600.0;
         c.impacts_left += left;
+        c.tail = c.tail.add(e.tail_cpu);
         match e.cpu_seconds_per_impact() {
             Some(s) => c.cpu_hours_left += f64::from(left) * s / 3600.0,
             None => c.impacts_left_unestimated += left,
@@ -110,6 +149,13 @@ impl CostEstimate {
             "cost: {} impacts with recorded CPU time took {:.2} core-hours",
             self.impacts_costed, self.cpu_hours_costed
         );
+        if self.tail.impacts > 0 {
+            s += &format!(
+                " ({:.1} % of the CPU of {} of them after their last ejection)",
+                100.0 * self.tail.tail_cpu_seconds / self.tail.cpu_seconds.max(f64::MIN_POSITIVE),
+                self.tail.impacts
+            );
+        }
         if self.impacts_left > 0 && self.impacts_left == self.impacts_left_unestimated {
             s += &format!(
                 "; no estimate for the {} left until an impact has finished",
@@ -168,6 +214,7 @@ pub fn collect(dir: &RunDir, manifest: &Manifest) -> Vec<EnsembleStatus> {
                 theta_e_mean_deg: (ejected > 0).then(|| theta_sum / ejected as f64),
                 impacts_costed: costs.len(),
                 cpu_seconds: costs.iter().sum(),
+                tail_cpu: TailCpu::of(done.iter().copied()),
                 shards,
             }
         })
@@ -285,8 +332,36 @@ mod tests {
             theta_e_mean_deg: None,
             impacts_costed: costed,
             cpu_seconds: cpu,
+            tail_cpu: TailCpu::default(),
             shards: Vec::new(),
         }
+    }
+
+    /// The share after the last ejection is taken over the impacts that have both
+    /// costs, pooled over ensembles (a CPU-weighted share, not a mean of shares).
+    #[test]
+    fn the_tail_share_pools_the_impacts_with_both_costs() {
+        let done = |cpu: Option<f64>, tail: Option<f64>| ImpactDone {
+            index: 0,
+            seed: 0,
+            e_r: None,
+            n_ejected: 0,
+            theta_e_mean_deg: None,
+            wall_seconds: None,
+            cpu_seconds: cpu,
+            tail_cpu_seconds: tail,
+        };
+        let a = [done(Some(10.0), Some(1.0)), done(Some(5.0), None)];
+        let b = [done(Some(30.0), Some(3.0)), done(None, None)];
+        let mut e = [ensemble(2, 2, 2, 15.0), ensemble(2, 2, 1, 30.0)];
+        e[0].tail_cpu = TailCpu::of(a.iter());
+        e[1].tail_cpu = TailCpu::of(b.iter());
+        let c = cost_estimate(&e);
+        assert_eq!(c.tail.impacts, 2);
+        // (1 + 3) / (10 + 30): the impact without a tail cost counts in neither sum.
+        assert!(c
+            .describe()
+            .contains("(10.0 % of the CPU of 2 of them after their last ejection)"));
     }
 
     /// Each ensemble's impacts left are priced at its own mean; an ensemble without
