@@ -5,9 +5,10 @@
 
 pub mod friction;
 pub mod hooke;
+pub mod mixed;
 
 use crate::bed::{self, PourOptions};
-use crate::model::contact::NormalModel;
+use crate::model::contact::{Arithmetic, NormalModel};
 use crate::model::{restitution_for_alpha, Params};
 use crate::world::{World, MIN_STEPS_PER_CONTACT};
 use glam::DVec3;
@@ -122,6 +123,19 @@ pub fn head_on_law(
     damped: bool,
     phase: f64,
 ) -> Collision {
+    head_on_in(Arithmetic::F64, normal, partner, v, dt, damped, phase)
+}
+
+/// [`head_on_law`] with grain-grain contacts in `arithmetic`.
+pub fn head_on_in(
+    arithmetic: Arithmetic,
+    normal: NormalModel,
+    partner: Partner,
+    v: f64,
+    dt: f64,
+    damped: bool,
+    phase: f64,
+) -> Collision {
     let params = Params {
         gravity: 0.0,
         dt,
@@ -145,6 +159,7 @@ pub fn head_on_law(
     let mut w = World::new(params.clone(), pos, vel).expect("valid parameters");
     w.set_normal_model(normal).expect("a valid normal law");
     w.set_damping(damped);
+    w.set_contact_arithmetic(arithmetic);
     let overlap = |w: &World| match partner {
         Partner::Grain => 2.0 * r - (w.position(1) - w.position(0)).length(),
         Partner::Wall => r - w.position(0).z,
@@ -459,6 +474,11 @@ pub fn column_cases(size: Size) -> Vec<Case> {
 /// relative drift of kinetic + potential + elastic + dissipated energy from its
 /// initial value E0 (potential m g z of the grain centres above the floor).
 pub fn energy_budget(size: Size, dt: f64) -> (f64, f64) {
+    energy_budget_in(Arithmetic::F64, size, dt)
+}
+
+/// [`energy_budget`] with grain-grain contacts in `arithmetic`.
+pub fn energy_budget_in(arithmetic: Arithmetic, size: Size, dt: f64) -> (f64, f64) {
     let (grains, side, duration) = match size {
         Size::Quick => (300, 0.06, 0.004),
         Size::Full => (1200, 0.10, 0.02),
@@ -493,6 +513,7 @@ pub fn energy_budget(size: Size, dt: f64) -> (f64, f64) {
         DVec3::new(0.5 * side, 0.5 * side, top + 2.0 * params.radius + 1e-4),
         DVec3::new(0.0, 0.0, -40.0),
     );
+    w.set_contact_arithmetic(arithmetic);
     w.track_energy(true);
     let e0 = w.energy().total();
     let mut worst = 0.0_f64;
@@ -569,6 +590,7 @@ pub fn run_all(size: Size) -> Vec<Case> {
     cases.extend(step_refusal_cases());
     cases.extend(friction::cases(size));
     cases.extend(hooke::cases());
+    cases.extend(mixed::cases(size));
     cases
 }
 
