@@ -527,6 +527,9 @@ fn friction_section(
         friction: f64_at(0),
         tangential_stiffness_ratio: f64_at(8),
         tangential_damping_ratio: f64_at(16),
+        // A bed keeps the springs, not the rolling displacements (they start unstretched
+        // when the bed is loaded; the job names the rolling law).
+        rolling: None,
     };
     model
         .validate()

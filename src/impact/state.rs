@@ -113,7 +113,10 @@ fn check_options(saved: &str, opts: &ImpactOptions) -> Result<(), ImpactError> {
 /// The saved world, checked against the bed: the bed's parameters (the step aside)
 /// and its grains with the incident grain.
 fn restore_world(d: &mut Decoder, bed: &Bed, opts: &ImpactOptions) -> Result<World, ImpactError> {
-    let snap = WorldSnapshot::decode_with(d, opts.model.is_some(), !opts.normal.is_paper())?;
+    let mut snap = WorldSnapshot::decode_with(d, opts.model.is_some(), !opts.normal.is_paper())?;
+    if opts.model.is_some_and(|m| m.rolling.is_some()) {
+        snap.decode_rolling(d)?;
+    }
     let expect = super::step::world_params(bed, &opts.shortcuts);
     let p = &snap.params;
     if (Params {

@@ -8,7 +8,7 @@ use std::path::Path;
 use super::error::toml_error;
 use super::validate::Check;
 use super::{BedSource, BedSpec, BedSpecKind, ImpactMode, ImpactSection, Job, JobError};
-use crate::model::contact::NormalModel;
+use crate::model::contact::{NormalModel, SdsRolling};
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
 
@@ -65,6 +65,14 @@ struct ModelFile {
     /// The Hooke law's spring constant (N/m); required with `normal = "hooke"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     normal_stiffness: Option<f64>,
+    /// Rolling resistance (`model::contact::rolling`): mu_roll, k_roll (N/m) and
+    /// gamma_roll (N s/m), all three or none, with `friction`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rolling_friction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rolling_stiffness: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rolling_damping: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -255,6 +263,7 @@ impl ModelFile {
     /// be the paper's model by the frictional path), and the ratios need it.
     fn resolve(self, c: &Check) -> Result<(Option<FrictionModel>, NormalModel), JobError> {
         let normal = self.normal_law(c)?;
+        let rolling = self.rolling(c)?;
         let ratios =
             self.tangential_stiffness_ratio.is_some() || self.tangential_damping_ratio.is_some();
         if self.friction.is_none() && (self.normal.is_none() || ratios) {
@@ -273,8 +282,41 @@ impl ModelFile {
             tangential_damping_ratio: self
                 .tangential_damping_ratio
                 .unwrap_or(FrictionModel::DEFAULT_DAMPING_RATIO),
+            rolling,
         });
         Ok((friction, normal))
+    }
+
+    /// The rolling law the section names: all three coefficients, with `friction`
+    /// (rolling resistance is an option of the frictional model), or none.
+    fn rolling(&self, c: &Check) -> Result<Option<SdsRolling>, JobError> {
+        let given = [
+            ("model.rolling_friction", self.rolling_friction),
+            ("model.rolling_stiffness", self.rolling_stiffness),
+            ("model.rolling_damping", self.rolling_damping),
+        ];
+        let Some((first, _)) = given.iter().find(|(_, v)| v.is_some()) else {
+            return Ok(None);
+        };
+        if self.friction.is_none() {
+            return Err(c.invalid(
+                *first,
+                "needs `friction` (rolling resistance is an option of the frictional \
+                 model: give the Coulomb coefficient, in (0, 2])",
+            ));
+        }
+        if let Some((missing, _)) = given.iter().find(|(_, v)| v.is_none()) {
+            return Err(c.invalid(
+                *missing,
+                "is required with the other rolling coefficients (rolling_friction in \
+                 (0, 1], rolling_stiffness in (0, 1e6] N/m, rolling_damping in [0, 10] N s/m)",
+            ));
+        }
+        Ok(Some(SdsRolling {
+            friction: self.rolling_friction.unwrap_or_default(),
+            stiffness: self.rolling_stiffness.unwrap_or_default(),
+            damping: self.rolling_damping.unwrap_or_default(),
+        }))
     }
 
     /// The normal law the section names (the paper's when it names none).
@@ -304,6 +346,11 @@ impl ModelFile {
             file.friction = Some(m.friction);
             file.tangential_stiffness_ratio = Some(m.tangential_stiffness_ratio);
             file.tangential_damping_ratio = Some(m.tangential_damping_ratio);
+            if let Some(r) = &m.rolling {
+                file.rolling_friction = Some(r.friction);
+                file.rolling_stiffness = Some(r.stiffness);
+                file.rolling_damping = Some(r.damping);
+            }
         }
         if let NormalModel::Hooke { stiffness } = *normal {
             file.normal = Some("hooke".to_string());

@@ -16,6 +16,7 @@
 //! );
 //! ```
 
+use crate::model::contact::rolling;
 use crate::model::friction;
 
 /// One end of an interval.
@@ -91,6 +92,24 @@ pub const TANGENTIAL_DAMPING_RATIO: Range = Range::new(
     End::Closed(friction::DAMPING_RATIO_RANGE.0),
     End::Closed(friction::DAMPING_RATIO_RANGE.1),
     "",
+);
+/// Rolling resistance's slider coefficient mu_roll (`model.rolling_friction`).
+pub const ROLLING_FRICTION: Range = Range::new(
+    End::Open(rolling::ROLLING_FRICTION_RANGE.0),
+    End::Closed(rolling::ROLLING_FRICTION_RANGE.1),
+    "",
+);
+/// Rolling spring constant k_roll (`model.rolling_stiffness`).
+pub const ROLLING_STIFFNESS: Range = Range::new(
+    End::Open(rolling::ROLLING_STIFFNESS_RANGE.0),
+    End::Closed(rolling::ROLLING_STIFFNESS_RANGE.1),
+    "N/m",
+);
+/// Rolling damping coefficient gamma_roll (`model.rolling_damping`).
+pub const ROLLING_DAMPING: Range = Range::new(
+    End::Closed(rolling::ROLLING_DAMPING_RANGE.0),
+    End::Closed(rolling::ROLLING_DAMPING_RANGE.1),
+    "N s/m",
 );
 /// Largest side of a built bed's box in cm (`bed[i].box_cm`); the smallest depends on
 /// the grain radius.

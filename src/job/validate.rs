@@ -168,7 +168,17 @@ impl Job {
             &ranges::TANGENTIAL_DAMPING_RATIO,
             "model.tangential_damping_ratio",
             m.tangential_damping_ratio,
-        )
+        )?;
+        let Some(r) = &m.rolling else {
+            return Ok(());
+        };
+        c.range(&ranges::ROLLING_FRICTION, "model.rolling_friction", r.friction)?;
+        c.range(
+            &ranges::ROLLING_STIFFNESS,
+            "model.rolling_stiffness",
+            r.stiffness,
+        )?;
+        c.range(&ranges::ROLLING_DAMPING, "model.rolling_damping", r.damping)
     }
 
     /// The name, the seed and the sweep's sizes.

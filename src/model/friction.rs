@@ -21,7 +21,10 @@
 //! scaled back onto the limit and xi set to the displacement that gives it
 //! (`contact::Mindlin`). Grains rotate as solid spheres, I = 2/5 m r^2.
 
-use super::contact::{Mindlin, NormalLaw};
+use super::contact::rolling::{
+    ROLLING_DAMPING_RANGE, ROLLING_FRICTION_RANGE, ROLLING_STIFFNESS_RANGE,
+};
+use super::contact::{Mindlin, NormalLaw, SdsRolling};
 use super::{ParamError, Params};
 use crate::store::{CodecError, Decoder, Encoder};
 use serde::{Deserialize, Serialize};
@@ -38,6 +41,10 @@ pub struct FrictionModel {
     pub tangential_stiffness_ratio: f64,
     /// x_t = eta_t / eta_n, tangential over normal damping coefficient.
     pub tangential_damping_ratio: f64,
+    /// Rolling resistance ([`SdsRolling`]); absent, grains roll freely, and logs and
+    /// states read as before the option.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling: Option<SdsRolling>,
 }
 
 /// Coulomb coefficients allowed: (0, 2] (a section with mu = 0 would be the
@@ -63,6 +70,7 @@ impl FrictionModel {
             friction: mu,
             tangential_stiffness_ratio: Self::DEFAULT_STIFFNESS_RATIO,
             tangential_damping_ratio: Self::DEFAULT_DAMPING_RATIO,
+            rolling: None,
         }
     }
 
@@ -94,10 +102,14 @@ impl FrictionModel {
                 allowed: "[0, 2]",
             });
         }
-        Ok(())
+        match &self.rolling {
+            Some(r) => validate_rolling(r),
+            None => Ok(()),
+        }
     }
 
-    /// Writes the coefficients as their exact bits.
+    /// Writes the coefficients as their exact bits (the rolling law's are written
+    /// apart, [`FrictionModel::encode_rolling`], so a state without it keeps its bytes).
     pub fn encode(&self, e: &mut Encoder) {
         e.f64(self.friction);
         e.f64(self.tangential_stiffness_ratio);
@@ -110,7 +122,27 @@ impl FrictionModel {
             friction: d.f64()?,
             tangential_stiffness_ratio: d.f64()?,
             tangential_damping_ratio: d.f64()?,
+            rolling: None,
         })
+    }
+
+    /// Writes the rolling law's coefficients, when on.
+    pub fn encode_rolling(&self, e: &mut Encoder) {
+        if let Some(r) = &self.rolling {
+            for x in [r.friction, r.stiffness, r.damping] {
+                e.f64(x);
+            }
+        }
+    }
+
+    /// Reads what [`FrictionModel::encode_rolling`] wrote into `self.rolling`.
+    pub fn decode_rolling(&mut self, d: &mut Decoder) -> Result<(), CodecError> {
+        self.rolling = Some(SdsRolling {
+            friction: d.f64()?,
+            stiffness: d.f64()?,
+            damping: d.f64()?,
+        });
+        Ok(())
     }
 
     /// The tangential law that goes with the normal law `normal` of one pairing: its
@@ -126,6 +158,26 @@ impl FrictionModel {
             friction: self.friction,
         }
     }
+}
+
+/// Checks the rolling law's coefficients against their ranges.
+fn validate_rolling(r: &SdsRolling) -> Result<(), ParamError> {
+    let checks = [
+        ("rolling_friction", r.friction, ROLLING_FRICTION_RANGE, false, "(0, 1]"),
+        ("rolling_stiffness", r.stiffness, ROLLING_STIFFNESS_RANGE, false, "(0, 1e6] N/m"),
+        ("rolling_damping", r.damping, ROLLING_DAMPING_RANGE, true, "[0, 10] N s/m"),
+    ];
+    for (field, value, (lo, hi), closed_lo, allowed) in checks {
+        let above = if closed_lo { value >= lo } else { value > lo };
+        if !(above && value <= hi) {
+            return Err(ParamError {
+                field,
+                value,
+                allowed,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The moment of inertia of a solid sphere of the grains of `params`: 2/5 m r^2.
@@ -148,5 +200,18 @@ mod tests {
         };
         assert_eq!(m.validate().unwrap_err().field, "tangential_damping_ratio");
         FrictionModel::with_friction(0.5).validate().unwrap();
+        let rolling = |friction, stiffness, damping| FrictionModel {
+            rolling: Some(SdsRolling {
+                friction,
+                stiffness,
+                damping,
+            }),
+            ..FrictionModel::with_friction(0.5)
+        };
+        rolling(0.1, 1e4, 0.0).validate().unwrap();
+        let field = |m: FrictionModel| m.validate().unwrap_err().field;
+        assert_eq!(field(rolling(0.0, 1e4, 0.1)), "rolling_friction");
+        assert_eq!(field(rolling(0.1, 2e6, 0.1)), "rolling_stiffness");
+        assert_eq!(field(rolling(0.1, 1e4, f64::NAN)), "rolling_damping");
     }
 }

@@ -56,6 +56,23 @@ impl WorldSnapshot {
         if !self.forces.normal.is_paper() {
             self.forces.normal.encode(e);
         }
+        // Rolling resistance last, for the same reason (see `decode_rolling`).
+        if let Some(model) = self.friction.filter(|m| m.rolling.is_some()) {
+            model.encode_rolling(e);
+            self.spin.encode_rolls(e);
+        }
+    }
+
+    /// Reads the rolling law and the rolling displacements, the part a snapshot of a
+    /// frictional world with rolling resistance ends with (whoever reads it knows from
+    /// its own options whether the option is on).
+    pub fn decode_rolling(&mut self, d: &mut Decoder) -> Result<(), SnapshotError> {
+        let model = self.friction.as_mut().ok_or(SnapshotError::Spin(
+            "rolling resistance in a frictionless snapshot",
+        ))?;
+        model.decode_rolling(d)?;
+        model.validate()?;
+        self.spin.decode_rolls(d)
     }
 
     /// Reads a snapshot of a frictionless world (see [`WorldSnapshot::decode_for`]).

@@ -6,20 +6,26 @@
 //! | geometry    | [`Contact`]                          | normal, overlap, relative velocity, computed once per contact |
 //! | normal      | [`NormalLaw`]: [`HertzTsuji`], [`Hooke`] | the normal force and its dissipative part |
 //! | tangential  | [`Tangential`]: [`NoTangential`], [`Mindlin`] | the tangential force and its history |
+//! | rolling     | [`SdsRolling`] (an option of the tangential law) | the rolling torque and its history |
 //!
 //! A normal law is chosen per world by [`NormalModel`] (the paper's Hertz + Tsuji law
 //! is the default); the force pass is generic over the laws and compiled once per
 //! combination, so the paper's instance carries no branch for the others. A new
 //! normal law is its own file plus its registration here: a [`NormalModel`] variant,
-//! its [`Laws`] variant and its arm of [`with_laws`](crate::with_laws).
+//! its [`Laws`] variant and its arm of [`with_laws`](crate::with_laws). Rolling
+//! resistance rides with the frictional model (`FrictionModel::rolling`), its pass a
+//! zero-sized no-rolling one when off, so a frictional world without it runs the
+//! frictional loop alone.
 
 pub mod hertz;
 pub mod hooke;
 pub mod mindlin;
+pub mod rolling;
 
 pub use hertz::HertzTsuji;
 pub use hooke::Hooke;
 pub use mindlin::Mindlin;
+pub use rolling::SdsRolling;
 
 use super::{ParamError, Params};
 use crate::store::{CodecError, Decoder, Encoder};

@@ -6,10 +6,10 @@
 //! opposite. So:
 //! - a grain put to sleep hands its copies to its sleeping partners (theirs were stale
 //!   and it held the advanced ones);
-//! - a woken grain takes its copies from its active partners (negated), keeps those of
-//!   partners that slept or wake with it (the later sleeper handed them over), and
-//!   drops those of partners it no longer touches (a spring lives only while its
-//!   contact does).
+//! - a woken grain takes its copies from its active partners (xi negated, the rolling
+//!   displacement as it is), keeps those of partners that slept or wake with it (the
+//!   later sleeper handed them over), and drops those of partners it no longer
+//!   touches (a spring lives only while its contact does).
 
 use super::spin::{SpinSlot, Spring, FLOOR_ID, SPRINGS_PER_GRAIN};
 use crate::world::status::Status;
@@ -51,7 +51,7 @@ impl World {
                 let mirrored = Spring {
                     partner: id as u32,
                     xi: -spring.xi,
-                    stiffness: spring.stiffness,
+                    ..*spring
                 };
                 put_spring(&mut self.spin.slots[p], mirrored);
             }
@@ -91,7 +91,7 @@ impl World {
                 let mirrored = Spring {
                     partner: g.ids[t],
                     xi: -sp.xi,
-                    stiffness: sp.stiffness,
+                    ..*sp
                 };
                 push_spring(&mut row, mirrored);
             }

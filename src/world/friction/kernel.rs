@@ -1,8 +1,10 @@
 //! What the tangential-contact option adds to the force pass (`forces::kernel`, which
 //! takes the normal law as without the option): per contact the tangential spring with
-//! its Coulomb limit (`model::contact::Mindlin`) and the torque it exerts; the half kick
-//! of the angular velocity; the springs advanced and stored by partner id.
+//! its Coulomb limit (`model::contact::Mindlin`) and the torque it exerts, and the
+//! rolling torque when rolling resistance is on (`rolling`); the half kick of the
+//! angular velocity; the springs advanced and stored by partner id.
 
+use super::rolling::{NoRolling, RollContact, RollSums, RollingPass, SdsPass};
 use super::spin::{floor_or_wall_id, Spin, SpinSlot, Spring, SPRINGS_PER_GRAIN};
 use crate::model::contact::mindlin::carry_into_plane;
 use crate::model::contact::{Contact, Mindlin, NormalForce, NormalLaw};
@@ -13,9 +15,9 @@ use crate::world::forces::kernel::{
 use crate::world::World;
 use glam::DVec3;
 
-/// The tangential law's pass: its laws of both pairings and what it reads of the
-/// other slots.
-pub(in crate::world) struct MindlinPass<'a> {
+/// The tangential law's pass: its laws of both pairings, the rolling law `R`, and what
+/// it reads of the other slots.
+pub(in crate::world) struct MindlinPass<'a, R> {
     omega_pred: &'a [DVec3],
     mid: &'a [[DVec3; 2]],
     ids: &'a [u32],
@@ -27,6 +29,7 @@ pub(in crate::world) struct MindlinPass<'a> {
     inv_inertia: f64,
     /// The step the springs advance by (0 in an evaluation that does not step).
     dt: f64,
+    rolling: R,
 }
 
 /// The running sums over one slot's contacts besides the force.
@@ -53,14 +56,15 @@ pub(in crate::world) struct SpinForces {
 }
 
 impl World {
-    /// The frictional kernel's view for the normal laws `[gg, gw]`, its springs
-    /// advancing by `dt`.
-    pub(in crate::world) fn mindlin_pass<N: NormalLaw>(
+    /// The frictional kernel's view for the normal laws `[gg, gw]` and the rolling law
+    /// `rolling`, its springs advancing by `dt`.
+    pub(in crate::world) fn mindlin_pass<N: NormalLaw, R>(
         &self,
         model: &FrictionModel,
         [gg, gw]: [N; 2],
         dt: f64,
-    ) -> MindlinPass<'_> {
+        rolling: R,
+    ) -> MindlinPass<'_, R> {
         let (g, p) = (&self.grains, &self.params);
         let inertia = moment_of_inertia(p);
         MindlinPass {
@@ -74,6 +78,7 @@ impl World {
             inertia,
             inv_inertia: 1.0 / inertia,
             dt,
+            rolling,
         }
     }
 
@@ -101,14 +106,25 @@ impl World {
         let mut fdiss = std::mem::take(&mut self.grains.fdiss);
         {
             let step = if pass.kick { dt } else { 0.0 };
-            let ctx = self.force_ctx(laws[0], laws[1], self.mindlin_pass(&model, laws, step));
             let arrays = KickArrays {
                 acc: &mut acc[..na],
                 vel: &mut vel[..na],
                 fdiss: &mut fdiss[..na],
                 slots: &mut slots[..na],
             };
-            force_kick_pass(self.isa, &ctx, pass, arrays, out);
+            let [gg, gw] = laws;
+            match model.rolling {
+                None => {
+                    let tangential = self.mindlin_pass(&model, laws, step, NoRolling);
+                    let ctx = self.force_ctx(gg, gw, tangential);
+                    force_kick_pass(self.isa, &ctx, pass, arrays, out);
+                }
+                Some(r) => {
+                    let rolling = SdsPass::new(r, self.params.radius);
+                    let ctx = self.force_ctx(gg, gw, self.mindlin_pass(&model, laws, step, rolling));
+                    force_kick_pass(self.isa, &ctx, pass, arrays, out);
+                }
+            }
         }
         self.grains.acc = acc;
         self.grains.vel = vel;
@@ -148,7 +164,7 @@ impl World {
     }
 }
 
-impl TangentialPass for MindlinPass<'_> {
+impl<R: RollingPass> TangentialPass for MindlinPass<'_, R> {
     type Slot = SpinSlot;
     type Sums = MindlinSums;
     type Out = SpinForces;
@@ -181,10 +197,14 @@ impl TangentialPass for MindlinPass<'_> {
         fd: &mut DVec3,
     ) {
         let [mt, wt] = self.mid[t];
+        let wp = self.omega_pred[t];
         let motion = Motion {
-            w: sums.wi + self.omega_pred[t],
+            w: sums.wi + wp,
             v_mid: sums.mi - mt,
             w_mid: sums.wmi + wt,
+            dw: sums.wi - wp,
+            dw_mid: sums.wmi - wt,
+            wall: false,
         };
         // A grain-grain spring is held by both grains; an asleep partner does not
         // step, so the active one books the whole of the energy the spring loses.
@@ -208,6 +228,9 @@ impl TangentialPass for MindlinPass<'_> {
             w: sums.wi,
             v_mid: sums.mi,
             w_mid: sums.wmi,
+            dw: sums.wi,
+            dw_mid: sums.wmi,
+            wall: true,
         };
         let spring = own.spring(floor_or_wall_id(c.n));
         let kept = self.contact(c, &motion, normal, &self.gw, spring, 1.0, sums, f, fd);
@@ -256,17 +279,23 @@ impl TangentialPass for MindlinPass<'_> {
 
 /// The rotation of a contact as grain i sees it: the sum of the predicted angular
 /// velocities (a wall's are zero), and the relative velocity and the sum of the
-/// angular velocities at mid-step (see `Spin::mid`).
+/// angular velocities at mid-step (see `Spin::mid`); the differences of the angular
+/// velocities omega_i - omega_j the rolling law takes, and whether the partner is a
+/// plane.
 struct Motion {
     w: DVec3,
     v_mid: DVec3,
     w_mid: DVec3,
+    dw: DVec3,
+    dw_mid: DVec3,
+    wall: bool,
 }
 
-impl MindlinPass<'_> {
-    /// Adds one contact's tangential force and torque (the normal force `normal` is
-    /// already in `f`), and `share` of the spring energy the step lost (slip, and the
-    /// Mindlin stiffness following the overlap); returns the spring to keep.
+impl<R: RollingPass> MindlinPass<'_, R> {
+    /// Adds one contact's tangential force and torque and its rolling torque (the
+    /// normal force `normal` is already in `f`), and `share` of the spring energy the
+    /// step lost (slip, and the Mindlin stiffness following the overlap); returns the
+    /// spring to keep.
     #[inline(always)]
     fn contact(
         &self,
@@ -298,10 +327,26 @@ impl MindlinPass<'_> {
         // |xi|) and through the slip; the spring force's own work is in the kicks.
         let stiffening = 0.5 * (spring.stiffness - step.stiffness) * spring.xi.length_squared();
         sums.loss += share * (stiffening + step.slip_loss);
+        let rolling = RollContact {
+            n,
+            dw: m.dw,
+            dw_mid: m.dw_mid,
+            f_n: normal.total,
+            wall: m.wall,
+        };
+        let roll_sums = RollSums {
+            torque: &mut sums.torque,
+            td: &mut sums.td,
+            loss: &mut sums.loss,
+        };
+        let roll = self
+            .rolling
+            .contact(&rolling, spring.roll, self.dt, share, roll_sums);
         Spring {
             partner: spring.partner,
             xi: step.spring,
             stiffness: step.stiffness,
+            roll,
         }
     }
 }
@@ -319,9 +364,17 @@ fn keep(sums: &mut MindlinSums, spring: Spring) {
 /// The forces on `slots` with the option on, evaluated, not stepped (see
 /// `active_set::evaluate_woken`): springs are read, not advanced.
 pub(in crate::world) fn evaluate(w: &mut World, model: FrictionModel, slots: &[usize]) {
-    let updates = crate::with_laws!(w.forces.laws, |gg, gw| {
-        let ctx: ForceCtx<'_, _, _> = w.force_ctx(gg, gw, w.mindlin_pass(&model, [gg, gw], 0.0));
-        evaluate_slots(&ctx, slots, |s| w.spin.slots[s])
+    let updates = crate::with_laws!(w.forces.laws, |gg, gw| match model.rolling {
+        None => {
+            let tangential = w.mindlin_pass(&model, [gg, gw], 0.0, NoRolling);
+            let ctx: ForceCtx<'_, _, _> = w.force_ctx(gg, gw, tangential);
+            evaluate_slots(&ctx, slots, |s| w.spin.slots[s])
+        }
+        Some(r) => {
+            let rolling = SdsPass::new(r, w.params.radius);
+            let ctx = w.force_ctx(gg, gw, w.mindlin_pass(&model, [gg, gw], 0.0, rolling));
+            evaluate_slots(&ctx, slots, |s| w.spin.slots[s])
+        }
     });
     for (s, out) in updates {
         w.grains.acc[s] = out.acc;

@@ -10,6 +10,7 @@
 
 mod handover;
 mod kernel;
+mod rolling;
 pub(super) mod spin;
 mod state;
 
@@ -71,10 +72,12 @@ impl World {
                 .sum::<f64>()
     }
 
-    /// Elastic energy of the tangential springs, 1/2 k_t xi^2 per contact (a
-    /// grain-grain spring is held by both grains: each active holder books half).
+    /// Elastic energy of the tangential springs, 1/2 k_t xi^2 per contact, and of the
+    /// rolling springs, 1/2 k_roll xi_r^2 (a grain-grain spring is held by both grains:
+    /// each active holder books half).
     pub fn tangential_elastic_energy(&self) -> f64 {
         let g = &self.grains;
+        let k_roll = self.friction.and_then(|m| m.rolling).map(|r| r.stiffness);
         let mut e = 0.0;
         for slot in self.spin.slots.iter().take(g.n_active) {
             for spring in &slot.springs[..slot.count as usize] {
@@ -82,6 +85,9 @@ impl World {
                     && g.status[g.slot(spring.partner as usize)] == Status::Active;
                 let share = if both_active { 0.25 } else { 0.5 };
                 e += share * spring.stiffness * spring.xi.length_squared();
+                if let Some(k) = k_roll {
+                    e += share * k * spring.roll.length_squared();
+                }
             }
         }
         e

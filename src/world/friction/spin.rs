@@ -34,12 +34,15 @@ pub(in crate::world) fn floor_or_wall_id(n: DVec3) -> u32 {
 }
 
 /// A contact's tangential displacement xi as grain i keeps it (its partner keeps -xi),
-/// with the stiffness k_t it had at its last step (its energy is 1/2 k_t xi^2).
+/// with the stiffness k_t it had at its last step (its energy is 1/2 k_t xi^2), and
+/// its rolling displacement xi_r (`model::contact::rolling`; its partner keeps the
+/// same; zero without rolling resistance).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(in crate::world) struct Spring {
     pub(in crate::world) partner: u32,
     pub(in crate::world) xi: DVec3,
     pub(in crate::world) stiffness: f64,
+    pub(in crate::world) roll: DVec3,
 }
 
 /// What one slot holds besides the translational state.
@@ -237,6 +240,7 @@ impl Spin {
                     partner: d.u32()?,
                     xi: d.vec3()?,
                     stiffness: d.f64()?,
+                    roll: DVec3::ZERO,
                 };
             }
             slots.push(slot);
@@ -246,5 +250,26 @@ impl Spin {
             mid,
             slots,
         })
+    }
+
+    /// Writes every spring's rolling displacement, slots and springs in the order
+    /// [`Spin::encode`] wrote them (a state file's last part with rolling resistance,
+    /// so a state without it keeps its bytes).
+    pub(in crate::world) fn encode_rolls(&self, e: &mut Encoder) {
+        for slot in &self.slots {
+            for s in &slot.springs[..slot.count as usize] {
+                e.vec3(s.roll);
+            }
+        }
+    }
+
+    /// Reads what [`Spin::encode_rolls`] wrote.
+    pub(in crate::world) fn decode_rolls(&mut self, d: &mut Decoder) -> Result<(), SnapshotError> {
+        for slot in &mut self.slots {
+            for s in &mut slot.springs[..slot.count as usize] {
+                s.roll = d.vec3()?;
+            }
+        }
+        Ok(())
     }
 }

@@ -128,6 +128,9 @@ impl World {
                 partner: h.partner,
                 xi: h.xi,
                 stiffness: h.stiffness,
+                // A bed keeps no rolling displacement: its rolling springs start
+                // unstretched.
+                roll: DVec3::ZERO,
             };
             slot.count += 1;
         }
