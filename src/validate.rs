@@ -5,6 +5,7 @@
 
 pub mod friction;
 pub mod hooke;
+pub mod rolling;
 
 use crate::bed::{self, PourOptions};
 use crate::model::contact::NormalModel;
@@ -569,6 +570,7 @@ pub fn run_all(size: Size) -> Vec<Case> {
     cases.extend(step_refusal_cases());
     cases.extend(friction::cases(size));
     cases.extend(hooke::cases());
+    cases.extend(rolling::cases(size));
     cases
 }
 

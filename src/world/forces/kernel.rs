@@ -188,7 +188,8 @@ pub(in crate::world) struct ForceCtx<'a, N, T> {
     pub(in crate::world) tangential: T,
     pub(in crate::world) inv_mass: f64,
     pub(in crate::world) mass: f64,
-    pub(in crate::world) gravity: f64,
+    /// What gravity subtracts from f / m: (0, 0, g), or tilted ([`World::set_slope`](crate::world::World::set_slope)).
+    pub(in crate::world) gravity: DVec3,
     pub(in crate::world) drag: f64,
 }
 
@@ -269,7 +270,7 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
             }
         }
         SlotForces {
-            acc: f * self.inv_mass - DVec3::new(0.0, 0.0, self.gravity),
+            acc: f * self.inv_mass - self.gravity,
             fdiss: fd,
             extra: self.tangential.finish(sums, own, store),
             bound2: m2,

@@ -21,6 +21,9 @@ pub(super) struct Forces {
     pub(super) laws: Laws,
     /// Artificial drag rate gamma (1/s) (force -gamma m v) used only while preparing beds.
     pub(super) drag: f64,
+    /// The tilt of gravity from -z towards +x (rad), a validation scene's slope (see
+    /// [`World::set_slope`]; zero otherwise).
+    pub(super) slope: f64,
 }
 
 /// What [`Forces`] are made of besides the parameters: the normal law, whether its
@@ -45,6 +48,17 @@ impl Forces {
                 laws.undamped()
             },
             drag: settings.drag,
+            slope: 0.0,
+        }
+    }
+
+    /// What gravity g subtracts from f / m: (0, 0, g), or tilted by the slope.
+    pub(super) fn gravity(&self, g: f64) -> DVec3 {
+        if self.slope == 0.0 {
+            DVec3::new(0.0, 0.0, g)
+        } else {
+            let (s, c) = self.slope.sin_cos();
+            DVec3::new(-g * s, 0.0, g * c)
         }
     }
 
@@ -116,6 +130,15 @@ pub(super) fn for_each_wall(
 }
 
 impl World {
+    /// Tilts gravity by `angle` (rad) from -z towards +x, so that the floor is a slope
+    /// of that angle rising towards -x: a validation scene's (the energy books keep the
+    /// vertical potential, and a snapshot does not keep the tilt). Forces are evaluated
+    /// at once.
+    pub fn set_slope(&mut self, angle: f64) {
+        self.forces.slope = angle;
+        self.refresh_forces();
+    }
+
     /// The read-only view of a force pass with the normal laws `gg` and `gw` and the
     /// tangential law's pass `tangential`.
     pub(super) fn force_ctx<N, T>(&self, gg: N, gw: N, tangential: T) -> ForceCtx<'_, N, T> {
@@ -126,7 +149,7 @@ impl World {
             tangential,
             inv_mass: 1.0 / self.params.mass,
             mass: self.params.mass,
-            gravity: self.params.gravity,
+            gravity: self.forces.gravity(self.params.gravity),
             drag: self.forces.drag,
         }
     }
@@ -167,7 +190,7 @@ impl World {
                     tangential: NoTangential,
                     inv_mass: 1.0 / self.params.mass,
                     mass: self.params.mass,
-                    gravity: self.params.gravity,
+                    gravity: self.forces.gravity(self.params.gravity),
                     drag: self.forces.drag,
                 };
                 let arrays = KickArrays {
