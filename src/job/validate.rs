@@ -172,7 +172,11 @@ impl Job {
         let Some(r) = &m.rolling else {
             return Ok(());
         };
-        c.range(&ranges::ROLLING_FRICTION, "model.rolling_friction", r.friction)?;
+        c.range(
+            &ranges::ROLLING_FRICTION,
+            "model.rolling_friction",
+            r.friction,
+        )?;
         c.range(
             &ranges::ROLLING_STIFFNESS,
             "model.rolling_stiffness",

@@ -163,9 +163,27 @@ impl FrictionModel {
 /// Checks the rolling law's coefficients against their ranges.
 fn validate_rolling(r: &SdsRolling) -> Result<(), ParamError> {
     let checks = [
-        ("rolling_friction", r.friction, ROLLING_FRICTION_RANGE, false, "(0, 1]"),
-        ("rolling_stiffness", r.stiffness, ROLLING_STIFFNESS_RANGE, false, "(0, 1e6] N/m"),
-        ("rolling_damping", r.damping, ROLLING_DAMPING_RANGE, true, "[0, 10] N s/m"),
+        (
+            "rolling_friction",
+            r.friction,
+            ROLLING_FRICTION_RANGE,
+            false,
+            "(0, 1]",
+        ),
+        (
+            "rolling_stiffness",
+            r.stiffness,
+            ROLLING_STIFFNESS_RANGE,
+            false,
+            "(0, 1e6] N/m",
+        ),
+        (
+            "rolling_damping",
+            r.damping,
+            ROLLING_DAMPING_RANGE,
+            true,
+            "[0, 10] N s/m",
+        ),
     ];
     for (field, value, (lo, hi), closed_lo, allowed) in checks {
         let above = if closed_lo { value >= lo } else { value > lo };

@@ -108,7 +108,10 @@ mod tests {
         assert!((s.force.length() - 2e-4).abs() < 1e-18, "{}", s.force);
         let tau = rolling_torque(r, n, s.force);
         // tau = r mu_roll F_n = 1e-6 N m about -y.
-        assert!((tau - DVec3::new(0.0, -1e-6, 0.0)).length() < 1e-20, "{tau}");
+        assert!(
+            (tau - DVec3::new(0.0, -1e-6, 0.0)).length() < 1e-20,
+            "{tau}"
+        );
         // The spring alone holds the capped force: xi_r = -F_r / k_roll.
         assert!((s.spring + s.force / LAW.stiffness).length() < 1e-20);
     }

@@ -121,7 +121,8 @@ impl World {
                 }
                 Some(r) => {
                     let rolling = SdsPass::new(r, self.params.radius);
-                    let ctx = self.force_ctx(gg, gw, self.mindlin_pass(&model, laws, step, rolling));
+                    let ctx =
+                        self.force_ctx(gg, gw, self.mindlin_pass(&model, laws, step, rolling));
                     force_kick_pass(self.isa, &ctx, pass, arrays, out);
                 }
             }
