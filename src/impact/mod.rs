@@ -471,4 +471,42 @@ mod tests {
         let plain = ImpactRun::new(&bed, &ImpactOptions::new(25.0, 90.0, 0));
         assert!(plain.world.friction_state().is_none());
     }
+
+    #[test]
+    fn a_state_with_rolling_resistance_resumes_exactly_and_only_with_it() {
+        let mut bed = held_pair();
+        // The upper grain spinning, so that its contact rolls and stretches its
+        // rolling spring (the snapshots compared hold the rolling displacements).
+        bed.friction.as_mut().unwrap().omega[1] = DVec3::new(0.0, 50.0, 0.0);
+        let mut opts = ImpactOptions::new(25.0, 90.0, 0);
+        opts.model = Some(FrictionModel {
+            rolling: Some(crate::model::contact::SdsRolling {
+                friction: 0.1,
+                stiffness: 1e4,
+                damping: 0.5,
+            }),
+            ..FrictionModel::with_friction(0.3)
+        });
+        let mut run = ImpactRun::new(&bed, &opts);
+        for _ in 0..200 {
+            run.advance();
+        }
+        let saved = run.save();
+        let text = String::from_utf8_lossy(&saved);
+        assert!(text.contains("\"rolling\":{\"friction\":0.1,\"stiffness\":10000.0"));
+        let resumed = ImpactRun::resume(&bed, &opts, &saved).unwrap();
+        assert_eq!(resumed.world.snapshot(), run.world.snapshot());
+        // Under other laws a resume is refused as one of other options.
+        let mut other = opts.clone();
+        other.model = Some(FrictionModel::with_friction(0.3));
+        assert!(matches!(
+            ImpactRun::resume(&bed, &other, &saved),
+            Err(ImpactError::OtherOptions { .. })
+        ));
+        let plain_state = ImpactRun::new(&bed, &other).save();
+        assert!(matches!(
+            ImpactRun::resume(&bed, &opts, &plain_state),
+            Err(ImpactError::OtherOptions { .. })
+        ));
+    }
 }

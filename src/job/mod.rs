@@ -317,6 +317,36 @@ box_cm = 10
     }
 
     #[test]
+    fn rolling_resistance_needs_friction_and_all_three_coefficients() {
+        let rolling = "rolling_friction = 0.1\nrolling_stiffness = 1e4\nrolling_damping = 0.5\n";
+        let j = job(&format!("{MINIMAL}[model]\nfriction = 0.5\n{rolling}")).unwrap();
+        let expected = crate::model::contact::SdsRolling {
+            friction: 0.1,
+            stiffness: 1e4,
+            damping: 0.5,
+        };
+        assert_eq!(j.model.unwrap().rolling, Some(expected));
+        assert_eq!(job(&j.to_toml()).unwrap(), j);
+        let plain = job(&format!("{MINIMAL}[model]\nfriction = 0.5\n")).unwrap();
+        assert_ne!(plain.fingerprint(), j.fingerprint());
+        assert_eq!(ImpactSettings::of(&j).model, j.model);
+        let err = |extra: &str| {
+            job(&format!("{MINIMAL}[model]\n{extra}"))
+                .unwrap_err()
+                .to_string()
+        };
+        // Without friction (absent, or the Hooke law alone): the rolling field is named.
+        let alone = err(rolling);
+        assert!(alone.contains("model.rolling_friction") && alone.contains("friction"));
+        let hooke = "normal = \"hooke\"\nnormal_stiffness = 1e6\n";
+        assert!(err(&format!("{hooke}{rolling}")).contains("model.rolling_friction"));
+        assert!(err("friction = 0.5\nrolling_friction = 0.1\nrolling_damping = 0.5\n")
+            .contains("model.rolling_stiffness"));
+        let out = err(&format!("friction = 0.5\n{}", rolling.replace("1e4", "1e7")));
+        assert!(out.contains("model.rolling_stiffness") && out.contains("(0, 1000000] N/m"));
+    }
+
+    #[test]
     fn bed_key_ignores_the_name_and_follows_the_model() {
         let a = job(MINIMAL).unwrap();
         let mut b = a.clone();
