@@ -340,9 +340,14 @@ box_cm = 10
         assert!(alone.contains("model.rolling_friction") && alone.contains("friction"));
         let hooke = "normal = \"hooke\"\nnormal_stiffness = 1e6\n";
         assert!(err(&format!("{hooke}{rolling}")).contains("model.rolling_friction"));
-        assert!(err("friction = 0.5\nrolling_friction = 0.1\nrolling_damping = 0.5\n")
-            .contains("model.rolling_stiffness"));
-        let out = err(&format!("friction = 0.5\n{}", rolling.replace("1e4", "1e7")));
+        assert!(
+            err("friction = 0.5\nrolling_friction = 0.1\nrolling_damping = 0.5\n")
+                .contains("model.rolling_stiffness")
+        );
+        let out = err(&format!(
+            "friction = 0.5\n{}",
+            rolling.replace("1e4", "1e7")
+        ));
         assert!(out.contains("model.rolling_stiffness") && out.contains("(0, 1000000] N/m"));
     }
 
