@@ -6,6 +6,7 @@
 pub mod friction;
 pub mod hooke;
 pub mod mixed;
+pub mod rolling;
 
 use crate::bed::{self, PourOptions};
 use crate::model::contact::{Arithmetic, NormalModel};
@@ -591,6 +592,7 @@ pub fn run_all(size: Size) -> Vec<Case> {
     cases.extend(friction::cases(size));
     cases.extend(hooke::cases());
     cases.extend(mixed::cases(size));
+    cases.extend(rolling::cases(size));
     cases
 }
 
