@@ -49,6 +49,7 @@
 //! ```
 
 mod json;
+mod layout;
 mod payload;
 mod reader;
 mod writer;

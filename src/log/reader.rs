@@ -3,7 +3,9 @@
 //!
 //! The scan walks the file linearly (it needs no summary, so it also reads a `.partial`
 //! left by a killed writer), checks every chunk's CRC, the data-section CRC and the
-//! summary CRC, and commits a chunk's messages only when the whole chunk decoded. Impacts
+//! summary CRC, and commits a chunk's messages only when the whole chunk decoded. It
+//! parses only the records it needs (see `layout.rs`) and steps over the others
+//! (schemas, indexes, statistics, metadata), which those CRCs cover. Impacts
 //! are then assembled from the messages; one is complete when the counts its meta payload
 //! announces have all arrived.
 
@@ -11,11 +13,12 @@ use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use mcap::read::{parse_record, ChunkReader};
+use mcap::read::parse_record;
 use mcap::records::{op, ChunkHeader, DataEnd, Footer, MessageHeader, Record};
 use serde_json::Value;
 
 use super::json;
+use super::layout;
 use super::payload::{
     self, EventKind, EventPayload, MetaPayload, META_FORMAT, TOPIC_EVENTS, TOPIC_META,
     TOPIC_TRAJECTORIES, TOPIC_VIEWER,
@@ -144,6 +147,13 @@ fn scan(path: &Path, b: &[u8]) -> Scan {
 /// Bytes of a record's opcode and length prefix.
 const RECORD_PREFIX: usize = 9;
 
+/// Most uncompressed bytes a chunk may announce. The writer closes a chunk once it
+/// passes mcap's default chunk size (1 MiB), so a chunk holds that and at most one
+/// larger message, a frame of at most 76 bytes per logged grain: 256 MiB is a frame
+/// of 3.5 million grains, and a damaged size field above it cannot make the reader
+/// allocate gigabytes.
+pub(crate) const MAX_CHUNK_BYTES: u64 = 256 << 20;
+
 /// One linear walk over the records of a shard's bytes.
 struct Scanner<'a> {
     path: &'a Path,
@@ -172,22 +182,22 @@ impl Scanner<'_> {
         let mut pos = mcap::MAGIC.len();
         loop {
             let (opcode, end) = self.record_bounds(pos)?;
-            let record = parse_record(opcode, &b[pos + RECORD_PREFIX..end])
-                .map_err(|e| self.corrupt(pos, format!("bad {} record: {e}", op_name(opcode))))?;
-            if pos == mcap::MAGIC.len() && !matches!(record, Record::Header(_)) {
+            if pos == mcap::MAGIC.len() && opcode != op::HEADER {
                 return Err(self.corrupt(pos, "the first record is not a header".into()));
             }
+            let record =
+                parse(opcode, &b[pos + RECORD_PREFIX..end]).map_err(|e| self.corrupt(pos, e))?;
             match record {
-                Record::Channel(c) => {
+                Some(Record::Channel(c)) => {
                     self.topics.insert(c.id, c.topic);
                 }
-                Record::Message { header, data } => {
+                Some(Record::Message { header, data }) => {
                     let message = self.message(pos, &header, data, "message")?;
                     self.messages.push(message);
                 }
-                Record::Chunk { header, data } => self.chunk(pos, header, &data)?,
-                Record::DataEnd(d) => self.data_end(pos, end, &d)?,
-                Record::Footer(f) => return self.footer(pos, end, &f),
+                Some(Record::Chunk { header, data }) => self.chunk(pos, header, &data)?,
+                Some(Record::DataEnd(d)) => self.data_end(pos, end, &d)?,
+                Some(Record::Footer(f)) => return self.footer(pos, end, &f),
                 _ => {}
             }
             pos = end;
@@ -264,22 +274,81 @@ impl Scanner<'_> {
 
     /// Commits the chunk's messages only when the whole chunk decoded.
     fn chunk(&mut self, pos: usize, header: ChunkHeader, data: &[u8]) -> Result<(), LogError> {
+        let records = self.decompress(pos, &header, data)?;
         let mut batch = Vec::new();
-        let reader = ChunkReader::new(header, data)
-            .map_err(|e| self.corrupt(pos, format!("bad chunk: {e}")))?;
-        for r in reader {
-            match r.map_err(|e| self.corrupt(pos, format!("bad chunk: {e}")))? {
-                Record::Channel(c) => {
+        let mut at = 0;
+        while at < records.len() {
+            let (opcode, end) = inner_record(&records, at).ok_or_else(|| {
+                self.corrupt(
+                    pos,
+                    format!("bad chunk: the record at byte {at} of its records overruns them"),
+                )
+            })?;
+            let record = parse(opcode, &records[at + RECORD_PREFIX..end])
+                .map_err(|e| self.corrupt(pos, format!("bad chunk: {e}")))?;
+            match record {
+                Some(Record::Channel(c)) => {
                     self.topics.insert(c.id, c.topic);
                 }
-                Record::Message { header, data } => {
+                Some(Record::Message { header, data }) => {
                     batch.push(self.message(pos, &header, data, "chunk holds a message")?);
                 }
                 _ => {}
             }
+            at = end;
         }
         self.messages.append(&mut batch);
         Ok(())
+    }
+
+    /// The records of the chunk at `pos`, decompressed and checked against its CRC
+    /// before any is parsed. Decompressed here, not by the mcap crate, whose chunk
+    /// reader allocates the lengths that damaged records announce.
+    fn decompress<'d>(
+        &self,
+        pos: usize,
+        header: &ChunkHeader,
+        data: &'d [u8],
+    ) -> Result<Cow<'d, [u8]>, LogError> {
+        let size = header.uncompressed_size;
+        if size > MAX_CHUNK_BYTES {
+            return Err(self.corrupt(
+                pos,
+                format!(
+                    "chunk announces {size} uncompressed bytes, more than the {MAX_CHUNK_BYTES} a shard's chunk holds"
+                ),
+            ));
+        }
+        let records = match header.compression.as_str() {
+            "" => Cow::Borrowed(data),
+            "zstd" => Cow::Owned(
+                zstd::bulk::decompress(data, size as usize)
+                    .map_err(|e| self.corrupt(pos, format!("bad chunk: zstd: {e}")))?,
+            ),
+            other => {
+                return Err(self.corrupt(pos, format!("chunk compressed with unknown `{other}`")))
+            }
+        };
+        if records.len() as u64 != size {
+            return Err(self.corrupt(
+                pos,
+                format!(
+                    "chunk decompresses to {} bytes, its header says {size}",
+                    records.len()
+                ),
+            ));
+        }
+        let crc = crc32fast::hash(&records);
+        if header.uncompressed_crc != 0 && crc != header.uncompressed_crc {
+            return Err(self.corrupt(
+                pos,
+                format!(
+                    "chunk CRC {crc:08x} does not match the recorded {:08x}",
+                    header.uncompressed_crc
+                ),
+            ));
+        }
+        Ok(records)
     }
 
     /// Checks the data-section CRC of the data end record at `pos`, which ends at `end`.
@@ -330,6 +399,29 @@ impl Scanner<'_> {
         }
         Ok(())
     }
+}
+
+/// The record of `opcode` with `body`, or `None` for a kind the scan steps over;
+/// the error says what is wrong with it.
+fn parse(opcode: u8, body: &[u8]) -> Result<Option<Record<'_>>, String> {
+    let name = op_name(opcode);
+    if !layout::parsed(opcode) {
+        return Ok(None);
+    }
+    if !layout::lengths_fit(opcode, body) {
+        return Err(format!("bad {name} record: a string runs past its end"));
+    }
+    parse_record(opcode, body)
+        .map(Some)
+        .map_err(|e| format!("bad {name} record: {e}"))
+}
+
+/// The opcode and end of the record at `at` of `b`, `None` when it overruns `b`.
+fn inner_record(b: &[u8], at: usize) -> Option<(u8, usize)> {
+    let prefix = b.get(at..at.checked_add(RECORD_PREFIX)?)?;
+    let len = u64::from_le_bytes(prefix[1..].try_into().expect("8 bytes"));
+    let end = u64::try_from(at + RECORD_PREFIX).ok()?.checked_add(len)?;
+    (end <= b.len() as u64).then_some((prefix[0], end as usize))
 }
 
 /// An impact whose messages are still arriving.
@@ -577,5 +669,38 @@ impl Building {
         }
         self.scenes += 1;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Appends a record: opcode, u64 length, body.
+    fn record(out: &mut Vec<u8>, opcode: u8, body: &[u8]) {
+        out.push(opcode);
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(body);
+    }
+
+    #[test]
+    fn a_chunk_announcing_a_terabyte_is_refused_before_anything_is_allocated() {
+        let mut b = mcap::MAGIC.to_vec();
+        // Header: empty profile and library.
+        record(&mut b, op::HEADER, &[0; 8]);
+        let mut chunk = Vec::new();
+        // Start and end times, then the uncompressed size.
+        for v in [0u64, 0, 1 << 40] {
+            chunk.extend_from_slice(&v.to_le_bytes());
+        }
+        chunk.extend_from_slice(&0u32.to_le_bytes());
+        chunk.extend_from_slice(&4u32.to_le_bytes());
+        chunk.extend_from_slice(b"zstd");
+        chunk.extend_from_slice(&0u64.to_le_bytes());
+        let at = b.len() as u64;
+        record(&mut b, op::CHUNK, &chunk);
+        let err = scan(Path::new("x.mcap"), &b).error.expect("refused");
+        assert_eq!(err.offset(), Some(at));
+        assert!(err.to_string().contains("announces 1099511627776"), "{err}");
     }
 }
