@@ -17,8 +17,11 @@ pub enum CodecError {
     NotBool { byte: u8, at: usize },
     #[error("length {n} at offset {at} exceeds what the payload holds")]
     Length { n: u64, at: usize },
-    #[error("string is not UTF-8: {0}")]
-    Utf8(std::string::FromUtf8Error),
+    #[error("string at offset {at} is not UTF-8: {err}")]
+    Utf8 {
+        at: usize,
+        err: std::string::FromUtf8Error,
+    },
 }
 
 /// Little-endian writer of exact values.
@@ -185,7 +188,8 @@ impl<'a> Decoder<'a> {
         Ok(self.take(n)?.to_vec())
     }
     pub fn str(&mut self) -> Result<String, CodecError> {
-        String::from_utf8(self.bytes()?).map_err(CodecError::Utf8)
+        let at = self.at;
+        String::from_utf8(self.bytes()?).map_err(|err| CodecError::Utf8 { at, err })
     }
 }
 
@@ -207,6 +211,17 @@ mod tests {
         assert_eq!(v[0].y.to_bits(), (-0.0f64).to_bits());
         assert_eq!(d.str().unwrap(), "grain");
         d.finish().unwrap();
+    }
+
+    #[test]
+    fn a_string_that_is_not_utf8_names_its_offset() {
+        let mut e = Encoder::default();
+        e.u32(7);
+        e.bytes(&[b'a', 0xff]);
+        let mut d = Decoder::new(&e.buf);
+        d.u32().unwrap();
+        let err = d.str().unwrap_err().to_string();
+        assert!(err.contains("string at offset 4 is not UTF-8"), "{err}");
     }
 
     #[test]
