@@ -9,6 +9,11 @@ pub mod contact;
 pub mod friction;
 
 pub use contact::hertz::{alpha_antypov, alpha_for_restitution, restitution_for_alpha};
+
+/// Smallest restitution coefficient accepted. The damped Hertz law of Eq. (4) cannot
+/// give much less: e = 0.002 needs alpha = 2, and from alpha of about 2.1 the grains
+/// never separate, so the alpha of a smaller e is not defined (e = 0.01 is alpha = 1.7).
+pub const MIN_RESTITUTION: f64 = 0.01;
 pub use contact::HertzTsuji;
 
 use crate::store::{CodecError, Decoder, Encoder};
@@ -125,11 +130,11 @@ impl Params {
         positive("dt", self.dt)?;
         positive("skin", self.skin)?;
         positive("wall_height", self.wall_height)?;
-        if !(self.restitution > 0.0 && self.restitution <= 1.0) {
+        if !(self.restitution >= MIN_RESTITUTION && self.restitution <= 1.0) {
             return Err(ParamError {
                 field: "restitution",
                 value: self.restitution,
-                allowed: "(0, 1]",
+                allowed: "[0.01, 1]",
             });
         }
         if !(self.box_side.is_finite() && self.box_side > 2.0 * self.radius) {
@@ -198,6 +203,12 @@ mod tests {
             restitution: 1.5,
             ..Params::default()
         };
-        assert!(p.validate().unwrap_err().to_string().contains("(0, 1]"));
+        assert!(p.validate().unwrap_err().to_string().contains("[0.01, 1]"));
+        // Below the law's reach: its alpha is not defined (solving it never ended).
+        let p = Params {
+            restitution: 1e-300,
+            ..Params::default()
+        };
+        assert_eq!(p.validate().unwrap_err().field, "restitution");
     }
 }

@@ -125,6 +125,8 @@ pub fn alpha_antypov(e: f64) -> f64 {
 /// (Eqs. 2 and 4 with delta and t scaled out; the law is scale-free, so e does not
 /// depend on speed, masses or radii). Classic RK4 with 40 000 steps per unit time and
 /// the exit crossing interpolated: accurate to ~1e-9.
+/// A contact that has not ended after [`STICKING_TIME`] never does (an overdamped law:
+/// the overlap decays as t^-4) and gives e = 0.
 pub fn restitution_for_alpha(alpha: f64) -> f64 {
     let acc = |x: f64, v: f64| {
         if x <= 0.0 {
@@ -136,7 +138,7 @@ pub fn restitution_for_alpha(alpha: f64) -> f64 {
     };
     let h = 2.5e-5;
     let (mut x, mut v) = (0.0_f64, 1.0_f64);
-    loop {
+    for _ in 0..(STICKING_TIME / h) as u64 {
         let (k1x, k1v) = (v, acc(x, v));
         let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
         let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
@@ -151,7 +153,12 @@ pub fn restitution_for_alpha(alpha: f64) -> f64 {
         x = xn;
         v = vn;
     }
+    0.0
 }
+
+/// Dimensionless time after which a contact of the collision ODE is taken to stick:
+/// the slowest contact that separates (alpha = 2, e = 0.002) ends by 13.
+pub const STICKING_TIME: f64 = 50.0;
 
 /// alpha of Eq. (4) giving restitution `e`, solved from the collision ODE by a secant
 /// iteration started at the Antypov-Elliott closed form. e = 1 gives alpha = 0.
@@ -187,6 +194,15 @@ mod tests {
         // LAMMPS's peer README quotes 0.07495 (ODE) and 0.07497 (closed form).
         assert!((alpha - 0.07495).abs() < 5e-5, "alpha = {alpha}");
         assert!((alpha_antypov(0.9) - 0.07497).abs() < 5e-5);
+    }
+
+    #[test]
+    fn an_overdamped_contact_sticks_instead_of_running_forever() {
+        assert_eq!(restitution_for_alpha(3.0), 0.0);
+        // Below the smallest e the law gives, the secant ends (on an alpha that sticks).
+        assert!(alpha_for_restitution(1e-300).is_finite());
+        let e = restitution_for_alpha(alpha_for_restitution(crate::model::MIN_RESTITUTION));
+        assert!((e - crate::model::MIN_RESTITUTION).abs() < 1e-8, "{e}");
     }
 
     #[test]
