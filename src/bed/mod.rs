@@ -429,6 +429,27 @@ fn run_stages(
     Some(point.reports)
 }
 
+/// Refuses a saved point past a plan of `stages` stages or without a report of each
+/// stage done.
+fn check_point(point: &PrepPoint, stages: usize) -> Result<(), PrepError> {
+    if point.stage > stages || point.reports.len() != point.stage {
+        return Err(PrepError::Stage {
+            stage: point.stage,
+            reports: point.reports.len(),
+            stages,
+        });
+    }
+    Ok(())
+}
+
+/// Reads a state saved by [`pour_rp_with`] as it would resume it (the bed it is of,
+/// the stage it stands at, the world), without running on.
+pub fn check_pour_state(opts: &PourOptions, payload: &[u8]) -> Result<(), PrepError> {
+    let plan = ramp_plan(&opts.params, opts.rms_speed_stop, true);
+    let (point, _, _) = decode_prep(&format!("{opts:?}"), payload)?;
+    check_point(&point, plan.len())
+}
+
 /// Runs `plan` on the world `fresh` builds, or on the saved one, with checkpoints.
 fn run_prep(
     identity: &str,
@@ -449,13 +470,7 @@ fn run_prep(
             0.0,
         ),
     };
-    if point.stage > plan.len() || point.reports.len() != point.stage {
-        return Err(PrepError::Stage {
-            stage: point.stage,
-            reports: point.reports.len(),
-            stages: plan.len(),
-        });
-    }
+    check_point(&point, plan.len())?;
     let mut save = |w: &World, p: &PrepPoint| match ctl.hook.as_mut() {
         Some(hook) => {
             let wall = wall_before + started.elapsed().as_secs_f64();
