@@ -3,7 +3,8 @@
 //! code, see `fuzz/seeds.rs`) with bits flipped, bytes set, the file cut, bytes
 //! inserted, deleted, duplicated or zeroed, and length fields made huge.
 //!
-//! Every mutant must: not panic; return within [`harness::TIME_BOUND`]; allocate at
+//! Every mutant must: not panic; take at most [`harness::TIME_BOUND`] of CPU (a watchdog
+//! ends the process after 30 s of wall time, naming the mutant); allocate at
 //! most [`harness::ALLOC_BOUND`] live at once (counted by this binary's allocator);
 //! read (a mutant may still be valid, e.g. a changed comment) or give the reader's
 //! typed error, whose message names the file. A file with a checksum over all it says

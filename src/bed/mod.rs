@@ -1026,5 +1026,10 @@ mod tests {
         };
         let err = pour_rp_with(&other, &mut ctl).unwrap_err();
         assert!(err.to_string().contains("another bed"), "{err}");
+        // Checked without running on: the last state reads, another bed's or a cut one not.
+        let last = state.expect("the pour stopped");
+        check_pour_state(&opts, &last).unwrap();
+        assert!(check_pour_state(&other, &last).is_err());
+        assert!(check_pour_state(&opts, &last[..last.len() - 1]).is_err());
     }
 }

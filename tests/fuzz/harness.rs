@@ -25,12 +25,15 @@ pub const DEFAULT_SEED: u64 = 0x5eed_2026_1224;
 /// catches a length read unchecked (gigabytes) and stays far below a CI machine's RAM.
 pub const ALLOC_BOUND: usize = 320 << 20;
 
-/// Longest one mutant may take. A seed reads in milliseconds; a second is a loop
-/// or an unbounded decompression, with room for a loaded machine.
+/// Most CPU time one mutant may take (the thread's, so that the other tests running
+/// beside it on a loaded machine do not count). A seed reads in milliseconds, the
+/// slowest valid mutants (a new restitution coefficient, whose damping constant is
+/// solved from an ODE) in about 0.15 s; a second is a loop or an unbounded
+/// decompression.
 pub const TIME_BOUND: Duration = Duration::from_secs(1);
 
-/// Longer than this and the watchdog ends the process (a mutant that never returns
-/// cannot fail its own assertion).
+/// Longer than this in wall time and the watchdog ends the process (a mutant that
+/// never returns cannot fail its own assertion).
 const HANG_ABORT: Duration = Duration::from_secs(30);
 
 /// How a mutated seed becomes the file the reader reads.
@@ -278,10 +281,10 @@ pub fn fuzz<F>(fixture: &F, reader: &Reader<F>, seed: u64, mutants: usize) -> Ta
             path.display()
         );
         dog.enter(label.clone());
-        let t = Instant::now();
+        let t = cpu_now();
         let (result, usage) =
             measure(|| catch_unwind(AssertUnwindSafe(|| (reader.read)(fixture, &path))));
-        let took = t.elapsed();
+        let took = cpu_now().saturating_sub(t);
         dog.leave();
         tally.worst = tally.worst.max(took);
         tally.peak = tally.peak.max(usage.peak.max(usage.largest));
@@ -302,7 +305,7 @@ pub fn fuzz<F>(fixture: &F, reader: &Reader<F>, seed: u64, mutants: usize) -> Ta
     }
     tally.wall = started.elapsed();
     eprintln!(
-        "fuzz {:<18} {:>6} mutants ({} read, {} refused) in {:>6.2} s, slowest {:.1} ms, peak {:.1} MiB",
+        "fuzz {:<18} {:>6} mutants ({} read, {} refused) in {:>6.2} s, slowest {:.1} ms CPU, peak {:.1} MiB",
         reader.name,
         tally.mutants,
         tally.ok,
@@ -326,6 +329,12 @@ pub fn fuzz<F>(fixture: &F, reader: &Reader<F>, seed: u64, mutants: usize) -> Ta
             .join("\n")
     );
     tally
+}
+
+/// This thread's CPU time.
+fn cpu_now() -> Duration {
+    let s = splash::clock::thread_cpu_seconds().expect("the thread CPU clock");
+    Duration::from_secs_f64(s)
 }
 
 fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
