@@ -152,7 +152,7 @@ const RECORD_PREFIX: usize = 9;
 /// larger message, a frame of at most 76 bytes per logged grain: 256 MiB is a frame
 /// of 3.5 million grains, and a damaged size field above it cannot make the reader
 /// allocate gigabytes.
-pub(crate) const MAX_CHUNK_BYTES: u64 = 256 << 20;
+const MAX_CHUNK_BYTES: u64 = 256 << 20;
 
 /// One linear walk over the records of a shard's bytes.
 struct Scanner<'a> {
