@@ -5,7 +5,7 @@
 //! collision of 100-200 steps those errors add up to well under 1e-6 in e (measured
 //! at most 5.3e-8 in e and in the energy ratio on 2026-12-24).
 
-use super::{energy_budget, energy_budget_in, head_on_in, Case, Check, Partner, Size};
+use super::{energy_budget_in, head_on_in, Case, Check, Partner, Size};
 use crate::model::contact::{Arithmetic, NormalModel};
 use crate::model::Params;
 
@@ -49,7 +49,6 @@ pub fn cases(size: Size) -> Vec<Case> {
     // as f64 (whose drift is velocity Verlet's O(dt^2) inside damped contacts, far
     // above f32's roundings).
     let (worst, e0) = energy_budget_in(Arithmetic::Mixed, size, p.dt);
-    let (worst64, _) = energy_budget(size, p.dt);
     out.push(Case::new(
         format!(
             "mixed contacts: energy budget, 40 m/s impact on a small bed, dt {:.2e}",
@@ -59,7 +58,7 @@ pub fn cases(size: Size) -> Vec<Case> {
         0.0,
         1e-3,
         Check::AtMost,
-        format!("E0 = {e0:.4e} J; f64's {worst64:.2e}"),
+        format!("E0 = {e0:.4e} J; f64's is the energy budget case at this step"),
     ));
     out
 }
