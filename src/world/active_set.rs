@@ -112,7 +112,7 @@ impl World {
             .map(|&(id, _, _)| self.grains.slot(id))
             .collect();
         let updates = crate::with_kernel_laws!(self.forces.laws, self.arithmetic, |gg, gw| {
-            evaluate_slots(&self.force_ctx(gg, gw, NoTangential), &woken, |_| ())
+            evaluate_slots(&self.force_ctx(gg, gw, NoTangential), &woken, |_| ((), ()))
         });
         for (s, out) in updates {
             self.grains.acc[s] = out.acc;

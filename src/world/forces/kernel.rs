@@ -24,6 +24,10 @@ const _: () = assert!(FILTER_CAP % 4 == 0, "contacts are taken four at a time");
 pub(in crate::world) trait TangentialPass: Sync {
     /// The state the law keeps per slot, read and written by the slot's own pass.
     type Slot: Send;
+    /// What the law keeps per slot in an array of its own beside `Slot` (an option's
+    /// history that would widen every slot: rolling resistance's displacements), or
+    /// `()`.
+    type Beside: Send;
     /// Running sums over one slot's contacts.
     type Sums;
     /// What the law's sums come to for one slot.
@@ -40,6 +44,7 @@ pub(in crate::world) trait TangentialPass: Sync {
         &self,
         sums: &mut Self::Sums,
         own: &Self::Slot,
+        beside: &Self::Beside,
         t: usize,
         c: &Contact,
         normal: &NormalForce,
@@ -52,14 +57,22 @@ pub(in crate::world) trait TangentialPass: Sync {
         &self,
         sums: &mut Self::Sums,
         own: &Self::Slot,
+        beside: &Self::Beside,
         c: &Contact,
         normal: &NormalForce,
         f: &mut DVec3,
         fd: &mut DVec3,
     );
 
-    /// The sums' result; with `store`, the history they advanced kept in `own`.
-    fn finish(&self, sums: Self::Sums, own: &mut Self::Slot, store: bool) -> Self::Out;
+    /// The sums' result; with `store`, the history they advanced kept in `own` and
+    /// `beside`.
+    fn finish(
+        &self,
+        sums: Self::Sums,
+        own: &mut Self::Slot,
+        beside: &mut Self::Beside,
+        store: bool,
+    ) -> Self::Out;
 
     /// Adds to `work` the slot's dissipative work in the half kick by `half`, of which
     /// `translational` is the centre's (called before [`Self::kick`]).
@@ -81,6 +94,7 @@ pub(in crate::world) trait TangentialPass: Sync {
 
 impl TangentialPass for NoTangential {
     type Slot = ();
+    type Beside = ();
     type Sums = ();
     type Out = ();
     const KEEPS_DISSIPATION: bool = false;
@@ -92,6 +106,7 @@ impl TangentialPass for NoTangential {
         &self,
         _: &mut (),
         _: &(),
+        _: &(),
         _: usize,
         _: &Contact,
         _: &NormalForce,
@@ -100,10 +115,19 @@ impl TangentialPass for NoTangential {
     ) {
     }
     #[inline(always)]
-    fn wall(&self, _: &mut (), _: &(), _: &Contact, _: &NormalForce, _: &mut DVec3, _: &mut DVec3) {
+    fn wall(
+        &self,
+        _: &mut (),
+        _: &(),
+        _: &(),
+        _: &Contact,
+        _: &NormalForce,
+        _: &mut DVec3,
+        _: &mut DVec3,
+    ) {
     }
     #[inline(always)]
-    fn finish(&self, _: (), _: &mut (), _: bool) {}
+    fn finish(&self, _: (), _: &mut (), _: &mut (), _: bool) {}
     #[inline(always)]
     fn book(&self, work: &mut f64, _: &(), _: &(), _: f64, translational: f64) {
         *work += translational;
@@ -209,12 +233,13 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
     /// The forces on slot s: Eq. (1) with the contact forces of the normal law (the
     /// paper's: Eqs. 2, 4, 5) and the tangential law, drag and gravity. With TRACK the
     /// dissipative part of the force; with BOUND slot s's share of the squared live
-    /// bound; with `store` the tangential history advanced into `own`.
+    /// bound; with `store` the tangential history advanced into `own` and `beside`.
     #[inline(always)]
     pub(in crate::world) fn slot<const TRACK: bool, const BOUND: bool>(
         &self,
         s: usize,
         own: &mut T::Slot,
+        beside: &mut T::Beside,
         store: bool,
     ) -> SlotForces<T::Out> {
         let g = &self.gather;
@@ -258,7 +283,7 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
                         fd -= c.n * normal.damping;
                     }
                     self.tangential
-                        .pair(&mut sums, own, t, &c, &normal, &mut f, &mut fd);
+                        .pair(&mut sums, own, beside, t, &c, &normal, &mut f, &mut fd);
                 }
             }
             nhit = 0;
@@ -271,7 +296,7 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
                 fd -= n * normal.damping;
             }
             self.tangential
-                .wall(&mut sums, own, &c, &normal, &mut f, &mut fd);
+                .wall(&mut sums, own, beside, &c, &normal, &mut f, &mut fd);
         });
         if self.drag > 0.0 {
             let drag = self.drag * self.mass * vi;
@@ -283,7 +308,7 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
         SlotForces {
             acc: f * self.inv_mass - self.gravity,
             fdiss: fd,
-            extra: self.tangential.finish(sums, own, store),
+            extra: self.tangential.finish(sums, own, beside, store),
             bound2: m2,
         }
     }
@@ -296,13 +321,14 @@ impl<N: NormalLaw, T: TangentialPass> ForceCtx<'_, N, T> {
         bound: bool,
         s: usize,
         own: &mut T::Slot,
+        beside: &mut T::Beside,
         store: bool,
     ) -> SlotForces<T::Out> {
         match (track, bound) {
-            (true, true) => self.slot::<true, true>(s, own, store),
-            (true, false) => self.slot::<true, false>(s, own, store),
-            (false, true) => self.slot::<false, true>(s, own, store),
-            (false, false) => self.slot::<false, false>(s, own, store),
+            (true, true) => self.slot::<true, true>(s, own, beside, store),
+            (true, false) => self.slot::<true, false>(s, own, beside, store),
+            (false, true) => self.slot::<false, true>(s, own, beside, store),
+            (false, false) => self.slot::<false, false>(s, own, beside, store),
         }
     }
 }
@@ -328,15 +354,17 @@ struct KickBody<'c, 'a, N, T> {
 }
 
 /// One chunk's slices of the arrays a force-kick pass writes: accelerations,
-/// velocities, dissipative forces and the tangential law's slots.
-type KickParts<'s, S> = (
+/// velocities, dissipative forces and the tangential law's slots and what it keeps
+/// beside them.
+type KickParts<'s, S, B> = (
     &'s mut [DVec3],
     &'s mut [DVec3],
     &'s mut [DVec3],
     &'s mut [S],
+    &'s mut [B],
 );
 
-impl<'s, N: NormalLaw, T: TangentialPass> ChunkBody<KickParts<'s, T::Slot>>
+impl<'s, N: NormalLaw, T: TangentialPass> ChunkBody<KickParts<'s, T::Slot, T::Beside>>
     for KickBody<'_, '_, N, T>
 {
     /// The chunk's dissipative work and squared live bound.
@@ -347,7 +375,11 @@ impl<'s, N: NormalLaw, T: TangentialPass> ChunkBody<KickParts<'s, T::Slot>>
     /// kick applies it: dt/2 F_d . (v_before + v_after) / 2. (The first half kick's
     /// share is taken in `kick_drift`.)
     #[inline(always)]
-    fn chunk(&self, c: usize, (acc, vel, fdiss, slots): KickParts<'s, T::Slot>) -> (f64, f64) {
+    fn chunk(
+        &self,
+        c: usize,
+        (acc, vel, fdiss, slots, beside): KickParts<'s, T::Slot, T::Beside>,
+    ) -> (f64, f64) {
         let KickPass {
             half,
             track,
@@ -359,7 +391,8 @@ impl<'s, N: NormalLaw, T: TangentialPass> ChunkBody<KickParts<'s, T::Slot>>
         let mut work = 0.0;
         let mut bound2 = 0.0_f64;
         for k in 0..acc.len() {
-            let out = ctx.slot_with(keep_fd, bound, c * CHUNK + k, &mut slots[k], kick);
+            let s = c * CHUNK + k;
+            let out = ctx.slot_with(keep_fd, bound, s, &mut slots[k], &mut beside[k], kick);
             bound2 = bound2.max(out.bound2);
             if kick {
                 let v_new = vel[k] + half * out.acc;
@@ -381,11 +414,12 @@ impl<'s, N: NormalLaw, T: TangentialPass> ChunkBody<KickParts<'s, T::Slot>>
 }
 
 /// The arrays a force-kick pass writes, over the active slots.
-pub(in crate::world) struct KickArrays<'s, S> {
+pub(in crate::world) struct KickArrays<'s, S, B> {
     pub(in crate::world) acc: &'s mut [DVec3],
     pub(in crate::world) vel: &'s mut [DVec3],
     pub(in crate::world) fdiss: &'s mut [DVec3],
     pub(in crate::world) slots: &'s mut [S],
+    pub(in crate::world) beside: &'s mut [B],
 }
 
 /// Runs the force-kick pass over the active slots, each chunk's (work, squared bound)
@@ -394,12 +428,18 @@ pub(in crate::world) fn force_kick_pass<N: NormalLaw, T: TangentialPass>(
     isa: Isa,
     ctx: &ForceCtx<'_, N, T>,
     pass: KickPass,
-    arrays: KickArrays<'_, T::Slot>,
+    arrays: KickArrays<'_, T::Slot, T::Beside>,
     out: &mut Vec<(f64, f64)>,
 ) {
     let n = arrays.acc.len();
     out.resize(n.div_ceil(CHUNK), (0.0, 0.0));
-    let parts = (arrays.acc, arrays.vel, arrays.fdiss, arrays.slots);
+    let parts = (
+        arrays.acc,
+        arrays.vel,
+        arrays.fdiss,
+        arrays.slots,
+        arrays.beside,
+    );
     for_each_chunk(isa, n, parts, out, &KickBody { ctx, pass });
 }
 
@@ -409,15 +449,15 @@ pub(in crate::world) fn force_kick_pass<N: NormalLaw, T: TangentialPass>(
 pub(in crate::world) fn evaluate_slots<N: NormalLaw, T: TangentialPass>(
     ctx: &ForceCtx<'_, N, T>,
     slots: &[usize],
-    own: impl Fn(usize) -> T::Slot,
+    own: impl Fn(usize) -> (T::Slot, T::Beside),
 ) -> Vec<(usize, SlotForces<T::Out>)> {
     slots
         .iter()
         .map(|&s| {
-            let mut row = own(s);
+            let (mut row, mut beside) = own(s);
             // Their rows add nothing new to the live bound: each pair with an active
             // grain is in that grain's row, and a sleeper was at rest.
-            (s, ctx.slot::<true, false>(s, &mut row, false))
+            (s, ctx.slot::<true, false>(s, &mut row, &mut beside, false))
         })
         .collect()
 }

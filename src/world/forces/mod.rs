@@ -199,6 +199,7 @@ impl World {
                     fdiss: &mut self.grains.fdiss[..na],
                     // Zero-sized: no memory.
                     slots: &mut vec![(); na],
+                    beside: &mut vec![(); na],
                 };
                 force_kick_pass(self.isa, &ctx, pass, arrays, &mut out);
             }),
@@ -243,7 +244,7 @@ impl World {
                 let plane = (id - FLOOR_ID) as usize;
                 out[plane] += n * elastic(delta);
                 if let Some(slot) = self.spin.slots.get(s) {
-                    let spring = slot.spring(id);
+                    let (spring, _) = slot.spring(id);
                     out[plane] -= spring.stiffness * spring.xi;
                 }
             });

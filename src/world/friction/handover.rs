@@ -11,9 +11,10 @@
 //!   later sleeper handed them over), and drops those of partners it no longer
 //!   touches (a spring lives only while its contact does).
 
-use super::spin::{SpinSlot, Spring, FLOOR_ID, SPRINGS_PER_GRAIN};
+use super::spin::{RollRow, Spin, SpinSlot, Spring, FLOOR_ID, NO_ROLLS, SPRINGS_PER_GRAIN};
 use crate::world::status::Status;
 use crate::world::World;
+use glam::DVec3;
 
 impl World {
     /// Brings the spring copies of the grains in `changed` (id, from, to) back into
@@ -40,9 +41,10 @@ impl World {
 
     /// Grain `id`, just asleep: its sleeping partners get its copies, negated.
     fn hand_to_sleepers(&mut self, id: usize) {
-        let g = &mut self.grains;
-        let own: SpinSlot = self.spin.slots[g.slot(id)];
-        for spring in &own.springs[..own.count as usize] {
+        let g = &self.grains;
+        let s = g.slot(id);
+        let own: SpinSlot = self.spin.slots[s];
+        for (k, spring) in own.springs[..own.count as usize].iter().enumerate() {
             if spring.partner >= FLOOR_ID {
                 continue;
             }
@@ -53,7 +55,8 @@ impl World {
                     xi: -spring.xi,
                     ..*spring
                 };
-                put_spring(&mut self.spin.slots[p], mirrored);
+                let roll = self.spin.roll(s, k);
+                put_spring(&mut self.spin, p, mirrored, roll);
             }
         }
     }
@@ -68,14 +71,17 @@ impl World {
         let stayed_active =
             |t: usize| g.status[t] == Status::Active && woken.binary_search(&g.ids[t]).is_err();
         let own = self.spin.slots[s];
-        let mut row = SpinSlot { count: 0, ..own };
-        for spring in &own.springs[..own.count as usize] {
+        let mut row = Row {
+            slot: SpinSlot { count: 0, ..own },
+            rolls: NO_ROLLS,
+        };
+        for (k, spring) in own.springs[..own.count as usize].iter().enumerate() {
             let keep = spring.partner >= FLOOR_ID || {
                 let p = g.slot(spring.partner as usize);
                 !stayed_active(p) && touching(p)
             };
             if keep {
-                push_spring(&mut row, *spring);
+                row.push(*spring, self.spin.roll(s, k));
             }
         }
         for &t in self.lists.row(s) {
@@ -84,40 +90,63 @@ impl World {
                 continue;
             }
             let theirs = &self.spin.slots[t];
-            if let Some(sp) = theirs.springs[..theirs.count as usize]
+            if let Some(k) = theirs.springs[..theirs.count as usize]
                 .iter()
-                .find(|sp| sp.partner == id as u32)
+                .position(|sp| sp.partner == id as u32)
             {
                 let mirrored = Spring {
                     partner: g.ids[t],
-                    xi: -sp.xi,
-                    ..*sp
+                    xi: -theirs.springs[k].xi,
+                    ..theirs.springs[k]
                 };
-                push_spring(&mut row, mirrored);
+                row.push(mirrored, self.spin.roll(t, k));
             }
         }
-        self.spin.slots[s] = row;
+        self.spin.slots[s] = row.slot;
+        if let Some(rolls) = self.spin.rolls.get_mut(s) {
+            *rolls = row.rolls;
+        }
     }
 }
 
-/// Replaces the spring `slot` keeps for `spring.partner`, or adds it.
-fn put_spring(slot: &mut SpinSlot, spring: Spring) {
+/// A slot's springs with their rolling displacements, as they are rebuilt.
+struct Row {
+    slot: SpinSlot,
+    rolls: RollRow,
+}
+
+impl Row {
+    /// Appends a spring and its rolling displacement; a full row drops them (as the
+    /// kernel's `keep`).
+    fn push(&mut self, spring: Spring, roll: DVec3) {
+        let n = self.slot.count as usize;
+        if n < SPRINGS_PER_GRAIN {
+            self.slot.springs[n] = spring;
+            self.rolls[n] = roll;
+            self.slot.count += 1;
+        }
+    }
+}
+
+/// Replaces the spring slot `s` keeps for `spring.partner` and its rolling
+/// displacement, or adds them.
+fn put_spring(spin: &mut Spin, s: usize, spring: Spring, roll: DVec3) {
+    let slot = &mut spin.slots[s];
     let n = slot.count as usize;
-    match slot.springs[..n]
-        .iter_mut()
-        .find(|s| s.partner == spring.partner)
+    let k = match slot.springs[..n]
+        .iter()
+        .position(|x| x.partner == spring.partner)
     {
-        Some(s) => *s = spring,
-        None => push_spring(slot, spring),
-    }
-}
-
-/// Appends a spring; a full row drops it (as the kernel's `keep`).
-fn push_spring(slot: &mut SpinSlot, spring: Spring) {
-    let n = slot.count as usize;
-    if n < SPRINGS_PER_GRAIN {
-        slot.springs[n] = spring;
-        slot.count += 1;
+        Some(k) => k,
+        None if n < SPRINGS_PER_GRAIN => {
+            slot.count += 1;
+            n
+        }
+        None => return,
+    };
+    slot.springs[k] = spring;
+    if let Some(rolls) = spin.rolls.get_mut(s) {
+        rolls[k] = roll;
     }
 }
 

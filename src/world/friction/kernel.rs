@@ -32,8 +32,9 @@ pub(in crate::world) struct MindlinPass<'a, R> {
     rolling: R,
 }
 
-/// The running sums over one slot's contacts besides the force.
-pub(in crate::world) struct MindlinSums {
+/// The running sums over one slot's contacts besides the force, with the rolling
+/// displacements kept in a row `W` (`RollingPass::Row`).
+pub(in crate::world) struct MindlinSums<W> {
     /// The slot's own predicted and mid-step spins and mid-step velocity.
     wi: DVec3,
     mi: DVec3,
@@ -43,6 +44,7 @@ pub(in crate::world) struct MindlinSums {
     /// Spring energy lost by slip and stiffening (J).
     loss: f64,
     kept: [Spring; SPRINGS_PER_GRAIN],
+    kept_rolls: W,
     nkept: usize,
 }
 
@@ -101,25 +103,35 @@ impl World {
             }
         }
         let mut slots = std::mem::take(&mut self.spin.slots);
+        let mut rolls = std::mem::take(&mut self.spin.rolls);
         let mut acc = std::mem::take(&mut self.grains.acc);
         let mut vel = std::mem::take(&mut self.grains.vel);
         let mut fdiss = std::mem::take(&mut self.grains.fdiss);
         {
             let step = if pass.kick { dt } else { 0.0 };
-            let arrays = KickArrays {
-                acc: &mut acc[..na],
-                vel: &mut vel[..na],
-                fdiss: &mut fdiss[..na],
-                slots: &mut slots[..na],
-            };
             let [gg, gw] = laws;
             match model.rolling {
                 None => {
+                    let arrays = KickArrays {
+                        acc: &mut acc[..na],
+                        vel: &mut vel[..na],
+                        fdiss: &mut fdiss[..na],
+                        slots: &mut slots[..na],
+                        // Zero-sized: no memory.
+                        beside: &mut vec![(); na],
+                    };
                     let tangential = self.mindlin_pass(&model, laws, step, NoRolling);
                     let ctx = self.force_ctx(gg, gw, tangential);
                     force_kick_pass(self.isa, &ctx, pass, arrays, out);
                 }
                 Some(r) => {
+                    let arrays = KickArrays {
+                        acc: &mut acc[..na],
+                        vel: &mut vel[..na],
+                        fdiss: &mut fdiss[..na],
+                        slots: &mut slots[..na],
+                        beside: &mut rolls[..na],
+                    };
                     let rolling = SdsPass::new(r, self.params.radius);
                     let ctx =
                         self.force_ctx(gg, gw, self.mindlin_pass(&model, laws, step, rolling));
@@ -131,6 +143,7 @@ impl World {
         self.grains.vel = vel;
         self.grains.fdiss = fdiss;
         self.spin.slots = slots;
+        self.spin.rolls = rolls;
     }
 
     /// The half kick and the prediction of the angular velocities (the rotational
@@ -145,6 +158,7 @@ impl World {
             omega_pred,
             mid,
             slots,
+            ..
         } = &mut self.spin;
         let mut work = 0.0;
         for (s, (slot, wp)) in slots[..na]
@@ -167,12 +181,13 @@ impl World {
 
 impl<R: RollingPass> TangentialPass for MindlinPass<'_, R> {
     type Slot = SpinSlot;
-    type Sums = MindlinSums;
+    type Beside = R::Row;
+    type Sums = MindlinSums<R::Row>;
     type Out = SpinForces;
     const KEEPS_DISSIPATION: bool = true;
 
     #[inline(always)]
-    fn begin(&self, s: usize) -> MindlinSums {
+    fn begin(&self, s: usize) -> Self::Sums {
         let [mi, wmi] = self.mid[s];
         MindlinSums {
             wi: self.omega_pred[s],
@@ -182,6 +197,7 @@ impl<R: RollingPass> TangentialPass for MindlinPass<'_, R> {
             td: DVec3::ZERO,
             loss: 0.0,
             kept: [Spring::default(); SPRINGS_PER_GRAIN],
+            kept_rolls: R::EMPTY,
             nkept: 0,
         }
     }
@@ -189,8 +205,9 @@ impl<R: RollingPass> TangentialPass for MindlinPass<'_, R> {
     #[inline(always)]
     fn pair(
         &self,
-        sums: &mut MindlinSums,
+        sums: &mut Self::Sums,
         own: &SpinSlot,
+        beside: &R::Row,
         t: usize,
         c: &Contact,
         normal: &NormalForce,
@@ -210,16 +227,17 @@ impl<R: RollingPass> TangentialPass for MindlinPass<'_, R> {
         // A grain-grain spring is held by both grains; an asleep partner does not
         // step, so the active one books the whole of the energy the spring loses.
         let share = if t < self.n_active { 0.5 } else { 1.0 };
-        let spring = own.spring(self.ids[t]);
+        let spring = self.held(own, beside, self.ids[t]);
         let kept = self.contact(c, &motion, normal, &self.gg, spring, share, sums, f, fd);
-        keep(sums, kept);
+        keep::<R>(sums, kept);
     }
 
     #[inline(always)]
     fn wall(
         &self,
-        sums: &mut MindlinSums,
+        sums: &mut Self::Sums,
         own: &SpinSlot,
+        beside: &R::Row,
         c: &Contact,
         normal: &NormalForce,
         f: &mut DVec3,
@@ -233,15 +251,22 @@ impl<R: RollingPass> TangentialPass for MindlinPass<'_, R> {
             dw_mid: sums.wmi,
             wall: true,
         };
-        let spring = own.spring(floor_or_wall_id(c.n));
+        let spring = self.held(own, beside, floor_or_wall_id(c.n));
         let kept = self.contact(c, &motion, normal, &self.gw, spring, 1.0, sums, f, fd);
-        keep(sums, kept);
+        keep::<R>(sums, kept);
     }
 
     #[inline(always)]
-    fn finish(&self, sums: MindlinSums, own: &mut SpinSlot, store: bool) -> SpinForces {
+    fn finish(
+        &self,
+        sums: Self::Sums,
+        own: &mut SpinSlot,
+        beside: &mut R::Row,
+        store: bool,
+    ) -> SpinForces {
         if store {
             own.springs = sums.kept;
+            *beside = sums.kept_rolls;
             own.count = sums.nkept as u32;
         }
         SpinForces {
@@ -292,7 +317,26 @@ struct Motion {
     wall: bool,
 }
 
+/// A contact's tangential spring with its rolling displacement, as kept from the last
+/// step (`roll` is zero without rolling resistance).
+#[derive(Clone, Copy)]
+struct Held {
+    spring: Spring,
+    roll: DVec3,
+}
+
 impl<R: RollingPass> MindlinPass<'_, R> {
+    /// What `own` and its rolling row `rolls` keep of its contact with `partner`
+    /// (unstretched for a new one).
+    #[inline(always)]
+    fn held(&self, own: &SpinSlot, rolls: &R::Row, partner: u32) -> Held {
+        let (spring, k) = own.spring(partner);
+        Held {
+            spring,
+            roll: R::kept(rolls, k),
+        }
+    }
+
     /// Adds one contact's tangential force and torque and its rolling torque (the
     /// normal force `normal` is already in `f`), and `share` of the spring energy the
     /// step lost (slip, and the Mindlin stiffness following the overlap); returns the
@@ -304,13 +348,13 @@ impl<R: RollingPass> MindlinPass<'_, R> {
         m: &Motion,
         normal: &NormalForce,
         law: &Mindlin,
-        spring: Spring,
+        held: Held,
         share: f64,
-        sums: &mut MindlinSums,
+        sums: &mut MindlinSums<R::Row>,
         f: &mut DVec3,
         fd: &mut DVec3,
-    ) -> Spring {
-        let n = c.n;
+    ) -> Held {
+        let (spring, n) = (held.spring, c.n);
         // The contact point lies r from each centre along -n (from i) and +n (from j):
         // its relative velocity is v_i - v_j + n x r (omega_i + omega_j).
         let v_c = c.v + self.radius * n.cross(m.w);
@@ -342,11 +386,13 @@ impl<R: RollingPass> MindlinPass<'_, R> {
         };
         let roll = self
             .rolling
-            .contact(&rolling, spring.roll, self.dt, share, roll_sums);
-        Spring {
-            partner: spring.partner,
-            xi: step.spring,
-            stiffness: step.stiffness,
+            .contact(&rolling, held.roll, self.dt, share, roll_sums);
+        Held {
+            spring: Spring {
+                partner: spring.partner,
+                xi: step.spring,
+                stiffness: step.stiffness,
+            },
             roll,
         }
     }
@@ -355,9 +401,10 @@ impl<R: RollingPass> MindlinPass<'_, R> {
 /// Appends a spring to the row being built; a row already full drops it (a grain has
 /// at most [`SPRINGS_PER_GRAIN`] contacts, see there).
 #[inline(always)]
-fn keep(sums: &mut MindlinSums, spring: Spring) {
+fn keep<R: RollingPass>(sums: &mut MindlinSums<R::Row>, held: Held) {
     if sums.nkept < SPRINGS_PER_GRAIN {
-        sums.kept[sums.nkept] = spring;
+        sums.kept[sums.nkept] = held.spring;
+        R::keep(&mut sums.kept_rolls, sums.nkept, held.roll);
         sums.nkept += 1;
     }
 }
@@ -370,12 +417,12 @@ pub(in crate::world) fn evaluate(w: &mut World, model: FrictionModel, slots: &[u
             None => {
                 let tangential = w.mindlin_pass(&model, [gg, gw], 0.0, NoRolling);
                 let ctx: ForceCtx<'_, _, _> = w.force_ctx(gg, gw, tangential);
-                evaluate_slots(&ctx, slots, |s| w.spin.slots[s])
+                evaluate_slots(&ctx, slots, |s| (w.spin.slots[s], ()))
             }
             Some(r) => {
                 let rolling = SdsPass::new(r, w.params.radius);
                 let ctx = w.force_ctx(gg, gw, w.mindlin_pass(&model, [gg, gw], 0.0, rolling));
-                evaluate_slots(&ctx, slots, |s| w.spin.slots[s])
+                evaluate_slots(&ctx, slots, |s| (w.spin.slots[s], w.spin.rolls[s]))
             }
         });
     for (s, out) in updates {

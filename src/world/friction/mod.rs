@@ -33,7 +33,7 @@ impl World {
         }
         self.friction = model;
         self.spin = match model {
-            Some(_) => Spin::at_rest(self.grains.len()),
+            Some(m) => Spin::at_rest(self.grains.len(), m.rolling.is_some()),
             None => Spin::default(),
         };
         self.refresh_forces();
@@ -79,14 +79,14 @@ impl World {
         let g = &self.grains;
         let k_roll = self.friction.and_then(|m| m.rolling).map(|r| r.stiffness);
         let mut e = 0.0;
-        for slot in self.spin.slots.iter().take(g.n_active) {
-            for spring in &slot.springs[..slot.count as usize] {
+        for (s, slot) in self.spin.slots.iter().take(g.n_active).enumerate() {
+            for (k, spring) in slot.springs[..slot.count as usize].iter().enumerate() {
                 let both_active = spring.partner < spin::FLOOR_ID
                     && g.status[g.slot(spring.partner as usize)] == Status::Active;
                 let share = if both_active { 0.25 } else { 0.5 };
                 e += share * spring.stiffness * spring.xi.length_squared();
-                if let Some(k) = k_roll {
-                    e += share * k * spring.roll.length_squared();
+                if let Some(stiffness) = k_roll {
+                    e += share * stiffness * self.spin.roll(s, k).length_squared();
                 }
             }
         }

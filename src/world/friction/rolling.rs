@@ -1,12 +1,14 @@
 //! What rolling resistance (`model::contact::rolling`) adds to the frictional force
 //! pass: per contact the rolling torque and the rolling displacement kept with the
 //! contact's tangential spring. The pass is generic over it; without the option it is
-//! the zero-sized [`NoRolling`], whose contact does nothing, so the frictional pass
-//! compiled for it is the one without rolling, bit for bit.
+//! the zero-sized [`NoRolling`], whose contact does nothing and whose row of kept
+//! displacements is `()`, so the frictional pass compiled for it is the one without
+//! rolling, bit for bit, and never touches `Spin::rolls`.
 
 use crate::model::contact::mindlin::carry_into_plane;
 use crate::model::contact::rolling::{rolling_torque, rolling_velocity};
 use crate::model::contact::SdsRolling;
+use crate::world::friction::spin::{RollRow, NO_ROLLS};
 use glam::DVec3;
 
 /// One contact as the rolling law sees it.
@@ -35,6 +37,18 @@ pub(in crate::world) struct RollSums<'s> {
 
 /// The rolling law of a frictional pass.
 pub(in crate::world) trait RollingPass: Copy + Send + Sync {
+    /// The rolling displacements a slot keeps, in the order of its springs
+    /// (`Spin::rolls`' rows; `()` without rolling resistance).
+    type Row: Copy + Send;
+    /// A row with nothing kept yet.
+    const EMPTY: Self::Row;
+
+    /// The displacement `row` keeps at place `k` (`None`: a new contact, unstretched).
+    fn kept(row: &Self::Row, k: Option<usize>) -> DVec3;
+
+    /// Puts `roll` at place `k` of `row`.
+    fn keep(row: &mut Self::Row, k: usize, roll: DVec3);
+
     /// Adds the torque of contact `c` on grain i to `sums` (with `share` of the spring
     /// energy lost), the rolling displacement `roll` kept from the last step advancing
     /// by `dt`; returns the displacement to keep.
@@ -53,6 +67,17 @@ pub(in crate::world) trait RollingPass: Copy + Send + Sync {
 pub(in crate::world) struct NoRolling;
 
 impl RollingPass for NoRolling {
+    type Row = ();
+    const EMPTY: () = ();
+
+    #[inline(always)]
+    fn kept(_: &(), _: Option<usize>) -> DVec3 {
+        DVec3::ZERO
+    }
+
+    #[inline(always)]
+    fn keep(_: &mut (), _: usize, _: DVec3) {}
+
     #[inline(always)]
     fn contact(&self, _: &RollContact, roll: DVec3, _: f64, _: f64, _: RollSums<'_>) -> DVec3 {
         roll
@@ -79,6 +104,19 @@ impl SdsPass {
 }
 
 impl RollingPass for SdsPass {
+    type Row = RollRow;
+    const EMPTY: RollRow = NO_ROLLS;
+
+    #[inline(always)]
+    fn kept(row: &RollRow, k: Option<usize>) -> DVec3 {
+        k.map_or(DVec3::ZERO, |k| row[k])
+    }
+
+    #[inline(always)]
+    fn keep(row: &mut RollRow, k: usize, roll: DVec3) {
+        row[k] = roll;
+    }
+
     #[inline(always)]
     fn contact(
         &self,

@@ -34,16 +34,23 @@ pub(in crate::world) fn floor_or_wall_id(n: DVec3) -> u32 {
 }
 
 /// A contact's tangential displacement xi as grain i keeps it (its partner keeps -xi),
-/// with the stiffness k_t it had at its last step (its energy is 1/2 k_t xi^2), and
-/// its rolling displacement xi_r (`model::contact::rolling`; its partner keeps the
-/// same; zero without rolling resistance).
+/// with the stiffness k_t it had at its last step (its energy is 1/2 k_t xi^2).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(in crate::world) struct Spring {
     pub(in crate::world) partner: u32,
     pub(in crate::world) xi: DVec3,
     pub(in crate::world) stiffness: f64,
-    pub(in crate::world) roll: DVec3,
 }
+
+/// The rolling displacements xi_r (`model::contact::rolling`) of a slot's contacts,
+/// in the order of its springs (its partner keeps the same). Kept apart from the
+/// slots ([`Spin::rolls`]) so that without rolling resistance a slot is as small as
+/// before the option existed: the force pass walks the slots, and a wider stride
+/// costs a frictional pass about a tenth of its time.
+pub(in crate::world) type RollRow = [DVec3; SPRINGS_PER_GRAIN];
+
+/// A row of rolling displacements with nothing kept.
+pub(in crate::world) const NO_ROLLS: RollRow = [DVec3::ZERO; SPRINGS_PER_GRAIN];
 
 /// What one slot holds besides the translational state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -60,17 +67,23 @@ pub(in crate::world) struct SpinSlot {
 }
 
 impl SpinSlot {
-    /// The spring kept for `partner`, or an unstretched one (a new contact).
+    /// The spring kept for `partner` and its place in the row, or an unstretched one
+    /// (a new contact) and `None`.
     #[inline(always)]
-    pub(in crate::world) fn spring(&self, partner: u32) -> Spring {
-        self.springs[..self.count as usize]
+    pub(in crate::world) fn spring(&self, partner: u32) -> (Spring, Option<usize>) {
+        match self.springs[..self.count as usize]
             .iter()
-            .find(|s| s.partner == partner)
-            .copied()
-            .unwrap_or(Spring {
-                partner,
-                ..Spring::default()
-            })
+            .position(|s| s.partner == partner)
+        {
+            Some(k) => (self.springs[k], Some(k)),
+            None => (
+                Spring {
+                    partner,
+                    ..Spring::default()
+                },
+                None,
+            ),
+        }
     }
 }
 
@@ -88,6 +101,9 @@ pub(in crate::world) struct Spin {
     /// as the positions do, so a sticking contact is as time-reversible as the drift.
     pub(in crate::world) mid: Vec<[DVec3; 2]>,
     pub(in crate::world) slots: Vec<SpinSlot>,
+    /// Each slot's rolling displacements, in the order of its springs; empty without
+    /// rolling resistance.
+    pub(in crate::world) rolls: Vec<RollRow>,
 }
 
 /// Working memory of [`Spin::permute`].
@@ -96,6 +112,7 @@ pub(in crate::world) struct SpinScratch {
     v3: Vec<DVec3>,
     mid: Vec<[DVec3; 2]>,
     slots: Vec<SpinSlot>,
+    rolls: Vec<RollRow>,
 }
 
 /// A [`Spin`] with the working memory of its re-ordering: what the slot moves of
@@ -118,13 +135,21 @@ impl PerSlot for SpinMoves<'_> {
 }
 
 impl Spin {
-    /// `n` grains at rest with no springs.
-    pub(in crate::world) fn at_rest(n: usize) -> Spin {
+    /// `n` grains at rest with no springs, with room for rolling displacements when
+    /// `rolling`.
+    pub(in crate::world) fn at_rest(n: usize, rolling: bool) -> Spin {
         Spin {
             omega_pred: vec![DVec3::ZERO; n],
             mid: vec![[DVec3::ZERO; 2]; n],
             slots: vec![SpinSlot::default(); n],
+            rolls: if rolling { vec![NO_ROLLS; n] } else { vec![] },
         }
+    }
+
+    /// The rolling displacement slot `s` keeps at place `k` of its row (zero without
+    /// rolling resistance).
+    pub(in crate::world) fn roll(&self, s: usize, k: usize) -> DVec3 {
+        self.rolls.get(s).map_or(DVec3::ZERO, |row| row[k])
     }
 
     pub(in crate::world) fn is_on(&self) -> bool {
@@ -145,6 +170,9 @@ impl Spin {
             self.omega_pred.push(DVec3::ZERO);
             self.mid.push([DVec3::ZERO; 2]);
             self.slots.push(SpinSlot::default());
+            if !self.rolls.is_empty() {
+                self.rolls.push(NO_ROLLS);
+            }
         }
     }
 
@@ -153,6 +181,9 @@ impl Spin {
             self.omega_pred.swap(a, b);
             self.mid.swap(a, b);
             self.slots.swap(a, b);
+            if !self.rolls.is_empty() {
+                self.rolls.swap(a, b);
+            }
         }
     }
 
@@ -176,6 +207,13 @@ impl Spin {
             .slots
             .extend(order.iter().map(|&o| self.slots[o as usize]));
         std::mem::swap(&mut self.slots, &mut scratch.slots);
+        if !self.rolls.is_empty() {
+            scratch.rolls.clear();
+            scratch
+                .rolls
+                .extend(order.iter().map(|&o| self.rolls[o as usize]));
+            std::mem::swap(&mut self.rolls, &mut scratch.rolls);
+        }
     }
 
     /// Stops slot `s` (put to sleep or gone): returns its rotational kinetic energy for
@@ -240,7 +278,6 @@ impl Spin {
                     partner: d.u32()?,
                     xi: d.vec3()?,
                     stiffness: d.f64()?,
-                    roll: DVec3::ZERO,
                 };
             }
             slots.push(slot);
@@ -249,6 +286,7 @@ impl Spin {
             omega_pred,
             mid,
             slots,
+            rolls: vec![],
         })
     }
 
@@ -256,18 +294,19 @@ impl Spin {
     /// [`Spin::encode`] wrote them (a state file's last part with rolling resistance,
     /// so a state without it keeps its bytes).
     pub(in crate::world) fn encode_rolls(&self, e: &mut Encoder) {
-        for slot in &self.slots {
-            for s in &slot.springs[..slot.count as usize] {
-                e.vec3(s.roll);
+        for (slot, row) in self.slots.iter().zip(&self.rolls) {
+            for roll in &row[..slot.count as usize] {
+                e.vec3(*roll);
             }
         }
     }
 
     /// Reads what [`Spin::encode_rolls`] wrote.
     pub(in crate::world) fn decode_rolls(&mut self, d: &mut Decoder) -> Result<(), SnapshotError> {
-        for slot in &mut self.slots {
-            for s in &mut slot.springs[..slot.count as usize] {
-                s.roll = d.vec3()?;
+        self.rolls = vec![NO_ROLLS; self.slots.len()];
+        for (slot, row) in self.slots.iter().zip(&mut self.rolls) {
+            for roll in &mut row[..slot.count as usize] {
+                *roll = d.vec3()?;
             }
         }
         Ok(())

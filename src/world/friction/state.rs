@@ -128,10 +128,9 @@ impl World {
                 partner: h.partner,
                 xi: h.xi,
                 stiffness: h.stiffness,
-                // A bed keeps no rolling displacement: its rolling springs start
-                // unstretched.
-                roll: DVec3::ZERO,
             };
+            // A bed keeps no rolling displacement: its rolling springs start
+            // unstretched (`SpinSlot::default`'s rolls).
             slot.count += 1;
         }
         self.refresh_forces();
