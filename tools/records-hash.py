@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """One hash over every impact record of a run directory, to check that a change keeps the
 records bit-identical: every shard's `splash-tools replay --json --frames`, less the keys
-that name files or byte counts, hashed with SHA-256. Of each impact's analysis only the
+that name files, byte counts or the commit that wrote them, hashed with SHA-256. Of each impact's analysis only the
 fields the replay gave on 2026-12-21 (commit 8d3c752) are hashed: a field the tools add
 later is derived from the same record, and hashing it would change the hash of
 unchanged records.
@@ -18,7 +18,9 @@ import os
 import subprocess
 import sys
 
-DROPPED = ("file", "bytes")
+# Keys that name files, byte counts or the build (the commit a log was written by differs
+# between the two runs a hash compares).
+DROPPED = ("file", "bytes", "splash_commit")
 ANALYSIS_KEYS = (
     "angle_deg", "bed", "e_r", "ejecta", "ejection_period_s", "end_time_s",
     "energy_exact_j", "energy_paper_j", "grains_left", "groups", "impact_index",

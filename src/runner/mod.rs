@@ -107,13 +107,15 @@ pub struct RunReport {
 }
 
 /// The job metadata every shard log carries: the normalised job, its fingerprint, the
-/// model settings its mode resolves to, the code version. Nothing machine-dependent.
+/// model settings its mode resolves to, the code version and the commit it was built
+/// from (`build.rs`). Nothing machine-dependent.
 pub fn job_meta(job: &Job) -> Value {
     let mut meta = json!({
         "job": job.to_json(),
         "fingerprint": job.fingerprint(),
         "acceleration": job.impact.shortcuts(),
         "splash_version": env!("CARGO_PKG_VERSION"),
+        "splash_commit": env!("SPLASH_COMMIT"),
     });
     // The tangential-contact option, when on (a frictionless log reads as before it).
     if let Some(model) = &job.model {
