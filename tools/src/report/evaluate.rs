@@ -263,7 +263,7 @@ mod tests {
     use super::*;
     use crate::observables::test_support::{fake, P};
     use crate::observables::{ensembles, observables, Scales};
-    use crate::report::setup::{BedSetup, FrictionSetup, ModelSetup};
+    use crate::report::setup::{BedSetup, FrictionSetup, ModelSetup, NormalSetup};
 
     fn paper_setup(grains: u64, box_cm: f64) -> Setup {
         Setup {
@@ -280,6 +280,7 @@ mod tests {
                 dt_s: None,
                 wall_height_m: None,
                 skin_m: None,
+                normal: NormalSetup::paper(),
                 friction: None,
             },
             beds: vec![BedSetup {
@@ -404,12 +405,26 @@ mod tests {
             friction: 0.3,
             tangential_stiffness_ratio: None,
             tangential_damping_ratio: None,
+            rolling: None,
         });
         let f = results_of(&frictional, &[10.0, 25.0, 40.0]);
         for c in &f {
             assert!(
                 matches!(&c.outcome, Outcome::NotComparable { reason }
                 if reason == "this run is frictional, mu = 0.3; the paper's model is frictionless"),
+                "{c:?}"
+            );
+        }
+        // The linear law is another model even with the paper's coefficients.
+        let mut hooke = paper_setup(32768, 35.0);
+        hooke.model.normal = NormalSetup {
+            law: "hooke".into(),
+            stiffness_n_m: Some(2e5),
+        };
+        for c in &results_of(&hooke, &[10.0, 25.0, 40.0]) {
+            assert!(
+                matches!(&c.outcome, Outcome::NotComparable { reason }
+                if reason == "this run's normal law is Hooke's linear spring-dashpot (k = 2e5 N/m); the paper's is Hertz with Tsuji damping (Eqs. 2, 4)"),
                 "{c:?}"
             );
         }

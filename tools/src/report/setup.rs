@@ -17,6 +17,66 @@ pub struct FrictionSetup {
     pub friction: f64,
     pub tangential_stiffness_ratio: Option<f64>,
     pub tangential_damping_ratio: Option<f64>,
+    /// Rolling resistance (`[model] rolling_*`), when the run had it.
+    pub rolling: Option<RollingSetup>,
+}
+
+/// Rolling resistance's coefficients: mu_roll, k_roll (N/m), gamma_roll (N s/m).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RollingSetup {
+    pub friction: f64,
+    pub stiffness_n_m: Option<f64>,
+    pub damping_n_s_m: Option<f64>,
+}
+
+/// The normal contact law (`[model] normal`): the paper's Hertz + Tsuji, or Hooke's
+/// linear spring-dashpot with its spring constant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NormalSetup {
+    /// "hertz-tsuji" or "hooke", as the job names it.
+    pub law: String,
+    /// Hooke's spring constant (N/m).
+    pub stiffness_n_m: Option<f64>,
+}
+
+impl NormalSetup {
+    /// The paper's law (Eqs. 2 and 4).
+    pub fn paper() -> NormalSetup {
+        NormalSetup {
+            law: "hertz-tsuji".into(),
+            stiffness_n_m: None,
+        }
+    }
+
+    pub fn is_paper(&self) -> bool {
+        self.law == "hertz-tsuji"
+    }
+
+    /// The law in a few words: "Hooke's linear spring-dashpot (k = 200000 N/m)".
+    pub fn short(&self) -> String {
+        match self.law.as_str() {
+            "hertz-tsuji" => "Hertz with Tsuji damping".into(),
+            "hooke" => format!(
+                "Hooke's linear spring-dashpot (k = {} N/m)",
+                opt(self.stiffness_n_m)
+            ),
+            other => format!("`{other}`"),
+        }
+    }
+
+    /// The law in words.
+    pub fn describe(&self) -> String {
+        if self.is_paper() {
+            "the Hertz normal law (Eq. 2) with Tsuji damping (Eq. 4)".into()
+        } else if self.law == "hooke" {
+            format!(
+                "the Hooke normal law (linear spring-dashpot, k = {} N/m, its damping set by e)",
+                opt(self.stiffness_n_m)
+            )
+        } else {
+            format!("the normal law `{}`", self.law)
+        }
+    }
 }
 
 /// The contact model and its coefficients (the job's `params`).
@@ -30,7 +90,8 @@ pub struct ModelSetup {
     pub dt_s: Option<f64>,
     pub wall_height_m: Option<f64>,
     pub skin_m: Option<f64>,
-    /// None: the paper's frictionless Hertz law with Tsuji damping.
+    pub normal: NormalSetup,
+    /// None: no tangential force (the paper's model is frictionless).
     pub friction: Option<FrictionSetup>,
 }
 
@@ -121,6 +182,12 @@ impl Setup {
         let meta = l.job_meta.clone().unwrap_or(Value::Null);
         let job = &meta["job"];
         let params = &job["params"];
+        let section = &job["model"];
+        let rolling = f(section, "rolling_friction").map(|friction| RollingSetup {
+            friction,
+            stiffness_n_m: f(section, "rolling_stiffness"),
+            damping_n_s_m: f(section, "rolling_damping"),
+        });
         let friction = meta
             .get("model")
             .or_else(|| job.get("model"))
@@ -129,8 +196,13 @@ impl Setup {
                     friction: f(m, "friction")?,
                     tangential_stiffness_ratio: f(m, "tangential_stiffness_ratio"),
                     tangential_damping_ratio: f(m, "tangential_damping_ratio"),
+                    rolling: rolling.clone(),
                 })
             });
+        let normal = NormalSetup {
+            law: s(section, "normal").unwrap_or_else(|| "hertz-tsuji".into()),
+            stiffness_n_m: f(section, "normal_stiffness"),
+        };
         let stats = bed_stats(l.run_dir.as_deref());
         let beds = job
             .get("bed")
@@ -155,6 +227,7 @@ impl Setup {
                 dt_s: f(params, "dt"),
                 wall_height_m: f(params, "wall_height"),
                 skin_m: f(params, "skin"),
+                normal,
                 friction,
             },
             beds,
@@ -176,6 +249,12 @@ impl Setup {
     /// Why this run's model is not the paper's, or None when it is.
     pub fn model_differs(&self, paper: &PaperSetup) -> Option<String> {
         let m = &self.model;
+        if !m.normal.is_paper() {
+            return Some(format!(
+                "this run's normal law is {}; the paper's is Hertz with Tsuji damping (Eqs. 2, 4)",
+                m.normal.short()
+            ));
+        }
         if let Some(fr) = &m.friction {
             return Some(format!(
                 "this run is frictional, mu = {}; the paper's model is frictionless",
@@ -315,12 +394,23 @@ pub fn markdown(s: &mut String, st: &Setup) {
     );
     let m = &st.model;
     let law = match &m.friction {
-        None => "the paper's frictionless law: Hertz repulsion (Eq. 2) with Tsuji damping (Eq. 4), no tangential force, no rotation".to_string(),
+        None if m.normal.is_paper() => "the paper's frictionless law: Hertz repulsion (Eq. 2) with Tsuji damping (Eq. 4), no tangential force, no rotation".to_string(),
+        None => format!(
+            "frictionless, with {}, no tangential force, no rotation (not the paper's normal law, which is Hertz with Tsuji damping)",
+            m.normal.describe()
+        ),
         Some(fr) => format!(
-            "frictional: the Hertz normal law (Eq. 2) with Tsuji damping (Eq. 4) and a Coulomb tangential force with mu = {}, k_t/k_n = {}, eta_t/eta_n = {}; grains rotate (not the paper's model, which is frictionless)",
+            "frictional: {} and a Coulomb tangential force with mu = {}, k_t/k_n = {}, eta_t/eta_n = {}{}; grains rotate (not the paper's model, which is frictionless)",
+            m.normal.describe(),
             fr.friction,
             opt(fr.tangential_stiffness_ratio),
-            opt(fr.tangential_damping_ratio)
+            opt(fr.tangential_damping_ratio),
+            fr.rolling.as_ref().map_or(String::new(), |r| format!(
+                ", and rolling resistance (spring-dashpot-slider) with mu_roll = {}, k_roll = {} N/m, gamma_roll = {} N s/m",
+                r.friction,
+                opt(r.stiffness_n_m),
+                opt(r.damping_n_s_m)
+            ))
         ),
     };
     let _ = writeln!(s, "- Model: {law}.");
