@@ -114,7 +114,7 @@ enum Cmd {
         #[arg(long)]
         salvage: bool,
     },
-    /// Write the fitted splash function as JSON (schema in the README).
+    /// Write the fitted splash function as JSON (schema in docs/commands.md).
     SplashFunction {
         #[command(flatten)]
         logs: Logs,

@@ -1,5 +1,5 @@
 //! `splash-tools splash-function RUN_DIR --out FILE.json`: the fitted splash function, for a
-//! saltation model. The schema is documented in the README ("splash-tools") and versioned
+//! saltation model. The schema is documented in docs/commands.md ("splash-tools") and versioned
 //! by `format` / `version`.
 
 use serde_json::{json, Value};
