@@ -23,9 +23,15 @@ fn main() {
     // change (the dirty mark); not on every change of git's index, which `git status`
     // may rewrite.
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
-        println!("cargo:rerun-if-changed={}", PathBuf::from(dir).join("HEAD").display());
+        println!(
+            "cargo:rerun-if-changed={}",
+            PathBuf::from(dir).join("HEAD").display()
+        );
         if let Some(common) = git(&["rev-parse", "--git-common-dir"]) {
-            println!("cargo:rerun-if-changed={}", PathBuf::from(common).join("refs").display());
+            println!(
+                "cargo:rerun-if-changed={}",
+                PathBuf::from(common).join("refs").display()
+            );
         }
     }
     println!("cargo:rerun-if-changed=src");
