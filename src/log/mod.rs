@@ -52,6 +52,7 @@ mod json;
 mod layout;
 mod payload;
 mod reader;
+mod scan;
 mod writer;
 
 use std::path::{Path, PathBuf};
