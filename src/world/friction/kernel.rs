@@ -265,9 +265,13 @@ impl<R: RollingPass> TangentialPass for MindlinPass<'_, R> {
         store: bool,
     ) -> SpinForces {
         if store {
-            own.springs = sums.kept;
+            // Only the springs in use: the rest of the row is never read (`spring`
+            // searches the first `count`), and writing it would cost the pass a row's
+            // cache lines per slot and step.
+            let n = sums.nkept;
+            own.springs[..n].copy_from_slice(&sums.kept[..n]);
             *beside = sums.kept_rolls;
-            own.count = sums.nkept as u32;
+            own.count = n as u32;
         }
         SpinForces {
             alpha: sums.torque * self.inv_inertia,

@@ -52,8 +52,9 @@ pub(in crate::world) type RollRow = [DVec3; SPRINGS_PER_GRAIN];
 /// A row of rolling displacements with nothing kept.
 pub(in crate::world) const NO_ROLLS: RollRow = [DVec3::ZERO; SPRINGS_PER_GRAIN];
 
-/// What one slot holds besides the translational state.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// What one slot holds besides the translational state. Springs past `count` are not
+/// state (the pass leaves them as they were), so equality ignores them.
+#[derive(Clone, Copy, Debug, Default)]
 pub(in crate::world) struct SpinSlot {
     /// Angular velocity omega (rad/s).
     pub(in crate::world) omega: DVec3,
@@ -64,6 +65,17 @@ pub(in crate::world) struct SpinSlot {
     pub(in crate::world) tdiss: DVec3,
     pub(in crate::world) count: u32,
     pub(in crate::world) springs: [Spring; SPRINGS_PER_GRAIN],
+}
+
+impl PartialEq for SpinSlot {
+    fn eq(&self, other: &SpinSlot) -> bool {
+        let n = self.count as usize;
+        self.omega == other.omega
+            && self.alpha == other.alpha
+            && self.tdiss == other.tdiss
+            && self.count == other.count
+            && self.springs[..n] == other.springs[..n]
+    }
 }
 
 impl SpinSlot {
