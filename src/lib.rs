@@ -1,23 +1,17 @@
 //! Splash: a DEM reproduction of a grain splashing into a granular bed.
 //!
-//! Modules follow the data flow (see README, "Architecture"), on top of [`store`] (the
-//! files: atomic writes, the framed format, the exact codec of saved states) and
-//! [`clock`] (CPU clocks, for costs):
-//! [`model`] (the contact law and parameters) -> [`world`] (state, neighbour search,
-//! the time step) -> [`mod@bed`] (bed preparation and bed files) -> [`impact`] (one
-//! splash: launch, detection, stop rule) -> [`log`] (MCAP shard logs). [`job`] holds the
-//! job files and the sweep plan, [`runner`] runs it ([`rundir`] is the run directory's format); [`validate`] the hard-case physics checks and
-//! [`lab`] the harnesses that measure the engine.
+//! The layers are crates: `splash-format` (the files: stores, records, shard logs,
+//! checkpoints, the run directory's format), `splash-engine` (the model, the world and
+//! its step, beds, one impact, the physics checks) and this one, the run layer: [`job`]
+//! (job files and the sweep plan), [`runner`] (runs a plan, checkpointed; SLURM array
+//! tasks), [`rundir`] (a job's run directory) and [`lab`] (the harnesses that measure
+//! the engine). The layers below are re-exported under their module names, so one path
+//! (`splash::world`, `splash::log`) names each part.
 
-pub mod bed;
-pub mod clock;
-pub mod impact;
+pub use splash_engine::{bed, clock, impact, model, validate, world};
+pub use splash_format::{checkpoint, log, record, store};
+
 pub mod job;
 pub mod lab;
-pub mod log;
-pub mod model;
 pub mod rundir;
 pub mod runner;
-pub mod store;
-pub mod validate;
-pub mod world;

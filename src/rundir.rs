@@ -1,60 +1,23 @@
-//! The run directory: the job as run, its fingerprint, the manifest, cached beds, and
-//! one folder per ensemble with its shard logs and checkpoints.
-//!
-//! ```text
-//! RUN_DIR/
-//!   job.toml              the job as run (normalised: every default written out)
-//!   job.fingerprint       Job::fingerprint of it
-//!   mode.json             the model settings of the job's mode as this run resolved them
-//!   manifest.json         the plan's layout, the beds, and the last invocation
-//!   beds/KEY.bed          one prepared bed per bed spec (Job::bed_key), KEY.json its report
-//!   locks/run.lock        flock of the invocation running the whole job (its pid in it),
-//!                         shared by array tasks (runner::lock)
-//!   locks/task-I-of-N.lock  flock of array task I of N
-//!   ENSEMBLE/shard-NNN.mcap           a finished shard log
-//!   ENSEMBLE/shard-NNN.mcap.partial   a shard log being written (or interrupted)
-//!   ENSEMBLE/shard-NNN.ckpt           the shard's checkpoint
-//! ```
+//! The run directory of a job: [`open_for`] creates it or opens the one that holds the
+//! job, refusing another job or other model settings; [`layout_of`] is the plan's layout
+//! as the manifest records it. The paths and files are the format crate's
+//! ([`splash_format::rundir`], re-exported here).
 
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
+pub use splash_format::rundir::*;
 
 use crate::impact::Shortcuts;
 use crate::job::{Job, JobError, Shard, SweepPlan};
 use crate::store::write_atomic;
 
-pub const JOB_FILE: &str = "job.toml";
-pub const FINGERPRINT_FILE: &str = "job.fingerprint";
-pub const MANIFEST_FILE: &str = "manifest.json";
-pub const MODE_FILE: &str = "mode.json";
-pub const MANIFEST_FORMAT: &str = "splash.manifest";
-pub const MANIFEST_VERSION: u32 = 1;
-
-/// The checkpoint beside a shard log, final (`shard-003.mcap`) or partial
-/// (`shard-003.mcap.partial`): `shard-003.ckpt`, as [`RunDir::shard_checkpoint`] names it.
-pub fn checkpoint_beside(log: &Path) -> PathBuf {
-    let name = log.to_string_lossy();
-    let final_name = name.strip_suffix(".partial").unwrap_or(&name);
-    Path::new(final_name).with_extension("ckpt")
-}
-
-/// Why a run directory cannot be opened, checked or written. Each message names the
-/// file and says what to do; the display is the whole of it.
+/// Why a run directory cannot be opened for a job. Each message names the file and says
+/// what to do; the display is the whole of it.
 #[derive(Debug, thiserror::Error)]
-pub enum RunDirError {
-    /// A file of the run directory cannot be read, written or created.
-    #[error("{context}: {cause}")]
-    Io {
-        context: String,
-        cause: std::io::Error,
-    },
-    /// A JSON file of the run directory (manifest, model settings) does not parse.
-    #[error("{context}: {cause}")]
-    Damaged {
-        context: String,
-        cause: serde_json::Error,
-    },
+pub enum OpenError {
+    /// The directory's files cannot be read, written or parsed.
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
     /// `job.toml` of the run directory does not read back as a job.
     #[error("{} holds a job that cannot be read back: {error}", path.display())]
     UnreadableJob { path: PathBuf, error: Box<JobError> },
@@ -96,149 +59,93 @@ pub enum RunDirError {
         mode_file: PathBuf,
         changes: Vec<String>,
     },
-    /// A manifest of another format or version.
-    #[error(
-        "{}: manifest format {format} version {version}, this splash reads \
-         {MANIFEST_FORMAT} version {MANIFEST_VERSION}",
-        path.display()
-    )]
-    ManifestVersion {
-        path: PathBuf,
-        format: String,
-        version: u32,
-    },
 }
 
 /// `context` for an I/O error.
-fn io(context: String) -> impl FnOnce(std::io::Error) -> RunDirError {
-    move |cause| RunDirError::Io { context, cause }
+fn io(context: String) -> impl FnOnce(std::io::Error) -> OpenError {
+    move |cause| OpenError::RunDir(RunDirError::Io { context, cause })
 }
 
-/// Paths inside one run directory.
-#[derive(Clone, Debug)]
-pub struct RunDir {
-    pub root: PathBuf,
-}
-
-impl RunDir {
-    pub fn new(root: impl Into<PathBuf>) -> RunDir {
-        RunDir { root: root.into() }
-    }
-
-    pub fn job_file(&self) -> PathBuf {
-        self.root.join(JOB_FILE)
-    }
-
-    pub fn manifest_file(&self) -> PathBuf {
-        self.root.join(MANIFEST_FILE)
-    }
-
-    pub fn bed_file(&self, key: &str) -> PathBuf {
-        self.root.join("beds").join(format!("{key}.bed"))
-    }
-
-    /// The final name of a shard's log: `RUN_DIR/rp_v25_a90/shard-003.mcap`.
-    pub fn shard_log(&self, shard_id: &str) -> PathBuf {
-        self.root.join(format!("{shard_id}.mcap"))
-    }
-
-    /// The shard's checkpoint: `RUN_DIR/rp_v25_a90/shard-003.ckpt`.
-    pub fn shard_checkpoint(&self, shard_id: &str) -> PathBuf {
-        self.root.join(format!("{shard_id}.ckpt"))
-    }
-
-    /// The state of the shard's impact in progress, saved every `checkpoint_every_s`
-    /// and on a signal: `RUN_DIR/rp_v25_a90/shard-003.impact-state`.
-    pub fn impact_state(&self, shard_id: &str) -> PathBuf {
-        self.root.join(format!("{shard_id}.impact-state"))
-    }
-
-    /// The state of a bed preparation in progress: `RUN_DIR/beds/KEY.prep-state`.
-    pub fn bed_prep_state(&self, key: &str) -> PathBuf {
-        self.root.join("beds").join(format!("{key}.prep-state"))
-    }
-
-    /// Creates the directory for `job` or opens the one that holds it. A directory
-    /// that holds another job (any field changed) is refused, naming the fields, and so
-    /// is one whose impacts ran with other model settings (`mode`: what the job's mode,
-    /// accelerated or reference, resolves to in this splash). The job file names only
-    /// the mode, so a splash whose default mode changed would otherwise mix two models in
-    /// one ensemble on resume.
-    pub fn open_for(root: &Path, job: &Job, mode: &Shortcuts) -> Result<RunDir, RunDirError> {
-        let dir = RunDir::new(root);
-        let mode_file = root.join(MODE_FILE);
-        let fingerprint = job.fingerprint();
-        let job_file = dir.job_file();
-        if job_file.exists() {
-            let text = std::fs::read_to_string(&job_file).map_err(io(format!(
-                "{}: cannot read the job as run",
-                job_file.display()
-            )))?;
-            let recorded = std::fs::read_to_string(root.join(FINGERPRINT_FILE))
-                .unwrap_or_default()
-                .trim()
-                .to_string();
-            if recorded != fingerprint {
-                // Read the job as run against the new job's file, so that relative bed
-                // paths resolve the same way.
-                let old =
-                    Job::parse(&text, &job.source).map_err(|e| RunDirError::UnreadableJob {
-                        path: job_file.clone(),
-                        error: Box::new(e),
-                    })?;
-                let changes = old.diff(job);
-                if !changes.is_empty() || old.fingerprint() != fingerprint {
-                    return Err(RunDirError::OtherJob {
-                        root: root.to_path_buf(),
-                        job_file,
-                        new_job_file: job.source.clone(),
-                        changes,
-                    });
-                }
+/// Creates the directory for `job` or opens the one that holds it. A directory
+/// that holds another job (any field changed) is refused, naming the fields, and so
+/// is one whose impacts ran with other model settings (`mode`: what the job's mode,
+/// accelerated or reference, resolves to in this splash). The job file names only
+/// the mode, so a splash whose default mode changed would otherwise mix two models in
+/// one ensemble on resume.
+pub fn open_for(root: &Path, job: &Job, mode: &Shortcuts) -> Result<RunDir, OpenError> {
+    let dir = RunDir::new(root);
+    let mode_file = root.join(MODE_FILE);
+    let fingerprint = job.fingerprint();
+    let job_file = dir.job_file();
+    if job_file.exists() {
+        let text = std::fs::read_to_string(&job_file).map_err(io(format!(
+            "{}: cannot read the job as run",
+            job_file.display()
+        )))?;
+        let recorded = std::fs::read_to_string(root.join(FINGERPRINT_FILE))
+            .unwrap_or_default()
+            .trim()
+            .to_string();
+        if recorded != fingerprint {
+            // Read the job as run against the new job's file, so that relative bed
+            // paths resolve the same way.
+            let old = Job::parse(&text, &job.source).map_err(|e| OpenError::UnreadableJob {
+                path: job_file.clone(),
+                error: Box::new(e),
+            })?;
+            let changes = old.diff(job);
+            if !changes.is_empty() || old.fingerprint() != fingerprint {
+                return Err(OpenError::OtherJob {
+                    root: root.to_path_buf(),
+                    job_file,
+                    new_job_file: job.source.clone(),
+                    changes,
+                });
             }
-            check_mode(root, &mode_file, mode)?;
-        } else {
-            std::fs::create_dir_all(root).map_err(io(format!(
-                "cannot create the run directory {}",
-                root.display()
-            )))?;
-            // Before the job file: a directory with a job file always has its mode.
-            let mut text = serde_json::to_string_pretty(mode).expect("settings serialise");
-            text.push('\n');
-            write_atomic(&mode_file, text.as_bytes())
-                .map_err(io(format!("cannot write {}", mode_file.display())))?;
-            write_atomic(&job_file, job.to_toml().as_bytes())
-                .map_err(io(format!("cannot write {}", job_file.display())))?;
         }
-        write_atomic(
-            &root.join(FINGERPRINT_FILE),
-            format!("{fingerprint}\n").as_bytes(),
-        )
-        .map_err(io(format!(
-            "cannot write in the run directory {}",
+        check_mode(root, &mode_file, mode)?;
+    } else {
+        std::fs::create_dir_all(root).map_err(io(format!(
+            "cannot create the run directory {}",
             root.display()
         )))?;
-        Ok(dir)
+        // Before the job file: a directory with a job file always has its mode.
+        let mut text = serde_json::to_string_pretty(mode).expect("settings serialise");
+        text.push('\n');
+        write_atomic(&mode_file, text.as_bytes())
+            .map_err(io(format!("cannot write {}", mode_file.display())))?;
+        write_atomic(&job_file, job.to_toml().as_bytes())
+            .map_err(io(format!("cannot write {}", job_file.display())))?;
     }
+    write_atomic(
+        &root.join(FINGERPRINT_FILE),
+        format!("{fingerprint}\n").as_bytes(),
+    )
+    .map_err(io(format!(
+        "cannot write in the run directory {}",
+        root.display()
+    )))?;
+    Ok(dir)
 }
 
 /// Refuses a run directory whose recorded model settings differ from `mode`, naming
 /// each changed field, or that has none (made by a splash from before they were kept).
-fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<(), RunDirError> {
+fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<(), OpenError> {
     let text = match std::fs::read_to_string(mode_file) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(RunDirError::NoModeFile {
+            return Err(OpenError::NoModeFile {
                 root: root.to_path_buf(),
             })
         }
         Err(e) => return Err(io(format!("cannot read {}", mode_file.display()))(e)),
     };
-    let recorded: Shortcuts =
-        serde_json::from_str(&text).map_err(|cause| RunDirError::Damaged {
+    let recorded: Shortcuts = serde_json::from_str(&text).map_err(|cause| {
+        OpenError::RunDir(RunDirError::Damaged {
             context: format!("{}: damaged model settings", mode_file.display()),
             cause,
-        })?;
+        })
+    })?;
     if &recorded == mode {
         return Ok(());
     }
@@ -259,221 +166,36 @@ fn check_mode(root: &Path, mode_file: &Path, mode: &Shortcuts) -> Result<(), Run
             format!("{k}: {was} in the run, {v} in this splash")
         })
         .collect();
-    Err(RunDirError::OtherMode {
+    Err(OpenError::OtherMode {
         root: root.to_path_buf(),
         mode_file: mode_file.to_path_buf(),
         changes,
     })
 }
 
-/// The plan's layout as the manifest records it, so `splash status` needs only the
-/// run directory.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Layout {
-    pub ensembles: Vec<EnsembleLayout>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EnsembleLayout {
-    pub id: String,
-    pub bed: String,
-    pub speed: f64,
-    pub angle_deg: f64,
-    pub impacts: u32,
-    pub shards: Vec<ShardLayout>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ShardLayout {
-    /// `rp_v25_a90/shard-003`.
-    pub id: String,
-    /// Impact indices [first, end).
-    pub first: u32,
-    pub end: u32,
-}
-
-impl Layout {
-    pub fn of(plan: &SweepPlan) -> Layout {
-        Layout {
-            ensembles: plan
-                .ensembles
-                .iter()
-                .map(|e| EnsembleLayout {
-                    id: e.id.clone(),
-                    bed: e.bed.clone(),
-                    speed: e.speed,
-                    angle_deg: e.angle_deg,
-                    impacts: e.impacts,
-                    shards: e.shards.iter().map(ShardLayout::of).collect(),
-                })
-                .collect(),
-        }
+/// The plan's layout as the manifest records it.
+pub fn layout_of(plan: &SweepPlan) -> Layout {
+    Layout {
+        ensembles: plan
+            .ensembles
+            .iter()
+            .map(|e| EnsembleLayout {
+                id: e.id.clone(),
+                bed: e.bed.clone(),
+                speed: e.speed,
+                angle_deg: e.angle_deg,
+                impacts: e.impacts,
+                shards: e.shards.iter().map(shard_layout).collect(),
+            })
+            .collect(),
     }
 }
 
-impl ShardLayout {
-    fn of(s: &Shard) -> ShardLayout {
-        let r = s.range();
-        ShardLayout {
-            id: s.id.clone(),
-            first: r.start,
-            end: r.end,
-        }
-    }
-}
-
-/// `manifest.json`: what the run is and what its last invocation did. Machine facts
-/// (host, times, threads) live here and never in the logs.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Manifest {
-    pub format: String,
-    pub version: u32,
-    pub job: String,
-    pub fingerprint: String,
-    pub splash_version: String,
-    /// Bed name -> cache key (file `beds/KEY.bed`).
-    pub beds: Vec<(String, String)>,
-    pub layout: Layout,
-    /// The invocation that wrote this manifest last.
-    pub last_invocation: Invocation,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Invocation {
-    pub host: String,
-    pub pid: u32,
-    pub threads: usize,
-    /// `--shard-index`, `--shard-count`.
-    pub array_task: Option<(u32, u32)>,
-    pub started_utc: String,
-    pub updated_utc: String,
-    /// How the invocation ended, or `running` ([`InvocationState`]).
-    pub state: String,
-    /// Why it was refused or failed, when it was (the whole message).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-    /// Impacts done in the whole run directory when this was written.
-    pub impacts_done: usize,
-    pub impacts_total: usize,
-    /// Wall seconds of the impacts this invocation ran, summed over shards.
-    pub impact_wall_seconds: f64,
-}
-
-/// What an invocation is doing or how it ended, as the manifest's `state` says it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum InvocationState {
-    /// Running now, or killed without a chance to say (SIGKILL, a crash).
-    Running,
-    /// Its share is complete.
-    Complete,
-    /// A shard failed, or the run failed after it had started.
-    Failed,
-    /// Stopped by this signal, every finished impact checkpointed.
-    Interrupted(&'static str),
-    /// Refused before anything ran: bad input (a damaged checkpoint, another job).
-    Refused,
-}
-
-impl std::fmt::Display for InvocationState {
-    /// `running`, `complete`, `failed`, `interrupted by SIGTERM`, `refused (bad input)`.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            InvocationState::Running => write!(f, "running"),
-            InvocationState::Complete => write!(f, "complete"),
-            InvocationState::Failed => write!(f, "failed"),
-            InvocationState::Interrupted(signal) => write!(f, "interrupted by {signal}"),
-            InvocationState::Refused => write!(f, "refused (bad input)"),
-        }
-    }
-}
-
-impl Invocation {
-    /// Records how the invocation ended, and why where it was refused or failed.
-    pub fn end(&mut self, state: InvocationState, error: Option<String>) {
-        self.state = state.to_string();
-        self.error = error;
-        self.updated_utc = utc_now();
-    }
-
-    /// The lines `splash status` shows: the state, host, pid and times, and the error
-    /// of a refused or failed invocation.
-    pub fn describe(&self) -> String {
-        let mut out = format!(
-            "last invocation: {} on {} (pid {}), started {}, updated {}",
-            self.state, self.host, self.pid, self.started_utc, self.updated_utc
-        );
-        if let Some(e) = &self.error {
-            out += &format!("\n  {}", e.replace('\n', "\n  "));
-        }
-        out
-    }
-}
-
-impl Manifest {
-    pub fn write(&self, dir: &RunDir) -> Result<(), RunDirError> {
-        let path = dir.manifest_file();
-        let mut text = serde_json::to_string_pretty(self).expect("a manifest serialises");
-        text.push('\n');
-        write_atomic(&path, text.as_bytes()).map_err(io(format!("cannot write {}", path.display())))
-    }
-
-    pub fn read(dir: &RunDir) -> Result<Manifest, RunDirError> {
-        let path = dir.manifest_file();
-        let text = std::fs::read_to_string(&path).map_err(io(format!(
-            "{}: not a run directory (no readable {MANIFEST_FILE})",
-            dir.root.display()
-        )))?;
-        let m: Manifest = serde_json::from_str(&text).map_err(|cause| RunDirError::Damaged {
-            context: format!("{}: damaged manifest", path.display()),
-            cause,
-        })?;
-        if m.format != MANIFEST_FORMAT || m.version != MANIFEST_VERSION {
-            return Err(RunDirError::ManifestVersion {
-                path,
-                format: m.format,
-                version: m.version,
-            });
-        }
-        Ok(m)
-    }
-}
-
-/// Now as `2024-05-01T12:34:56Z` (UTC), without a date crate.
-pub fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs() as i64)
-        .unwrap_or(0);
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Howard Hinnant's civil_from_days.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_checkpoint_beside_a_final_or_partial_log_is_the_shards() {
-        let dir = RunDir::new("/runs/paper");
-        let id = "rp_v25_a90/shard-003";
-        let log = dir.shard_log(id);
-        assert_eq!(checkpoint_beside(&log), dir.shard_checkpoint(id));
-        let partial = crate::log::partial_path(&log);
-        assert_eq!(checkpoint_beside(&partial), dir.shard_checkpoint(id));
+fn shard_layout(s: &Shard) -> ShardLayout {
+    let r = s.range();
+    ShardLayout {
+        id: s.id.clone(),
+        first: r.start,
+        end: r.end,
     }
 }

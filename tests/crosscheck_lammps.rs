@@ -1,4 +1,4 @@
-//! The cross-check against LAMMPS (`splash crosscheck`, tools/crosscheck-lammps.sh):
+//! The cross-check against LAMMPS (`splash crosscheck`, scripts/crosscheck-lammps.sh):
 //! the exported initial state, Splash's traces, the shared metrics, and, where `lmp` is
 //! installed, the two codes against each other on a small bed.
 
@@ -275,7 +275,7 @@ fn splash_agrees_with_lammps_when_installed() {
     let dir = temp_dir("lmp");
     let bed_path = dir.join("lattice.bed");
     splash::bed::file::write_bed(&bed_path, &lattice_bed()).unwrap();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/crosscheck-lammps.sh");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/crosscheck-lammps.sh");
     for (extra, dt, tol) in [
         (&["--undamped"][..], "5e-7", "1e-9"),
         (&[][..], "1.25e-7", "1e-3"),

@@ -413,6 +413,34 @@ fn a_killed_writer_leaves_a_partial_that_resume_continues() {
     );
 }
 
+/// A sweep stopped by one build of splash and resumed by another is the same job: the
+/// build's keys of the job meta do not count, and the resumed log carries the new one.
+#[test]
+fn a_partial_shard_of_another_build_resumes() {
+    let dir = scratch("resume-build");
+    let path = dir.join("shard.mcap");
+    let impacts = three();
+    let built = |commit: &str| {
+        let mut meta = job_meta();
+        meta["splash_version"] = json!("0.5.0");
+        meta["splash_commit"] = json!(commit);
+        meta
+    };
+    let mut w = ShardWriter::create_with(&path, &built("aaaaaaaaaaaa"), &boxed()).expect("create");
+    w.write_impact(&impacts[0].0, &impacts[0].1, DT)
+        .expect("write");
+    std::mem::forget(w);
+    let (mut w, recovered) =
+        ShardWriter::resume(&path, &built("bbbbbbbbbbbb"), &boxed()).expect("resume");
+    assert_same(&recovered, &impacts[..1]);
+    w.write_impact(&impacts[1].0, &impacts[1].1, DT)
+        .expect("write");
+    w.finish().expect("finish");
+    let read = read_shard(&path).expect("read");
+    assert_eq!(read.len(), 2);
+    assert_eq!(read[1].job_meta["splash_commit"], "bbbbbbbbbbbb");
+}
+
 #[test]
 fn unloggable_input_is_refused_and_the_shard_stays_valid() {
     let dir = scratch("refuse");

@@ -64,8 +64,7 @@ fn a_full_disk_fails_cleanly_and_resumes_to_the_same_logs() {
                 for f in std::fs::read_dir(&p).unwrap() {
                     let f = f.unwrap().path();
                     if f.extension().is_some_and(|x| x == "ckpt") {
-                        splash::runner::checkpoint::Checkpoint::read(&f)
-                            .unwrap_or_else(|e| panic!("{e}"));
+                        splash::checkpoint::Checkpoint::read(&f).unwrap_or_else(|e| panic!("{e}"));
                     }
                 }
             }

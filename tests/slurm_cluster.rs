@@ -6,7 +6,7 @@
 //!   with the SLURM variables set, a fake `scontrol` on PATH; SIGUSR1 to one task's
 //!   shell (what `--signal=B:USR1` and `scancel --batch` do) and SIGTERM to another
 //!   task's process group (what `scancel` and the time limit do).
-//! - `real_slurm_...` (ignored unless asked for, `--ignored`): brings up the single-node cluster of `tools/slurm-local.sh` (and tears
+//! - `real_slurm_...` (ignored unless asked for, `--ignored`): brings up the single-node cluster of `scripts/slurm-local.sh` (and tears
 //!   it down again if it started it), `sbatch`es the printed scripts of `jobs/smoke.toml`
 //!   and of `tests/jobs/slurm/preempt.toml`, and pre-empts two running tasks of the
 //!   latter: `scancel --batch --signal=USR1` (the script requeues its task) and
@@ -19,9 +19,9 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
+use splash::checkpoint::Checkpoint;
 use splash::job::Job;
 use splash::rundir::RunDir;
-use splash::runner::checkpoint::Checkpoint;
 
 use crate::common::{assert_same_logs, signal, temp_dir};
 
@@ -271,7 +271,7 @@ struct Cluster {
 
 impl Cluster {
     fn up() -> Cluster {
-        let o = Command::new(root().join("tools/slurm-local.sh"))
+        let o = Command::new(root().join("scripts/slurm-local.sh"))
             .arg("up")
             .output()
             .unwrap();
@@ -279,7 +279,7 @@ impl Cluster {
         eprint!("{out}{}", stderr(&o));
         assert!(
             o.status.success(),
-            "tools/slurm-local.sh up failed:\n{out}{}",
+            "scripts/slurm-local.sh up failed:\n{out}{}",
             stderr(&o)
         );
         Cluster {
@@ -291,7 +291,7 @@ impl Cluster {
 impl Drop for Cluster {
     fn drop(&mut self) {
         if self.started_here {
-            let o = Command::new(root().join("tools/slurm-local.sh"))
+            let o = Command::new(root().join("scripts/slurm-local.sh"))
                 .arg("down")
                 .output();
             if let Ok(o) = o {
@@ -368,7 +368,7 @@ fn assert_completed(jid: &str, n: u32) -> Vec<u32> {
 }
 
 #[test]
-#[ignore = "needs a single-node SLURM (root, slurm-wlm, tools/slurm-local.sh up); .ci/run runs it"]
+#[ignore = "needs a single-node SLURM (root, slurm-wlm, scripts/slurm-local.sh up); .ci/run runs it"]
 fn real_slurm_array_matches_one_process_and_survives_preemption() {
     let test_started = Instant::now();
     let _cluster = Cluster::up();

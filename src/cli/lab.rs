@@ -309,7 +309,7 @@ pub fn bench_logging(args: BenchLoggingArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// `splash crosscheck`: the Splash half of `tools/crosscheck-lammps.sh`.
+/// `splash crosscheck`: the Splash half of `scripts/crosscheck-lammps.sh`.
 #[derive(clap::Subcommand)]
 pub enum CrossCommand {
     /// Place the incident grain and write the exact initial state (LAMMPS data file),

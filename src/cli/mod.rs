@@ -62,7 +62,7 @@ enum Command {
     /// Print an sbatch script running a job as a SLURM job array.
     Slurm(run::SlurmArgs),
     /// Cross-check against LAMMPS: prepare, run and compare one impact's traces
-    /// (tools/crosscheck-lammps.sh drives it).
+    /// (scripts/crosscheck-lammps.sh drives it).
     #[command(subcommand)]
     Crosscheck(lab::CrossCommand),
 }

@@ -114,7 +114,7 @@ struct ImpactFile {
     contact_arithmetic: Option<Arithmetic>,
 }
 
-/// Overrides of [`Params`], named as its fields are (see `src/model.rs`); the box is a
+/// Overrides of [`Params`], named as its fields are (see `crates/engine/src/model.rs`); the box is a
 /// bed property, so `box_side` is not among them.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

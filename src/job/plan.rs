@@ -67,12 +67,8 @@ pub fn impact_seed(job_seed: u64, bed: &str, speed: f64, angle_deg: f64, index: 
     h
 }
 
-/// Id of an ensemble: `{bed}_v{speed}_a{angle}`, numbers in Rust's shortest
-/// round-trip decimal form (`rp_v25_a90`, `rp_v2.5_a10`). Distinct (bed, speed, angle)
-/// give distinct ids: numbers hold no `_`, so the id parses from the right.
-pub fn ensemble_id(bed: &str, speed: f64, angle_deg: f64) -> String {
-    format!("{bed}_v{speed}_a{angle_deg}")
-}
+/// Id of an ensemble (the run directory's folder name; the format crate's).
+pub use splash_format::rundir::ensemble_id;
 
 /// The identity of one impact. Equality and hashing compare the floats' bits (a
 /// validated job holds no NaN, and its speeds and angles are positive).

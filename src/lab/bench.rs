@@ -1,6 +1,6 @@
 //! Throughput of the impact phase: one grain at 25 m/s straight down onto the centre
 //! of a settled bed, every grain integrated, fixed dt 5e-7 s, skin 1 mm: the scene of
-//! `tools/lammps/in.impact` (`tools/bench-vs-lammps.sh`), so the two codes can be
+//! `scripts/lammps/in.impact` (`scripts/bench-vs-lammps.sh`), so the two codes can be
 //! compared directly.
 //! With a friction model the same scene runs the frictional force pass, its springs
 //! starting unstretched on the bed's contacts: what the option costs per grain-step.

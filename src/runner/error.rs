@@ -5,10 +5,10 @@
 use std::error::Error;
 use std::path::PathBuf;
 
-use super::checkpoint::CheckpointError;
+use crate::checkpoint::CheckpointError;
 use crate::job::PlanError;
 use crate::log::LogError;
-use crate::rundir::RunDirError;
+use crate::rundir::{OpenError, RunDirError};
 
 /// Why [`super::run`] returned without a report.
 #[derive(Debug, thiserror::Error)]
@@ -19,8 +19,10 @@ pub enum RunError {
     /// No threads to run on.
     #[error("--threads 0 is outside the allowed range [1, inf)")]
     NoThreads,
-    /// The run directory holds another job, other model settings, or cannot be
-    /// written.
+    /// The run directory holds another job or other model settings.
+    #[error(transparent)]
+    Open(#[from] OpenError),
+    /// A file of the run directory cannot be read or written.
     #[error(transparent)]
     RunDir(#[from] RunDirError),
     /// A checkpoint of the share cannot be read; it is never replaced by a fresh start.
@@ -94,6 +96,7 @@ impl RunError {
             self,
             RunError::ArrayTask(_)
                 | RunError::NoThreads
+                | RunError::Open(_)
                 | RunError::RunDir(_)
                 | RunError::DamagedCheckpoint { .. }
                 | RunError::ForeignCheckpoint { .. }

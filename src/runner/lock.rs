@@ -213,11 +213,20 @@ pub fn task_lock_path(dir: &RunDir, i: u32, n: u32) -> PathBuf {
 mod tests {
     use super::*;
 
+    /// A fresh, empty run directory under the system temp dir, unique to `name` and
+    /// this process.
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("splash-lock-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
     /// flock locks belong to the open file, so a second acquire in the same process
     /// conflicts like a second process would.
     #[test]
     fn a_share_in_use_is_refused_and_freed_when_its_holder_ends() {
-        let dir = RunDir::new(crate::bed::test_support::scratch("lock", "share"));
+        let dir = RunDir::new(scratch("share"));
         let whole = acquire(&dir, None).unwrap();
         assert!(whole.unlocked.is_none());
         let e = acquire(&dir, None).unwrap_err();
@@ -250,7 +259,7 @@ mod tests {
     /// it probes waits it out instead of being refused.
     #[test]
     fn the_probe_names_the_holder_and_never_refuses_a_run() {
-        let dir = RunDir::new(crate::bed::test_support::scratch("lock", "probe"));
+        let dir = RunDir::new(scratch("probe"));
         assert_eq!(in_use(&dir), InUse::Unknown);
         let run = acquire(&dir, None).unwrap();
         let InUse::By(holder) = in_use(&dir) else {

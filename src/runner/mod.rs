@@ -36,7 +36,6 @@
 //! ```
 
 mod beds;
-pub mod checkpoint;
 mod error;
 pub mod lock;
 pub mod progress;
@@ -56,11 +55,11 @@ use std::time::Instant;
 
 use serde_json::{json, Value};
 
+use crate::checkpoint::Checkpoint;
 use crate::job::{sort_into_run_order, Job, ShardRef, SweepPlan};
-use crate::rundir::{self, Invocation, InvocationState, Layout, Manifest, RunDir};
+use crate::rundir::{self, Invocation, InvocationState, Manifest, RunDir};
 use crate::store;
 use crate::world;
-use checkpoint::Checkpoint;
 use progress::{Progress, Workload};
 use signals::Stop;
 
@@ -138,7 +137,7 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport, RunError> {
     if opts.threads == 0 {
         return Err(RunError::NoThreads);
     }
-    let dir = RunDir::open_for(&opts.dir, job, &plan.impact.shortcuts)?;
+    let dir = rundir::open_for(&opts.dir, job, &plan.impact.shortcuts)?;
     // Before the manifest, which records this invocation in place of the last.
     let lock = lock::acquire(&dir, opts.array_task)?;
     let mut manifest = new_manifest(job, &plan, opts);
@@ -197,7 +196,7 @@ fn new_manifest(job: &Job, plan: &SweepPlan, opts: &RunOptions) -> Manifest {
             .iter()
             .map(|b| (b.name.clone(), job.bed_key(b)))
             .collect(),
-        layout: Layout::of(plan),
+        layout: rundir::layout_of(plan),
         last_invocation: Invocation {
             host: store::host_name(),
             pid: std::process::id(),

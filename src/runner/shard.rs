@@ -4,10 +4,10 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::checkpoint::{Checkpoint, ImpactDone};
 use super::error::RunError;
 use super::{remove_spent, Ctx, ShardEnd};
 use crate::bed::Bed;
+use crate::checkpoint::{Checkpoint, ImpactDone};
 use crate::clock;
 use crate::impact::{self, record::ImpactCost, record::ImpactRecord, record::TrajectoryFrame};
 use crate::job::{Job, PlannedImpact, ShardRef, SweepPlan};

@@ -1,6 +1,6 @@
 //! `splash slurm JOB.toml`: an sbatch script that runs the sweep as a job array.
 //!
-//! Tested on a real SLURM (22.05, `tests/slurm_cluster.rs` with `tools/slurm-local.sh`),
+//! Tested on a real SLURM (22.05, `tests/slurm_cluster.rs` with `scripts/slurm-local.sh`),
 //! which showed what the script must do itself:
 //!
 //! - SLURM does not run a task again after it exits non-zero: `--requeue` only covers

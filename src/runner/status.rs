@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::checkpoint::{Checkpoint, ImpactDone};
+use crate::checkpoint::{Checkpoint, ImpactDone};
 use crate::log::partial_path;
 use crate::rundir::{Manifest, RunDir};
 

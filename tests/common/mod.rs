@@ -183,7 +183,7 @@ pub fn checkpoint_costs(dir: &Path) -> Vec<(Option<f64>, Option<f64>)> {
     let mut out = Vec::new();
     for log in final_logs(dir) {
         let ckpt = splash::rundir::checkpoint_beside(&log);
-        let ckpt = splash::runner::checkpoint::Checkpoint::read(&ckpt)
+        let ckpt = splash::checkpoint::Checkpoint::read(&ckpt)
             .unwrap()
             .unwrap();
         out.extend(ckpt.done.iter().map(|d| (d.wall_seconds, d.cpu_seconds)));

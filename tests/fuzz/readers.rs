@@ -59,7 +59,7 @@ const CHECKPOINT: Reader<Fixture> = Reader {
     name: "checkpoint",
     seeds: checkpoint_seeds,
     file_name: "shard-000.ckpt",
-    read: |_, p| Outcome::of(splash::runner::checkpoint::Checkpoint::read(p)),
+    read: |_, p| Outcome::of(splash::checkpoint::Checkpoint::read(p)),
     offsets: Offsets::No,
 };
 

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use serde_json::Value;
-use splash::log::{read_shard, read_shard_salvage, Container, LogError, LoggedImpact};
-use splash::rundir::{Manifest, RunDir};
+use splash_format::log::{read_shard, read_shard_salvage, Container, LogError, LoggedImpact};
+use splash_format::rundir::{Manifest, RunDir};
 
 use crate::BadInput;
 
@@ -206,7 +206,7 @@ fn locate(p: &Planned, source: &Source) -> Result<Option<(PathBuf, bool)>, BadIn
         let named_partial = p.path.extension().is_some_and(|e| e == "partial");
         return Ok(Some((p.path.clone(), named_partial)));
     }
-    let partial = splash::log::partial_path(&p.path);
+    let partial = splash_format::log::partial_path(&p.path);
     if partial.exists() {
         Ok(Some((partial, true)))
     } else if matches!(source, Source::Files(_)) {

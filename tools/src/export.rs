@@ -20,9 +20,9 @@ use std::fmt::Display;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use splash::impact::record::ImpactRecord;
-use splash::log::LoggedImpact;
-use splash::runner::checkpoint::{Checkpoint, ImpactDone};
+use splash_format::checkpoint::{Checkpoint, ImpactDone};
+use splash_format::log::LoggedImpact;
+use splash_format::record::ImpactRecord;
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze_logged, ImpactAnalysis};
@@ -49,7 +49,7 @@ const IDENTITY: [&str; 7] = [
 /// Columns of [`EJECTIONS_FILE`]: the impact's identity, then the grain's crossing of
 /// z_th (time since launch, centre position, velocity), its ejection angle theta_E
 /// (paper Eq. 6) and timing group (G1, G2, G3: thirds of the period from the first
-/// contact to the last ejection, [`splash::impact::timing_groups`]).
+/// contact to the last ejection, [`splash_format::record::timing_groups`]).
 pub const EJECTION_COLUMNS: [&str; 17] = [
     IDENTITY[0],
     IDENTITY[1],
@@ -238,15 +238,19 @@ impl Table {
     }
 }
 
-/// The identity fields of `a` (its ensemble id is [`splash::job::ensemble_id`]).
+/// The identity fields of `a` (its ensemble id is [`splash_format::rundir::ensemble_id`]).
 fn identity(line: &mut Line, a: &ImpactAnalysis, kind: &str) {
-    line.put(splash::job::ensemble_id(&a.bed, a.speed_m_s, a.angle_deg))
-        .put(&a.bed)
-        .put(kind)
-        .put(a.speed_m_s)
-        .put(a.angle_deg)
-        .put(a.impact_index)
-        .put(a.seed);
+    line.put(splash_format::rundir::ensemble_id(
+        &a.bed,
+        a.speed_m_s,
+        a.angle_deg,
+    ))
+    .put(&a.bed)
+    .put(kind)
+    .put(a.speed_m_s)
+    .put(a.angle_deg)
+    .put(a.impact_index)
+    .put(a.seed);
 }
 
 fn ejection_lines(a: &ImpactAnalysis, kind: &str) -> Vec<Line> {
@@ -354,7 +358,7 @@ impl Costs {
     fn of(&mut self, path: &Path, li: &LoggedImpact) -> Option<&ImpactDone> {
         if self.log != path {
             self.log = path.to_path_buf();
-            let ckpt = splash::rundir::checkpoint_beside(path);
+            let ckpt = splash_format::rundir::checkpoint_beside(path);
             self.checkpoint = Checkpoint::read(&ckpt).ok().flatten();
         }
         let s = &li.record.setup;
@@ -426,7 +430,7 @@ pub fn export(source: &Source, salvage: bool, out: &Path) -> Result<ExportOutput
     ] {
         let path = out.join(name);
         let bytes = table.finish().map_err(output(&path))?;
-        splash::store::write_atomic(&path, &bytes).map_err(output(&path))?;
+        splash_format::store::write_atomic(&path, &bytes).map_err(output(&path))?;
         files.push(path);
     }
     Ok(ExportOutput {

@@ -1,7 +1,7 @@
 //! One impact as the tools see it: its ejecta, timing groups and energies, computed from
 //! a logged [`ImpactRecord`] alone.
 //!
-//! Groups come from [`splash::impact::timing_groups`] (thirds of the ejection period from
+//! Groups come from [`splash_format::record::timing_groups`] (thirds of the ejection period from
 //! the first contact to the last ejection, paper Sect. 3.3), the same function the
 //! runner's end table uses. Energies are given two ways (`docs/model.md`):
 //! - **paper**: E_E = m n mean(|V_E|)^2 / 2, the mean speed squared (paper, Sect. 3.5,
@@ -10,7 +10,7 @@
 
 use glam::DVec3;
 use serde::Serialize;
-use splash::impact::record::{Crossing, ImpactRecord, StopRule, TrajectoryFrame};
+use splash_format::record::{Crossing, ImpactRecord, StopRule, TrajectoryFrame};
 
 use crate::data::Physics;
 
@@ -192,7 +192,7 @@ fn from_collision(c: &Crossing, at: [f64; 2]) -> f64 {
 /// Analyses one impact record with the grain mass `mass` (kg).
 pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
     let s = &record.setup;
-    let groups_idx = splash::impact::timing_groups(record);
+    let groups_idx = splash_format::record::timing_groups(record);
     let ejecta: Vec<Ejecta> = record
         .ejections
         .iter()
@@ -213,7 +213,7 @@ pub fn analyze(record: &ImpactRecord, mass: f64) -> ImpactAnalysis {
     near.ejections
         .retain(|c| from_collision(c, s.collision_point) <= FAR_FROM_COLLISION_M);
     let ejected_far = record.ejections.len() - near.ejections.len();
-    let groups_near = group_summaries(&near, &splash::impact::timing_groups(&near), mass);
+    let groups_near = group_summaries(&near, &splash_format::record::timing_groups(&near), mass);
     let all: Vec<[f64; 3]> = ejecta.iter().map(|e| e.velocity_m_s).collect();
     let whole = summarize_group(&all, mass);
     let t0 = record.impact_time.unwrap_or(0.0);
@@ -268,7 +268,7 @@ pub fn analyze_logged(
 
 #[cfg(test)]
 pub(crate) mod tests_support {
-    use splash::impact::record::{Crossing, ImpactRecord, ImpactSetup, StopRule};
+    use splash_format::record::{Crossing, ImpactRecord, ImpactSetup, StopRule};
 
     fn crossing(grain: u32, time: f64, v: [f64; 3]) -> Crossing {
         Crossing {

@@ -17,7 +17,7 @@
 //! friction a wall contact that low would count too.
 
 use glam::DVec3;
-use splash::impact::record::{ImpactRecord, TrajectoryFrame};
+use splash_format::record::{ImpactRecord, TrajectoryFrame};
 
 use crate::data::Physics;
 use crate::rethreshold::{crossing_between, Direction, Sample};
@@ -93,7 +93,7 @@ pub fn first_splash(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use splash::impact::record::Crossing;
+    use splash_format::record::Crossing;
 
     const G: f64 = 10.0;
     /// The paper's grain: d = 1 cm.

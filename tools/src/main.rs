@@ -345,7 +345,7 @@ fn run_splash_function(logs: &Logs, out: &Path) -> ExitCode {
     let doc = splash_tools::splash_function::document(&loaded, &o);
     let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
     text.push('\n');
-    if let Err(e) = splash::store::write_atomic(out, text.as_bytes()) {
+    if let Err(e) = splash_format::store::write_atomic(out, text.as_bytes()) {
         return exit_of(ToolError::write(out, e));
     }
     eprintln!(

@@ -246,7 +246,7 @@ pub fn compare_runs(
         std::fs::create_dir_all(dir).map_err(output(dir))?;
         for (name, text) in [("compare.md", &markdown), ("compare.json", &json)] {
             let p = dir.join(name);
-            splash::store::write_atomic(&p, text.as_bytes()).map_err(output(&p))?;
+            splash_format::store::write_atomic(&p, text.as_bytes()).map_err(output(&p))?;
             files.push(p);
         }
     }

@@ -519,7 +519,7 @@ pub fn write_to(f: &Figure, path: &Path) -> Result<(), ToolError> {
         }
     };
     let bytes = bytes.map_err(|e| ToolError::Output(format!("{}: {e}", path.display())))?;
-    splash::store::write_atomic(path, &bytes).map_err(|e| ToolError::write(path, e))
+    splash_format::store::write_atomic(path, &bytes).map_err(|e| ToolError::write(path, e))
 }
 
 /// `f` as a PNG file's bytes.

@@ -6,8 +6,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use serde_json::{json, Value};
-use splash::impact::record::ImpactRecord;
-use splash::log::{read_shard, read_shard_salvage, LoggedImpact};
+use splash_format::log::{read_shard, read_shard_salvage, LoggedImpact};
+use splash_format::record::ImpactRecord;
 
 use crate::data::Physics;
 use crate::impact::{analyze_logged, ImpactAnalysis};
@@ -249,8 +249,8 @@ fn stop_line(s: &mut String, li: &LoggedImpact) {
         s,
         "  stop rule: {} at {:.3} ms after {} steps (mean {:.0} active grains); {} grains left the box; {} frames every {} ms",
         match r.stop_rule {
-            splash::impact::record::StopRule::Settled => "settled",
-            splash::impact::record::StopRule::TimeCap => "time cap",
+            splash_format::record::StopRule::Settled => "settled",
+            splash_format::record::StopRule::TimeCap => "time cap",
         },
         r.end_time * 1e3,
         r.steps,

@@ -29,7 +29,7 @@ use std::collections::{HashMap, HashSet};
 
 use glam::DVec3;
 use serde::Serialize;
-use splash::impact::record::{Crossing, ImpactRecord, TrajectoryFrame};
+use splash_format::record::{Crossing, ImpactRecord, TrajectoryFrame};
 
 /// How a recomputed crossing was found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -3,7 +3,7 @@
 //! sphere. A grain's spin is constant in free flight (no torque acts on it), so the
 //! first logged frame at or after its crossing gives its spin at ejection.
 
-use splash::impact::record::{ImpactRecord, TrajectoryFrame};
+use splash_format::record::{ImpactRecord, TrajectoryFrame};
 
 /// The ejecta's rotational energy (J) with moment of inertia `inertia`, or `None` when
 /// the frames carry no spins (a frictionless run). An ejected grain not in any later

@@ -1,5 +1,5 @@
 //! Cross-validation against LAMMPS GRANULAR on the same scene, trajectory by trajectory
-//! (driven by `tools/crosscheck-lammps.sh`).
+//! (driven by `scripts/crosscheck-lammps.sh`).
 //!
 //! Both codes start from one exported state and write the same traces, so every
 //! observable is computed by one function from either code's output:
@@ -13,7 +13,7 @@
 //!    stop) and writes `splash/`: `incident.txt` (every step: step, x, y, z, vx, vy, vz
 //!    of the incident grain), `probe.txt` (every `every` steps: step, total kinetic
 //!    energy, bed grains above z_th) and `above.txt` (every `every` steps: the LAMMPS
-//!    ids of the bed grains above z_th). `tools/crosscheck-lammps.in` writes the same
+//!    ids of the bed grains above z_th). `scripts/crosscheck-lammps.in` writes the same
 //!    into `lammps/` (the last as a LAMMPS dump).
 //! 3. [`compare`] prints the two side by side at chosen times and, over several impacts,
 //!    the ensemble means with standard errors.

@@ -248,7 +248,7 @@ pub fn write_impact_folder(dir: &Path, setup: &CrossSetup, initial: &Bed) -> Res
     fs::write(&json_path, json + "\n").map_err(CrossError::io("writing", &json_path))?;
     let p = &setup.params;
     let env = format!(
-        "# LAMMPS variables of this impact (tools/crosscheck-lammps.in)\n\
+        "# LAMMPS variables of this impact (scripts/crosscheck-lammps.in)\n\
          inc={}\nzth={:e}\nnsteps={}\nevery={}\ndt={:e}\nkn={:e}\ndamp_model={}\ndamp_coeff={:e}\ng={:e}\nL={:e}\nskin={:e}\n",
         setup.incident_id(),
         setup.z_th,

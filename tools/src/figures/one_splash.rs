@@ -21,12 +21,12 @@
 use std::collections::HashMap;
 
 use plotters::style::RGBColor;
-use splash::impact::record::{ImpactRecord, TrajectoryFrame};
+use splash_format::record::{ImpactRecord, TrajectoryFrame};
 
 use super::series::GROUP_COLORS;
 use crate::data::Physics;
 use crate::plot::{Figure, Line, Marker, Panel, Series};
-use splash::log::Container;
+use splash_format::log::Container;
 
 /// Metres to centimetres, the pictures' length unit.
 const CM: f64 = 100.0;
@@ -108,7 +108,7 @@ fn scene(
     container: Option<Container>,
 ) -> Scene {
     let gravity = p.gravity_m_s2;
-    let groups = splash::impact::timing_groups(record);
+    let groups = splash_format::record::timing_groups(record);
     let mut counts = [0; 3];
     let mut slot: HashMap<u32, usize> = HashMap::new();
     let mut tracks: Vec<Track> = Vec::new();

@@ -2,7 +2,7 @@
 //! energies, the normalised speeds and their fits, and the late ejections.
 
 use serde::Serialize;
-use splash::impact::record::StopRule;
+use splash_format::record::StopRule;
 
 use super::ensemble::{core, energies, mean_of, Ensemble};
 use super::groups::{g1_share_of, g1_share_stderr, group_stats, normalised_component, GroupStats};

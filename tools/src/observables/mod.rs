@@ -113,7 +113,7 @@ pub fn observables(ens: &[Ensemble], p: &Physics, sc: &Scales) -> Observables {
 pub(crate) mod test_support {
     use super::*;
     use crate::impact::{Ejecta, GroupSummary, ImpactAnalysis};
-    use splash::impact::record::StopRule;
+    use splash_format::record::StopRule;
 
     pub(crate) const P: Physics = Physics {
         mass_kg: 1e-4,
@@ -176,7 +176,7 @@ mod tests {
     use super::test_support::{fake, P};
     use super::*;
     use crate::impact::analyze;
-    use splash::impact::record::ImpactRecord;
+    use splash_format::record::ImpactRecord;
 
     #[test]
     fn ejection_law_is_recovered_from_exact_ensemble_means() {

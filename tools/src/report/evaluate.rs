@@ -271,6 +271,7 @@ mod tests {
             fingerprint: None,
             splash_version: None,
             splash_commit: None,
+            builds: Vec::new(),
             model: ModelSetup {
                 mass_kg: Some(1e-4),
                 radius_m: Some(0.005),

@@ -5,8 +5,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use splash::impact::record::ImpactRecord;
-use splash::log::LoggedImpact;
+use splash_format::log::LoggedImpact;
+use splash_format::record::ImpactRecord;
 
 use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze_logged, ImpactAnalysis};
@@ -87,8 +87,11 @@ pub struct Loaded {
     /// second landing) and the impacts they were in.
     pub second_splash: Option<SecondSplash>,
     pub job_fingerprint: Option<String>,
-    /// The job meta of the first log read (every log of a run carries the same).
+    /// The job meta of the first log read (every log of a run carries the same job).
     pub job_meta: Option<serde_json::Value>,
+    /// Each build that wrote some of the logs, as `VERSION commit COMMIT`, sorted: a
+    /// sweep stopped and resumed by another build has more than one.
+    pub builds: Vec<String>,
     /// The run directory, when the logs came from one.
     pub run_dir: Option<PathBuf>,
     /// Each bed's heights, as logged (before any re-threshold).
@@ -162,6 +165,7 @@ pub fn load(source: &Source, opts: &LoadOptions) -> Result<Loaded, BadInput> {
         second_splash: reading.second_splash,
         job_fingerprint: reading.fingerprint,
         job_meta: reading.job_meta,
+        builds: reading.builds.into_iter().collect(),
         run_dir: match source {
             Source::RunDir(d) => Some(d.clone()),
             Source::Files(_) => None,
@@ -204,6 +208,7 @@ struct Reading<'o> {
     second_splash: Option<SecondSplash>,
     fingerprint: Option<String>,
     job_meta: Option<serde_json::Value>,
+    builds: std::collections::BTreeSet<String>,
     bed_heights: std::collections::BTreeMap<String, Vec<[f64; 3]>>,
     files: HashMap<ImpactKey, PathBuf>,
 }
@@ -222,6 +227,7 @@ impl<'o> Reading<'o> {
             second_splash: opts.first_splash_only.then(SecondSplash::default),
             fingerprint: None,
             job_meta: None,
+            builds: Default::default(),
             bed_heights: Default::default(),
             files: HashMap::new(),
         }
@@ -236,6 +242,12 @@ impl<'o> Reading<'o> {
         if self.job_meta.is_none() {
             self.job_meta = Some(li.job_meta.clone());
         }
+        let build = |k: &str| li.job_meta[k].as_str().unwrap_or("?").to_string();
+        self.builds.insert(format!(
+            "{} commit {}",
+            build("splash_version"),
+            build("splash_commit")
+        ));
         let s = &li.record.setup;
         self.bed_heights.entry(s.bed.clone()).or_default().push([
             s.surface,

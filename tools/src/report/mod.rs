@@ -178,7 +178,7 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Too
             (SUMMARY_FILE, &summary_text),
         ] {
             let p = dir.join(name);
-            splash::store::write_atomic(&p, text.as_bytes())
+            splash_format::store::write_atomic(&p, text.as_bytes())
                 .map_err(|e| ToolError::write(&p, e))?;
             files.push(p);
         }
@@ -203,5 +203,5 @@ pub fn observables_of(
 
 /// Whether `p` looks like a run directory (has a manifest).
 pub fn is_run_dir(p: &Path) -> bool {
-    p.join(splash::rundir::MANIFEST_FILE).exists()
+    p.join(splash_format::rundir::MANIFEST_FILE).exists()
 }

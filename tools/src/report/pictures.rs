@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use splash::impact::record::ImpactRecord;
+use splash_format::record::ImpactRecord;
 
 use super::Loaded;
 use crate::data::container;
@@ -45,7 +45,7 @@ fn caption(e: &Ensemble, a: &ImpactAnalysis, n_mean: f64) -> String {
 /// The record to draw: the logged one, or with ejection recomputed at the report's
 /// threshold height when the report re-thresholds, and its first splash alone when the
 /// report reads first splashes only.
-fn record_at(loaded: &Loaded, li: &splash::log::LoggedImpact) -> ImpactRecord {
+fn record_at(loaded: &Loaded, li: &splash_format::log::LoggedImpact) -> ImpactRecord {
     let p = &loaded.physics;
     let record = if loaded.rethresholded {
         rethreshold(

@@ -144,6 +144,8 @@ pub struct Setup {
     pub splash_version: Option<String>,
     /// The commit of splash that ran it, where the logs record one.
     pub splash_commit: Option<String>,
+    /// Every build that wrote some of the logs, where more than one did (`Loaded::builds`).
+    pub builds: Vec<String>,
     pub model: ModelSetup,
     pub beds: Vec<BedSetup>,
     pub speeds_m_s: Vec<f64>,
@@ -218,6 +220,11 @@ impl Setup {
             fingerprint: l.job_fingerprint.clone(),
             splash_version: s(&meta, "splash_version"),
             splash_commit: s(&meta, "splash_commit").or_else(|| s(&meta, "commit")),
+            builds: if l.builds.len() > 1 {
+                l.builds.clone()
+            } else {
+                Vec::new()
+            },
             model: ModelSetup {
                 mass_kg: f(params, "mass"),
                 radius_m: f(params, "radius"),
@@ -324,7 +331,8 @@ fn bed_stats(run_dir: Option<&Path>) -> Vec<(String, Value)> {
     let Some(dir) = run_dir else {
         return Vec::new();
     };
-    let Ok(m) = splash::rundir::Manifest::read(&splash::rundir::RunDir::new(dir)) else {
+    let Ok(m) = splash_format::rundir::Manifest::read(&splash_format::rundir::RunDir::new(dir))
+    else {
         return Vec::new();
     };
     m.beds
@@ -387,10 +395,14 @@ pub fn markdown(s: &mut String, st: &Setup) {
         st.job.as_deref().unwrap_or("?"),
         st.fingerprint.as_deref().unwrap_or("?"),
         st.splash_version.as_deref().unwrap_or("?"),
-        st.splash_commit.as_ref().map_or(
-            ", commit not recorded in the logs".to_string(),
-            |c| format!(", commit {c}")
-        )
+        match (&st.splash_commit, st.builds.len()) {
+            (_, n) if n > 1 => format!(
+                " (the sweep was resumed across {n} builds: {})",
+                st.builds.join("; ")
+            ),
+            (Some(c), _) => format!(", commit {c}"),
+            (None, _) => ", commit not recorded in the logs".to_string(),
+        }
     );
     let m = &st.model;
     let law = match &m.friction {

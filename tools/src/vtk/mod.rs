@@ -24,8 +24,8 @@ mod xml;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use splash::impact::record::{ImpactRecord, TrajectoryFrame};
-use splash::log::Container;
+use splash_format::log::Container;
+use splash_format::record::{ImpactRecord, TrajectoryFrame};
 
 use crate::data::{container, Physics};
 use crate::replay::read_one_impact;
@@ -55,7 +55,7 @@ pub const GROUP_NONE: i32 = 0;
 
 /// Timing group (1-3) of every ejected grain of `record`, and the incident grain's -1.
 fn group_of_grains(record: &ImpactRecord) -> HashMap<u32, i32> {
-    let groups = splash::impact::timing_groups(record);
+    let groups = splash_format::record::timing_groups(record);
     let mut map: HashMap<u32, i32> = record
         .ejections
         .iter()
@@ -142,7 +142,7 @@ pub fn stem(record: &ImpactRecord) -> String {
 /// Every VTK file is written atomically, like the tools' other outputs: a viewer that
 /// has an earlier export open never reads a half-written frame.
 fn write(path: &Path, text: &str) -> Result<(), ToolError> {
-    splash::store::write_atomic(path, text.as_bytes()).map_err(|e| ToolError::write(path, e))
+    splash_format::store::write_atomic(path, text.as_bytes()).map_err(|e| ToolError::write(path, e))
 }
 
 /// What writing the frames gave: the collection's entries and the point counts.
