@@ -432,12 +432,15 @@ fn a_partial_shard_of_another_build_resumes() {
     std::mem::forget(w);
     let (mut w, recovered) =
         ShardWriter::resume(&path, &built("bbbbbbbbbbbb"), &boxed()).expect("resume");
-    assert_same(&recovered, &impacts[..1]);
+    assert_eq!(recovered.len(), 1);
+    assert_eq!(recovered[0].record, impacts[0].0);
+    assert_eq!(recovered[0].job_meta["splash_commit"], "aaaaaaaaaaaa");
     w.write_impact(&impacts[1].0, &impacts[1].1, DT)
         .expect("write");
     w.finish().expect("finish");
     let read = read_shard(&path).expect("read");
     assert_eq!(read.len(), 2);
+    assert_eq!(read[0].record, impacts[0].0);
     assert_eq!(read[1].job_meta["splash_commit"], "bbbbbbbbbbbb");
 }
 

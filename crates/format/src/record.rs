@@ -146,7 +146,7 @@ const BUILD: [&str; 2] = ["splash_version", "splash_commit"];
 /// Whether a record read back (`recorded`: impact options, a shard log's job meta; a
 /// JSON object holding the engine's `Shortcuts` under `acceleration`) is `ours`, once
 /// the retired fields holding their only recorded value are dropped from its settings
-/// and the build's keys ([`BUILD`]) from both.
+/// and the build's keys (`splash_version`, `splash_commit`) from both.
 pub fn records_match(recorded: &Value, ours: &Value) -> bool {
     if recorded == ours {
         return true;
