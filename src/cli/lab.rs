@@ -1,5 +1,5 @@
-//! The lab's commands: `splash speed-vs-error`, `bench`, `bench-logging` and
-//! `crosscheck` (the harnesses of [`splash::lab`]).
+//! The lab's commands: `splash bench`, `bench-logging` and `crosscheck` (the
+//! harnesses of [`splash::lab`]), and the retired `speed-vs-error`'s refusal.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -7,146 +7,31 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use splash::bed::{self, Bed, PourOptions};
 use splash::impact::{self, ImpactOptions};
-use splash::lab::{bench as harness, crosscheck as cross, memory, speed_vs_error as sve};
+use splash::lab::{bench as harness, crosscheck as cross, memory};
 use splash::model::contact::Arithmetic;
 use splash::model::friction::FrictionModel;
 
 use splash::job::ranges::{self, End, Range};
 
-use super::{check_flag, check_int_flag, check_threads, refuse, OrBadInput};
+use super::{check_flag, check_threads, refuse, OrBadInput};
 
-/// `splash speed-vs-error`.
+/// `splash speed-vs-error`, retired: any arguments are taken and refused with the
+/// way to the job that replaces it.
 #[derive(clap::Args)]
 pub struct SpeedVsErrorArgs {
-    #[arg(long)]
-    bed: PathBuf,
-    /// Results folder (results.jsonl is appended; a re-run resumes).
-    #[arg(long, default_value = "runs/speed-vs-error")]
-    dir: PathBuf,
-    #[arg(long, default_value_t = 25.0)]
-    speed: f64,
-    #[arg(long, value_delimiter = ',', default_value = "10,90")]
-    angles: Vec<f64>,
-    /// Impacts per angle, in [1, 100000] (as `impacts_per_ensemble`).
-    #[arg(long, default_value_t = 30)]
-    impacts: u32,
-    /// Start at this impact index (run FIRST..IMPACTS-1): a second process can take
-    /// the last impacts of the same setting and angle while the first works upward;
-    /// each skips the impacts the other has finished (where they meet, a few may run
-    /// twice: the table counts each once).
-    #[arg(long, default_value_t = 0)]
-    first_impact: u32,
-    #[arg(long, default_value_t = 0.2)]
-    max_time: f64,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Run only these settings (comma-separated names, as in the table; default all).
-    /// Two processes may share --dir when their angles or settings do not overlap.
-    #[arg(long, value_delimiter = ',')]
-    settings: Vec<String>,
-    /// Worker threads per impact (default: every core). One per process, with one
-    /// process per core, gives the most impacts per hour.
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Print the table of what is in --dir and run nothing.
-    #[arg(long)]
-    table_only: bool,
-    /// Compare with this setting instead of the reference (its name, as in the table).
-    #[arg(long, default_value = "reference")]
-    baseline: String,
-    #[arg(long)]
-    json: bool,
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+    _args: Vec<String>,
 }
 
-/// Runs (or resumes) the paired ensemble and prints the table against the baseline.
-pub fn speed_vs_error(args: SpeedVsErrorArgs) -> Result<ExitCode> {
-    check_speed_vs_error(&args)?;
-    let rows = if args.table_only {
-        sve::read_rows(&args.dir)
-            .with_context(|| format!("reading {}", args.dir.display()))
-            .or_bad_input()?
-    } else {
-        run_speed_vs_error(&args)?
-    };
-    let lines = sve::table_against(&rows, &args.baseline);
-    if args.json {
-        super::print_json(&serde_json::json!({ "rows": lines }))?;
-    } else {
-        print!("{}", sve::format_against(&lines, &args.baseline));
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-fn check_speed_vs_error(args: &SpeedVsErrorArgs) -> Result<()> {
-    check_flag("--speed", &ranges::SPEED_M_S, args.speed)?;
-    for &a in &args.angles {
-        check_flag("--angles", &ranges::ANGLE_DEG, a)?;
-    }
-    check_flag("--max-time", &ranges::MAX_TIME_S, args.max_time)?;
-    check_int_flag(
-        "--impacts",
-        &ranges::IMPACTS_PER_ENSEMBLE,
-        args.impacts.into(),
-    )?;
-    let known = sve::setting_names();
-    if !known.contains(&args.baseline.as_str()) {
-        return Err(refuse(format!(
-            "--baseline {:?} is not a setting; allowed: {}",
-            args.baseline,
-            known.join(", ")
-        )));
-    }
-    if let Some(s) = args.settings.iter().find(|s| !known.contains(&s.as_str())) {
-        return Err(refuse(format!(
-            "--settings {s:?} is not a setting; allowed: {}",
-            known.join(", ")
-        )));
-    }
-    check_threads("--threads", args.threads)?;
-    let (first, impacts) = (args.first_impact, args.impacts);
-    if first >= impacts {
-        return Err(refuse(format!(
-            "--first-impact {first} is outside the allowed range [0, {}] (--impacts {impacts})",
-            impacts.saturating_sub(1)
-        )));
-    }
-    Ok(())
-}
-
-/// Pins the ensemble in `--dir` (refusing a folder of another one) and runs what is left.
-fn run_speed_vs_error(args: &SpeedVsErrorArgs) -> Result<Vec<sve::Row>> {
-    let path = &args.bed;
-    let b = super::bed::read_bed(path)?;
-    // Refuse, before anything runs, an angle whose start falls outside the box.
-    for &a in &args.angles {
-        impact::check_launch_fits(&b.params, args.speed, a)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
-            .or_bad_input()?;
-    }
-    let bytes = std::fs::read(path)
-        .with_context(|| path.display().to_string())
-        .or_bad_input()?;
-    let ensemble = sve::Ensemble::with_these_settings(
-        crc32fast::hash(&bytes),
-        args.speed,
-        args.max_time,
-        args.seed,
-    );
-    match sve::pin_ensemble(&args.dir, &ensemble) {
-        Err(e) if e.is_bad_input() => return Err(e).or_bad_input(),
-        pinned => pinned?,
-    }
-    let plan = sve::Plan {
-        speed: args.speed,
-        angles: &args.angles,
-        first_impact: args.first_impact,
-        impacts: args.impacts,
-        max_time: args.max_time,
-        seed: args.seed,
-        only: &args.settings,
-    };
-    super::in_pool(args.threads, || sve::run(&b, &args.dir, &plan))?
-        .with_context(|| format!("writing {}", args.dir.display()))
+/// Refuses, naming what replaces the command.
+pub fn speed_vs_error(_: SpeedVsErrorArgs) -> Result<ExitCode> {
+    Err(refuse(
+        "`splash speed-vs-error` is retired: speed against error is a job whose \
+         [[setting]] tables name the settings (jobs/speed-vs-error-9k.toml); run it with \
+         `splash run JOB --dir D` (checkpointed and resumable like any sweep) and print \
+         the table with `splash-tools compare D --baseline reference`"
+            .to_string(),
+    ))
 }
 
 /// `splash bench`.

@@ -1,5 +1,5 @@
 //! The subcommands of `splash`, one module per group: [`run`] (run, status, slurm),
-//! [`bed`], [`impact`], [`lab`] (speed-vs-error, bench, bench-logging, crosscheck) and
+//! [`bed`], [`impact`], [`lab`] (bench, bench-logging, crosscheck) and
 //! [`validate`]. Each parses its flags, checks them, calls the library and prints; the
 //! library never sees a flag.
 //!
@@ -47,7 +47,9 @@ enum Command {
     Bed(bed::BedCommand),
     /// Run one impact on a bed and print its observables.
     Impact(impact::ImpactArgs),
-    /// Accelerated settings against the reference on one ensemble (resumable).
+    /// Retired: speed against error is a job with [[setting]] tables
+    /// (jobs/speed-vs-error-9k.toml) and `splash-tools compare RUN --baseline NAME`.
+    #[command(hide = true)]
     SpeedVsError(lab::SpeedVsErrorArgs),
     /// Throughput of the impact phase: grain-steps per second.
     Bench(lab::BenchArgs),

@@ -65,11 +65,20 @@ fn default_dir(job: &Job) -> PathBuf {
     PathBuf::from("runs").join(&job.name)
 }
 
+/// The job at `path`, its deprecation warnings printed on stderr.
+fn load_job(path: &Path) -> Result<Job> {
+    let (job, warnings) = Job::load_with_warnings(path).or_bad_input()?;
+    for w in warnings {
+        eprintln!("splash: warning: {w}");
+    }
+    Ok(job)
+}
+
 /// `splash run`: exit 0 when the share is complete, 1 when a shard or the run failed,
 /// 2 on bad input (nothing run), 3 when a signal stopped it (checkpointed; re-run to
 /// resume).
 pub fn run(args: RunArgs) -> Result<ExitCode> {
-    let job = Job::load(&args.job).or_bad_input()?;
+    let job = load_job(&args.job)?;
     let opts = run_options(&args, &job)?;
     let report = match runner::run(&job, &opts) {
         Ok(r) => r,
@@ -272,7 +281,7 @@ fn print_status(
 
 /// `splash slurm`: prints the sbatch script.
 pub fn slurm(args: SlurmArgs) -> Result<ExitCode> {
-    let job = Job::load(&args.job).or_bad_input()?;
+    let job = load_job(&args.job)?;
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let dir = args.dir.clone().unwrap_or_else(|| default_dir(&job));
     let shards = job.plan().shard_count() as u32;

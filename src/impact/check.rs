@@ -6,7 +6,7 @@ use super::active_set::ActiveSet;
 use super::saved::Saved;
 use super::shortcuts::{ReachEnergy, StopRuleKind};
 use super::{ImpactError, ImpactOptions};
-use crate::impact::record::StopRule;
+use crate::impact::record::{ReachWatch, StopRule};
 use crate::store::{Decoder, Encoder};
 use crate::world::{Neighbourhood, Status, World};
 
@@ -139,23 +139,14 @@ fn fall_time(height: f64, vz: f64, g: f64) -> f64 {
     (vz + (vz * vz + 2.0 * g * height).sqrt()) / g
 }
 
-/// When the reach rule found the bed quiet (no grain in contact can still reach z_th)
-/// and spent (no grain at all can), first: for an impact that runs on regardless, to
-/// count the ejections the rule would have missed.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ReachWatch {
-    pub bed_quiet_s: Option<f64>,
-    pub spent_s: Option<f64>,
-}
-
-impl ReachWatch {
-    /// Notes what `reach`, taken at `time`, found.
-    pub(crate) fn note(&mut self, reach: &Reach, time: f64) {
-        if !reach.bed {
-            self.bed_quiet_s.get_or_insert(time);
-            if !reach.flight {
-                self.spent_s.get_or_insert(time);
-            }
+/// Notes in `watch` what `reach`, taken at `time`, found: when the reach rule first
+/// found the bed quiet (no grain in contact can still reach z_th) and spent (no grain
+/// at all can).
+pub(crate) fn note(watch: &mut ReachWatch, reach: &Reach, time: f64) {
+    if !reach.bed {
+        watch.bed_quiet_s.get_or_insert(time);
+        if !reach.flight {
+            watch.spent_s.get_or_insert(time);
         }
     }
 }

@@ -42,10 +42,10 @@ use crate::model::contact::NormalModel;
 use crate::model::friction::FrictionModel;
 use crate::world::{Status, World};
 use active_set::ActiveSet;
-pub use check::ReachWatch;
 use check::{Decision, Reach, StopCheck, Survey};
 use detector::Detector;
 use glam::DVec3;
+pub use record::ReachWatch;
 use record::{ImpactCost, ImpactRecord, ImpactSetup, StopRule, TrajectoryFrame};
 use recorder::Recorder;
 use serde::{Deserialize, Serialize};
@@ -129,9 +129,10 @@ pub struct ImpactRun<'b> {
     stop: StopCheck,
     /// The last check's reach (kept to reuse its memory).
     reach: Reach,
-    /// When the reach rule would have acted, while watched ([`ImpactRun::watch_reach`]).
+    /// When the reach rule would have acted, in an impact that runs on past it
+    /// ([`Shortcuts::run_on`]).
     watch: Option<ReachWatch>,
-    /// Whether the impact runs on to the cap past its stop rule ([`ImpactRun::run_on`]).
+    /// Whether the impact runs on to the cap past its stop rule ([`Shortcuts::run_on`]).
     run_on: bool,
     tally: Tally,
     /// Where the work after the last ejection starts (the cost's tail).
@@ -266,8 +267,8 @@ impl<'b> ImpactRun<'b> {
             recorder: Recorder::new(opts.sample_interval, opts.model.is_some()),
             stop: StopCheck::new(opts),
             reach: Reach::default(),
-            watch: None,
-            run_on: false,
+            watch: opts.shortcuts.run_on.then(ReachWatch::default),
+            run_on: opts.shortcuts.run_on,
             tally: Tally::new(&world, started),
             tail: TailMark::start(),
             audit: None,
@@ -287,26 +288,6 @@ impl<'b> ImpactRun<'b> {
     /// The audit so far, when enabled.
     pub fn audit(&self) -> Option<&Audit> {
         self.audit.as_ref()
-    }
-
-    /// Takes the reach rule at every check once the incident grain has hit, whatever
-    /// the stop rule, and notes when it first found the bed quiet and spent (for the
-    /// lab: not saved with the impact's state).
-    pub fn watch_reach(&mut self) {
-        self.watch = Some(ReachWatch::default());
-    }
-
-    /// Runs on to the time cap past the stop rule, with the reach rule watched: the
-    /// ejections after the watch found the impact spent are those the rule misses (for
-    /// the lab: not saved with the impact's state).
-    pub fn run_on(&mut self) {
-        self.run_on = true;
-        self.watch_reach();
-    }
-
-    /// What the watch found, when watched.
-    pub fn reach_watch(&self) -> Option<ReachWatch> {
-        self.watch
     }
 
     /// Simulated time so far (s).
@@ -367,7 +348,7 @@ impl<'b> ImpactRun<'b> {
             self.take_reach();
             let now = self.world.time();
             if let Some(w) = self.watch.as_mut() {
-                w.note(&self.reach, now);
+                check::note(w, &self.reach, now);
             }
         }
         if self.debug {
@@ -465,6 +446,7 @@ impl<'b> ImpactRun<'b> {
             steps: self.tally.steps,
             mean_active_grains: self.tally.active_sum / self.tally.steps.max(1) as f64,
             grains_left: self.tally.grains_left,
+            run_on: self.watch,
         };
         (record, frames, cost)
     }

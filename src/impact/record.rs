@@ -77,6 +77,21 @@ pub struct ImpactRecord {
     pub mean_active_grains: f64,
     /// Grains that left the container over a wall's top (removed from the scene).
     pub grains_left: u32,
+    /// In an impact run on to the cap past its stop rule (a `run_on` setting), when the
+    /// reach rule would have acted; absent otherwise (and in records made before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_on: Option<ReachWatch>,
+}
+
+/// When the reach rule, taken at every check of an impact that runs on past it, first
+/// found the bed quiet (no grain in contact could still reach z_th: the bed sleeps)
+/// and the impact spent (no grain at all could: the rule would have ended it), in s
+/// since launch; `None` where it never did. The ejections after `spent_s` are those
+/// the rule misses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReachWatch {
+    pub bed_quiet_s: Option<f64>,
+    pub spent_s: Option<f64>,
 }
 
 /// States of the logged grains at one sampling time.

@@ -53,6 +53,12 @@ pub struct Shortcuts {
     /// before the field existed read as f64, the arithmetic they ran with.
     #[serde(default, skip_serializing_if = "Arithmetic::is_f64")]
     pub contact_arithmetic: Arithmetic,
+    /// Run on to the time cap past the stop rule, with the reach rule watched at every
+    /// check: the record notes when it first found the impact spent, and the ejections
+    /// after that are those the rule would have missed (a job's `run_on` setting).
+    /// Records made before the field existed read as false, the rule they ran with.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub run_on: bool,
 }
 
 /// What kinetic energy the reach rule lets a grain in contact rise on.
@@ -121,6 +127,7 @@ impl Shortcuts {
             clearance_budgets: true,
             reach_energy: ReachEnergy::Pooled,
             contact_arithmetic: Arithmetic::F64,
+            run_on: false,
         }
     }
 
@@ -140,6 +147,7 @@ impl Shortcuts {
             clearance_budgets: false,
             reach_energy: ReachEnergy::Pooled,
             contact_arithmetic: Arithmetic::F64,
+            run_on: false,
         }
     }
 }

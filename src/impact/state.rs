@@ -58,6 +58,11 @@ impl<'b> ImpactRun<'b> {
         for part in self.parts() {
             part.save(&mut e);
         }
+        // Only a run-on impact watches the reach rule: other states keep their format.
+        if let Some(w) = &self.watch {
+            e.opt_f64(w.bed_quiet_s);
+            e.opt_f64(w.spent_s);
+        }
         e.buf
     }
 
@@ -87,6 +92,10 @@ impl<'b> ImpactRun<'b> {
         let mut run = ImpactRun::assemble(bed, opts, world, started);
         for part in run.parts_mut() {
             part.restore(&mut d, grains)?;
+        }
+        if let Some(w) = run.watch.as_mut() {
+            w.bed_quiet_s = d.opt_f64()?;
+            w.spent_s = d.opt_f64()?;
         }
         d.finish()?;
         run.tail = TailMark::unknown(run.detector.crossings.ejections.len());

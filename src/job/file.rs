@@ -7,7 +7,7 @@ use std::path::Path;
 
 use super::error::toml_error;
 use super::validate::Check;
-use super::{BedSource, BedSpec, BedSpecKind, ImpactMode, ImpactSection, Job, JobError};
+use super::{BedSource, BedSpec, BedSpecKind, ImpactMode, ImpactSection, Job, JobError, Setting};
 use crate::model::contact::{Arithmetic, NormalModel, SdsRolling};
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
@@ -47,6 +47,34 @@ pub(super) struct JobFile {
     // fingerprint it had before the section existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     model: Option<ModelFile>,
+    // Absent without settings, so that such a job keeps its fingerprint.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    setting: Vec<Setting>,
+}
+
+impl JobFile {
+    /// A warning for each deprecated field the file sets, naming the file.
+    fn deprecations(&self, source: &Path) -> Vec<String> {
+        let ke = self.impact.ke_stop_fraction.map(|_| {
+            format!(
+                "{}: field `impact.ke_stop_fraction` is deprecated and will be refused: \
+                 neither mode reads it (only a setting's `stop_rule = \"kinetic-energy\"` \
+                 does, at the default 1e-3); remove it",
+                source.display()
+            )
+        });
+        ke.into_iter().collect()
+    }
+
+    /// The form `to_toml` writes: the normalised form less `impact.ke_stop_fraction`
+    /// at its default (deprecated, so a job as run does not spell it; the fingerprint
+    /// still hashes it, as it always did).
+    pub(super) fn without_default_ke(mut self) -> JobFile {
+        if self.impact.ke_stop_fraction == Some(DEFAULT_KE_STOP_FRACTION) {
+            self.impact.ke_stop_fraction = None;
+        }
+        self
+    }
 }
 
 /// The `[model]` section: the tangential-contact option (`model::friction`).
@@ -141,11 +169,17 @@ impl Job {
     /// Reads, parses and validates a job file; also checks that every `kind = "file"`
     /// bed's file exists. Nothing should run unless this returns `Ok`.
     pub fn load(path: &Path) -> Result<Job, JobError> {
+        Job::load_with_warnings(path).map(|(job, _)| job)
+    }
+
+    /// [`Job::load`], with a warning for each deprecated field the file sets (what a
+    /// command prints before it runs the job).
+    pub fn load_with_warnings(path: &Path) -> Result<(Job, Vec<String>), JobError> {
         let text = std::fs::read_to_string(path).map_err(|source| JobError::Read {
             file: path.to_path_buf(),
             source,
         })?;
-        let job = Job::parse(&text, path)?;
+        let (job, warnings) = Job::parse_with_warnings(&text, path)?;
         for (i, bed) in job.beds.iter().enumerate() {
             if let Some(p) = job.bed_file_path(bed) {
                 if !p.is_file() {
@@ -159,16 +193,22 @@ impl Job {
                 }
             }
         }
-        Ok(job)
+        Ok((job, warnings))
     }
 
     /// Parses and validates job text; `source` names the file in errors and anchors
     /// relative bed paths. Does not touch the file system.
     pub fn parse(text: &str, source: &Path) -> Result<Job, JobError> {
+        Job::parse_with_warnings(text, source).map(|(job, _)| job)
+    }
+
+    /// [`Job::parse`], with a warning for each deprecated field the text sets.
+    pub fn parse_with_warnings(text: &str, source: &Path) -> Result<(Job, Vec<String>), JobError> {
         let raw: JobFile = toml::from_str(text).map_err(|e| toml_error(source, text, &e))?;
+        let warnings = raw.deprecations(source);
         let job = Job::from_raw(raw, source)?;
         job.validate()?;
-        Ok(job)
+        Ok((job, warnings))
     }
 
     /// Resolves defaults and checks what only the raw form shows (a field the bed kind
@@ -203,6 +243,7 @@ impl Job {
             params,
             model,
             normal,
+            settings: raw.setting,
             source: source.to_path_buf(),
         })
     }
@@ -223,6 +264,7 @@ impl Job {
             impact: ImpactFile::of(&self.impact),
             params: ParamsFile::of(&self.params),
             model: ModelFile::of(self.model.as_ref(), &self.normal),
+            setting: self.settings.clone(),
         }
     }
 }

@@ -89,15 +89,18 @@ mod location;
 mod normal;
 pub mod plan;
 pub mod ranges;
+mod setting;
 mod validate;
 
 pub use bed::{BedSource, BedSpec, BedSpecKind};
 pub use error::{JobError, TomlError};
 pub use impact_section::{ImpactMode, ImpactSection, ImpactSettings};
 pub use plan::{
-    ensemble_id, impact_seed, name_hash, sort_into_run_order, splitmix64, ImpactId, PlanError,
-    PlannedEnsemble, PlannedImpact, Shard, ShardRef, SweepPlan,
+    ensemble_id, impact_seed, name_hash, setting_ensemble_id, sort_into_run_order, splitmix64,
+    ImpactId, PlanError, PlannedEnsemble, PlannedImpact, PlannedSetting, Shard, ShardRef,
+    SweepPlan,
 };
+pub use setting::{Setting, StopRuleName, MAX_SETTINGS, MAX_SETTING_NAME};
 
 use crate::model::contact::NormalModel;
 use crate::model::friction::FrictionModel;
@@ -138,6 +141,9 @@ pub struct Job {
     pub model: Option<FrictionModel>,
     /// The `[model]` section's normal contact law (default: the paper's).
     pub normal: NormalModel,
+    /// The `[[setting]]` tables, in the file's order (none: every ensemble runs the
+    /// `[impact]` mode, as before settings existed).
+    pub settings: Vec<Setting>,
     /// The file the job was read from (not part of the fingerprint).
     pub source: PathBuf,
 }
@@ -147,6 +153,14 @@ impl Job {
     /// impact shares (see [`plan`]). A pure function of the job.
     pub fn plan(&self) -> SweepPlan {
         let beds: Vec<&str> = self.beds.iter().map(|b| b.name.as_str()).collect();
+        let settings: Vec<PlannedSetting> = self
+            .settings
+            .iter()
+            .map(|s| PlannedSetting {
+                name: s.name.clone(),
+                shortcuts: s.shortcuts(&self.impact),
+            })
+            .collect();
         plan::build(
             &self.name,
             self.fingerprint(),
@@ -154,6 +168,7 @@ impl Job {
             &beds,
             &self.speeds_m_s,
             &self.angles_deg,
+            &settings,
             self.impacts_per_ensemble,
             self.shard_size,
             ImpactSettings::of(self),
@@ -166,11 +181,15 @@ impl fmt::Display for Job {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "job {}: {} beds x {} speeds x {} angles x {} impacts ({} per shard), fingerprint {}",
+            "job {}: {} beds x {} speeds x {} angles{} x {} impacts ({} per shard), fingerprint {}",
             self.name,
             self.beds.len(),
             self.speeds_m_s.len(),
             self.angles_deg.len(),
+            match self.settings.len() {
+                0 => String::new(),
+                n => format!(" x {n} settings"),
+            },
             self.impacts_per_ensemble,
             self.shard_size,
             self.fingerprint()

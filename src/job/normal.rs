@@ -14,10 +14,10 @@ impl Job {
         serde_json::to_value(self.to_file()).expect("a job serialises")
     }
 
-    /// The normalised job as TOML (every default written out). Parsing it gives a job
-    /// with the same fingerprint.
+    /// The normalised job as TOML (every default written out but the deprecated
+    /// `impact.ke_stop_fraction`'s). Parsing it gives a job with the same fingerprint.
     pub fn to_toml(&self) -> String {
-        toml::to_string(&self.to_file()).expect("a job serialises")
+        toml::to_string(&self.to_file().without_default_ke()).expect("a job serialises")
     }
 
     /// 32 hex digits (FNV-1a 128) of the normalised job: equal for files that differ

@@ -2,7 +2,8 @@
 //!
 //! Plan order (fixed, the order shards are listed and split across array tasks):
 //! ensembles are beds in the job file's order, then speeds in the file's order, then
-//! angles in the file's order (angles vary fastest). Each ensemble holds
+//! angles in the file's order, then the `[[setting]]` tables in the file's order
+//! (settings vary fastest; a job without settings has one ensemble per angle). Each ensemble holds
 //! `impacts_per_ensemble` impacts, indices 0.., cut into shards of `shard_size`
 //! contiguous indices (the last may be shorter).
 //!
@@ -13,13 +14,14 @@
 //!
 //! Seeds: every impact's seed is [`impact_seed`] of (job seed, bed name, speed bits,
 //! angle bits, impact index), so it does not depend on the shard size, on the shard an
-//! impact falls in, on the order of the lists, or on which array task runs it.
+//! impact falls in, on the order of the lists, on which array task runs it, or on the
+//! setting: every setting runs the same impacts, which pair by seed.
 
 use serde::Serialize;
 use std::fmt;
 
 use super::ImpactSettings;
-use crate::impact::ImpactOptions;
+use crate::impact::{ImpactOptions, Shortcuts};
 use std::hash::{Hash, Hasher};
 use std::ops::Range;
 
@@ -74,6 +76,13 @@ pub fn ensemble_id(bed: &str, speed: f64, angle_deg: f64) -> String {
     format!("{bed}_v{speed}_a{angle_deg}")
 }
 
+/// Id of the ensemble of (bed, speed, angle) under a named setting:
+/// `{ensemble_id}_s-{setting}` (`rp_v25_a90_s-default`). A setting's name holds no `_`,
+/// so the id parses from the right, and distinct cells give distinct ids.
+pub fn setting_ensemble_id(bed: &str, speed: f64, angle_deg: f64, setting: &str) -> String {
+    format!("{}_s-{setting}", ensemble_id(bed, speed, angle_deg))
+}
+
 /// The identity of one impact. Equality and hashing compare the floats' bits (a
 /// validated job holds no NaN, and its speeds and angles are positive).
 #[derive(Clone, Debug, Serialize, serde::Deserialize)]
@@ -86,15 +95,22 @@ pub struct ImpactId {
     pub angle_deg: f64,
     /// Index of the impact inside its ensemble, 0-based.
     pub index: u32,
+    /// The `[[setting]]` it runs under (None in a job without settings).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setting: Option<String>,
 }
 
 impl ImpactId {
     /// The id of the ensemble this impact belongs to.
     pub fn ensemble_id(&self) -> String {
-        ensemble_id(&self.bed, self.speed, self.angle_deg)
+        match &self.setting {
+            None => ensemble_id(&self.bed, self.speed, self.angle_deg),
+            Some(s) => setting_ensemble_id(&self.bed, self.speed, self.angle_deg, s),
+        }
     }
 
-    /// This impact's seed under job seed `job_seed` ([`impact_seed`]).
+    /// This impact's seed under job seed `job_seed` ([`impact_seed`]): the same under
+    /// every setting.
     pub fn seed(&self, job_seed: u64) -> u64 {
         impact_seed(job_seed, &self.bed, self.speed, self.angle_deg, self.index)
     }
@@ -106,6 +122,7 @@ impl PartialEq for ImpactId {
             && self.speed.to_bits() == o.speed.to_bits()
             && self.angle_deg.to_bits() == o.angle_deg.to_bits()
             && self.index == o.index
+            && self.setting == o.setting
     }
 }
 
@@ -117,6 +134,7 @@ impl Hash for ImpactId {
         self.speed.to_bits().hash(state);
         self.angle_deg.to_bits().hash(state);
         self.index.hash(state);
+        self.setting.hash(state);
     }
 }
 
@@ -160,10 +178,12 @@ impl Shard {
     }
 }
 
-/// One (bed, speed, angle) cell of the sweep.
+/// One (bed, speed, angle) cell of the sweep, or (bed, speed, angle, setting) in a
+/// job with settings.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlannedEnsemble {
-    /// `rp_v25_a90` ([`ensemble_id`]): the ensemble's folder name.
+    /// `rp_v25_a90` ([`ensemble_id`]), `rp_v25_a90_s-default` with a setting
+    /// ([`setting_ensemble_id`]): the ensemble's folder name.
     pub id: String,
     /// Name of the bed spec, and its index in the job's beds.
     pub bed: String,
@@ -174,6 +194,17 @@ pub struct PlannedEnsemble {
     /// Number of impacts in the ensemble.
     pub impacts: u32,
     pub shards: Vec<Shard>,
+    /// Index of its setting in [`SweepPlan::settings`] (None without settings).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub setting: Option<usize>,
+}
+
+/// A `[[setting]]` as planned: its name and what it means in this splash.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlannedSetting {
+    pub name: String,
+    /// The job's mode with the setting's overrides ([`super::Setting::shortcuts`]).
+    pub shortcuts: Shortcuts,
 }
 
 /// A shard's place in the plan: `plan.ensembles[ensemble].shards[shard]`. Its `Ord` is
@@ -207,14 +238,41 @@ pub struct SweepPlan {
     pub job: String,
     pub fingerprint: String,
     pub ensembles: Vec<PlannedEnsemble>,
-    /// The resolved settings of every impact ([`SweepPlan::impact_options`]).
+    /// The resolved settings of every impact ([`SweepPlan::impact_options`]); with
+    /// `[[setting]]` tables, each setting's shortcuts replace `impact.shortcuts`.
     pub impact: ImpactSettings,
+    /// The `[[setting]]` tables, in the file's order (empty without).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub settings: Vec<PlannedSetting>,
 }
 
 impl SweepPlan {
-    /// The complete engine options of one planned impact.
+    /// The complete engine options of one planned impact: the shared settings, with
+    /// the shortcuts of the impact's setting where it has one.
     pub fn impact_options(&self, planned: &PlannedImpact) -> ImpactOptions {
-        self.impact.options_for(planned)
+        let mut o = self.impact.options_for(planned);
+        if let Some(name) = &planned.id.setting {
+            o.shortcuts = self.setting_named(name).shortcuts.clone();
+        }
+        o
+    }
+
+    /// The setting of ensemble `e`, if the job has settings.
+    pub fn setting_of(&self, e: usize) -> Option<&PlannedSetting> {
+        self.ensembles[e].setting.map(|s| &self.settings[s])
+    }
+
+    /// The shortcuts the impacts of ensemble `e` run with.
+    pub fn shortcuts_of(&self, e: usize) -> &Shortcuts {
+        self.setting_of(e)
+            .map_or(&self.impact.shortcuts, |s| &s.shortcuts)
+    }
+
+    fn setting_named(&self, name: &str) -> &PlannedSetting {
+        self.settings
+            .iter()
+            .find(|s| s.name == name)
+            .expect("a planned impact's setting is in its plan")
     }
 
     /// The shard `r` points at.
@@ -295,51 +353,40 @@ pub(crate) fn build(
     beds: &[&str],
     speeds: &[f64],
     angles: &[f64],
+    settings: &[PlannedSetting],
     impacts: u32,
     shard_size: u32,
     impact: ImpactSettings,
 ) -> SweepPlan {
-    let size = shard_size.max(1);
+    // Without settings, one ensemble per cell under no setting.
+    let cells: Vec<Option<usize>> = match settings.len() {
+        0 => vec![None],
+        n => (0..n).map(Some).collect(),
+    };
     let mut ensembles = Vec::new();
     for (bed_index, &bed) in beds.iter().enumerate() {
         for &speed in speeds {
             for &angle_deg in angles {
-                let id = ensemble_id(bed, speed, angle_deg);
-                let ensemble = ensembles.len();
-                let shards = (0..impacts.div_ceil(size))
-                    .map(|s| {
-                        let first = s * size;
-                        let end = (first + size).min(impacts);
-                        Shard {
-                            id: format!("{id}/shard-{s:03}"),
-                            ensemble,
-                            index: s,
-                            impacts: (first..end)
-                                .map(|index| {
-                                    let id = ImpactId {
-                                        bed: bed.to_string(),
-                                        speed,
-                                        angle_deg,
-                                        index,
-                                    };
-                                    PlannedImpact {
-                                        seed: id.seed(job_seed),
-                                        id,
-                                    }
-                                })
-                                .collect(),
-                        }
-                    })
-                    .collect();
-                ensembles.push(PlannedEnsemble {
-                    id,
-                    bed: bed.to_string(),
-                    bed_index,
-                    speed,
-                    angle_deg,
-                    impacts,
-                    shards,
-                });
+                for &setting in &cells {
+                    let cell = ImpactId {
+                        bed: bed.to_string(),
+                        speed,
+                        angle_deg,
+                        index: 0,
+                        setting: setting.map(|s| settings[s].name.clone()),
+                    };
+                    let ensemble = ensembles.len();
+                    ensembles.push(PlannedEnsemble {
+                        id: cell.ensemble_id(),
+                        bed: bed.to_string(),
+                        bed_index,
+                        speed,
+                        angle_deg,
+                        impacts,
+                        shards: shards_of(&cell, ensemble, job_seed, impacts, shard_size),
+                        setting,
+                    });
+                }
             }
         }
     }
@@ -348,7 +395,44 @@ pub(crate) fn build(
         fingerprint,
         ensembles,
         impact,
+        settings: settings.to_vec(),
     }
+}
+
+/// The shards of the ensemble of `cell` (its index ignored), the `ensemble`-th of the
+/// plan: `impacts` impacts cut into shards of `shard_size` contiguous indices.
+fn shards_of(
+    cell: &ImpactId,
+    ensemble: usize,
+    job_seed: u64,
+    impacts: u32,
+    shard_size: u32,
+) -> Vec<Shard> {
+    let size = shard_size.max(1);
+    let ensemble_id = cell.ensemble_id();
+    (0..impacts.div_ceil(size))
+        .map(|s| {
+            let first = s * size;
+            let end = (first + size).min(impacts);
+            Shard {
+                id: format!("{ensemble_id}/shard-{s:03}"),
+                ensemble,
+                index: s,
+                impacts: (first..end)
+                    .map(|index| {
+                        let id = ImpactId {
+                            index,
+                            ..cell.clone()
+                        };
+                        PlannedImpact {
+                            seed: id.seed(job_seed),
+                            id,
+                        }
+                    })
+                    .collect(),
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -379,6 +463,7 @@ mod tests {
             speed: 40.0,
             angle_deg: 60.0,
             index: 7,
+            setting: None,
         };
         assert_eq!(id.to_string(), "fcc_v40_a60/impact-007");
     }
@@ -406,6 +491,7 @@ mod tests {
             &["rp", "fcc"],
             &[25.0],
             &[40.0, 90.0],
+            &[],
             10,
             3,
             settings(),
@@ -462,6 +548,7 @@ mod tests {
             &["rp"],
             &[10.0],
             &[90.0],
+            &[],
             10,
             3,
             settings(),

@@ -46,7 +46,7 @@ impl Check<'_> {
         }
     }
 
-    fn range(&self, range: &Range, field: &str, value: f64) -> Result<(), JobError> {
+    pub(super) fn range(&self, range: &Range, field: &str, value: f64) -> Result<(), JobError> {
         self.range_because(range, field, value, "")
     }
 
@@ -96,6 +96,27 @@ impl Check<'_> {
         }
     }
 
+    /// A setting's name: as a bed's, without `_` (the ensemble id holds the name
+    /// after its last `_`).
+    pub(super) fn setting_name(&self, field: &str, value: &str) -> Result<(), JobError> {
+        let max = super::MAX_SETTING_NAME;
+        let ok = !value.is_empty()
+            && value.len() <= max
+            && value.starts_with(|c: char| c.is_ascii_alphanumeric())
+            && value.chars().all(|c| c.is_ascii_alphanumeric() || c == '-');
+        if ok {
+            return Ok(());
+        }
+        Err(self.invalid(
+            field,
+            format!(
+                "{value:?} is not a valid setting name: use 1 to {max} characters from A-Z, \
+                 a-z, 0-9 and '-', starting with a letter or digit (it ends the ensemble \
+                 ids, after `_s-`)"
+            ),
+        ))
+    }
+
     /// A non-empty list of distinct values in `range`.
     fn list(&self, field: &str, values: &[f64], range: &Range) -> Result<(), JobError> {
         if values.is_empty() || values.len() > MAX_LIST {
@@ -143,6 +164,7 @@ impl Job {
         self.check_impact(&c)?;
         self.check_sampling(&c)?;
         self.check_beds(&c)?;
+        super::setting::check_all(&c, &self.settings, &self.impact)?;
         self.check_launches(&c)
     }
 

@@ -1,12 +1,11 @@
 //! The lab: experiment harnesses that measure the engine but are not part of a sweep.
-//! [`speed_vs_error`] pairs accelerated settings with the reference impact by impact,
-//! [`crosscheck`] runs the same impact as LAMMPS, [`mod@bench`] times the kernel and
+//! (Speed against error is a sweep: a job's `[[setting]]` tables, tabulated by
+//! `splash-tools compare RUN --baseline NAME`.) [`crosscheck`] runs the same impact as LAMMPS, [`mod@bench`] times the kernel and
 //! [`memory`] reads the process's peak resident memory.
 
 pub mod bench;
 pub mod crosscheck;
 pub mod memory;
-pub mod speed_vs_error;
 
 /// The median of `xs` (the mean of the middle two for an even count; NaN for none),
 /// sorting `xs` in place: what every table of the lab quotes.

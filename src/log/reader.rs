@@ -150,6 +150,7 @@ impl Building {
                 steps: m.steps,
                 mean_active_grains: m.mean_active_grains,
                 grains_left: m.grains_left,
+                run_on: m.run_on,
             },
             frames: self.frames,
             sample_interval: m.sample_interval,

@@ -393,6 +393,7 @@ impl ShardWriter {
             frame_times: frames.iter().map(|f| f.time).collect(),
             time_mapping: TimeMapping::for_slot(slot),
             job: self.job_meta.clone(),
+            run_on: record.run_on,
         })
     }
 

@@ -83,6 +83,10 @@ pub enum RunError {
     /// A shard's `.partial` log disagrees with the plan.
     #[error("{0}")]
     Mismatch(String),
+    /// The run directory's `settings.json` records another meaning of a setting, or
+    /// cannot be read ([`super::settings`]).
+    #[error("{0}")]
+    OtherSettings(String),
 }
 
 impl RunError {
@@ -98,6 +102,7 @@ impl RunError {
                 | RunError::DamagedCheckpoint { .. }
                 | RunError::ForeignCheckpoint { .. }
                 | RunError::InUse { .. }
+                | RunError::OtherSettings(_)
         )
     }
 

@@ -40,6 +40,7 @@ pub mod checkpoint;
 mod error;
 pub mod lock;
 pub mod progress;
+mod settings;
 mod shard;
 
 pub mod signals;
@@ -47,6 +48,7 @@ pub mod slurm;
 pub mod status;
 
 pub use error::{chain, RunError};
+pub use settings::SETTINGS_FILE;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -123,6 +125,18 @@ pub fn job_meta(job: &Job) -> Value {
     meta
 }
 
+/// The job metadata of the shard logs of ensemble `e` of `plan`: [`job_meta`], with the
+/// setting's name under `setting` and its model settings as `acceleration` where the
+/// job has `[[setting]]` tables (a job without is [`job_meta`] alone).
+pub fn ensemble_meta(job_meta: &Value, plan: &SweepPlan, e: usize) -> Value {
+    let mut meta = job_meta.clone();
+    if let Some(s) = plan.setting_of(e) {
+        meta["acceleration"] = json!(s.shortcuts);
+        meta["setting"] = json!(s.name);
+    }
+    meta
+}
+
 /// Runs `job` (its share, with `opts.array_task`) in `opts.dir`. Errors before any
 /// impact runs (a changed job, a damaged checkpoint, an unwritable directory) are
 /// returned; failures of single shards are reported in [`RunReport::failures`]. Once
@@ -141,6 +155,7 @@ pub fn run(job: &Job, opts: &RunOptions) -> Result<RunReport, RunError> {
     let dir = RunDir::open_for(&opts.dir, job, &plan.impact.shortcuts)?;
     // Before the manifest, which records this invocation in place of the last.
     let lock = lock::acquire(&dir, opts.array_task)?;
+    settings::pin(&dir, &plan)?;
     let mut manifest = new_manifest(job, &plan, opts);
     manifest.write(&dir)?;
     let outcome = run_share(job, opts, &plan, &share, &dir, lock.unlocked.as_deref());

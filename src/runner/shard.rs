@@ -183,7 +183,8 @@ fn open_shard(ctx: &Ctx, r: ShardRef, bed: &Bed) -> Result<(ShardWriter, Checkpo
     std::fs::create_dir_all(folder)
         .map_err(RunError::io(format!("cannot create {}", folder.display())))?;
     let previous = Checkpoint::read(&ckpt_path)?;
-    let (writer, recovered) = ShardWriter::resume(&log, &ctx.meta, &shard_options(bed))?;
+    let meta = super::ensemble_meta(&ctx.meta, ctx.plan, shard.ensemble);
+    let (writer, recovered) = ShardWriter::resume(&log, &meta, &shard_options(bed))?;
     let mut done = recovered_done(&writer, &shard.impacts, &recovered, bed.params.mass)?;
     ImpactDone::keep_costs(&mut done, previous.as_ref());
     if let Some(p) = &previous {

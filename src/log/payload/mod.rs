@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use super::PayloadError;
-use crate::impact::record::{Crossing, ImpactSetup, StopRule};
+use crate::impact::record::{Crossing, ImpactSetup, ReachWatch, StopRule};
 
 /// Length of each impact's window of log time: impact `slot` of a shard plays in
 /// `[slot * WINDOW_NS, (slot + 1) * WINDOW_NS)`. Ten seconds is far longer than any impact
@@ -114,6 +114,10 @@ pub(crate) struct MetaPayload {
     pub time_mapping: TimeMapping,
     /// The job meta given to the writer (job parameters, code version).
     pub job: Value,
+    /// When the reach rule would have acted, in an impact run on past it (absent in
+    /// every other impact, and in logs written before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_on: Option<ReachWatch>,
 }
 
 /// Kind of an `/impact/events` message.
@@ -216,7 +220,13 @@ pub(crate) fn meta_schema() -> Value {
                 }
             },
             "job": {"type": "object", "properties": {},
-                "description": "job parameters and code version given to the writer"}
+                "description": "job parameters and code version given to the writer"},
+            "run_on": {"type": "object",
+                "properties": {
+                    "bed_quiet_s": {"type": "number", "description": "null if never"},
+                    "spent_s": {"type": "number", "description": "null if never"}
+                },
+                "description": "only in an impact run on past its stop rule: when the reach rule first found the bed quiet and the impact spent"}
         }
     })
 }
