@@ -14,7 +14,8 @@
 //! | [`paper`] | the paper's values the figures mark (held to `tools/claims.toml`) |
 //! | [`figures`] | Figs. 2-10 and the picture of one splash, as PNG and SVG |
 //! | [`picture`] | `splash-tools picture` and the report's typical splash of each ensemble |
-//! | [`paired`] | `splash-tools compare`: two runs of the same impacts, pair by pair, with paired standard errors |
+//! | [`paired`] | `splash-tools compare A B`: two runs of the same impacts, pair by pair, with paired standard errors |
+//! | [`compare`] | `splash-tools compare RUN --baseline NAME`: speed against error, the settings of one run paired with one of them |
 //! | [`report`] | `splash-tools report`: Markdown and JSON |
 //! | [`azimuth`] | the ejecta's horizontal directions: mean V_x, V_y and the share towards +y per ensemble, drifts |
 //! | [`tails`] | the paper's distribution forms tested: G1's V_z tail by likelihood ratios (Vuong), the Gaussian and log-normal forms by KS distances |
@@ -24,6 +25,7 @@
 //! | [`vtk`] | `splash-tools export-vtk`: one impact's frames as a ParaView time series (VTK XML) |
 
 pub mod azimuth;
+pub mod compare;
 pub mod data;
 pub mod export;
 pub mod figures;

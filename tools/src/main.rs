@@ -98,18 +98,29 @@ enum Cmd {
     },
     /// Two runs of the same impacts (same seeds) under two models, pair by pair: every
     /// ensemble's e_R, n, theta_E, r (paper's, translational, with rotation) and
-    /// energy shares in both, and B - A with its standard error.
+    /// energy shares in both, and B - A with its standard error. With `--baseline NAME`
+    /// and one run directory of a job with [[setting]] tables: speed against error,
+    /// every setting paired with NAME's impacts.
     Compare {
         /// Run A: a run directory, or one MCAP shard log.
         a: PathBuf,
-        /// Run B, the same way.
-        b: PathBuf,
-        /// Write compare.md and compare.json here (created if missing).
+        /// Run B, the same way (not with --baseline).
+        #[arg(required_unless_present = "baseline", conflicts_with = "baseline")]
+        b: Option<PathBuf>,
+        /// The setting the others are paired with (A a run directory of a job with
+        /// [[setting]] tables).
+        #[arg(long)]
+        baseline: Option<String>,
+        /// Write compare.md and compare.json here (with --baseline, also compare.csv;
+        /// created if missing).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the JSON document instead of the Markdown tables.
         #[arg(long)]
         json: bool,
+        /// With --baseline: print CSV instead of the Markdown table.
+        #[arg(long, requires = "baseline", conflicts_with = "json")]
+        csv: bool,
         /// Read damaged logs up to the damage instead of refusing them.
         #[arg(long)]
         salvage: bool,
@@ -246,10 +257,25 @@ fn main() -> ExitCode {
         Cmd::Compare {
             a,
             b,
+            baseline,
             out,
             json,
+            csv,
             salvage,
-        } => run_compare(&a, &b, out.as_deref(), json, salvage),
+        } => match (b, baseline) {
+            (_, Some(name)) => {
+                let print = if json {
+                    Print::Json
+                } else if csv {
+                    Print::Csv
+                } else {
+                    Print::Markdown
+                };
+                run_compare_settings(&a, &name, out.as_deref(), print, salvage)
+            }
+            (Some(b), None) => run_compare(&a, &b, out.as_deref(), json, salvage),
+            (None, None) => bad(BadInput("compare: give run B, or --baseline NAME".into())),
+        },
         Cmd::Export {
             inputs,
             out,
@@ -305,6 +331,71 @@ fn run_report(logs: &Logs, opts: ReportOptions) -> ExitCode {
         }
         Err(e) => exit_of(e),
     }
+}
+
+/// What `compare --baseline` prints.
+enum Print {
+    Markdown,
+    Json,
+    Csv,
+}
+
+/// `compare RUN --baseline NAME`: the table (or JSON, or CSV) on stdout, the files
+/// written on stderr.
+fn run_compare_settings(
+    dir: &Path,
+    baseline: &str,
+    out: Option<&Path>,
+    print: Print,
+    salvage: bool,
+) -> ExitCode {
+    use splash_tools::compare;
+    if !dir.is_dir() {
+        return bad(BadInput(format!(
+            "{}: not a run directory (--baseline compares the settings of one run)",
+            dir.display()
+        )));
+    }
+    let c = match compare::load::load(dir, salvage).and_then(|r| compare::compare(&r, baseline)) {
+        Ok(c) => c,
+        Err(e) => return bad(e),
+    };
+    let markdown = compare::markdown(&c);
+    let csv = compare::csv(&c);
+    let mut json = serde_json::to_string_pretty(&c).expect("JSON serialises");
+    json.push('\n');
+    if let Some(out) = out {
+        let written = std::fs::create_dir_all(out)
+            .map_err(|e| ToolError::write(out, e))
+            .and_then(|()| {
+                [
+                    ("compare.md", &markdown),
+                    ("compare.csv", &csv),
+                    ("compare.json", &json),
+                ]
+                .into_iter()
+                .map(|(name, text)| {
+                    let p = out.join(name);
+                    splash::store::write_atomic(&p, text.as_bytes())
+                        .map_err(|e| ToolError::write(&p, e))
+                        .map(|()| p)
+                })
+                .collect::<Result<Vec<_>, _>>()
+            });
+        match written {
+            Ok(files) => files
+                .iter()
+                .for_each(|f| eprintln!("splash-tools: wrote {}", f.display())),
+            Err(e) => return exit_of(e),
+        }
+    }
+    let text = match print {
+        Print::Markdown => &markdown,
+        Print::Json => &json,
+        Print::Csv => &csv,
+    };
+    let _ = std::io::stdout().write_all(text.as_bytes());
+    ExitCode::SUCCESS
 }
 
 /// `compare`: the tables (or JSON) on stdout, the files written on stderr.

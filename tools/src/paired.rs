@@ -19,10 +19,10 @@ use crate::report::Loaded;
 use crate::BadInput;
 
 /// One impact's contribution (num, den) to an observable, given E_I (J).
-type Term = fn(&ImpactAnalysis, f64) -> (f64, f64);
+pub(crate) type Term = fn(&ImpactAnalysis, f64) -> (f64, f64);
 
 /// The observables compared, by name.
-const OBSERVABLES: [(&str, Term); 10] = [
+pub(crate) const OBSERVABLES: [(&str, Term); 10] = [
     // |V_R| / V_I over the impacts whose incident grain rebounded.
     ("e_R", |a, _| a.e_r.map_or((0.0, 0.0), |e| (e, 1.0))),
     ("n (ejected grains per impact)", |a, _| {
@@ -165,7 +165,9 @@ fn incident_energy(m: f64, a: &ImpactAnalysis) -> f64 {
     0.5 * m * a.speed_m_s * a.speed_m_s
 }
 
-fn row(
+/// One observable over the pairs (A, B) of impacts: each run's estimate and B - A,
+/// with their jackknife standard errors; `m_a` and `m_b` are the runs' grain masses.
+pub(crate) fn row(
     observable: &'static str,
     term: Term,
     pairs: &[(&ImpactAnalysis, &ImpactAnalysis)],
