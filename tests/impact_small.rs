@@ -126,13 +126,13 @@ fn a_40_m_s_head_on_impact_passes_its_audit() {
     assert_eq!(a.tunnelled, 0, "{a:?}");
 }
 
-/// The reach rule ends an impact once no grain can still reach z_th. Watched in a run
-/// that goes on to the cap (the kinetic-energy rule: the bed rings on), it finds the
-/// impact spent, and no ejection comes after.
+/// The reach rule ends an impact once no grain can still reach z_th. Run on to the cap
+/// past it (`Shortcuts::run_on`), the record notes when the rule found the impact spent,
+/// and no ejection comes after. The watch survives a save and resume.
 #[test]
 fn the_reach_rule_ends_an_impact_once_no_grain_can_reach_z_th() {
     use splash::impact::record::{ImpactRecord, StopRule};
-    use splash::impact::{ImpactRun, StopRuleKind};
+    use splash::impact::StopRuleKind;
     let b = small_bed();
     // 5 m/s head-on: in the small box, faster ejecta bounce between the walls to the
     // cap, and so do some of these (a grain in flight may still land and splash): the
@@ -147,13 +147,18 @@ fn the_reach_rule_ends_an_impact_once_no_grain_can_reach_z_th() {
         .expect("the reach rule ends one of six impacts before the cap");
     assert_eq!(opts.shortcuts.stop_rule, StopRuleKind::Reach);
     assert_eq!(reach.stop_rule, StopRule::Settled);
+    assert_eq!(reach.run_on, None, "only a run-on impact records the watch");
 
-    opts.shortcuts.stop_rule = StopRuleKind::KineticEnergy;
-    let mut run = ImpactRun::new(&b, &opts);
-    run.watch_reach();
-    let rule = run.run_to_end();
-    let watch = run.reach_watch().unwrap();
-    let (on, _, _) = run.finish(rule);
+    opts.shortcuts.run_on = true;
+    let (on, _, _) = impact::run_impact(&b, &opts);
+    assert_eq!(on.stop_rule, StopRule::TimeCap);
+    // The cap is found at the first check past it: checks come every 5e-5 s.
+    assert!(
+        on.end_time >= opts.max_time && on.end_time < opts.max_time + 1e-4,
+        "{}",
+        on.end_time
+    );
+    let watch = on.run_on.expect("a run-on impact records the watch");
     let spent = watch
         .spent_s
         .expect("the reach rule finds the impact spent");
@@ -172,15 +177,18 @@ fn the_reach_rule_ends_an_impact_once_no_grain_can_reach_z_th() {
             .collect()
     };
     assert_eq!(before(&reach), before(&on));
+    // Saved before and after the watch found the impact spent, and resumed: the same
+    // record, watch included.
+    let path = temp_dir("run-on-state").join("impact.state");
+    let cuts = [on.steps / 5, on.steps - 100];
+    let (again, _) = run_with_resumes(&b, &opts, &cuts, &path);
+    assert_eq!(again, on);
 
     // On the richest neighbour's energy the bed can rise on no more than on the
     // pooled energy, and both runs are one run until the first finds it quiet: the
     // richest finds it quiet no later.
     opts.shortcuts.reach_energy = splash::impact::ReachEnergy::Richest;
-    let mut run = ImpactRun::new(&b, &opts);
-    run.watch_reach();
-    let rule = run.run_to_end();
-    let richest = run.reach_watch().unwrap().bed_quiet_s.unwrap();
-    let _ = run.finish(rule);
+    let (richest, _, _) = impact::run_impact(&b, &opts);
+    let richest = richest.run_on.unwrap().bed_quiet_s.unwrap();
     assert!(richest <= quiet, "richest {richest} pooled {quiet}");
 }

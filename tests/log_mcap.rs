@@ -154,6 +154,11 @@ fn synthetic(
         steps: 123_456 + u64::from(k),
         mean_active_grains: r.uniform(100.0, 2000.0),
         grains_left: k,
+        // The second impact as one run on past its stop rule, the rule never spent.
+        run_on: (k == 1).then_some(splash::impact::record::ReachWatch {
+            bed_quiet_s: Some(impact_time + 0.01),
+            spent_s: None,
+        }),
     };
     (record, frames)
 }

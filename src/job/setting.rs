@@ -209,3 +209,170 @@ pub(super) fn check_all(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::job::Job;
+    use std::path::Path;
+
+    const BASE: &str = r#"
+name = "t"
+seed = 3
+impacts_per_ensemble = 3
+shard_size = 2
+speeds_m_s = [25]
+angles_deg = [40, 90]
+[[bed]]
+name = "rp"
+kind = "rp"
+grains = 500
+box_cm = 10
+"#;
+
+    const SETTINGS: &str = r#"
+[[setting]]
+name = "reference"
+reference = true
+[[setting]]
+name = "fast-run-on"
+steps_per_contact = 35
+sleep_speed_m_s = 0.1
+contact_arithmetic = "mixed"
+clearance_budgets = false
+stop_rule = "kinetic-energy"
+reach_energy = "richest"
+run_on = true
+"#;
+
+    fn job(text: &str) -> Result<Job, JobError> {
+        Job::parse(text, Path::new("x.toml"))
+    }
+
+    #[test]
+    fn settings_are_one_more_dimension_of_the_plan_with_the_same_seeds() {
+        let plain = job(BASE).unwrap().plan();
+        let j = job(&format!("{BASE}{SETTINGS}")).unwrap();
+        let plan = j.plan();
+        let ids: Vec<&str> = plan.ensembles.iter().map(|e| e.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            [
+                "rp_v25_a40_s-reference",
+                "rp_v25_a40_s-fast-run-on",
+                "rp_v25_a90_s-reference",
+                "rp_v25_a90_s-fast-run-on"
+            ]
+        );
+        assert_eq!(
+            plan.ensembles[1].shards[1].id,
+            "rp_v25_a40_s-fast-run-on/shard-001"
+        );
+        assert_eq!(plan.shard_count(), 2 * plain.shard_count());
+        // Every setting runs the impacts of the job without settings, seed for seed.
+        for e in &plan.ensembles {
+            let cell = plain
+                .ensembles
+                .iter()
+                .find(|p| p.angle_deg == e.angle_deg)
+                .unwrap();
+            let seeds = |x: &crate::job::PlannedEnsemble| -> Vec<u64> {
+                x.shards
+                    .iter()
+                    .flat_map(|s| s.impacts.iter().map(|i| i.seed))
+                    .collect()
+            };
+            assert_eq!(seeds(e), seeds(cell), "{}", e.id);
+        }
+        // Each ensemble's impacts run with its setting's shortcuts.
+        let first = |e: usize| &plan.ensembles[e].shards[0].impacts[0];
+        assert_eq!(
+            plan.impact_options(first(0)).shortcuts,
+            Shortcuts::reference()
+        );
+        let fast = plan.impact_options(first(1)).shortcuts;
+        let want = Shortcuts {
+            steps_per_contact: 35.0,
+            sleep_speed: 0.1,
+            contact_arithmetic: Arithmetic::Mixed,
+            clearance_budgets: false,
+            stop_rule: StopRuleKind::KineticEnergy,
+            reach_energy: ReachEnergy::Richest,
+            run_on: true,
+            ..Shortcuts::default_mode()
+        };
+        assert_eq!(fast, want);
+        assert_eq!(plan.shortcuts_of(1), &want);
+        // Its impact ids name the setting; the engine's bed name stays the bed's.
+        assert_eq!(
+            first(1).id.to_string(),
+            "rp_v25_a40_s-fast-run-on/impact-000"
+        );
+        assert_eq!(plan.impact_options(first(1)).bed_name, "rp");
+        // The settings are part of the job: fingerprint, normalised form and diff.
+        assert_ne!(j.fingerprint(), job(BASE).unwrap().fingerprint());
+        assert_eq!(job(&j.to_toml()).unwrap(), j);
+    }
+
+    /// The message of the error `extra` appended to BASE gives.
+    fn refusal(extra: &str) -> String {
+        job(&format!("{BASE}{extra}")).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_settings_are_refused_naming_the_field_and_the_range() {
+        let two = "[[setting]]\nname = \"a\"\n[[setting]]\nname = \"b\"\n";
+        let e = refusal(&format!("{two}sleep_speed_m_s = 0\n"));
+        assert!(
+            e.contains("x.toml")
+                && e.contains("`setting[1].sleep_speed_m_s` = 0")
+                && e.contains("(0, 1] m/s"),
+            "{e}"
+        );
+        let e = refusal(&format!("{two}steps_per_contact = 5\n"));
+        assert!(
+            e.contains("`setting[1].steps_per_contact`") && e.contains("[10, 1000]"),
+            "{e}"
+        );
+        let e = refusal("[[setting]]\nname = \"ref\"\nreference = true\nsleep_speed_m_s = 0.02\n");
+        assert!(
+            e.contains("`setting[0].sleep_speed_m_s`") && e.contains("reference"),
+            "{e}"
+        );
+        let e = refusal("[[setting]]\nname = \"a_b\"\n");
+        assert!(e.contains("`setting[0].name`") && e.contains("'-'"), "{e}");
+        let e = refusal("[[setting]]\nname = \"a\"\n[[setting]]\nname = \"a\"\n");
+        assert!(
+            e.contains("`setting[1].name`") && e.contains("repeats"),
+            "{e}"
+        );
+        let e = refusal("[[setting]]\nname = \"a\"\nstop_rule = \"time-cap\"\nrun_on = true\n");
+        assert!(e.contains("`setting[0].run_on`"), "{e}");
+        let e = refusal("[[setting]]\nname = \"a\"\nsleep_speed = 0.1\n");
+        assert!(e.contains("sleep_speed"), "{e}");
+        let e = refusal("[[setting]]\nname = \"a\"\nstop_rule = \"never\"\n");
+        assert!(e.contains("setting") && e.contains("never"), "{e}");
+    }
+
+    #[test]
+    fn ke_stop_fraction_is_read_with_a_deprecation_warning_and_not_written_back() {
+        let text = format!("{BASE}[impact]\nke_stop_fraction = 1e-3\n");
+        let (j, warnings) = Job::parse_with_warnings(&text, Path::new("x.toml")).unwrap();
+        assert_eq!(warnings.len(), 1);
+        assert!(
+            warnings[0].starts_with("x.toml: field `impact.ke_stop_fraction` is deprecated"),
+            "{warnings:?}"
+        );
+        assert!(Job::parse_with_warnings(BASE, Path::new("x.toml"))
+            .unwrap()
+            .1
+            .is_empty());
+        // At its default it is the job without it, and the job as run does not spell it.
+        assert_eq!(j.fingerprint(), job(BASE).unwrap().fingerprint());
+        assert!(!j.to_toml().contains("ke_stop_fraction"));
+        // Another value is still read (the kinetic-energy stop rule uses it) and kept.
+        let other = job(&text.replace("1e-3", "2e-3")).unwrap();
+        assert_eq!(other.impact.ke_stop_fraction, 2e-3);
+        assert_eq!(job(&other.to_toml()).unwrap(), other);
+    }
+}

@@ -314,6 +314,7 @@ pub(crate) mod tests_support {
             steps: 100,
             mean_active_grains: 10.0,
             grains_left: 0,
+            run_on: None,
         }
     }
 }
