@@ -310,6 +310,10 @@ fn impact_json(slot: usize, li: &LoggedImpact, a: &ImpactAnalysis, frames: bool)
         "sample_interval_s": li.sample_interval,
         "frames": li.frames.len(),
     });
+    // Only an impact run on past its stop rule has it (the others print as before).
+    if let Some(w) = li.record.run_on {
+        v["run_on"] = json!(w);
+    }
     if frames {
         v["trajectories"] = serde_json::to_value(&li.frames).expect("frames serialise");
     }

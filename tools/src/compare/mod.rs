@@ -33,7 +33,8 @@ const COLUMNS: [(&str, &str, usize); 4] = [
 pub struct Missed {
     /// Impacts of the setting that recorded the watch (all of a run-on setting's).
     pub impacts: usize,
-    /// Of them, those the reach rule found spent before the cap.
+    /// Of them, those the reach rule found spent before the cap (at the cap's last
+    /// check every impact is: no grain can reach z_th in no time left).
     pub spent: usize,
     /// Their ejections, and those after the rule found the impact spent.
     pub ejections: usize,
@@ -183,7 +184,7 @@ fn missed<'a>(impacts: impl Iterator<Item = &'a SettingImpact>) -> Option<Missed
         m.impacts += 1;
         m.ejections += i.analysis.ejecta.len();
         if let Some(t) = watch.spent_s {
-            m.spent += 1;
+            m.spent += usize::from(t < i.analysis.end_time_s);
             m.after_spent += i.analysis.ejecta.iter().filter(|e| e.time_s > t).count();
         }
     }
