@@ -117,145 +117,59 @@ fn bad_input_is_named_and_exits_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("junk.bed"));
 }
 
+/// `splash speed-vs-error` is retired: it refuses (exit 2) with the way to the job that
+/// replaces it, and that job plans the archived table's ensembles.
 #[test]
-fn speed_vs_error_resumes_without_redoing_and_prints_a_paired_table() {
-    let dir = temp_dir("sve");
-    let bed = small_fcc_bed(&dir, "fcc.bed");
-    let results = dir.join("sve");
-    // One invocation on the small ensemble: 2 impacts at 90 deg, 2 ms each.
-    let sve = |folder: &Path, settings: &str, extra: &[&str]| {
-        splash()
-            .args(["speed-vs-error", "--bed"])
-            .arg(&bed)
-            .arg("--dir")
-            .arg(folder)
-            .args(["--angles", "90", "--impacts", "2", "--max-time", "0.002"])
-            .args(["--threads", "1", "--settings", settings])
-            .args(extra)
-            .output()
-            .unwrap()
-    };
-    let run = |settings: &str| sve(&results, settings, &[]);
-    // An unknown setting is refused before anything runs, naming the allowed ones.
-    let out = run("reference,warp drive");
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("warp drive") && err.contains("allowed: reference, default"));
-    assert!(!results.exists());
-
-    let out = run("reference,default");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let rows = splash::lab::speed_vs_error::read_rows(&results).unwrap();
-    assert_eq!(rows.len(), 4);
-    for r in &rows {
-        assert_eq!(r.threads, Some(1));
-        assert!(r.cpu_seconds.unwrap() > 0.0 && r.grain_steps().unwrap() > 0.0);
-    }
-    // A torn last line (a kill mid-write) is skipped with a warning and redone, and
-    // the redone row does not run into it.
-    let file = results.join("results.jsonl");
-    let mut text = std::fs::read_to_string(&file).unwrap();
-    let last = text.trim_end().rfind('\n').unwrap() + 1;
-    text.truncate(last + 20);
-    std::fs::write(&file, &text).unwrap();
-    let out = run("reference,default");
-    assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("line 4: unreadable"));
-    assert_eq!(
-        splash::lab::speed_vs_error::read_rows(&results)
-            .unwrap()
-            .len(),
-        4
-    );
-    // A second run finds everything done: nothing is run twice.
-    let out = run("reference,default");
-    assert!(out.status.success());
-    assert_eq!(
-        splash::lab::speed_vs_error::read_rows(&results)
-            .unwrap()
-            .len(),
-        4
-    );
-    let table = String::from_utf8_lossy(&out.stdout);
-    assert!(table.contains("| default | 90 | 2 |"), "{table}");
-    // Another speed into the same folder is refused (its rows would be taken as done),
-    // naming the pin file and the field, and the rows are left as they were.
-    let before = std::fs::read(&file).unwrap();
+fn speed_vs_error_points_to_its_job() {
     let out = splash()
-        .args(["speed-vs-error", "--bed"])
-        .arg(&bed)
-        .arg("--dir")
-        .arg(&results)
-        .args([
-            "--angles",
-            "90",
-            "--impacts",
-            "2",
-            "--max-time",
-            "0.002",
-            "--speed",
-            "10",
-        ])
+        .args(["speed-vs-error", "--bed", "x.bed", "--dir", "d"])
         .output()
         .unwrap();
-    assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("ensemble.json") && err.contains("speed_m_s = 25"),
+        err.contains("jobs/speed-vs-error-9k.toml") && err.contains("--baseline reference"),
         "{err}"
     );
-    assert_eq!(std::fs::read(&file).unwrap(), before);
-    // The folder pins what each setting's name meant: rows of 'default' from a splash
-    // whose default was another model are not topped up by this one's.
-    let pin = results.join("ensemble.json");
-    let pinned = std::fs::read_to_string(&pin).unwrap();
-    let mut other: serde_json::Value = serde_json::from_str(&pinned).unwrap();
-    let spc = other["settings"]["default"]["steps_per_contact"]
-        .as_f64()
-        .unwrap();
-    assert_eq!(
-        spc,
-        splash::impact::Shortcuts::default_mode().steps_per_contact
-    );
-    other["settings"]["default"]["steps_per_contact"] = serde_json::json!(spc + 10.0);
-    std::fs::write(&pin, serde_json::to_string_pretty(&other).unwrap()).unwrap();
-    let out = run("reference,default");
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("rows of setting 'default'"), "{err}");
-    assert_eq!(std::fs::read(&file).unwrap(), before);
-    std::fs::write(&pin, pinned).unwrap();
-    // --first-impact runs only the last impacts (a second process's share of an angle),
-    // and one past the last is refused naming the range.
-    let split = dir.join("split");
-    let share = |first: &str| sve(&split, "default", &["--first-impact", first]);
-    let out = share("2");
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("allowed range [0, 1]"));
-    let out = share("1");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let split_rows = splash::lab::speed_vs_error::read_rows(&split).unwrap();
-    assert_eq!(split_rows.len(), 1);
-    assert_eq!(split_rows[0].index, 1);
-    // The same impact as the full run's: the seed is the impact's, not the process's.
-    let full = rows
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/speed-vs-error-9k.toml");
+    let plan = splash::job::Job::load(&path).unwrap().plan();
+    let ids: Vec<&str> = plan.ensembles.iter().map(|e| e.id.as_str()).collect();
+    let names = [
+        "reference",
+        "default",
+        "default-run-on",
+        "mixed-contacts",
+        "half-skin-rebuilds",
+    ];
+    let want: Vec<String> = ["10", "90"]
         .iter()
-        .find(|r| r.setting == "default" && r.index == 1)
-        .unwrap();
-    assert_eq!(split_rows[0].e_r, full.e_r);
-    assert_eq!(split_rows[0].steps, full.steps);
-    // The reference integrates every grain at a fixed step: more work than the default.
-    let lines = splash::lab::speed_vs_error::table(&rows);
-    let default = lines.iter().find(|l| l.setting == "default").unwrap();
-    assert!(default.speedup_work > 1.0, "{default:?}");
+        .flat_map(|a| names.iter().map(move |n| format!("rp_v25_a{a}_s-{n}")))
+        .collect();
+    assert_eq!(ids, want);
+    assert_eq!(plan.impact_count(), 300);
+}
+
+/// A job that sets the deprecated `impact.ke_stop_fraction` is read, with one warning
+/// naming the file and the field.
+#[test]
+fn a_deprecated_field_is_read_with_a_warning() {
+    let dir = temp_dir("deprecated");
+    let job = crate::common::smoke_job(
+        &dir,
+        "ke",
+        &[("[impact]\n", "[impact]\nke_stop_fraction = 1e-3\n")],
+    );
+    let out = splash().arg("slurm").arg(&job).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(err.matches("warning").count(), 1, "{err}");
+    assert!(
+        err.contains("ke.toml: field `impact.ke_stop_fraction` is deprecated"),
+        "{err}"
+    );
+    let plain = crate::common::smoke_job(&dir, "plain", &[]);
+    let out = splash().arg("slurm").arg(&plain).output().unwrap();
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
 }
 
 /// Exit 2 is for bad input only, with one error line naming the flag, the value and the
