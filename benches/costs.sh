@@ -4,9 +4,13 @@
 #
 #   benches/costs.sh RP_BED FCC_BED OUT_DIR [JOBS]
 #
-# JOBS (default 2) processes run side by side, one (bed, V_I) row each; SPLASH_BIN names
-# another splash binary (to time two engines on the same day). OUT_DIR must not
-# exist: its rows are the measurement (OUT_DIR/{rp,fcc}-v{10,25,40}.jsonl).
+# JOBS (default 2) processes run side by side, one (bed, V_I) row each, each a job of
+# one impact per angle run by `splash run --threads 1`, its CPU seconds read from the
+# shards' checkpoints; SPLASH_BIN names another splash binary (to time two engines on
+# the same day). OUT_DIR must not exist: its rows are the measurement
+# (OUT_DIR/{rp,fcc}-v{10,25,40}.jsonl). Impact #0 of a case is the paper sweep's (its
+# seed and bed names); the rows of 2026-12-24 and before, made by the retired
+# `splash speed-vs-error`, timed other impacts (its own seeds).
 # `benches/costs.sh --table OUT_DIR` prints the table of rows already measured.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -37,7 +41,7 @@ if [ "${1:-}" = "--table" ]; then
   table "$2"
   exit 0
 fi
-[ $# -ge 3 ] || { sed -n 2,10p "$0" >&2; exit 2; }
+[ $# -ge 3 ] || { sed -n 2,14p "$0" >&2; exit 2; }
 rp=$1 fcc=$2 out=$3 jobs=${4:-2}
 [ ! -e "$out" ] || { echo "costs.sh: $out exists; its rows are a measurement (choose a new OUT_DIR)" >&2; exit 2; }
 mkdir -p "$out"
@@ -45,10 +49,22 @@ splash=${SPLASH_BIN:-$root/target/release/splash}
 [ -x "$splash" ] || { echo "costs.sh: build first: cargo build --release" >&2; exit 2; }
 
 one() { # bed-name bed-file speed
-  local work="$out/work-$1-v$3"
-  "$splash" speed-vs-error --bed "$2" --dir "$work" --speed "$3" --angles 10,40,60,90 \
-    --impacts 1 --settings default --threads 1 > "$work.log" 2>&1
-  cp "$work/results.jsonl" "$out/$1-v$3.jsonl"
+  local work="$out/work-$1-v$3" bed
+  bed="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"
+  mkdir -p "$work"
+  printf '%s\n' "name = \"costs-$1-v$3\"" "seed = 20240601" "impacts_per_ensemble = 1" \
+    "shard_size = 1" "speeds_m_s = [$3]" "angles_deg = [10, 40, 60, 90]" "[[bed]]" \
+    "name = \"$1\"" "kind = \"file\"" "path = \"$bed\"" > "$work/job.toml"
+  "$splash" run "$work/job.toml" --dir "$work/run" --threads 1 > "$work.log" 2>&1
+  python3 - "$work/run" "$out/$1-v$3.jsonl" <<'PY'
+import json, pathlib, sys
+rows = []
+for ckpt in sorted(pathlib.Path(sys.argv[1]).glob("*/shard-000.ckpt")):
+    body = json.loads(ckpt.read_bytes().split(b"\n", 2)[2])
+    angle = float(ckpt.parent.name.rsplit("_a", 1)[1])
+    rows.append({"angle_deg": angle, "cpu_seconds": body["done"][0]["cpu_seconds"]})
+pathlib.Path(sys.argv[2]).write_text("".join(json.dumps(r) + "\n" for r in rows))
+PY
   rm -rf "$work" "$work.log"
 }
 export -f one

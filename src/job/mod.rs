@@ -37,11 +37,22 @@
 //! | `bed[i].box_cm` | float | rp, fcc: [14 r, 200] cm (the incident circle fits) | 35 |
 //! | `bed[i].path` | string | file only: an existing file, relative to the job file | required for file |
 //! | `impact.max_time_s` | float | (0, 10] s | 0.2 |
-//! | `impact.ke_stop_fraction` | float | (0, 1); read by the kinetic-energy stop rule only, which neither mode uses | 1e-3 |
 //! | `impact.mode` | string | `accelerated`, `reference` | `accelerated` |
 //! | `impact.steps_per_contact` | float | accelerated only: [10, 1000] | this splash's default (40) |
 //! | `impact.sleep_speed_m_s` | float | accelerated only: (0, 1] m/s | this splash's default (0.05) |
 //! | `impact.contact_arithmetic` | string | accelerated only: `f64`, `mixed` (grain-grain contacts in f32, `model::contact::Mixed`) | `f64` |
+//! | `[[setting]]` | tables | 0-16, distinct names: each (bed, speed, angle) cell runs once per setting, the same seeds | none |
+//! | `setting[i].name` | string | 1-32 of `A-Z a-z 0-9 -`, starting alphanumeric | required |
+//! | `setting[i].reference` | bool | the reference mode; with no other override | the `[impact]` mode |
+//! | `setting[i].steps_per_contact` | float | [10, 1000] | the mode's |
+//! | `setting[i].sleep_speed_m_s` | float | (0, 1] m/s | the mode's |
+//! | `setting[i].contact_arithmetic` | string | `f64`, `mixed` | the mode's |
+//! | `setting[i].clearance_budgets` | bool | false: rebuilds after half the skin | the mode's |
+//! | `setting[i].stop_rule` | string | `reach`, `kinetic-energy`, `time-cap` | the mode's |
+//! | `setting[i].reach_energy` | string | `pooled`, `richest` | the mode's |
+//! | `setting[i].active_set` | bool | | the mode's |
+//! | `setting[i].adaptive_dt` | bool | | the mode's |
+//! | `setting[i].run_on` | bool | needs a stop rule: run to the cap past it, recording when the reach rule found the impact spent | false |
 //! | `params.*` | floats | `radius`, `mass`, `k_n`, `restitution`, `gravity`, `wall_height`, `dt`, `skin`: ranges of [`Params::validate`]; `dt` also at most t_c/30 at the fastest speed | [`Params::default`] |
 //!
 //! | `model.friction` | float | (0, 2]; required in a `[model]` section without `normal` | no section: the paper's frictionless model |
@@ -56,6 +67,17 @@
 //! spring-dashpot of spring constant `normal_stiffness`, its damping set from
 //! `params.restitution` exactly. The bed is poured under the paper's law whatever the
 //! section says; an impact under another law starts from it.
+//!
+//! `[[setting]]` tables ([`Setting`]) make speed against error a sweep: each is the
+//! `[impact]` mode with its overrides, every cell of the sweep runs once per setting as
+//! its own ensemble (`rp_v25_a90_s-default`, [`setting_ensemble_id`]) with the seeds of
+//! the job without settings, and `splash-tools compare RUN --baseline NAME` pairs them.
+//! A job without settings plans, names, seeds and fingerprints as before they existed.
+//!
+//! `impact.ke_stop_fraction` (the kinetic-energy stop rule's fraction of E_I, (0, 1),
+//! default 1e-3) is deprecated: still read, with a warning
+//! ([`Job::load_with_warnings`]), for a setting's `stop_rule = "kinetic-energy"`, and
+//! left out of the documented schema and of the job as run ([`Job::to_toml`]).
 //!
 //! The box is a bed property (`bed[i].box_cm`), so `params.box_side` is refused;
 //! [`Job::bed_params`] gives the model of one bed with its box.
