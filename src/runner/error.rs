@@ -84,7 +84,7 @@ pub enum RunError {
     #[error("{0}")]
     Mismatch(String),
     /// The run directory's `settings.json` records another meaning of a setting, or
-    /// cannot be read (`RUN_DIR/settings.json`).
+    /// cannot be read.
     #[error("{0}")]
     OtherSettings(String),
 }

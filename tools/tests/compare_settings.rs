@@ -156,4 +156,9 @@ fn compare_pairs_the_settings_of_a_resumed_run() {
     ]);
     assert_eq!(code, 2);
     assert!(err.contains("base, same, run-on"), "{err}");
+    // `report` refuses to pool the settings' impacts (each would count once per
+    // setting) and points to `compare`.
+    let (code, _, err) = tools(&["report", run_dir.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--baseline NAME"), "{err}");
 }

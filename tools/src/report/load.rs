@@ -206,6 +206,8 @@ struct Reading<'o> {
     job_meta: Option<serde_json::Value>,
     bed_heights: std::collections::BTreeMap<String, Vec<[f64; 3]>>,
     files: HashMap<ImpactKey, PathBuf>,
+    /// The `[[setting]]` of the first log read that names one.
+    setting: Option<String>,
 }
 
 impl<'o> Reading<'o> {
@@ -224,11 +226,34 @@ impl<'o> Reading<'o> {
             job_meta: None,
             bed_heights: Default::default(),
             files: HashMap::new(),
+            setting: None,
         }
+    }
+
+    /// Refuses the logs of a second setting: the settings of a job ran the same
+    /// impacts, and one ensemble of two settings' would count each impact twice.
+    fn one_setting(&mut self, path: &Path, li: &LoggedImpact) -> Result<(), BadInput> {
+        let Some(s) = li.job_meta["setting"].as_str() else {
+            return Ok(());
+        };
+        match &self.setting {
+            None => self.setting = Some(s.to_string()),
+            Some(first) if first != s => {
+                return Err(BadInput(format!(
+                    "{}: a log of setting `{s}` among logs of setting `{first}`: the settings \
+                     ran the same impacts; compare them with `splash-tools compare RUN_DIR \
+                     --baseline NAME`, or report one setting's logs (RUN_DIR/*_s-NAME/*.mcap)",
+                    path.display()
+                )))
+            }
+            Some(_) => {}
+        }
+        Ok(())
     }
 
     /// Analyses one impact, at the logged threshold or the requested one.
     fn add(&mut self, path: &Path, li: &LoggedImpact) -> Result<(), BadInput> {
+        self.one_setting(path, li)?;
         let p = self.physics_of(path, li)?;
         if self.fingerprint.is_none() {
             self.fingerprint = li.job_meta["fingerprint"].as_str().map(str::to_string);
