@@ -117,7 +117,8 @@ fn shipped_jobs_document_every_field() {
         "layers".to_string(),
         "grains".to_string(),
     ]);
-    for k in all {
+    // `impact.ke_stop_fraction` is deprecated: read, but out of the documented schema.
+    for k in all.into_iter().filter(|k| k != "ke_stop_fraction") {
         assert!(text.contains(&k), "jobs/paper.toml does not mention `{k}`");
     }
 }
