@@ -5,9 +5,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use splash_format::record::ReachWatch;
-use splash_format::log::LoggedImpact;
 use splash_format::checkpoint::Checkpoint;
+use splash_format::log::LoggedImpact;
+use splash_format::record::ReachWatch;
 
 use crate::data::{for_each_impact, Physics, Source};
 use crate::impact::{analyze_logged, ImpactAnalysis};
