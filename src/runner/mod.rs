@@ -4,7 +4,7 @@
 //! [`run`] does, in order: open (or create) the run directory, refusing one that holds
 //! another job ([`crate::rundir`]); lock its share, refusing one that another
 //! invocation runs ([`lock`]); check every checkpoint of the shards to run, refusing a
-//! damaged one ([`checkpoint`]); prepare each bed once per bed spec, cached under
+//! damaged one ([`crate::checkpoint`]); prepare each bed once per bed spec, cached under
 //! `beds/` by [`Job::bed_key`]; run the shards in a rayon pool of `threads` threads,
 //! each thread taking the next shard in run order (breadth-first across ensembles,
 //! [`SweepPlan::run_order`]), impacts one after another inside a shard; write the
