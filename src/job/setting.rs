@@ -100,20 +100,16 @@ impl Setting {
         if self.is_reference(impact) {
             return Shortcuts::reference();
         }
+        // The pins `[impact]` can also set go through its one resolution, the
+        // setting's value before the section's.
         let mut s = ImpactSection {
             mode: ImpactMode::Accelerated,
+            steps_per_contact: self.steps_per_contact.or(impact.steps_per_contact),
+            sleep_speed_m_s: self.sleep_speed_m_s.or(impact.sleep_speed_m_s),
+            contact_arithmetic: self.contact_arithmetic.or(impact.contact_arithmetic),
             ..impact.clone()
         }
         .shortcuts();
-        if let Some(n) = self.steps_per_contact {
-            s.steps_per_contact = n;
-        }
-        if let Some(v) = self.sleep_speed_m_s {
-            s.sleep_speed = v;
-        }
-        if let Some(a) = self.contact_arithmetic {
-            s.contact_arithmetic = a;
-        }
         if let Some(b) = self.clearance_budgets {
             s.clearance_budgets = b;
         }
@@ -312,6 +308,25 @@ run_on = true
         // The settings are part of the job: fingerprint, normalised form and diff.
         assert_ne!(j.fingerprint(), job(BASE).unwrap().fingerprint());
         assert_eq!(job(&j.to_toml()).unwrap(), j);
+    }
+
+    #[test]
+    fn a_setting_overrides_the_pins_of_impact_and_keeps_the_others() {
+        let pins = "[impact]\nsteps_per_contact = 40\nsleep_speed_m_s = 0.05\n";
+        let settings = "[[setting]]\nname = \"pinned\"\n\
+                        [[setting]]\nname = \"finer\"\nsteps_per_contact = 50\n";
+        let plan = job(&format!("{BASE}{pins}{settings}")).unwrap().plan();
+        let pinned = Shortcuts {
+            steps_per_contact: 40.0,
+            sleep_speed: 0.05,
+            ..Shortcuts::default_mode()
+        };
+        assert_eq!(plan.shortcuts_of(0), &pinned);
+        let finer = Shortcuts {
+            steps_per_contact: 50.0,
+            ..pinned
+        };
+        assert_eq!(plan.shortcuts_of(1), &finer);
     }
 
     /// The message of the error `extra` appended to BASE gives.
