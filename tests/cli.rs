@@ -172,6 +172,46 @@ fn a_deprecated_field_is_read_with_a_warning() {
     assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
 }
 
+/// A bed read from a file has its box in the file: a launch that cannot start inside it
+/// is refused when the job is loaded (exit 2, naming the field, the file and the launch),
+/// before a run directory is made; the launches that fit are accepted.
+#[test]
+fn a_file_bed_too_small_for_a_launch_is_refused_before_the_run() {
+    let dir = temp_dir("file-bed-launch");
+    small_fcc_bed(&dir, "small.bed");
+    let edits = |angles: &'static str| {
+        [
+            ("angles_deg = [40.0, 90.0]", angles),
+            ("kind = \"rp\"", "kind = \"file\""),
+            ("grains = 300 ", "path = \"small.bed\" "),
+            ("seed = 1 ", "# seed = 1 "),
+            ("box_cm = 10.0 ", "# box_cm = 10.0 "),
+        ]
+    };
+    // The 8 cm box has room for a vertical launch (3 d from the centre) but not for the
+    // run-up of one at 40 deg (4.2 cm against 3.5 cm of room).
+    let both = crate::common::smoke_job(&dir, "both", &edits("angles_deg = [40.0, 90.0]"));
+    let run_dir = dir.join("run");
+    let out = crate::common::splash_run(&both, &run_dir).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    for want in ["both.toml", "bed[0].path", "small.bed", "theta_I = 40 deg"] {
+        assert!(err.contains(want), "{want:?} not in {err}");
+    }
+    assert!(
+        !run_dir.exists(),
+        "a refused job made {}",
+        run_dir.display()
+    );
+    let vertical = crate::common::smoke_job(&dir, "vertical", &edits("angles_deg = [90.0]"));
+    let out = splash().arg("slurm").arg(&vertical).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Exit 2 is for bad input only, with one error line naming the flag, the value and the
 /// allowed range; an output that cannot be written after the work is done is a failure
 /// of the run (exit 1), naming the path.

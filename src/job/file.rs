@@ -191,6 +191,7 @@ impl Job {
                         ),
                     ));
                 }
+                job.check_file_bed_launches(&Check { file: path }, i, &p)?;
             }
         }
         Ok((job, warnings))

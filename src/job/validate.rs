@@ -423,6 +423,27 @@ impl Job {
         }
         Ok(())
     }
+
+    /// [`Job::check_launches`] for bed `i`, read from its file `path`: its box is in the
+    /// file, so only loading the job (not parsing its text) can check it.
+    pub(super) fn check_file_bed_launches(
+        &self,
+        c: &Check,
+        i: usize,
+        path: &std::path::Path,
+    ) -> Result<(), JobError> {
+        let field = format!("bed[{i}].path");
+        let bed = crate::bed::file::read_bed(path)
+            .map_err(|e| c.invalid(field.clone(), format!("cannot be read: {e}")))?;
+        for &v in &self.speeds_m_s {
+            for &a in &self.angles_deg {
+                crate::impact::check_launch_fits(&bed.params, v, a).map_err(|m| {
+                    c.invalid(field.clone(), format!("the bed of {}: {m}", path.display()))
+                })?;
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
