@@ -46,7 +46,7 @@ CRATES = [
 ]
 
 # Modules whose files are checked for cycles among themselves.
-INNER = ["world", "impact", "validate"]
+INNER = ["world", "bed", "impact", "validate"]
 
 
 

@@ -13,7 +13,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// The tube's grain: the paper's radius, mass and restitution with the softer k_n =
-/// 1e7 (contact times ~6 times the paper's), stepped as `bed::ramp_plan` steps that
+/// 1e7 (contact times ~6 times the paper's), stepped as `bed::settle::ramp_plan` steps that
 /// stiffness, so that a column of hundreds of grains settles in seconds of CPU. The
 /// statics asked here (force balance, the walls' share) hold for any stiffness.
 pub fn soft_params(width: f64) -> Params {

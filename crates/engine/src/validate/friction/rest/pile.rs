@@ -13,7 +13,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// The pile's grain: the paper's radius, mass and restitution with k_n = 1e6 and the
-/// step `bed::ramp_plan` gives that stiffness (2e-5 s, some 40 steps per contact at
+/// step `bed::settle::ramp_plan` gives that stiffness (2e-5 s, some 40 steps per contact at
 /// 1 m/s), so that a pile of a thousand grains pours in half a minute of CPU. The static
 /// overlaps stay below 1% of r under the pile's few layers, so the packing is the
 /// rigid grains'.
