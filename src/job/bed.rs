@@ -104,7 +104,8 @@ impl Job {
 
     /// A key for caching a built bed: `rp-` or `fcc-` and 16 hex digits of a hash of
     /// the bed's spec (without its name) and the model it is built with (the friction
-    /// option included, when on: a frictional bed is poured with it), so two jobs
+    /// option and a normal law other than the paper's included: the bed is settled
+    /// with them), so two jobs
     /// asking for the same bed share it and any change to it gives a new key. For a
     /// bed file: `file-` and a hash of its path as written.
     pub fn bed_key(&self, bed: &BedSpec) -> String {
@@ -133,6 +134,10 @@ impl Job {
             // Only when on, so that a frictionless bed's key does not depend on the option.
             if let Some(m) = &self.model {
                 s += &serde_json::to_string(m).expect("the friction model serialises");
+            }
+            // Likewise the normal law: a bed of another law is settled under it.
+            if !self.normal.is_paper() {
+                s += &serde_json::to_string(&self.normal).expect("the normal law serialises");
             }
         }
         let h = fnv1a128(s.as_bytes());

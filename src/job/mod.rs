@@ -408,6 +408,9 @@ box_cm = 10
             a.bed_key(&a.beds[0]),
             frictional.bed_key(&frictional.beds[0])
         );
+        let mut hooke = a.clone();
+        hooke.normal = crate::model::contact::NormalModel::Hooke { stiffness: 1e6 };
+        assert_ne!(a.bed_key(&a.beds[0]), hooke.bed_key(&hooke.beds[0]));
     }
 
     /// The keys of the paper's beds name the beds cached in run directories: a change

@@ -170,6 +170,7 @@ fn start_preparation(
                 params,
                 seed: *seed,
                 friction: ctx.job.model,
+                normal: ctx.job.normal,
                 ..PourOptions::default()
             };
             bed::pour_rp_with(&opts, ctl)
@@ -184,6 +185,7 @@ fn start_preparation(
                 quarter_turns: *quarter_turns,
                 params,
                 friction: ctx.job.model,
+                normal: ctx.job.normal,
                 ..FccOptions::default()
             };
             bed::build_fcc_with(&opts, ctl)

@@ -4,14 +4,19 @@
 use glam::DVec3;
 
 use super::prep::{prepare, PrepControl, PrepError, PrepOutcome, Recipe};
-use super::settle::{friction_note, with_friction, Prepared, SettleError, Stage, RMS_SPEED_STOP};
+use super::settle::{
+    friction_note, normal_note, with_friction, Prepared, SettleError, Stage, RMS_SPEED_STOP,
+};
 use super::BedKind;
+use std::fmt;
+
+use crate::model::contact::NormalModel;
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
 use crate::world::World;
 
 /// Options of the FCC lattice bed.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct FccOptions {
     pub layers: usize,
     /// Quarter turns of the lattice about the vertical axis through the box centre,
@@ -23,6 +28,26 @@ pub struct FccOptions {
     pub hold_time: f64,
     /// The friction option to relax with (None: the paper's frictionless model).
     pub friction: Option<FrictionModel>,
+    /// The normal law the bed is relaxed and held with.
+    pub normal: NormalModel,
+}
+
+/// The derived form, with `normal` only when it is not the paper's (see
+/// `PourOptions`'s: the debug form is a saved preparation's identity).
+impl fmt::Debug for FccOptions {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut d = f.debug_struct("FccOptions");
+        d.field("layers", &self.layers)
+            .field("quarter_turns", &self.quarter_turns)
+            .field("params", &self.params)
+            .field("rms_speed_stop", &self.rms_speed_stop)
+            .field("hold_time", &self.hold_time)
+            .field("friction", &self.friction);
+        if !self.normal.is_paper() {
+            d.field("normal", &self.normal);
+        }
+        d.finish()
+    }
 }
 
 impl Default for FccOptions {
@@ -34,6 +59,7 @@ impl Default for FccOptions {
             rms_speed_stop: RMS_SPEED_STOP,
             hold_time: 2e-3,
             friction: None,
+            normal: NormalModel::HertzTsuji,
         }
     }
 }
@@ -100,10 +126,12 @@ pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
 pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, PrepError> {
     let real = opts.params.clone();
     let dt = 1.0e-6_f64.max(real.dt);
+    // The lattice starts at contact: it relaxes under its own law from the start.
     let plan = [Stage {
         dt,
         ..Stage::last(&real, opts.rms_speed_stop)
-    }];
+    }
+    .under(opts.normal, &real)];
     let fresh = || {
         let mut pos = fcc_positions(opts.layers, real.box_side, real.radius);
         turn_quarters(&mut pos, opts.quarter_turns, real.box_side);
@@ -118,10 +146,11 @@ pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOu
         rms_stop: opts.rms_speed_stop,
         hold_time: opts.hold_time,
         notes: format!(
-            "FCC, {} close-packed layers, ABC stacking{}{}",
+            "FCC, {} close-packed layers, ABC stacking{}{}{}",
             opts.layers,
             turn_note(opts.quarter_turns),
-            friction_note(opts.friction)
+            friction_note(opts.friction),
+            normal_note(opts.normal)
         ),
     };
     prepare(&format!("{opts:?}"), &plan, fresh, ctl, recipe)

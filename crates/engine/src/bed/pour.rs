@@ -7,15 +7,19 @@ use rand_chacha::ChaCha8Rng;
 
 use super::prep::{check_point, decode_prep, prepare, PrepControl, PrepError, PrepOutcome, Recipe};
 use super::settle::{
-    friction_note, ramp_plan, with_friction, Prepared, SettleError, RMS_SPEED_STOP,
+    friction_note, normal_note, ramp_plan, with_friction, Prepared, SettleError, Stage,
+    RMS_SPEED_STOP,
 };
-use super::BedKind;
+use super::{Bed, BedKind};
+use std::fmt;
+
+use crate::model::contact::NormalModel;
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
 use crate::world::World;
 
 /// Options of the random-packed pour.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct PourOptions {
     pub grains: usize,
     /// The model to settle with (its `box_side` is the container's).
@@ -30,6 +34,28 @@ pub struct PourOptions {
     pub hold_time: f64,
     /// The friction option to pour with (None: the paper's frictionless model).
     pub friction: Option<FrictionModel>,
+    /// The normal law the bed is held with (settled last under it).
+    pub normal: NormalModel,
+}
+
+/// The derived form, with `normal` only when it is not the paper's: the debug form is
+/// the identity a saved preparation is checked against, and a paper pour's must stay
+/// the one its saved states carry.
+impl fmt::Debug for PourOptions {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut d = f.debug_struct("PourOptions");
+        d.field("grains", &self.grains)
+            .field("params", &self.params)
+            .field("seed", &self.seed)
+            .field("start_fraction", &self.start_fraction)
+            .field("rms_speed_stop", &self.rms_speed_stop)
+            .field("hold_time", &self.hold_time)
+            .field("friction", &self.friction);
+        if !self.normal.is_paper() {
+            d.field("normal", &self.normal);
+        }
+        d.finish()
+    }
 }
 
 impl Default for PourOptions {
@@ -42,6 +68,7 @@ impl Default for PourOptions {
             rms_speed_stop: RMS_SPEED_STOP,
             hold_time: 2e-3,
             friction: None,
+            normal: NormalModel::HertzTsuji,
         }
     }
 }
@@ -95,9 +122,20 @@ pub fn random_positions(n: usize, side: f64, r: f64, fraction: f64, seed: u64) -
 /// Reads a state saved by [`pour_rp_with`] as it would resume it (the bed it is of,
 /// the stage it stands at, the world), without running on.
 pub fn check_pour_state(opts: &PourOptions, payload: &[u8]) -> Result<(), PrepError> {
-    let plan = ramp_plan(&opts.params, opts.rms_speed_stop, true);
     let (point, _, _) = decode_prep(&format!("{opts:?}"), payload)?;
-    check_point(&point, plan.len())
+    check_point(&point, pour_plan(opts).len())
+}
+
+/// The stages of a pour: the stiffness ramp under the paper's law, and then, for a bed
+/// of another normal law, its last stage again under that law (the packing's overlaps
+/// are the law's, so the impact does not start by releasing them).
+fn pour_plan(opts: &PourOptions) -> Vec<Stage> {
+    let mut plan = ramp_plan(&opts.params, opts.rms_speed_stop, true);
+    if !opts.normal.is_paper() {
+        let last = *plan.last().expect("a ramp has a last stage");
+        plan.push(last.under(opts.normal, &opts.params));
+    }
+    plan
 }
 
 /// RP bed: grains at random non-overlapping positions fall under gravity and settle
@@ -113,7 +151,7 @@ pub fn pour_rp(opts: &PourOptions) -> Result<Prepared, SettleError> {
 /// says so. A saved state of other options is an error.
 pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, PrepError> {
     let real = opts.params.clone();
-    let plan = ramp_plan(&real, opts.rms_speed_stop, true);
+    let plan = pour_plan(opts);
     let fresh = || {
         let pos = random_positions(
             opts.grains,
@@ -138,11 +176,12 @@ pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOut
         rms_stop: opts.rms_speed_stop,
         hold_time: opts.hold_time,
         notes: format!(
-            "RP pour of {} grains, seed {}, start fraction {}{}",
+            "RP pour of {} grains, seed {}, start fraction {}{}{}",
             opts.grains,
             opts.seed,
             opts.start_fraction,
-            friction_note(opts.friction)
+            friction_note(opts.friction),
+            normal_note(opts.normal)
         ),
     };
     prepare(&format!("{opts:?}"), &plan, fresh, ctl, recipe)
@@ -153,6 +192,7 @@ mod tests {
     use super::*;
     use crate::bed::test_support;
     use crate::bed::SETTLE_CHECK_EVERY;
+    use crate::model::contact::NormalModel;
 
     #[test]
     fn random_positions_do_not_overlap() {
@@ -187,6 +227,55 @@ mod tests {
         assert!(prepared.report.rms_speed < RMS_SPEED_STOP);
     }
 
+    /// A bed of the Hooke law is settled last under it: held under that law it creeps
+    /// as a paper bed does under the paper's, while the paper's pour held under the
+    /// Hooke law rings as its overlaps (the Hertz law's) relax to the Hooke law's.
+    #[test]
+    fn a_hooke_bed_is_settled_under_its_own_law() {
+        let hooke = NormalModel::Hooke { stiffness: 1e5 };
+        let opts = PourOptions {
+            grains: 200,
+            params: Params {
+                box_side: 0.06,
+                ..Params::default()
+            },
+            seed: 3,
+            ..PourOptions::default()
+        };
+        let paper = pour_rp(&opts).unwrap();
+        let own = pour_rp(&PourOptions {
+            normal: hooke,
+            ..opts.clone()
+        })
+        .unwrap();
+        let stages = |p: &Prepared| p.report.stages.len();
+        assert_eq!(stages(&own), stages(&paper) + 1);
+        assert!(own.bed.notes.contains("Hooke law"), "{}", own.bed.notes);
+        assert!(!paper.bed.notes.contains("Hooke"));
+        // Each bed's rms speed held under the Hooke law, without drag, for the
+        // preparations' hold.
+        let held = |b: &Bed| {
+            let mut w =
+                World::new(b.params.clone(), b.positions.clone(), b.velocities.clone()).unwrap();
+            w.set_normal_model(hooke).unwrap();
+            w.set_dt(own.report.stages.last().unwrap().dt);
+            w.run((opts.hold_time / w.params().dt) as u64);
+            let n = b.positions.len() as f64;
+            (2.0 * w.kinetic_energy() / (w.params().mass * n)).sqrt()
+        };
+        let (ringing, creep) = (held(&paper.bed), held(&own.bed));
+        // Rms speeds measured (2026-12-24): 1.1e-3 m/s held under its own law (the
+        // paper bed's creep under the paper's is of that size: its largest speed after
+        // the hold 6.7e-3, this one's 6.5e-3), 3.8e-3 m/s for the paper's pour. Half the
+        // ringing separates the two with room for the platform's rounding.
+        assert!(
+            creep < 0.5 * ringing,
+            "creep {creep:.2e}, ringing {ringing:.2e}"
+        );
+    }
+
+    /// A pour stopped at several of its checks (each time from the state the last
+    /// stop saved) ends with exactly the bed of a pour that never stopped.
     #[test]
     fn a_stopped_and_resumed_pour_is_bit_identical() {
         let opts = PourOptions {

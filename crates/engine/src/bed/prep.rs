@@ -201,6 +201,7 @@ fn run_stages(
 ) -> Option<Vec<StageReport>> {
     for (i, stage) in plan.iter().enumerate().skip(point.stage) {
         let Stage {
+            normal,
             k_n,
             restitution: e,
             dt,
@@ -220,6 +221,11 @@ fn run_stages(
                 .set_params(params)
                 .expect("stage parameters are valid");
             world.set_drag(drag);
+            if world.normal_model() != normal {
+                world
+                    .set_normal_model(normal)
+                    .expect("the job validated the normal law");
+            }
         }
         let done = point.steps_in_stage;
         let mut hook = |w: &World, steps: u64| {

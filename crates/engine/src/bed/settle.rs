@@ -6,6 +6,7 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 
 use super::Bed;
+use crate::model::contact::NormalModel;
 use crate::model::friction::FrictionModel;
 use crate::model::{ParamError, Params};
 use crate::world::World;
@@ -79,11 +80,18 @@ const FINAL_DRAG: f64 = 300.0;
 /// above the floor so settling ends on it.
 pub const RMS_SPEED_STOP: f64 = 1e-3;
 
-/// One settling stage: the model's stiffness and restitution, the step, the drag rate
-/// (1/s), and the rms-speed criterion (m/s) it stops on after at least `min_steps`, or
-/// at `max_steps`.
+/// Steps per contact of a settling stage under a law other than the paper's, at the
+/// fastest approach settling sees (1 m/s: a fall of 5 cm).
+const SETTLING_STEPS_PER_CONTACT: f64 = 50.0;
+
+/// One settling stage: the normal law and the model's stiffness and restitution, the
+/// step, the drag rate (1/s), and the rms-speed criterion (m/s) it stops on after at
+/// least `min_steps`, or at `max_steps`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Stage {
+    /// The paper's in the stiffness ramp; the bed's own law in the stage that ends a
+    /// preparation under another one.
+    pub(super) normal: NormalModel,
     pub(super) k_n: f64,
     pub(super) restitution: f64,
     pub(super) dt: f64,
@@ -98,6 +106,7 @@ impl Stage {
     /// criterion `rms_stop` (at the real step; a plan sets its own).
     pub(super) fn last(real: &Params, rms_stop: f64) -> Stage {
         Stage {
+            normal: NormalModel::HertzTsuji,
             k_n: real.k_n,
             restitution: real.restitution,
             dt: real.dt,
@@ -105,6 +114,20 @@ impl Stage {
             rms_stop,
             min_steps: 2_000,
             max_steps: 400_000,
+        }
+    }
+
+    /// This stage under the normal law `normal` (unchanged for the paper's), its step
+    /// no longer than that law's contact over [`SETTLING_STEPS_PER_CONTACT`].
+    pub(super) fn under(self, normal: NormalModel, real: &Params) -> Stage {
+        if normal.is_paper() {
+            return self;
+        }
+        let contact = normal.laws(real).contact_time(1.0);
+        Stage {
+            normal,
+            dt: self.dt.min(contact / SETTLING_STEPS_PER_CONTACT),
+            ..self
         }
     }
 }
@@ -153,6 +176,7 @@ pub(super) fn ramp_plan(real: &Params, rms_stop: f64, pour: bool) -> Vec<Stage> 
     if pour {
         // Pour: soft and lossy (e = 0.5), light drag (terminal speed g / 5 = 2 m/s).
         plan.push(Stage {
+            normal: NormalModel::HertzTsuji,
             k_n: k0,
             restitution: 0.5,
             dt: dt0,
@@ -170,6 +194,7 @@ pub(super) fn ramp_plan(real: &Params, rms_stop: f64, pour: bool) -> Vec<Stage> 
         // the creep of a frictionless packing keeps rms speeds near 1 mm/s at this
         // drag, so the stage criterion sits above it.
         plan.push(Stage {
+            normal: NormalModel::HertzTsuji,
             k_n: k.min(real.k_n),
             restitution: real.restitution,
             dt,
@@ -198,6 +223,16 @@ pub(super) fn friction_note(friction: Option<FrictionModel>) -> String {
             m.friction, m.tangential_stiffness_ratio, m.tangential_damping_ratio
         )
     })
+}
+
+/// The notes' mention of a normal law other than the paper's (nothing for the paper's).
+pub(super) fn normal_note(normal: NormalModel) -> String {
+    match normal {
+        NormalModel::HertzTsuji => String::new(),
+        NormalModel::Hooke { stiffness } => {
+            format!(", settled last under the Hooke law (k = {stiffness:e} N/m)")
+        }
+    }
 }
 
 /// A preparation's fresh world, with the friction option when it prepares with one.

@@ -284,6 +284,11 @@ impl Laws {
     pub fn undamped(self) -> Laws {
         crate::with_laws!(self, |gg, gw| (gg.undamped(), gw.undamped()).into())
     }
+
+    /// The duration of an undamped head-on grain-grain collision at approach speed `v`.
+    pub fn contact_time(&self, v: f64) -> f64 {
+        crate::with_laws!(self, |gg, _gw| gg.contact_time(v))
+    }
 }
 
 impl From<(HertzTsuji, HertzTsuji)> for Laws {

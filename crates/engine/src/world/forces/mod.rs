@@ -74,7 +74,7 @@ impl Forces {
 
     /// The duration of a head-on grain-grain collision at approach speed `v`, undamped.
     pub(super) fn contact_time(&self, v: f64) -> f64 {
-        crate::with_laws!(self.laws, |gg, _gw| gg.contact_time(v))
+        self.laws.contact_time(v)
     }
 }
 
