@@ -183,7 +183,23 @@ fn unreadable_job_names_the_file() {
 fn file_beds_resolve_from_the_job_folder() {
     let dir = temp_dir("job-files");
     std::fs::create_dir_all(dir.join("beds")).unwrap();
-    std::fs::write(dir.join("beds/mine.bed"), b"placeholder").unwrap();
+    // One lattice layer in an 8 cm box: room for the vertical launch (loading the job
+    // checks the launches against the bed file's box).
+    let params = splash::model::Params {
+        box_side: 0.08,
+        ..Default::default()
+    };
+    let positions = splash::bed::fcc_positions(1, params.box_side, params.radius);
+    let bed = splash::bed::Bed {
+        kind: splash::bed::BedKind::Fcc,
+        params,
+        seed: 0,
+        velocities: vec![Default::default(); positions.len()],
+        positions,
+        notes: "one unrelaxed layer".into(),
+        friction: None,
+    };
+    splash::bed::file::write_bed(&dir.join("beds/mine.bed"), &bed).unwrap();
     let job = dir.join("j.toml");
     std::fs::write(
         &job,
@@ -196,6 +212,13 @@ fn file_beds_resolve_from_the_job_folder() {
     assert_eq!(j.bed_file_path(&j.beds[0]), Some(dir.join("beds/mine.bed")));
     assert_eq!(j.bed_params(&j.beds[0]), None);
     assert!(j.bed_key(&j.beds[0]).starts_with("file-"));
+    // A file that is not a bed is refused when the job is loaded, naming the field.
+    std::fs::write(dir.join("beds/mine.bed"), b"placeholder").unwrap();
+    let msg = Job::load(&job).unwrap_err().to_string();
+    assert!(
+        msg.contains("field `bed[0].path`") && msg.contains("not a bed file"),
+        "{msg}"
+    );
     std::fs::remove_file(dir.join("beds/mine.bed")).unwrap();
     let msg = Job::load(&job).unwrap_err().to_string();
     assert!(

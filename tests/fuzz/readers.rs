@@ -144,9 +144,10 @@ fn framed(what: [&'static str; 2], path: &Path, magic: [u8; 8]) -> [Seed; 2] {
 
 fn job_seeds(f: &Fixture) -> Vec<Seed> {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // Launches that start inside the bed file's 10 cm box (loading the job checks them).
     let file_bed = format!(
         "name = \"from-file\"\nseed = 7\nimpacts_per_ensemble = 3\nshard_size = 2\n\
-         speeds_m_s = [10.0, 25.0]\nangles_deg = [30.0, 90.0]\n\n[[bed]]\nname = \"mine\"\n\
+         speeds_m_s = [10.0, 25.0]\nangles_deg = [60.0, 90.0]\n\n[[bed]]\nname = \"mine\"\n\
          kind = \"file\"\npath = \"{}\"\n\n[impact]\nmax_time_s = 0.01\n",
         f.bed_file.display()
     );
