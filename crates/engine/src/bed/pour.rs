@@ -227,13 +227,9 @@ mod tests {
         assert!(prepared.report.rms_speed < RMS_SPEED_STOP);
     }
 
-    /// A bed of the Hooke law is settled last under it: held under that law it creeps
-    /// as a paper bed does under the paper's, while the paper's pour held under the
-    /// Hooke law rings as its overlaps (the Hertz law's) relax to the Hooke law's.
-    #[test]
-    fn a_hooke_bed_is_settled_under_its_own_law() {
-        let hooke = NormalModel::Hooke { stiffness: 1e5 };
-        let opts = PourOptions {
+    /// 200 grains in a 6 cm box: a pour of seconds.
+    fn small_pour() -> PourOptions {
+        PourOptions {
             grains: 200,
             params: Params {
                 box_side: 0.06,
@@ -241,7 +237,16 @@ mod tests {
             },
             seed: 3,
             ..PourOptions::default()
-        };
+        }
+    }
+
+    /// A bed of the Hooke law is settled last under it: held under that law it creeps
+    /// as a paper bed does under the paper's, while the paper's pour held under the
+    /// Hooke law rings as its overlaps (the Hertz law's) relax to the Hooke law's.
+    #[test]
+    fn a_hooke_bed_is_settled_under_its_own_law() {
+        let hooke = NormalModel::Hooke { stiffness: 1e5 };
+        let opts = small_pour();
         let paper = pour_rp(&opts).unwrap();
         let own = pour_rp(&PourOptions {
             normal: hooke,
@@ -278,15 +283,7 @@ mod tests {
     /// stop saved) ends with exactly the bed of a pour that never stopped.
     #[test]
     fn a_stopped_and_resumed_pour_is_bit_identical() {
-        let opts = PourOptions {
-            grains: 200,
-            params: Params {
-                box_side: 0.06,
-                ..Params::default()
-            },
-            seed: 3,
-            ..PourOptions::default()
-        };
+        let opts = small_pour();
         let want = pour_rp(&opts).unwrap();
         let total_checks: u64 = want
             .report
