@@ -10,7 +10,7 @@ use super::settle::{
     friction_note, normal_note, ramp_plan, with_friction, Prepared, SettleError, Stage,
     RMS_SPEED_STOP,
 };
-use super::{Bed, BedKind};
+use super::BedKind;
 use std::fmt;
 
 use crate::model::contact::NormalModel;
@@ -190,8 +190,8 @@ pub fn pour_rp_with(opts: &PourOptions, ctl: &mut PrepControl) -> Result<PrepOut
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bed::test_support;
     use crate::bed::SETTLE_CHECK_EVERY;
+    use crate::bed::{test_support, Bed};
     use crate::model::contact::NormalModel;
 
     #[test]
