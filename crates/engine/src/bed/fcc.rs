@@ -122,7 +122,7 @@ pub fn build_fcc(opts: &FccOptions) -> Result<Prepared, SettleError> {
     }
 }
 
-/// [`build_fcc`] with checkpoints (see [`pour_rp_with`]).
+/// [`build_fcc`] with checkpoints (see [`pour_rp_with`](super::pour_rp_with)).
 pub fn build_fcc_with(opts: &FccOptions, ctl: &mut PrepControl) -> Result<PrepOutcome, PrepError> {
     let real = opts.params.clone();
     let dt = 1.0e-6_f64.max(real.dt);

@@ -54,8 +54,9 @@ pub const BED_PREP_STATE: StateKind = StateKind {
 };
 
 /// How a preparation is checkpointed: the state to continue from, and a hook called
-/// every [`SETTLE_CHECK_EVERY`] steps with a function producing the state payload;
-/// the hook saves it when it likes and returns true to stop (after saving).
+/// every [`SETTLE_CHECK_EVERY`](super::SETTLE_CHECK_EVERY) steps with a function
+/// producing the state payload; the hook saves it when it likes and returns true to
+/// stop (after saving).
 #[derive(Default)]
 pub struct PrepControl<'a> {
     pub resume: Option<&'a [u8]>,
