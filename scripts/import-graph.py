@@ -23,6 +23,7 @@ from pathlib import Path
 LAYERS = [
     "store",
     "record",
+    "meta",
     "checkpoint",
     "clock",
     "model",

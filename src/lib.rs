@@ -9,7 +9,7 @@
 //! (`splash::world`, `splash::log`) names each part.
 
 pub use splash_engine::{bed, clock, impact, model, validate, world};
-pub use splash_format::{checkpoint, log, record, store};
+pub use splash_format::{checkpoint, log, meta, record, store};
 
 pub mod job;
 pub mod lab;

@@ -59,6 +59,7 @@ use serde_json::{json, Value};
 
 use crate::checkpoint::Checkpoint;
 use crate::job::{sort_into_run_order, Job, ShardRef, SweepPlan};
+use crate::meta::JobMeta;
 use crate::rundir::{self, Invocation, InvocationState, Manifest, RunDir};
 use crate::store;
 use crate::world;
@@ -108,32 +109,33 @@ pub struct RunReport {
 
 /// The job metadata every shard log carries: the normalised job, its fingerprint, the
 /// model settings its mode resolves to, the code version and the commit it was built
-/// from (`build.rs`). Nothing machine-dependent.
-pub fn job_meta(job: &Job) -> Value {
-    let mut meta = json!({
-        "job": job.to_json(),
-        "fingerprint": job.fingerprint(),
-        "acceleration": job.impact.shortcuts(),
-        "splash_version": env!("CARGO_PKG_VERSION"),
-        "splash_commit": env!("SPLASH_COMMIT"),
-    });
-    // The tangential-contact option, when on (a frictionless log reads as before it).
-    if let Some(model) = &job.model {
-        meta["model"] = json!(model);
+/// from (`build.rs`), and the tangential-contact option when on (a frictionless log
+/// reads as before it). Nothing machine-dependent. Its keys are
+/// [`JobMeta`]'s, the type the tools read it with.
+pub fn job_meta(job: &Job) -> JobMeta<Value, Value> {
+    JobMeta {
+        job: job.to_json(),
+        fingerprint: Some(job.fingerprint()),
+        acceleration: Some(json!(job.impact.shortcuts())),
+        splash_version: Some(env!("CARGO_PKG_VERSION").into()),
+        splash_commit: Some(env!("SPLASH_COMMIT").into()),
+        early_commit: None,
+        model: job.model.as_ref().map(|m| json!(m)),
+        setting: None,
     }
-    meta
 }
 
-/// The job metadata of the shard logs of ensemble `e` of `plan`: [`job_meta`], with the
-/// setting's name under `setting` and its model settings as `acceleration` where the
-/// job has `[[setting]]` tables (a job without is [`job_meta`] alone).
-pub fn ensemble_meta(job_meta: &Value, plan: &SweepPlan, e: usize) -> Value {
+/// The job metadata of the shard logs of ensemble `e` of `plan`, as the log holds it:
+/// [`job_meta`], with the setting's name under `setting` and its model settings as
+/// `acceleration` where the job has `[[setting]]` tables (a job without is
+/// [`job_meta`] alone).
+pub fn ensemble_meta(job_meta: &JobMeta<Value, Value>, plan: &SweepPlan, e: usize) -> Value {
     let mut meta = job_meta.clone();
     if let Some(s) = plan.setting_of(e) {
-        meta["acceleration"] = json!(s.shortcuts);
-        meta["setting"] = json!(s.name);
+        meta.acceleration = Some(json!(s.shortcuts));
+        meta.setting = Some(s.name.clone());
     }
-    meta
+    meta.to_value()
 }
 
 /// Runs `job` (its share, with `opts.array_task`) in `opts.dir`. Errors before any
@@ -422,7 +424,7 @@ struct Ctx<'a> {
     job: &'a Job,
     plan: &'a SweepPlan,
     dir: &'a RunDir,
-    meta: Value,
+    meta: JobMeta<Value, Value>,
     stop: &'a Stop,
     progress: &'a Progress,
     /// Impacts run by this invocation and their summed wall seconds.
@@ -449,4 +451,72 @@ fn fsync_dir_of(path: &Path) -> Result<(), RunError> {
         "cannot fsync the folder of {}",
         path.display()
     )))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    const JOB: &str = r#"
+name = "meta"
+seed = 3
+impacts_per_ensemble = 2
+shard_size = 2
+speeds_m_s = [25.0]
+angles_deg = [90.0]
+[[bed]]
+name = "rp"
+kind = "rp"
+grains = 500
+box_cm = 10
+[params]
+mass = 2e-4
+[model]
+friction = 0.5
+[[setting]]
+name = "reference"
+reference = true
+[[setting]]
+name = "default"
+"#;
+
+    /// What the runner writes, the tools read back typed: one struct is both sides.
+    #[test]
+    fn the_meta_written_reads_back_as_the_tools_read_it() {
+        let job = Job::parse(JOB, Path::new("meta.toml")).unwrap();
+        let plan = job.plan();
+        let log = Path::new("rp_v25_a90_s-default/shard-000.mcap");
+        let e = (0..plan.ensembles.len())
+            .find(|&e| plan.setting_of(e).is_some_and(|s| s.name == "default"))
+            .unwrap();
+        let written = ensemble_meta(&job_meta(&job), &plan, e);
+        let m = JobMeta::from_log(log, &written).unwrap();
+        let g = m.grain(log).unwrap();
+        assert_eq!(
+            (g.mass, g.radius, g.gravity),
+            (2e-4, job.params.radius, job.params.gravity)
+        );
+        assert_eq!(m.job.name.as_deref(), Some("meta"));
+        assert_eq!(m.job.bed("rp").unwrap().box_cm, Some(10.0));
+        assert_eq!(m.job.params.wall_height, Some(job.params.wall_height));
+        assert_eq!(m.fingerprint, Some(job.fingerprint()));
+        assert_eq!(m.setting.as_deref(), Some("default"));
+        let names: Vec<_> = m.job.setting.iter().map(|s| s.name.clone()).collect();
+        assert_eq!(names, [Some("reference".into()), Some("default".into())]);
+        assert_eq!(m.model.as_ref().and_then(|o| o.friction), Some(0.5));
+        assert_eq!(
+            m.acceleration,
+            Some(json!(plan.setting_of(e).unwrap().shortcuts))
+        );
+        assert_eq!(
+            m.build(),
+            format!(
+                "{} commit {}",
+                env!("CARGO_PKG_VERSION"),
+                env!("SPLASH_COMMIT")
+            )
+        );
+    }
 }

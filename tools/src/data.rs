@@ -1,12 +1,13 @@
 //! Finding and reading the logs: a run directory (through its manifest) or MCAP files
 //! named on the command line, one shard at a time so that trajectories never all sit in
-//! memory at once.
+//! memory at once; and what the tools take from each log's job meta (typed, as
+//! [`splash_format::meta::JobMeta`]).
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use serde_json::Value;
 use splash_format::log::{read_shard, read_shard_salvage, Container, LogError, LoggedImpact};
+use splash_format::meta::{self, JobMeta};
 use splash_format::rundir::{Manifest, RunDir};
 
 use crate::BadInput;
@@ -24,41 +25,29 @@ impl Physics {
         2.0 * self.radius_m
     }
 
-    /// From a shard's job meta (`job.params`); `None` when a field is missing.
-    pub fn from_job_meta(meta: &Value) -> Option<Physics> {
-        let p = meta.get("job")?.get("params")?;
-        Some(Physics {
-            mass_kg: p.get("mass")?.as_f64()?,
-            radius_m: p.get("radius")?.as_f64()?,
-            gravity_m_s2: p.get("gravity")?.as_f64()?,
-        })
-    }
-
-    /// [`Physics::from_job_meta`] of the log at `path`, or the error that names it.
-    pub fn of_log(path: &Path, meta: &Value) -> Result<Physics, BadInput> {
-        Physics::from_job_meta(meta).ok_or_else(|| {
-            BadInput(format!(
-                "{}: the job meta lacks params.mass/radius/gravity",
-                path.display()
-            ))
+    /// The grain and gravity of the log at `path` (`job.params` of its job meta `meta`),
+    /// or the error naming the log and the field its meta lacks.
+    pub fn of_log(path: &Path, meta: &JobMeta) -> Result<Physics, BadInput> {
+        let g = meta.grain(path)?;
+        Ok(Physics {
+            mass_kg: g.mass,
+            radius_m: g.radius,
+            gravity_m_s2: g.gravity,
         })
     }
 }
 
+/// The job meta of the log at `path`, typed.
+pub fn job_meta(path: &Path, li: &LoggedImpact) -> Result<JobMeta, BadInput> {
+    Ok(JobMeta::from_log(path, &li.job_meta)?)
+}
+
 /// What a bed is, for telling RP from FCC in tables and figures.
-pub fn bed_kind(meta: &Value, bed: &str) -> String {
-    let kind = meta
-        .get("job")
-        .and_then(|j| j.get("bed"))
-        .and_then(Value::as_array)
-        .and_then(|beds| {
-            beds.iter()
-                .find(|b| b.get("name").and_then(Value::as_str) == Some(bed))
-        })
-        .and_then(|b| b.get("kind"))
-        .and_then(Value::as_str)
-        .unwrap_or("file")
-        .to_string();
+pub fn bed_kind(job: &meta::Job, bed: &str) -> String {
+    let kind = job
+        .bed(bed)
+        .and_then(|b| b.kind.clone())
+        .unwrap_or_else(|| "file".into());
     if kind == "rp" || kind == "fcc" {
         return kind;
     }
@@ -76,19 +65,10 @@ pub fn bed_kind(meta: &Value, bed: &str) -> String {
 /// The roofless box bed `bed` sat in, from the job meta: the bed's `box_cm` and the
 /// job's `params.wall_height`. `None` for a bed read from a file (its box is in the
 /// bed file, which the job meta does not carry).
-pub fn container(meta: &Value, bed: &str) -> Option<Container> {
-    let job = meta.get("job")?;
-    let box_cm = job
-        .get("bed")?
-        .as_array()?
-        .iter()
-        .find(|b| b.get("name").and_then(Value::as_str) == Some(bed))?
-        .get("box_cm")?
-        .as_f64()?;
-    let wall_height = job.get("params")?.get("wall_height")?.as_f64()?;
+pub fn container(job: &meta::Job, bed: &str) -> Option<Container> {
     Some(Container {
-        side: box_cm / 100.0,
-        wall_height,
+        side: job.bed(bed)?.box_cm? / 100.0,
+        wall_height: job.params.wall_height?,
     })
 }
 

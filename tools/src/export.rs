@@ -24,7 +24,7 @@ use splash_format::checkpoint::{Checkpoint, ImpactDone};
 use splash_format::log::LoggedImpact;
 use splash_format::record::ImpactRecord;
 
-use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
+use crate::data::{bed_kind, for_each_impact, job_meta, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze_logged, ImpactAnalysis};
 use crate::{BadInput, ToolError};
 
@@ -391,9 +391,10 @@ impl Tables {
     }
 
     fn add(&mut self, path: &Path, li: &LoggedImpact) -> Result<(), BadInput> {
-        let p = Physics::of_log(path, &li.job_meta)?;
+        let meta = job_meta(path, li)?;
+        let p = Physics::of_log(path, &meta)?;
         let a = analyze_logged(&li.record, &li.frames, &p);
-        let kind = bed_kind(&li.job_meta, &a.bed);
+        let kind = bed_kind(&meta.job, &a.bed);
         let line = impact_line(li, &a, &kind, p.mass_kg, self.costs.of(path, li));
         let written = ejection_lines(&a, &kind)
             .into_iter()

@@ -58,6 +58,12 @@ impl std::fmt::Display for BadInput {
 
 impl std::error::Error for BadInput {}
 
+impl From<splash_format::meta::MetaError> for BadInput {
+    fn from(e: splash_format::meta::MetaError) -> BadInput {
+        BadInput(e.to_string())
+    }
+}
+
 /// Why a command failed: its input (exit 2) or writing its output (exit 1). Every
 /// message names the file it is about.
 #[derive(Debug, thiserror::Error)]

@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use crate::data::{container, Physics};
+use crate::data::{container, job_meta, Physics};
 use crate::figures::one_splash;
 use crate::impact::{analyze, ImpactAnalysis};
 use crate::observables::Ensemble;
@@ -50,10 +50,11 @@ pub fn picture(
         .into());
     }
     let (li, warning) = read_one_impact(path, k, salvage)?;
-    let p = Physics::of_log(path, &li.job_meta)?;
+    let meta = job_meta(path, &li)?;
+    let p = Physics::of_log(path, &meta)?;
     let a = analyze(&li.record, p.mass_kg);
     let stem = out.file_stem().map(|s| s.to_string_lossy().to_string());
-    let container = container(&li.job_meta, &li.record.setup.bed);
+    let container = container(&meta.job, &li.record.setup.bed);
     let f = one_splash::figure(
         &li.record,
         &li.frames,

@@ -7,9 +7,10 @@ use std::time::Instant;
 
 use serde_json::{json, Value};
 use splash_format::log::{read_shard, read_shard_salvage, LoggedImpact};
+use splash_format::meta::JobMeta;
 use splash_format::record::ImpactRecord;
 
-use crate::data::Physics;
+use crate::data::{job_meta, Physics};
 use crate::impact::{analyze_logged, ImpactAnalysis};
 use crate::BadInput;
 
@@ -104,7 +105,7 @@ fn analyze_all(path: &Path, impacts: &[LoggedImpact]) -> Result<Vec<ImpactAnalys
     let Some(first) = impacts.first() else {
         return Ok(Vec::new());
     };
-    let p = Physics::of_log(path, &first.job_meta)?;
+    let p = Physics::of_log(path, &job_meta(path, first)?)?;
     Ok(impacts
         .iter()
         .map(|i| analyze_logged(&i.record, &i.frames, &p))
@@ -176,16 +177,18 @@ fn render_listing(
     selected: &[usize],
 ) -> String {
     let mut s = String::new();
-    let job = impacts.first().map(|i| &i.job_meta);
+    let job = impacts
+        .first()
+        .and_then(|i| JobMeta::from_log(path, &i.job_meta).ok())
+        .unwrap_or_default();
     let _ = writeln!(
         s,
         "{}: {} impacts, {bytes} bytes; job {} ({}), splash {}",
         path.display(),
         impacts.len(),
-        job.and_then(|j| j["job"]["name"].as_str()).unwrap_or("?"),
-        job.and_then(|j| j["fingerprint"].as_str()).unwrap_or("?"),
-        job.and_then(|j| j["splash_version"].as_str())
-            .unwrap_or("?"),
+        job.job.name.as_deref().unwrap_or("?"),
+        job.fingerprint.as_deref().unwrap_or("?"),
+        job.splash_version.as_deref().unwrap_or("?"),
     );
     for &i in selected {
         listing(&mut s, i, &impacts[i], &analyses[i]);

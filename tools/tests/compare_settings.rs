@@ -80,9 +80,21 @@ fn missed_in_logs(run_dir: &Path) -> (usize, usize) {
     let ens = run_dir.join("rp_v5_a90_s-run-on");
     let (mut after, mut all) = (0, 0);
     for shard in ["shard-000.mcap", "shard-001.mcap"] {
-        for li in splash::log::read_shard(&ens.join(shard)).unwrap() {
-            assert_eq!(li.job_meta["setting"], "run-on");
-            assert_eq!(li.job_meta["acceleration"]["run_on"], true);
+        let path = ens.join(shard);
+        for li in splash::log::read_shard(&path).unwrap() {
+            let meta = splash::meta::JobMeta::from_log(&path, &li.job_meta).unwrap();
+            assert_eq!(meta.setting.as_deref(), Some("run-on"));
+            let pins: splash::impact::Shortcuts =
+                serde_json::from_value(meta.acceleration.unwrap()).unwrap();
+            assert!(pins.run_on);
+            assert_eq!(
+                meta.job
+                    .setting
+                    .iter()
+                    .filter_map(|s| s.name.as_deref())
+                    .last(),
+                Some("run-on")
+            );
             let watch = li.record.run_on.expect("a run-on impact records the watch");
             all += li.record.ejections.len();
             if let Some(t) = watch.spent_s {

@@ -7,7 +7,8 @@ use std::sync::OnceLock;
 
 use serde_json::Value;
 use splash::log::read_shard;
-use splash_tools::data::Source;
+use splash::meta::{JobMeta, MetaError};
+use splash_tools::data::{Physics, Source};
 use splash_tools::report::{observables_of, LoadOptions};
 
 const TOOLS: &str = env!("CARGO_BIN_EXE_splash-tools");
@@ -61,6 +62,79 @@ fn run(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+/// The grain of the log `path`'s impact `li`, from its typed job meta.
+fn physics_of(path: &Path, li: &splash::log::LoggedImpact) -> Physics {
+    Physics::of_log(path, &splash_tools::data::job_meta(path, li).unwrap()).unwrap()
+}
+
+/// The job meta the runner writes reads back typed, with the job's values, in every log.
+#[test]
+fn the_job_meta_of_a_real_run_reads_typed_with_the_jobs_values() {
+    let job_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../jobs/smoke.toml");
+    let job = splash::job::Job::load(&job_path).unwrap();
+    let files = shards(smoke());
+    assert!(!files.is_empty());
+    for f in &files {
+        for li in read_shard(f).unwrap() {
+            let meta = JobMeta::from_log(f, &li.job_meta).unwrap();
+            let g = meta.grain(f).unwrap();
+            assert_eq!(
+                (g.mass, g.radius, g.gravity),
+                (job.params.mass, job.params.radius, job.params.gravity)
+            );
+            assert_eq!(meta.job.name.as_deref(), Some("smoke"));
+            assert_eq!(meta.fingerprint, Some(job.fingerprint()));
+            assert_eq!(
+                meta.splash_version.as_deref(),
+                Some(env!("CARGO_PKG_VERSION"))
+            );
+            assert_eq!(meta.job.params.wall_height, Some(job.params.wall_height));
+            let bed = meta.job.bed("rp").unwrap();
+            assert_eq!((bed.kind.as_deref(), bed.box_cm), (Some("rp"), Some(10.0)));
+            assert_eq!(bed.grains, Some(300));
+            assert_eq!(meta.job.speeds_m_s, [25.0]);
+            assert_eq!(meta.job.angles_deg, [40.0, 90.0]);
+            assert_eq!(meta.job.impacts_per_ensemble, Some(4));
+            assert_eq!(meta.job.impact.mode.as_deref(), Some("accelerated"));
+            assert_eq!(meta.job.impact.max_time_s, Some(0.005));
+            assert_eq!((&meta.setting, &meta.model), (&None, &None));
+            assert!(meta.job.setting.is_empty());
+            assert_eq!(
+                meta.acceleration,
+                Some(serde_json::to_value(job.impact.shortcuts()).unwrap())
+            );
+            let c = splash_tools::data::container(&meta.job, "rp").unwrap();
+            assert_eq!((c.side, c.wall_height), (0.1, job.params.wall_height));
+        }
+    }
+    // Without `job.params.mass` the tools refuse the log, naming it and the field.
+    let li = &read_shard(&files[0]).unwrap()[0];
+    let mut v = li.job_meta.clone();
+    v["job"]["params"].as_object_mut().unwrap().remove("mass");
+    let e = JobMeta::from_log(&files[0], &v)
+        .unwrap()
+        .grain(&files[0])
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            MetaError::Missing {
+                field: "job.params.mass",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let text = e.to_string();
+    assert!(text.contains(files[0].to_str().unwrap()) && text.contains("job.params.mass"));
+    // Keys it does not model (a newer splash's) are read past.
+    v = li.job_meta.clone();
+    v["a_newer_key"] = serde_json::json!({"x": 1});
+    v["job"]["params"]["a_newer_param"] = serde_json::json!(2.0);
+    let meta = JobMeta::from_log(&files[0], &v).unwrap();
+    assert_eq!(meta.grain(&files[0]).unwrap().mass, job.params.mass);
 }
 
 #[test]
@@ -532,7 +606,7 @@ fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
     assert_eq!(f("end_time_s"), r.end_time);
     assert_eq!(cell(&ih, row, "steps"), r.steps.to_string());
     assert_eq!(cell(&ih, row, "n_ejected"), r.ejections.len().to_string());
-    let physics = splash_tools::data::Physics::from_job_meta(&li.job_meta).unwrap();
+    let physics = physics_of(&shards(dir)[0], li);
     let analysis = splash_tools::impact::analyze_logged(r, &li.frames, &physics);
     // The second landing, from the trajectories; empty where the grain did not land.
     let lands = analysis.incident_lands_again_s.map(|t| t.to_string());
@@ -1027,7 +1101,7 @@ fn the_second_landing_is_where_the_logged_flight_comes_down_and_first_splashes_e
     let (mut landed, mut after, mut ejected) = (0, 0, 0);
     for f in shards(&run_dir) {
         for li in read_shard(&f).unwrap() {
-            let p = splash_tools::data::Physics::from_job_meta(&li.job_meta).unwrap();
+            let p = physics_of(&f, &li);
             let a = splash_tools::impact::analyze_logged(&li.record, &li.frames, &p);
             ejected += a.ejecta.len();
             let Some(t) = a.incident_lands_again_s else {

@@ -9,7 +9,7 @@ use splash_format::checkpoint::Checkpoint;
 use splash_format::log::LoggedImpact;
 use splash_format::record::ReachWatch;
 
-use crate::data::{for_each_impact, Physics, Source};
+use crate::data::{for_each_impact, job_meta, Physics, Source};
 use crate::impact::{analyze_logged, ImpactAnalysis};
 use crate::BadInput;
 
@@ -84,8 +84,8 @@ struct Reading {
 
 impl Reading {
     fn add(&mut self, path: &Path, li: LoggedImpact) -> Result<(), BadInput> {
-        let meta = &li.job_meta;
-        let Some(setting) = meta["setting"].as_str().map(str::to_string) else {
+        let meta = job_meta(path, &li)?;
+        let Some(setting) = meta.setting.clone() else {
             return Err(BadInput(format!(
                 "{}: a log of a job without [[setting]] tables; compare two runs of the \
                  same impacts as `splash-tools compare A B`",
@@ -93,12 +93,12 @@ impl Reading {
             )));
         };
         if self.settings.is_empty() {
-            self.settings = job_settings(meta);
+            self.settings = job_settings(&meta.job);
         }
         if !self.settings.contains(&setting) {
             self.settings.push(setting.clone());
         }
-        let p = Physics::of_log(path, meta)?;
+        let p = Physics::of_log(path, &meta)?;
         match self.physics {
             None => self.physics = Some(p),
             Some(q) if q != p => {
@@ -147,13 +147,6 @@ impl Reading {
 }
 
 /// The setting names of the normalised job in a log's meta, in the file's order.
-fn job_settings(meta: &serde_json::Value) -> Vec<String> {
-    meta["job"]["setting"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|s| s["name"].as_str().map(str::to_string))
-                .collect()
-        })
-        .unwrap_or_default()
+fn job_settings(job: &splash_format::meta::Job) -> Vec<String> {
+    job.setting.iter().filter_map(|s| s.name.clone()).collect()
 }

@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use splash_format::log::LoggedImpact;
+use splash_format::meta::JobMeta;
 use splash_format::record::ImpactRecord;
 
-use crate::data::{bed_kind, for_each_impact, Physics, ShardInfo, ShardState, Source};
+use crate::data::{bed_kind, for_each_impact, job_meta, Physics, ShardInfo, ShardState, Source};
 use crate::impact::{analyze_logged, ImpactAnalysis};
 use crate::landing::first_splash;
 use crate::observables::{self, Ensemble};
@@ -88,7 +89,7 @@ pub struct Loaded {
     pub second_splash: Option<SecondSplash>,
     pub job_fingerprint: Option<String>,
     /// The job meta of the first log read (every log of a run carries the same job).
-    pub job_meta: Option<serde_json::Value>,
+    pub job_meta: Option<JobMeta>,
     /// Each build that wrote some of the logs, as `VERSION commit COMMIT`, sorted: a
     /// sweep stopped and resumed by another build has more than one.
     pub builds: Vec<String>,
@@ -207,7 +208,7 @@ struct Reading<'o> {
     extrapolated: usize,
     second_splash: Option<SecondSplash>,
     fingerprint: Option<String>,
-    job_meta: Option<serde_json::Value>,
+    job_meta: Option<JobMeta>,
     builds: std::collections::BTreeSet<String>,
     bed_heights: std::collections::BTreeMap<String, Vec<[f64; 3]>>,
     files: HashMap<ImpactKey, PathBuf>,
@@ -238,8 +239,8 @@ impl<'o> Reading<'o> {
 
     /// Refuses the logs of a second setting: the settings of a job ran the same
     /// impacts, and one ensemble of two settings' would count each impact twice.
-    fn one_setting(&mut self, path: &Path, li: &LoggedImpact) -> Result<(), BadInput> {
-        let Some(s) = li.job_meta["setting"].as_str() else {
+    fn one_setting(&mut self, path: &Path, meta: &JobMeta) -> Result<(), BadInput> {
+        let Some(s) = meta.setting.as_deref() else {
             return Ok(());
         };
         match &self.setting {
@@ -259,20 +260,13 @@ impl<'o> Reading<'o> {
 
     /// Analyses one impact, at the logged threshold or the requested one.
     fn add(&mut self, path: &Path, li: &LoggedImpact) -> Result<(), BadInput> {
-        self.one_setting(path, li)?;
-        let p = self.physics_of(path, li)?;
+        let meta = job_meta(path, li)?;
+        self.one_setting(path, &meta)?;
+        let p = self.physics_of(path, &meta)?;
         if self.fingerprint.is_none() {
-            self.fingerprint = li.job_meta["fingerprint"].as_str().map(str::to_string);
+            self.fingerprint.clone_from(&meta.fingerprint);
         }
-        if self.job_meta.is_none() {
-            self.job_meta = Some(li.job_meta.clone());
-        }
-        let build = |k: &str| li.job_meta[k].as_str().unwrap_or("?").to_string();
-        self.builds.insert(format!(
-            "{} commit {}",
-            build("splash_version"),
-            build("splash_commit")
-        ));
+        self.builds.insert(meta.build());
         let s = &li.record.setup;
         self.bed_heights.entry(s.bed.clone()).or_default().push([
             s.surface,
@@ -281,7 +275,10 @@ impl<'o> Reading<'o> {
         ]);
         self.kinds
             .entry(s.bed.clone())
-            .or_insert_with(|| bed_kind(&li.job_meta, &s.bed));
+            .or_insert_with(|| bed_kind(&meta.job, &s.bed));
+        if self.job_meta.is_none() {
+            self.job_meta = Some(meta);
+        }
         let own = s.z_th - s.surface;
         let record = match self.opts.z_th_above_surface {
             None => {
@@ -307,8 +304,8 @@ impl<'o> Reading<'o> {
     }
 
     /// The grain parameters of `li`'s job, which every log must share.
-    fn physics_of(&mut self, path: &Path, li: &LoggedImpact) -> Result<Physics, BadInput> {
-        let p = Physics::of_log(path, &li.job_meta)?;
+    fn physics_of(&mut self, path: &Path, meta: &JobMeta) -> Result<Physics, BadInput> {
+        let p = Physics::of_log(path, meta)?;
         match self.physics {
             None => self.physics = Some(p),
             Some(q) if q != p => {

@@ -8,7 +8,7 @@ use serde::Serialize;
 use splash_format::record::ImpactRecord;
 
 use super::Loaded;
-use crate::data::container;
+use crate::data::{container, job_meta};
 use crate::figures::one_splash;
 use crate::impact::ImpactAnalysis;
 use crate::observables::Ensemble;
@@ -83,7 +83,7 @@ pub fn report_pictures(loaded: &Loaded, dir: &Path) -> Result<Vec<ReportPicture>
         let (li, _) = read_one_impact(log, a.impact_index, true)?;
         let record = record_at(loaded, &li);
         let name = format!("splash_{}", e.id());
-        let container = container(&li.job_meta, &record.setup.bed);
+        let container = container(&job_meta(log, &li)?.job, &record.setup.bed);
         let f = one_splash::figure(
             &record,
             &li.frames,

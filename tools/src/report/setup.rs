@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::Serialize;
 use serde_json::Value;
+use splash_format::meta;
 
 use super::claims::{PaperBed, PaperSetup};
 use super::load::{BedHeights, Loaded};
@@ -167,85 +168,68 @@ fn u(v: &Value, k: &str) -> Option<u64> {
     v.get(k).and_then(Value::as_u64)
 }
 
-fn s(v: &Value, k: &str) -> Option<String> {
-    v.get(k).and_then(Value::as_str).map(str::to_string)
-}
-
-fn floats(v: &Value, k: &str) -> Vec<f64> {
-    v.get(k)
-        .and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(Value::as_f64).collect())
-        .unwrap_or_default()
-}
-
 impl Setup {
     /// The set-up of the loaded run.
     pub fn of(l: &Loaded) -> Setup {
-        let meta = l.job_meta.clone().unwrap_or(Value::Null);
-        let job = &meta["job"];
-        let params = &job["params"];
-        let section = &job["model"];
-        let rolling = f(section, "rolling_friction").map(|friction| RollingSetup {
+        let meta = l.job_meta.clone().unwrap_or_default();
+        let job = &meta.job;
+        let params = &job.params;
+        let section = job.model.clone().unwrap_or_default();
+        let rolling = section.rolling_friction.map(|friction| RollingSetup {
             friction,
-            stiffness_n_m: f(section, "rolling_stiffness"),
-            damping_n_s_m: f(section, "rolling_damping"),
+            stiffness_n_m: section.rolling_stiffness,
+            damping_n_s_m: section.rolling_damping,
         });
-        let friction = meta
-            .get("model")
-            .or_else(|| job.get("model"))
-            .and_then(|m| {
-                Some(FrictionSetup {
-                    friction: f(m, "friction")?,
-                    tangential_stiffness_ratio: f(m, "tangential_stiffness_ratio"),
-                    tangential_damping_ratio: f(m, "tangential_damping_ratio"),
-                    rolling: rolling.clone(),
-                })
-            });
+        // The meta's tangential-contact option, or the job's `[model]` in logs without it.
+        let friction = meta.model.as_ref().or(job.model.as_ref()).and_then(|m| {
+            Some(FrictionSetup {
+                friction: m.friction?,
+                tangential_stiffness_ratio: m.tangential_stiffness_ratio,
+                tangential_damping_ratio: m.tangential_damping_ratio,
+                rolling: rolling.clone(),
+            })
+        });
         let normal = NormalSetup {
-            law: s(section, "normal").unwrap_or_else(|| "hertz-tsuji".into()),
-            stiffness_n_m: f(section, "normal_stiffness"),
+            law: section.normal.unwrap_or_else(|| "hertz-tsuji".into()),
+            stiffness_n_m: section.normal_stiffness,
         };
         let stats = bed_stats(l.run_dir.as_deref());
         let beds = job
-            .get("bed")
-            .and_then(Value::as_array)
-            .map(|beds| {
-                beds.iter()
-                    .map(|b| bed_setup(b, &stats, l))
-                    .collect::<Vec<_>>()
-            })
-            .unwrap_or_default();
+            .bed
+            .iter()
+            .map(|b| bed_setup(job, b, &stats, l))
+            .collect();
         Setup {
-            job: s(job, "name"),
+            job: job.name.clone(),
             fingerprint: l.job_fingerprint.clone(),
-            splash_version: s(&meta, "splash_version"),
-            splash_commit: s(&meta, "splash_commit").or_else(|| s(&meta, "commit")),
+            splash_version: meta.splash_version.clone(),
+            splash_commit: meta.splash_commit.clone().or(meta.early_commit.clone()),
             builds: if l.builds.len() > 1 {
                 l.builds.clone()
             } else {
                 Vec::new()
             },
             model: ModelSetup {
-                mass_kg: f(params, "mass"),
-                radius_m: f(params, "radius"),
-                gravity_m_s2: f(params, "gravity"),
-                k_n: f(params, "k_n"),
-                restitution: f(params, "restitution"),
-                dt_s: f(params, "dt"),
-                wall_height_m: f(params, "wall_height"),
-                skin_m: f(params, "skin"),
+                mass_kg: params.mass,
+                radius_m: params.radius,
+                gravity_m_s2: params.gravity,
+                k_n: params.k_n,
+                restitution: params.restitution,
+                dt_s: params.dt,
+                wall_height_m: params.wall_height,
+                skin_m: params.skin,
                 normal,
                 friction,
             },
             beds,
-            speeds_m_s: floats(job, "speeds_m_s"),
-            angles_deg: floats(job, "angles_deg"),
-            impacts_per_ensemble: u(job, "impacts_per_ensemble"),
-            mode: s(&job["impact"], "mode"),
-            mode_pins: meta.get("acceleration").cloned().unwrap_or(Value::Null),
-            max_time_s: f(&job["impact"], "max_time_s"),
-            sample_interval_s: f(job, "sample_interval_s"),
-            capture_height_above_surface_m: f(job, "capture_height_above_surface_m"),
+            speeds_m_s: job.speeds_m_s.clone(),
+            angles_deg: job.angles_deg.clone(),
+            impacts_per_ensemble: job.impacts_per_ensemble,
+            mode: job.impact.mode.clone(),
+            mode_pins: meta.acceleration.clone().unwrap_or(Value::Null),
+            max_time_s: job.impact.max_time_s,
+            sample_interval_s: job.sample_interval_s,
+            capture_height_above_surface_m: job.capture_height_above_surface_m,
         }
     }
 
@@ -345,17 +329,17 @@ fn bed_stats(run_dir: Option<&Path>) -> Vec<(String, Value)> {
         .collect()
 }
 
-fn bed_setup(b: &Value, stats: &[(String, Value)], l: &Loaded) -> BedSetup {
-    let name = s(b, "name").unwrap_or_default();
+fn bed_setup(job: &meta::Job, b: &meta::Bed, stats: &[(String, Value)], l: &Loaded) -> BedSetup {
+    let name = b.name.clone().unwrap_or_default();
     let st = stats.iter().find(|(n, _)| *n == name).map(|(_, v)| v);
     BedSetup {
-        kind: crate::data::bed_kind(&serde_json::json!({"job": {"bed": [b]}}), &name),
-        grains: st.and_then(|v| u(v, "grains")).or_else(|| u(b, "grains")),
-        layers: u(b, "layers"),
-        quarter_turns: u(b, "quarter_turns"),
-        box_cm: f(b, "box_cm"),
-        seed: u(b, "seed"),
-        path: s(b, "path"),
+        kind: crate::data::bed_kind(job, &name),
+        grains: st.and_then(|v| u(v, "grains")).or(b.grains),
+        layers: b.layers,
+        quarter_turns: b.quarter_turns,
+        box_cm: b.box_cm,
+        seed: b.seed,
+        path: b.path.clone(),
         volume_fraction: st.and_then(|v| f(v, "volume_fraction")),
         surface_height_d: st.and_then(|v| f(v, "surface_height_d")),
         heights: l.bed_heights.iter().find(|h| h.bed == name).cloned(),

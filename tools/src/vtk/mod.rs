@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use splash_format::log::Container;
 use splash_format::record::{ImpactRecord, TrajectoryFrame};
 
-use crate::data::{container, Physics};
+use crate::data::{container, job_meta, Physics};
 use crate::replay::read_one_impact;
 use crate::ToolError;
 pub use xml::{collection, polydata, Cells, CollectionEntry, DataArray, PolyData, Values};
@@ -184,13 +184,14 @@ fn write_frames(
 /// collection is written last, so it exists only once every frame does.
 pub fn export_vtk(path: &Path, k: u32, salvage: bool, out: &Path) -> Result<VtkOutput, ToolError> {
     let (li, warning) = read_one_impact(path, k, salvage)?;
-    let physics = Physics::of_log(path, &li.job_meta)?;
+    let meta = job_meta(path, &li)?;
+    let physics = Physics::of_log(path, &meta)?;
     let stem = stem(&li.record);
     let folder = out.join(&stem);
     std::fs::create_dir_all(&folder).map_err(|e| ToolError::write(&folder, e))?;
     let groups = group_of_grains(&li.record);
     let frames = write_frames(&folder, &stem, &li.frames, &groups, physics.radius_m)?;
-    let container = match container(&li.job_meta, &li.record.setup.bed) {
+    let container = match container(&meta.job, &li.record.setup.bed) {
         Some(c) => {
             let file = out.join(format!("{stem}_container.vtp"));
             write(&file, &polydata(&container_piece(c)))?;

@@ -24,6 +24,8 @@ pub struct LoggedImpact {
     pub frames: Vec<TrajectoryFrame>,
     /// Sampling interval of `frames`, in s.
     pub sample_interval: f64,
+    /// The job meta as JSON, whole, for showing it; its fields are read typed, with
+    /// [`crate::meta::JobMeta::from_log`].
     pub job_meta: Value,
 }
 
