@@ -87,14 +87,8 @@ fn missed_in_logs(run_dir: &Path) -> (usize, usize) {
             let pins: splash::impact::Shortcuts =
                 serde_json::from_value(meta.acceleration.unwrap()).unwrap();
             assert!(pins.run_on);
-            assert_eq!(
-                meta.job
-                    .setting
-                    .iter()
-                    .filter_map(|s| s.name.as_deref())
-                    .last(),
-                Some("run-on")
-            );
+            let names: Vec<_> = meta.job.setting.iter().map(|s| s.name.as_deref()).collect();
+            assert_eq!(names, [Some("base"), Some("same"), Some("run-on")]);
             let watch = li.record.run_on.expect("a run-on impact records the watch");
             all += li.record.ejections.len();
             if let Some(t) = watch.spent_s {
