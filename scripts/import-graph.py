@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Prints the import graph between the top-level modules of each library crate
 (CRATES: the format, engine and run layers; cargo itself keeps the crates in their
-order), and checks the graphs between the files inside the modules of INNER and
-between the top-level modules of the tools crate (tools/src) for cycles.
+order) and of the tools crate (tools/src), checks each graph against its crate's
+layers (LAYERS, TOOLS_LAYERS) and for cycles, and checks the graphs between the files
+inside the modules of INNER and of each of the tools' modules for cycles.
 
 An edge A -> B means a file of module A names `crate::B` (or reaches B through
 `super::`); inside a module, an edge between two files means one names an item of the
@@ -48,6 +49,11 @@ CRATES = [
 
 # Modules whose files are checked for cycles among themselves.
 INNER = ["world", "impact", "validate"]
+
+# The tools' modules, bottom first (tools/src/lib.rs): reading the logs, analysing
+# them, drawing, the report, the exports (the splash function is made from the
+# report's loading) and the comparisons. Each one's files are checked for cycles too.
+TOOLS_LAYERS = ["read", "analyse", "draw", "report", "export", "compare"]
 
 
 
@@ -298,8 +304,8 @@ def find_cycle(edges):
     return None
 
 
-def upward_edges(edges):
-    rank = {m: i for i, m in enumerate(LAYERS)}
+def upward_edges(edges, layers):
+    rank = {m: i for i, m in enumerate(layers)}
     return [
         (a, b)
         for a in sorted(edges)
@@ -308,20 +314,20 @@ def upward_edges(edges):
     ]
 
 
-def check_crate(label, src):
-    """Prints the crate's module graph and checks it and its INNER modules; True when
-    one fails."""
+def check_crate(label, src, layers=LAYERS, inner=INNER):
+    """Prints the crate's module graph and checks it against `layers` and the files of
+    its `inner` modules for cycles; True when one fails."""
     edges = graph(src)
-    order = [m for m in LAYERS if m in edges] + sorted(m for m in edges if m not in LAYERS)
+    order = [m for m in layers if m in edges] + sorted(m for m in edges if m not in layers)
     print(f"{label}:")
     for m in order:
         print(f"  {m:<10} -> {', '.join(sorted(edges[m], key=order.index)) or '(nothing)'}")
     failed = report_cycle(label, edges, summary=False)
-    for a, b in upward_edges(edges):
+    for a, b in upward_edges(edges, layers):
         print(f"layering: {a} uses {b}, which sits above it ({label})", file=sys.stderr)
         failed = True
     mods = module_files(src)
-    for m in INNER:
+    for m in inner:
         if (m,) in mods:
             failed |= report_cycle(f"{label} {m}/", inner_graph(src, m, mods))
     return failed
@@ -343,7 +349,7 @@ def main():
     failed = False
     for label, src in CRATES:
         failed |= check_crate(label, root / src)
-    failed |= report_cycle("splash-tools", graph(root / "tools" / "src"))
+    failed |= check_crate("splash-tools", root / "tools" / "src", TOOLS_LAYERS, TOOLS_LAYERS)
     sys.exit(1 if failed else 0)
 
 

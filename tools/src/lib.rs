@@ -2,48 +2,29 @@
 //! reports from the logs alone (DESIGN.md: the tools read logs, never the simulator's
 //! memory).
 //!
+//! The modules are layers, each using only those above it in this table (the import
+//! graph is checked by `scripts/import-graph.py`):
+//!
 //! | module | owns |
 //! |---|---|
-//! | [`data`] | finding shards (run directory manifest or named files), reading them one at a time, job constants |
-//! | [`impact`] | one impact: ejecta, timing groups G1-G3, energies (paper's and exact) |
-//! | [`rethreshold`] | ejection recomputed from the trajectories at another height, with error estimates |
-//! | [`landing`] | the incident grain coming down again after its rebound, from the trajectories |
-//! | [`rotation`] | the ejecta's rotational energy from the logged spins (the friction option) |
-//! | [`stats`] | moments, least squares, maximum-likelihood distribution fits, power-law tails, bootstrap |
-//! | [`observables`] | per-ensemble observables and the fits across ensembles |
-//! | [`paper`] | the paper's values the figures mark (held to `tools/claims.toml`) |
-//! | [`figures`] | Figs. 2-10 and the picture of one splash, as PNG and SVG |
-//! | [`picture`] | `splash-tools picture` and the report's typical splash of each ensemble |
-//! | [`paired`] | `splash-tools compare A B`: two runs of the same impacts, pair by pair, with paired standard errors |
-//! | [`compare`] | `splash-tools compare RUN --baseline NAME`: speed against error, the settings of one run paired with one of them |
-//! | [`report`] | `splash-tools report`: Markdown and JSON |
-//! | [`azimuth`] | the ejecta's horizontal directions: mean V_x, V_y and the share towards +y per ensemble, drifts |
-//! | [`tails`] | the paper's distribution forms tested: G1's V_z tail by likelihood ratios (Vuong), the Gaussian and log-normal forms by KS distances |
-//! | [`splash_function`] | `splash-tools splash-function`: the fitted splash function as JSON |
-//! | [`replay`] | `splash-tools replay`: one file's impacts |
-//! | [`export`] | `splash-tools export`: every impact and ejected grain as CSV tables (zstd) |
-//! | [`vtk`] | `splash-tools export-vtk`: one impact's frames as a ParaView time series (VTK XML) |
+//! | [`read`] | finding the shard logs (a run directory's manifest, or named files) and reading them, a shard or an impact at a time; what the tools take from a log's job meta |
+//! | [`analyse`] | one impact (ejecta, timing groups, energies, the second landing, rotation, ejection at another threshold), the per-ensemble observables and fits, the statistics, the distribution forms tested, the azimuths |
+//! | [`draw`] | the paper's figures and the picture of one splash (PNG, SVG), the plotting layer, the paper's values the figures mark |
+//! | [`report`] | `splash-tools report`: the set-up, observables, fits and the paper's claims evaluated, as Markdown and JSON |
+//! | [`export`] | for other programs: CSV tables, ParaView series, `replay`'s listing and JSON, the splash function |
+//! | [`compare`] | `splash-tools compare`: two runs pair by pair, and the settings of one run against a baseline |
 
-pub mod azimuth;
-pub mod compare;
-pub mod data;
-pub mod export;
-pub mod figures;
-pub mod impact;
-pub mod landing;
-pub mod observables;
-pub mod paired;
-pub mod paper;
-pub mod picture;
-pub mod plot;
-pub mod replay;
+pub mod read;
+
+pub mod analyse;
+
+pub mod draw;
+
 pub mod report;
-pub mod rethreshold;
-pub mod rotation;
-pub mod splash_function;
-pub mod stats;
-pub mod tails;
-pub mod vtk;
+
+pub mod export;
+
+pub mod compare;
 
 /// An error of the input (a missing or damaged file, a bad argument): exit code 2.
 /// Every message names the file it is about.

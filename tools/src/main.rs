@@ -7,12 +7,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use splash_tools::data::Source;
-use splash_tools::export::export;
-use splash_tools::picture::picture;
-use splash_tools::replay::{replay, ReplayOptions};
+use splash_tools::draw::picture::picture;
+use splash_tools::export::replay::{replay, ReplayOptions};
+use splash_tools::export::tables::export;
+use splash_tools::export::vtk::export_vtk;
+use splash_tools::read::logs::Source;
 use splash_tools::report::{report, LoadOptions, ReportOptions};
-use splash_tools::vtk::export_vtk;
 use splash_tools::{BadInput, ToolError};
 
 #[derive(Parser)]
@@ -349,19 +349,19 @@ fn run_compare_settings(
     print: Print,
     salvage: bool,
 ) -> ExitCode {
-    use splash_tools::compare;
+    use splash_tools::compare::settings;
     if !dir.is_dir() {
         return bad(BadInput(format!(
             "{}: not a run directory (--baseline compares the settings of one run)",
             dir.display()
         )));
     }
-    let c = match compare::load::load(dir, salvage).and_then(|r| compare::compare(&r, baseline)) {
+    let c = match settings::load::load(dir, salvage).and_then(|r| settings::compare(&r, baseline)) {
         Ok(c) => c,
         Err(e) => return bad(e),
     };
-    let markdown = compare::markdown(&c);
-    let csv = compare::csv(&c);
+    let markdown = settings::markdown(&c);
+    let csv = settings::csv(&c);
     let mut json = serde_json::to_string_pretty(&c).expect("JSON serialises");
     json.push('\n');
     if let Some(out) = out {
@@ -410,7 +410,7 @@ fn run_compare(a: &Path, b: &Path, out: Option<&Path>, json: bool, salvage: bool
         salvage,
         ..LoadOptions::default()
     };
-    match splash_tools::paired::compare_runs(&sa, &sb, &opts, out) {
+    match splash_tools::compare::paired::compare_runs(&sa, &sb, &opts, out) {
         Ok(o) => {
             let text = if json { &o.json } else { &o.markdown };
             let _ = std::io::stdout().write_all(text.as_bytes());
@@ -433,7 +433,7 @@ fn run_splash_function(logs: &Logs, out: &Path) -> ExitCode {
         Ok(x) => x,
         Err(e) => return bad(e),
     };
-    let doc = splash_tools::splash_function::document(&loaded, &o);
+    let doc = splash_tools::export::splash_function::document(&loaded, &o);
     let mut text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
     text.push('\n');
     if let Err(e) = splash_format::store::write_atomic(out, text.as_bytes()) {

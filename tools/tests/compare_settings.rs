@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use splash_tools::compare;
+use splash_tools::compare::settings;
 
 const TOOLS: &str = env!("CARGO_BIN_EXE_splash-tools");
 
@@ -102,9 +102,9 @@ fn missed_in_logs(run_dir: &Path) -> (usize, usize) {
 #[test]
 fn compare_pairs_the_settings_of_a_resumed_run() {
     let run_dir = run_in_two_parts();
-    let run = compare::load::load(&run_dir, false).unwrap();
+    let run = settings::load::load(&run_dir, false).unwrap();
     assert_eq!(run.settings, ["base", "same", "run-on"]);
-    let c = compare::compare(&run, "base").unwrap();
+    let c = settings::compare(&run, "base").unwrap();
     assert_eq!(c.lines.len(), 3);
     assert_eq!(c.partial, None);
     // The same impacts under the same model: bit-identical records, so every

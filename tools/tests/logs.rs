@@ -8,7 +8,8 @@ use std::sync::OnceLock;
 use serde_json::Value;
 use splash::log::read_shard;
 use splash::meta::{JobMeta, MetaError};
-use splash_tools::data::{Physics, Source};
+use splash_tools::read::job::Physics;
+use splash_tools::read::logs::Source;
 use splash_tools::report::{observables_of, LoadOptions};
 
 const TOOLS: &str = env!("CARGO_BIN_EXE_splash-tools");
@@ -66,7 +67,7 @@ fn run(args: &[&str]) -> (i32, String, String) {
 
 /// The grain of the log `path`'s impact `li`, from its typed job meta.
 fn physics_of(path: &Path, li: &splash::log::LoggedImpact) -> Physics {
-    Physics::of_log(path, &splash_tools::data::job_meta(path, li).unwrap()).unwrap()
+    Physics::of_log(path, &splash_tools::read::job::job_meta(path, li).unwrap()).unwrap()
 }
 
 /// The job meta the runner writes reads back typed, with the job's values, in every log.
@@ -105,7 +106,7 @@ fn the_job_meta_of_a_real_run_reads_typed_with_the_jobs_values() {
                 meta.acceleration,
                 Some(serde_json::to_value(job.impact.shortcuts()).unwrap())
             );
-            let c = splash_tools::data::container(&meta.job, "rp").unwrap();
+            let c = splash_tools::read::job::container(&meta.job, "rp").unwrap();
             assert_eq!((c.side, c.wall_height), (0.1, job.params.wall_height));
         }
     }
@@ -560,7 +561,7 @@ fn cell<'a>(header: &[String], row: &'a [String], name: &str) -> &'a str {
 
 #[test]
 fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
-    use splash_tools::export::{EJECTION_COLUMNS, IMPACT_COLUMNS};
+    use splash_tools::export::tables::{EJECTION_COLUMNS, IMPACT_COLUMNS};
     let dir = smoke();
     let out = tmp("export");
     run_into("export", dir, &out);
@@ -607,7 +608,7 @@ fn export_writes_a_row_per_impact_and_per_ejected_grain_from_the_logs() {
     assert_eq!(cell(&ih, row, "steps"), r.steps.to_string());
     assert_eq!(cell(&ih, row, "n_ejected"), r.ejections.len().to_string());
     let physics = physics_of(&shards(dir)[0], li);
-    let analysis = splash_tools::impact::analyze_logged(r, &li.frames, &physics);
+    let analysis = splash_tools::analyse::impact::analyze_logged(r, &li.frames, &physics);
     // The second landing, from the trajectories; empty where the grain did not land.
     let lands = analysis.incident_lands_again_s.map(|t| t.to_string());
     assert_eq!(
@@ -701,7 +702,7 @@ fn export_vtk(
     let args = ["export-vtk", file.to_str().unwrap(), "--impact", &k];
     let (code, _, err) = run(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
     assert_eq!(code, 0, "{err}");
-    let stem = splash_tools::vtk::stem(&li.record);
+    let stem = splash_tools::export::vtk::stem(&li.record);
     let pvd = out.join(format!("{stem}.pvd"));
     let text = std::fs::read_to_string(&pvd).unwrap();
     assert_eq!(text.matches("<DataSet ").count(), li.frames.len());
@@ -1102,7 +1103,7 @@ fn the_second_landing_is_where_the_logged_flight_comes_down_and_first_splashes_e
     for f in shards(&run_dir) {
         for li in read_shard(&f).unwrap() {
             let p = physics_of(&f, &li);
-            let a = splash_tools::impact::analyze_logged(&li.record, &li.frames, &p);
+            let a = splash_tools::analyse::impact::analyze_logged(&li.record, &li.frames, &p);
             ejected += a.ejecta.len();
             let Some(t) = a.incident_lands_again_s else {
                 continue;

@@ -13,7 +13,7 @@ use super::claims::{Claim, Observable};
 use super::evaluate::ClaimResult;
 use super::measure::{measure, Reading, View};
 use super::setup::Setup;
-use crate::observables::{self, Ensemble, EnsembleStats, Fit};
+use crate::analyse::observables::{self, Ensemble, EnsembleStats, Fit};
 
 /// How a cause stands.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -35,7 +35,7 @@ pub struct Cause {
 pub struct Related {
     pub setup: Setup,
     pub loaded: super::load::Loaded,
-    pub observables: crate::observables::Observables,
+    pub observables: crate::analyse::observables::Observables,
 }
 
 impl Related {
@@ -149,7 +149,7 @@ fn walls(v: &View, ens: &[&Ensemble]) -> Option<Cause> {
                     s.id,
                     s.ejected_far,
                     s.ejected_total,
-                    crate::impact::FAR_FROM_COLLISION_M * 100.0,
+                    crate::analyse::impact::FAR_FROM_COLLISION_M * 100.0,
                     s.late.incident_lands_again
                 )
             })
@@ -250,7 +250,7 @@ fn few_ejecta(v: &View, ens: &[&Ensemble]) -> Option<Cause> {
             s.id,
             s.g1_energy_share.unwrap_or(0.0),
             s.n_mean,
-            crate::impact::FAR_FROM_COLLISION_M * 100.0,
+            crate::analyse::impact::FAR_FROM_COLLISION_M * 100.0,
             s.g1_energy_share_near.map_or("-".into(), |x| format!("{x:.2}"))
         )),
     })

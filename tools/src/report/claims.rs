@@ -279,24 +279,27 @@ mod tests {
         );
     }
 
-    /// The figures' reference marks (`crate::paper`) are the claims file's values.
+    /// The figures' reference marks (`crate::draw::paper`) are the claims file's values.
     #[test]
     fn the_figures_constants_are_the_claims_files() {
         let c = Claims::carried();
         let v = |id: &str| c.get(id).unwrap().value.unwrap();
-        assert_eq!(crate::paper::RESTITUTION_A, v("rp-restitution-a"));
-        assert_eq!(crate::paper::RESTITUTION_B, v("rp-restitution-b"));
-        assert_eq!(crate::paper::EJECTION_N0_RP, v("rp-ejection-n0"));
-        assert_eq!(crate::paper::EJECTION_ZETA_RP, v("rp-ejection-zeta"));
-        assert_eq!(crate::paper::EJECTION_N0_FCC, v("fcc-ejection-n0"));
-        assert_eq!(crate::paper::EJECTION_ZETA_FCC, v("fcc-ejection-zeta"));
-        assert_eq!(crate::paper::THETA_E_RP_DEG, v("rp-theta-e-peak"));
+        assert_eq!(crate::draw::paper::RESTITUTION_A, v("rp-restitution-a"));
+        assert_eq!(crate::draw::paper::RESTITUTION_B, v("rp-restitution-b"));
+        assert_eq!(crate::draw::paper::EJECTION_N0_RP, v("rp-ejection-n0"));
+        assert_eq!(crate::draw::paper::EJECTION_ZETA_RP, v("rp-ejection-zeta"));
+        assert_eq!(crate::draw::paper::EJECTION_N0_FCC, v("fcc-ejection-n0"));
         assert_eq!(
-            crate::paper::THETA_E_PEAK_FCC_MIN_DEG,
+            crate::draw::paper::EJECTION_ZETA_FCC,
+            v("fcc-ejection-zeta")
+        );
+        assert_eq!(crate::draw::paper::THETA_E_RP_DEG, v("rp-theta-e-peak"));
+        assert_eq!(
+            crate::draw::paper::THETA_E_PEAK_FCC_MIN_DEG,
             v("fcc-theta-e-peak")
         );
-        assert_eq!(crate::paper::ENERGY_RATIO_R, v("rp-energy-ratio"));
-        assert_eq!(crate::paper::G1_ENERGY_SHARE_MIN, v("rp-g1-share"));
+        assert_eq!(crate::draw::paper::ENERGY_RATIO_R, v("rp-energy-ratio"));
+        assert_eq!(crate::draw::paper::G1_ENERGY_SHARE_MIN, v("rp-g1-share"));
     }
 
     fn one_claim(body: &str) -> String {

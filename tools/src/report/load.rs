@@ -9,11 +9,12 @@ use splash_format::log::LoggedImpact;
 use splash_format::meta::JobMeta;
 use splash_format::record::ImpactRecord;
 
-use crate::data::{bed_kind, for_each_impact, job_meta, Physics, ShardInfo, ShardState, Source};
-use crate::impact::{analyze_logged, ImpactAnalysis};
-use crate::landing::first_splash;
-use crate::observables::{self, Ensemble};
-use crate::rethreshold::{rethreshold, Agreement};
+use crate::analyse::impact::{analyze_logged, ImpactAnalysis};
+use crate::analyse::landing::first_splash;
+use crate::analyse::observables::{self, Ensemble};
+use crate::analyse::rethreshold::{rethreshold, Agreement};
+use crate::read::job::{bed_kind, job_meta, Physics};
+use crate::read::logs::{for_each_impact, ShardInfo, ShardState, Source};
 use crate::BadInput;
 
 /// What to load.
@@ -23,7 +24,7 @@ pub struct LoadOptions {
     /// Recompute ejection at this height (m) above the surface from the trajectories.
     pub z_th_above_surface: Option<f64>,
     /// Count only the ejecta of each impact's first splash, those before the incident
-    /// grain lands again ([`crate::landing::first_splash`]).
+    /// grain lands again ([`crate::analyse::landing::first_splash`]).
     pub first_splash_only: bool,
 }
 
@@ -184,7 +185,7 @@ fn medians(by_bed: std::collections::BTreeMap<String, Vec<[f64; 3]>>) -> Vec<Bed
         .map(|(bed, v)| {
             let med = |k: usize| {
                 let mut x: Vec<f64> = v.iter().map(|h| h[k]).collect();
-                crate::stats::median(&mut x).unwrap_or(f64::NAN)
+                crate::analyse::stats::median(&mut x).unwrap_or(f64::NAN)
             };
             BedHeights {
                 bed,
@@ -353,7 +354,7 @@ impl<'o> Reading<'o> {
         self.extrapolated += re
             .ejections
             .iter()
-            .filter(|r| r.method == crate::rethreshold::Method::Extrapolated)
+            .filter(|r| r.method == crate::analyse::rethreshold::Method::Extrapolated)
             .count();
         Ok(re.record)
     }

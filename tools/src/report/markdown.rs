@@ -8,11 +8,11 @@ use super::evaluate::ClaimResult;
 use super::load::Loaded;
 use super::measure::View;
 use super::setup::Setup;
-use crate::data::ShardState;
-use crate::impact::FAR_FROM_COLLISION_M;
-use crate::observables::{Fit, Observables, BOOTSTRAP_SEED, LATE_AFTER_S};
-use crate::rethreshold::Agreement;
-use crate::stats::GaussianFit;
+use crate::analyse::impact::FAR_FROM_COLLISION_M;
+use crate::analyse::observables::{Fit, Observables, BOOTSTRAP_SEED, LATE_AFTER_S};
+use crate::analyse::rethreshold::Agreement;
+use crate::analyse::stats::GaussianFit;
+use crate::read::logs::ShardState;
 
 pub(super) fn fmt_opt(x: Option<f64>, d: usize) -> String {
     x.map_or_else(|| "-".into(), |v| format!("{v:.d$}"))
@@ -52,7 +52,7 @@ pub fn markdown(l: &Loaded, o: &Observables, p: &PaperSections, figures: &[PathB
     super::against::markdown(&mut s, p.claims);
     super::causes::markdown(&mut s, p.claims, p.differences);
     figure_links(&mut s, figures);
-    s.push_str(&crate::tails::report_sections(&l.ensembles, o));
+    s.push_str(&crate::analyse::tails::report_sections(&l.ensembles, o));
     s
 }
 
@@ -345,11 +345,11 @@ fn fits_table(s: &mut String, o: &Observables, v: &View) {
     );
     let chi = |x: Option<f64>| x.map_or("-".into(), |c| format!("{c:.1}"));
     for b in &o.beds {
-        let mine: Vec<&crate::observables::Ensemble> =
+        let mine: Vec<&crate::analyse::observables::Ensemble> =
             v.ensembles.iter().filter(|e| e.bed == b.bed).collect();
         for f in &b.restitution_by_speed {
             fit_row(s, &b.bed, "e_R = a - b sin theta_I", f, |f| {
-                let at: Vec<&crate::observables::Ensemble> = mine
+                let at: Vec<&crate::analyse::observables::Ensemble> = mine
                     .iter()
                     .copied()
                     .filter(|e| Some(e.speed_m_s) == f.speed_m_s)

@@ -27,8 +27,8 @@ pub use markdown::{markdown, PaperSections};
 pub use measure::View;
 pub use setup::Setup;
 
-use crate::data::Source;
-use crate::observables::{self, Observables, Scales};
+use crate::analyse::observables::{self, Observables, Scales};
+use crate::read::logs::Source;
 use crate::{BadInput, ToolError};
 
 /// The `--json` document.
@@ -55,7 +55,7 @@ pub fn json_doc(l: &Loaded, o: &Observables, p: &PaperSections, figures: &[PathB
         "ensembles": o.ensembles,
         "beds": o.beds,
         "figures": figures,
-        "distributions": crate::tails::report_json(&l.ensembles, o),
+        "distributions": crate::analyse::tails::report_json(&l.ensembles, o),
     })
 }
 
@@ -151,7 +151,7 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Too
     let mut drawn = Vec::new();
     if let Some(dir) = &opts.out {
         let label = loaded.partial_label();
-        files = crate::figures::write_all(&loaded.ensembles, &o, dir, label.as_deref())?;
+        files = crate::draw::figures::write_all(&loaded.ensembles, &o, dir, label.as_deref())?;
         drawn = pictures::report_pictures(&loaded, dir)?;
     }
     let mut md = markdown(&loaded, &o, &sections, &files);

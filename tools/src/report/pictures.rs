@@ -1,4 +1,4 @@
-//! The report's picture of each ensemble's typical impact ([`crate::picture::typical`]), drawn
+//! The report's picture of each ensemble's typical impact ([`crate::draw::picture::typical`]), drawn
 //! at the report's own threshold reading, and their Markdown section.
 
 use std::fmt::Write as _;
@@ -8,14 +8,14 @@ use serde::Serialize;
 use splash_format::record::ImpactRecord;
 
 use super::Loaded;
-use crate::data::{container, job_meta};
-use crate::figures::one_splash;
-use crate::impact::ImpactAnalysis;
-use crate::observables::Ensemble;
-use crate::picture::{title, typical};
-use crate::plot;
-use crate::replay::read_one_impact;
-use crate::rethreshold::rethreshold;
+use crate::analyse::impact::ImpactAnalysis;
+use crate::analyse::observables::Ensemble;
+use crate::analyse::rethreshold::rethreshold;
+use crate::draw::figures::one_splash;
+use crate::draw::picture::{title, typical};
+use crate::draw::plot;
+use crate::read::job::{container, job_meta};
+use crate::read::shard::read_one_impact;
 use crate::{BadInput, ToolError};
 
 /// One picture of the report: which impact, why, and the files.
@@ -59,7 +59,7 @@ fn record_at(loaded: &Loaded, li: &splash_format::log::LoggedImpact) -> ImpactRe
         li.record.clone()
     };
     match loaded.second_splash {
-        Some(_) => crate::landing::first_splash(&record, &li.frames, p).0,
+        Some(_) => crate::analyse::landing::first_splash(&record, &li.frames, p).0,
         None => record,
     }
 }

@@ -333,7 +333,7 @@ fn bed_setup(job: &meta::Job, b: &meta::Bed, stats: &[(String, Value)], l: &Load
     let name = b.name.clone().unwrap_or_default();
     let st = stats.iter().find(|(n, _)| *n == name).map(|(_, v)| v);
     BedSetup {
-        kind: crate::data::bed_kind(job, &name),
+        kind: crate::read::job::bed_kind(job, &name),
         grains: st.and_then(|v| u(v, "grains")).or(b.grains),
         layers: b.layers,
         quarter_turns: b.quarter_turns,

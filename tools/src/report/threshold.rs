@@ -1,7 +1,7 @@
 //! The run re-read at other thresholds. The paper does not define the surface its z_th
 //! is 2r above (`docs/model.md`), and the count moves with the height, so the report
 //! reads ejection again at 3r and 4r above the surface ([`other_heights_m`]), from the
-//! trajectories ([`crate::rethreshold`]): each claim's systematic band spans the three
+//! trajectories ([`crate::analyse::rethreshold`]): each claim's systematic band spans the three
 //! heights, and the table here gives n0, zeta and r at each.
 
 use std::fmt::Write as _;
@@ -11,8 +11,9 @@ use serde::Serialize;
 use super::load::Loaded;
 use super::markdown::pm;
 use super::{observables_of, LoadOptions};
-use crate::data::{Physics, Source};
-use crate::observables::{EjectionLawFit, EnergyRatioFit, Fit, Observables};
+use crate::analyse::observables::{EjectionLawFit, EnergyRatioFit, Fit, Observables};
+use crate::read::job::Physics;
+use crate::read::logs::Source;
 use crate::BadInput;
 
 /// Heights of z_th above the surface (m) the run is re-read at, beside the logged 2r:

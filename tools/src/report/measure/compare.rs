@@ -3,8 +3,8 @@
 //! with the errors of differences and ratios.
 
 use super::{stats_of, MeanSpeed, Measured, View};
-use crate::observables::{Ensemble, EnsembleStats};
-use crate::stats::{self, mean};
+use crate::analyse::observables::{Ensemble, EnsembleStats};
+use crate::analyse::stats::{self, mean};
 
 pub(super) fn theta(s: &EnsembleStats) -> Option<(f64, Option<f64>)> {
     Some((s.theta_e_mean_deg?, s.theta_e_sem_deg))

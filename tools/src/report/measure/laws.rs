@@ -4,9 +4,9 @@
 
 use super::compare::speed_of;
 use super::{stats_of, LawOn, MeanSpeed, Measured, Reading, View};
-use crate::observables::{self, Ensemble, Fit};
+use crate::analyse::observables::{self, Ensemble, Fit};
+use crate::analyse::stats::{self, chi2_per_dof, fit_two_regressors};
 use crate::report::claims::Observable;
-use crate::stats::{self, chi2_per_dof, fit_two_regressors};
 
 /// e_R = A - B sin theta_I over the impacts of `sel`, with chi^2/dof of the ensembles'
 /// means about the line.

@@ -19,8 +19,10 @@ use serde::Serialize;
 
 use super::claims::{Claim, Observable};
 use super::setup::Setup;
-use crate::data::Physics;
-use crate::observables::{g1_share_equal_counts, Ensemble, EnsembleStats, Scales, THETA_E_BIN_DEG};
+use crate::analyse::observables::{
+    g1_share_equal_counts, Ensemble, EnsembleStats, Scales, THETA_E_BIN_DEG,
+};
+use crate::read::job::Physics;
 use compare::{change, difference, least, least_of_pairs, ratio, speed_of, theta};
 use laws::ejection_law;
 use peaks::{peak, peak_span};

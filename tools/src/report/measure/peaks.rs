@@ -2,8 +2,10 @@
 //! and their span across the incident angles.
 
 use super::{Groups, Measured};
-use crate::impact::ImpactAnalysis;
-use crate::observables::{equal_count_groups, theta_e_histogram, Ensemble, THETA_E_BIN_DEG};
+use crate::analyse::impact::ImpactAnalysis;
+use crate::analyse::observables::{
+    equal_count_groups, theta_e_histogram, Ensemble, THETA_E_BIN_DEG,
+};
 
 /// The group of each ejecta of `a` as `g` draws them.
 fn groups_of(a: &ImpactAnalysis, g: Groups) -> Vec<u8> {
