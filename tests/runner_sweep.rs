@@ -219,8 +219,10 @@ fn a_run_started_with_other_model_settings_is_refused_naming_the_field() {
         spc,
         splash::impact::Shortcuts::default_mode().steps_per_contact
     );
-    let logged = splash::log::read_shard(&dir.join("rp_v25_a90/shard-000.mcap")).unwrap();
-    assert_eq!(logged[0].job_meta["acceleration"], recorded);
+    let log = dir.join("rp_v25_a90/shard-000.mcap");
+    let logged = splash::log::read_shard(&log).unwrap();
+    let meta = splash::meta::JobMeta::from_log(&log, &logged[0].job_meta).unwrap();
+    assert_eq!(meta.acceleration.as_ref(), Some(&recorded));
 
     let ckpt = dir.join("rp_v25_a90/shard-000.ckpt");
     let before = std::fs::read(&ckpt).unwrap();
@@ -287,10 +289,12 @@ fn pins_in_the_job_file_are_what_the_impacts_run_with() {
     want.steps_per_contact = 55.0;
     want.sleep_speed = 0.035;
     assert_eq!(recorded, want);
-    let logged = splash::log::read_shard(&dir.join("rp_v25_a90/shard-000.mcap")).unwrap();
+    let log = dir.join("rp_v25_a90/shard-000.mcap");
+    let logged = splash::log::read_shard(&log).unwrap();
+    let meta = splash::meta::JobMeta::from_log(&log, &logged[0].job_meta).unwrap();
     assert_eq!(
-        logged[0].job_meta["acceleration"],
-        serde_json::to_value(&want).unwrap()
+        meta.acceleration,
+        Some(serde_json::to_value(&want).unwrap())
     );
 }
 
