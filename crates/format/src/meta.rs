@@ -1,7 +1,7 @@
-//! The job metadata every shard log carries (in every impact's meta payload and the
-//! `splash.job` metadata record, [`crate::log`]): the normalised job, its fingerprint, the model settings its mode
-//! resolves to, the build that wrote the log and, where the job has them, the
-//! tangential-contact option and the setting.
+//! The job metadata every shard log carries (in every impact's meta payload and in the
+//! `splash.job` metadata record, [`crate::log`]): the normalised job, its fingerprint,
+//! the model settings its mode resolves to, the build that wrote the log and, where the
+//! job has them, the tangential-contact option and the setting.
 //!
 //! One struct, [`JobMeta`], is both sides, so that its keys cannot drift: the run layer
 //! writes a `JobMeta<Value, Value>` (the job and the option as their JSON values,
@@ -36,7 +36,7 @@ pub struct JobMeta<J = Job, M = Model> {
     #[serde(deserialize_with = "lenient", skip_serializing_if = "Option::is_none")]
     pub fingerprint: Option<String>,
     /// The model settings the mode resolves to (the setting's, for a job with
-    /// `[[setting]]` tables): kept as JSON, for the tools show them as they are.
+    /// `[[setting]]` tables): kept as JSON, which the tools show as it is.
     #[serde(deserialize_with = "lenient", skip_serializing_if = "Option::is_none")]
     pub acceleration: Option<Value>,
     /// The version of the build that wrote the log.
