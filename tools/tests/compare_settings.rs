@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use splash_tools::compare;
+use splash_tools::compare::settings;
 
 const TOOLS: &str = env!("CARGO_BIN_EXE_splash-tools");
 
@@ -80,9 +80,15 @@ fn missed_in_logs(run_dir: &Path) -> (usize, usize) {
     let ens = run_dir.join("rp_v5_a90_s-run-on");
     let (mut after, mut all) = (0, 0);
     for shard in ["shard-000.mcap", "shard-001.mcap"] {
-        for li in splash::log::read_shard(&ens.join(shard)).unwrap() {
-            assert_eq!(li.job_meta["setting"], "run-on");
-            assert_eq!(li.job_meta["acceleration"]["run_on"], true);
+        let path = ens.join(shard);
+        for li in splash::log::read_shard(&path).unwrap() {
+            let meta = splash::meta::JobMeta::from_log(&path, &li.job_meta).unwrap();
+            assert_eq!(meta.setting.as_deref(), Some("run-on"));
+            let pins: splash::impact::Shortcuts =
+                serde_json::from_value(meta.acceleration.unwrap()).unwrap();
+            assert!(pins.run_on);
+            let names: Vec<_> = meta.job.setting.iter().map(|s| s.name.as_deref()).collect();
+            assert_eq!(names, [Some("base"), Some("same"), Some("run-on")]);
             let watch = li.record.run_on.expect("a run-on impact records the watch");
             all += li.record.ejections.len();
             if let Some(t) = watch.spent_s {
@@ -96,9 +102,9 @@ fn missed_in_logs(run_dir: &Path) -> (usize, usize) {
 #[test]
 fn compare_pairs_the_settings_of_a_resumed_run() {
     let run_dir = run_in_two_parts();
-    let run = compare::load::load(&run_dir, false).unwrap();
+    let run = settings::load::load(&run_dir, false).unwrap();
     assert_eq!(run.settings, ["base", "same", "run-on"]);
-    let c = compare::compare(&run, "base").unwrap();
+    let c = settings::compare(&run, "base").unwrap();
     assert_eq!(c.lines.len(), 3);
     assert_eq!(c.partial, None);
     // The same impacts under the same model: bit-identical records, so every
