@@ -33,6 +33,8 @@ impl World {
             return;
         }
         let (moved, departed) = self.change_statuses(changes);
+        let woken = moved.iter().filter(|m| m.2 == Status::Active);
+        self.rates_after_statuses(woken.map(|m| m.0));
         // Also after a partial patch: the rebuild sorts by status from any order.
         if departed || !self.patch_lists(&moved) {
             self.rebuild();

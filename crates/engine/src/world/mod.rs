@@ -46,6 +46,7 @@
 //! | integration    | `integration`  | the kick-drift pass, chunked reductions        |
 //! | book-keeping   | `books`        | clock, counters, energy accounts               |
 //! | step limit     | `step_limit`   | the approach-speed bounds                      |
+//! | multirate option| `multirate`   | grain classes, the weighted force-kick pass    |
 //! | active set     | `active_set`   | status changes (energy, patches, woken grains) |
 //! | stop rule view | `reach`        | each active grain's neighbourhood and its energy |
 //! | snapshot       | `snapshot`     | [`WorldSnapshot`]: the parts in file order     |
@@ -58,6 +59,7 @@ mod forces;
 mod friction;
 mod grains;
 mod integration;
+mod multirate;
 mod neighbours;
 mod pool;
 mod reach;
@@ -71,6 +73,7 @@ mod tests;
 
 pub use books::{Counters, Energy};
 pub use friction::{BadFrictionState, FrictionState, HeldSpring};
+pub use multirate::{Multirate, MultirateError, MAX_LEVELS};
 pub use neighbours::Contact;
 pub use pool::{in_pool, PoolError};
 pub use reach::Neighbourhood;
@@ -89,6 +92,7 @@ use friction::spin::{Spin, SpinScratch};
 use glam::DVec3;
 use grains::Grains;
 use integration::ChunkResults;
+use multirate::{RateScratch, Rates};
 use neighbours::{Clearance, ListScratch, NeighbourList};
 use stages::{timed, Cpu, Stages};
 use step_limit::LiveBound;
@@ -121,6 +125,8 @@ pub struct World {
     lists: NeighbourList,
     /// The live approach-speed bound, when tracked.
     bound: LiveBound,
+    /// The multirate option's state, when on (see `multirate`).
+    rates: Option<Rates>,
     /// The compilation the passes run in (the same bits in each).
     isa: Isa,
     /// The arithmetic of grain-grain contacts: f64 in a new or restored world, mixed
@@ -140,6 +146,7 @@ struct Scratch {
     chunks: ChunkResults,
     list: ListScratch,
     spin: SpinScratch,
+    rates: RateScratch,
 }
 
 impl World {
@@ -167,6 +174,7 @@ impl World {
             spin: Spin::default(),
             lists: NeighbourList::new(),
             bound: LiveBound::default(),
+            rates: None,
             isa: Isa::detect(),
             arithmetic: Arithmetic::F64,
             stages: Cpu,
@@ -405,5 +413,6 @@ impl World {
         let (params, isa) = (&self.params, self.isa);
         self.lists
             .rebuild(&mut self.grains, spin, params, &mut self.scratch.list, isa);
+        self.rates_after_lists();
     }
 }

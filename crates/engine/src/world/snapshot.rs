@@ -7,6 +7,7 @@ use super::cpu::Isa;
 use super::forces::{ForceSettings, Forces};
 use super::friction::spin::Spin;
 use super::grains::Grains;
+use super::multirate::Rates;
 use super::neighbours::NeighbourList;
 pub use super::snapshot_error::SnapshotError;
 use super::stages::{Cpu, StageTimes};
@@ -35,6 +36,8 @@ pub struct WorldSnapshot {
     /// the other parts in the file (a frictionless snapshot ends before).
     pub friction: Option<FrictionModel>,
     spin: Spin,
+    /// The multirate state, when on; written last (a single-rate snapshot ends before).
+    rates: Option<Rates>,
 }
 
 impl WorldSnapshot {
@@ -61,6 +64,17 @@ impl WorldSnapshot {
             model.encode_rolling(e);
             self.spin.encode_rolls(e);
         }
+        // Multirate last, for the same reason (see `decode_multirate`).
+        if let Some(r) = &self.rates {
+            r.encode(e);
+        }
+    }
+
+    /// Reads the multirate state, the part a snapshot of a world with rates ends with
+    /// (whoever reads it knows from its own options whether the option is on).
+    pub fn decode_multirate(&mut self, d: &mut Decoder) -> Result<(), SnapshotError> {
+        self.rates = Some(Rates::decode(d, self.grains.len())?);
+        Ok(())
     }
 
     /// Reads the rolling law and the rolling displacements, the part a snapshot of a
@@ -124,6 +138,7 @@ impl WorldSnapshot {
             grains,
             lists,
             bound,
+            rates: None,
         })
     }
 }
@@ -140,6 +155,7 @@ impl World {
             bound: self.bound,
             friction: self.friction,
             spin: self.spin.clone(),
+            rates: self.rates.clone(),
         }
     }
 
@@ -160,6 +176,7 @@ impl World {
             grains,
             lists,
             bound: s.bound,
+            rates: s.rates,
             // The machine's, not the snapshot's: a restored world may run elsewhere.
             isa: Isa::detect(),
             arithmetic: Arithmetic::F64,

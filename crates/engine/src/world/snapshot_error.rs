@@ -30,4 +30,6 @@ pub enum SnapshotError {
     Spin(&'static str),
     #[error("world snapshot: a normal contact law of an unknown tag")]
     UnknownLaw,
+    #[error("world snapshot: multirate state: {0}")]
+    Multirate(&'static str),
 }

@@ -14,7 +14,7 @@ use glam::DVec3;
 
 /// Contacts filtered per batch in the force kernel (neighbour lists are longer than
 /// this only in pathological packings; longer rows are handled in batches).
-const FILTER_CAP: usize = 32;
+pub(in crate::world) const FILTER_CAP: usize = 32;
 const _: () = assert!(FILTER_CAP % 4 == 0, "contacts are taken four at a time");
 
 /// What a tangential law adds to the force pass: per contact a force (and whatever it
@@ -142,16 +142,16 @@ impl TangentialPass for NoTangential {
 /// the predicted velocities.
 #[derive(Clone, Copy)]
 pub(in crate::world) struct Gather<'a> {
-    pos: &'a [DVec3],
-    vpred: &'a [DVec3],
+    pub(in crate::world) pos: &'a [DVec3],
+    pub(in crate::world) vpred: &'a [DVec3],
     nl_count: &'a [u32],
     nl_list: &'a [u32],
     stride: usize,
-    radius: f64,
+    pub(in crate::world) radius: f64,
     /// r + skin: within this of the floor or a wall a grain's own speed is live.
     near: f64,
-    side: f64,
-    wall_height: f64,
+    pub(in crate::world) side: f64,
+    pub(in crate::world) wall_height: f64,
 }
 
 impl<'a> Gather<'a> {
@@ -175,14 +175,14 @@ impl<'a> Gather<'a> {
     }
 
     #[inline(always)]
-    fn row(&self, s: usize) -> &'a [u32] {
+    pub(in crate::world) fn row(&self, s: usize) -> &'a [u32] {
         &self.nl_list[s * self.stride..s * self.stride + self.nl_count[s] as usize]
     }
 
     /// The squared speed slot s adds to the live bound on its own, near the floor or
     /// a wall (see [`World::live_approach_speed_bound`](crate::world::World)).
     #[inline(always)]
-    fn own_bound2(&self, s: usize) -> f64 {
+    pub(in crate::world) fn own_bound2(&self, s: usize) -> f64 {
         let (x, near) = (self.pos[s], self.near);
         if x.z < near
             || (x.z < self.wall_height + self.radius

@@ -168,6 +168,10 @@ impl World {
     /// `kick`) the second half kick; with the friction option also the torques, the
     /// spins' half kick and the springs (`friction`).
     pub(super) fn force_kick(&mut self, dt: f64, kick: bool) {
+        if self.rates.is_some() {
+            // Frictionless: the friction option is refused with rates.
+            return self.force_kick_multirate(dt, kick);
+        }
         let pass = KickPass {
             half: 0.5 * dt,
             track: self.books.track_energy,

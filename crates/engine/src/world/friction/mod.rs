@@ -30,6 +30,13 @@ impl World {
     pub fn set_friction(&mut self, model: Option<FrictionModel>) -> Result<(), ParamError> {
         if let Some(m) = &model {
             m.validate()?;
+            if self.rates.is_some() {
+                return Err(ParamError {
+                    field: "friction",
+                    value: m.friction,
+                    allowed: "none while multirate stepping is on",
+                });
+            }
         }
         self.friction = model;
         self.spin = match model {
