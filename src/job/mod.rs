@@ -53,6 +53,7 @@
 //! | `setting[i].active_set` | bool | | the mode's |
 //! | `setting[i].adaptive_dt` | bool | | the mode's |
 //! | `setting[i].run_on` | bool | needs a stop rule: run to the cap past it, recording when the reach rule found the impact spent | false |
+//! | `setting[i].multirate_levels` | integer | 1-4, frictionless only: grains whose own contacts are slow take their forces every 2^k steps, k up to this (`world::multirate`) | 0 (off) |
 //! | `params.*` | floats | `radius`, `mass`, `k_n`, `restitution`, `gravity`, `wall_height`, `dt`, `skin`: ranges of [`Params::validate`]; `dt` also at most t_c/30 at the fastest speed | [`Params::default`] |
 //!
 //! | `model.friction` | float | (0, 2]; required in a `[model]` section without `normal` | no section: the paper's frictionless model |

@@ -123,6 +123,9 @@ pub const IMPACTS_PER_ENSEMBLE: IntRange = IntRange::new(1, 100_000);
 pub const SHARD_SIZE: IntRange = IntRange::new(1, 100_000);
 /// Close-packed layers of an FCC bed (`bed[i].layers`).
 pub const FCC_LAYERS: IntRange = IntRange::new(1, 200);
+/// Multirate stepping's slowest class (`setting[i].multirate_levels`): the engine's
+/// `world::MAX_LEVELS` at most.
+pub const MULTIRATE_LEVELS: IntRange = IntRange::new(1, crate::world::MAX_LEVELS as u64);
 /// Quarter turns of an FCC lattice about the vertical axis (`bed[i].quarter_turns`).
 pub const FCC_QUARTER_TURNS: IntRange = IntRange::new(0, 3);
 /// Most grains of an RP bed (`bed[i].grains`); the fewest is one layer of its box.

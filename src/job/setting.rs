@@ -67,6 +67,10 @@ pub struct Setting {
     /// impact spent ([`Shortcuts::run_on`]): compare counts the ejections after it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run_on: Option<bool>,
+    /// Multirate stepping's slowest class ([`Shortcuts::multirate_levels`]): 1 to 4,
+    /// frictionless only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multirate_levels: Option<u32>,
 }
 
 impl Setting {
@@ -88,6 +92,7 @@ impl Setting {
             ("active_set", self.active_set.is_some()),
             ("adaptive_dt", self.adaptive_dt.is_some()),
             ("run_on", self.run_on.is_some()),
+            ("multirate_levels", self.multirate_levels.is_some()),
         ]
         .into_iter()
         .filter(|(_, set)| *set)
@@ -137,16 +142,21 @@ impl Setting {
         if let Some(b) = self.run_on {
             s.run_on = b;
         }
+        if let Some(k) = self.multirate_levels {
+            s.multirate_levels = k;
+        }
         s
     }
 
-    /// Checks `setting[i]`: its name, its overrides' ranges, and that the reference
-    /// takes none and a run-on has a stop rule to run past.
+    /// Checks `setting[i]`: its name, its overrides' ranges, that the reference
+    /// takes none, a run-on has a stop rule to run past and multirate stepping no
+    /// friction (`frictional`: the job's model has the friction option).
     pub(super) fn check(
         &self,
         c: &Check,
         i: usize,
         impact: &ImpactSection,
+        frictional: bool,
     ) -> Result<(), JobError> {
         let f = |name: &str| format!("setting[{i}].{name}");
         c.setting_name(&f("name"), &self.name)?;
@@ -168,6 +178,23 @@ impl Setting {
         if let Some(v) = self.sleep_speed_m_s {
             c.range(&ranges::SLEEP_SPEED_M_S, &f("sleep_speed_m_s"), v)?;
         }
+        if let Some(k) = self.multirate_levels {
+            let why = "the slowest class steps at 2^k base steps";
+            c.int(
+                &ranges::MULTIRATE_LEVELS,
+                &f("multirate_levels"),
+                k.into(),
+                why,
+            )?;
+            if frictional {
+                return Err(c.invalid(
+                    f("multirate_levels"),
+                    "multirate stepping is frictionless only: the job's [model] has the \
+                     friction option, whose tangential springs and spins would need \
+                     rates of their own",
+                ));
+            }
+        }
         let s = self.shortcuts(impact);
         if s.run_on && !s.early_stop {
             return Err(c.invalid(
@@ -185,6 +212,7 @@ pub(super) fn check_all(
     c: &Check,
     settings: &[Setting],
     impact: &ImpactSection,
+    frictional: bool,
 ) -> Result<(), JobError> {
     if settings.len() > MAX_SETTINGS {
         return Err(c.invalid(
@@ -196,7 +224,7 @@ pub(super) fn check_all(
         ));
     }
     for (i, s) in settings.iter().enumerate() {
-        s.check(c, i, impact)?;
+        s.check(c, i, impact, frictional)?;
         if let Some(j) = settings[..i].iter().position(|t| t.name == s.name) {
             return Err(c.invalid(
                 format!("setting[{i}].name"),

@@ -62,7 +62,13 @@ impl Check<'_> {
             .map_err(|e| self.in_file(e))
     }
 
-    fn int(&self, range: &IntRange, field: &str, value: u64, why: &str) -> Result<(), JobError> {
+    pub(super) fn int(
+        &self,
+        range: &IntRange,
+        field: &str,
+        value: u64,
+        why: &str,
+    ) -> Result<(), JobError> {
         range
             .check_because(field, value, why)
             .map_err(|e| self.in_file(e))
@@ -164,7 +170,7 @@ impl Job {
         self.check_impact(&c)?;
         self.check_sampling(&c)?;
         self.check_beds(&c)?;
-        super::setting::check_all(&c, &self.settings, &self.impact)?;
+        super::setting::check_all(&c, &self.settings, &self.impact, self.model.is_some())?;
         self.check_launches(&c)
     }
 

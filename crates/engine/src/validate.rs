@@ -6,8 +6,8 @@
 //! The cases, each family in a file of its own: head-on collisions and the step
 //! convergence (`head_on`), a grazing grain (`grazing`), a resting column (`column`),
 //! an impact's energy budget (`energy`), the refusal of a coarse step (`step`), friction
-//! and rolling resistance (`friction`, `rolling`), the linear spring (`hooke`) and mixed
-//! precision (`mixed`).
+//! and rolling resistance (`friction`, `rolling`), the linear spring (`hooke`), mixed
+//! precision (`mixed`) and multirate stepping (`multirate`).
 
 mod column;
 mod energy;
@@ -16,15 +16,16 @@ mod grazing;
 mod head_on;
 pub mod hooke;
 pub mod mixed;
+pub mod multirate;
 pub mod rolling;
 mod step;
 
 pub use column::{column_cases, resting_column};
-pub use energy::{energy_budget, energy_budget_in, energy_cases};
+pub use energy::{energy_budget, energy_budget_in, energy_budget_with, energy_cases};
 pub use grazing::{grazing, grazing_cases};
 pub use head_on::{
-    convergence_cases, head_on, head_on_cases, head_on_in, head_on_law, Collision, Partner,
-    ENERGY_STEPS_PER_CONTACT,
+    convergence_cases, head_on, head_on_cases, head_on_in, head_on_law, head_on_with, Collision,
+    Partner, ENERGY_STEPS_PER_CONTACT,
 };
 pub use step::step_refusal_cases;
 
@@ -103,6 +104,7 @@ pub fn run_all(size: Size) -> Vec<Case> {
     cases.extend(friction::cases(size));
     cases.extend(hooke::cases());
     cases.extend(mixed::cases(size));
+    cases.extend(multirate::cases(size));
     cases.extend(rolling::cases(size));
     cases
 }

@@ -235,6 +235,9 @@ impl<'b> ImpactRun<'b> {
         if let Some(model) = opts.model {
             load_friction(&mut world, model, bed);
         }
+        world
+            .set_multirate(shortcuts.multirate())
+            .expect("the job refused multirate stepping with friction and out of range");
         if shortcuts.active_set {
             ActiveSet::put_bed_to_sleep(&mut world);
         }
@@ -320,7 +323,8 @@ impl<'b> ImpactRun<'b> {
             let ids = woken.iter().map(|w| w.0);
             self.detector.restart(&self.world, ids, step.index);
         }
-        if !self.stop.due(&self.world) {
+        // With rates, only a synchronisation point has every velocity of one instant.
+        if !self.world.at_sync() || !self.stop.due(&self.world) {
             return None;
         }
         self.check()
@@ -512,6 +516,32 @@ mod tests {
         // The frictionless model ignores them.
         let plain = ImpactRun::new(&bed, &ImpactOptions::new(25.0, 90.0, 0));
         assert!(plain.world.friction_state().is_none());
+    }
+
+    #[test]
+    fn a_multirate_state_resumes_exactly_and_only_with_rates() {
+        let mut bed = held_pair();
+        bed.friction = None;
+        let mut opts = ImpactOptions::new(25.0, 90.0, 0);
+        opts.shortcuts.multirate_levels = 3;
+        let mut run = ImpactRun::new(&bed, &opts);
+        assert_eq!(run.world.multirate().map(|m| m.levels), Some(3));
+        for _ in 0..301 {
+            run.advance();
+        }
+        let saved = run.save();
+        let mut resumed = ImpactRun::resume(&bed, &opts, &saved).unwrap();
+        assert_eq!(resumed.world.snapshot(), run.world.snapshot());
+        for _ in 0..200 {
+            run.advance();
+            resumed.advance();
+        }
+        assert_eq!(resumed.world.snapshot(), run.world.snapshot());
+        let single = ImpactOptions::new(25.0, 90.0, 0);
+        assert!(matches!(
+            ImpactRun::resume(&bed, &single, &saved),
+            Err(ImpactError::OtherOptions { .. })
+        ));
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! The shortcuts an impact takes against the reference integration.
 
 use crate::model::contact::Arithmetic;
+use crate::world::Multirate;
 use serde::{Deserialize, Serialize};
 
 /// Whether a recorded settings object is ours once retired fields are dropped (the
@@ -62,6 +63,12 @@ pub struct Shortcuts {
     /// Records made before the field existed read as false, the rule they ran with.
     #[serde(default, skip_serializing_if = "is_false")]
     pub run_on: bool,
+    /// Multirate stepping (`world::multirate`): grains whose own contacts are slow take
+    /// their contact forces every 2^k steps, k up to this (0: off, every grain every
+    /// step). Frictionless only. Records made before the field existed read as 0, the
+    /// rule they ran with.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub multirate_levels: u32,
 }
 
 /// What kinetic energy the reach rule lets a grain in contact rise on.
@@ -83,6 +90,10 @@ impl ReachEnergy {
 
 fn is_false(b: &bool) -> bool {
     !*b
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 /// The rules that can end an impact before the time cap (see `impact::check`).
@@ -131,7 +142,17 @@ impl Shortcuts {
             reach_energy: ReachEnergy::Pooled,
             contact_arithmetic: Arithmetic::F64,
             run_on: false,
+            multirate_levels: 0,
         }
+    }
+
+    /// The multirate settings these shortcuts ask for (None: single-rate): the
+    /// classes resolve their contacts with the base step's steps per contact.
+    pub fn multirate(&self) -> Option<Multirate> {
+        (self.multirate_levels > 0).then_some(Multirate {
+            levels: self.multirate_levels,
+            steps_per_contact: self.steps_per_contact,
+        })
     }
 
     /// The reference: every grain integrated, fixed step t_c/100 of a 40 m/s
@@ -151,6 +172,7 @@ impl Shortcuts {
             reach_energy: ReachEnergy::Pooled,
             contact_arithmetic: Arithmetic::F64,
             run_on: false,
+            multirate_levels: 0,
         }
     }
 }

@@ -127,6 +127,9 @@ fn restore_world(d: &mut Decoder, bed: &Bed, opts: &ImpactOptions) -> Result<Wor
     if opts.model.is_some_and(|m| m.rolling.is_some()) {
         snap.decode_rolling(d)?;
     }
+    if opts.shortcuts.multirate().is_some() {
+        snap.decode_multirate(d)?;
+    }
     let expect = super::step::world_params(bed, &opts.shortcuts);
     let p = &snap.params;
     if (Params {

@@ -36,10 +36,17 @@ pub(crate) fn world_params(bed: &Bed, shortcuts: &Shortcuts) -> Params {
 }
 
 /// The adaptive step: `steps_per_contact` steps over the contact time of the fastest
-/// live approach, at most `dt_max`.
+/// live approach, at most `dt_max`. With rates it grows only at a synchronisation
+/// point, so that the impulses of a block use the step they were weighted with
+/// (`world::multirate`).
 pub(crate) fn adapt_step(world: &mut World, shortcuts: &Shortcuts) {
     let v = world.live_approach_speed_bound().max(1e-3);
     let dt = (world.contact_time(v) / shortcuts.steps_per_contact).min(shortcuts.dt_max);
+    let dt = if world.at_sync() {
+        dt
+    } else {
+        dt.min(world.params().dt)
+    };
     world.set_dt(dt);
 }
 

@@ -5,7 +5,7 @@ use super::{Case, Check, Size};
 use crate::bed::{self, PourOptions};
 use crate::model::contact::Arithmetic;
 use crate::model::Params;
-use crate::world::World;
+use crate::world::{Multirate, World};
 use glam::DVec3;
 
 /// A 40 m/s head-on impact on a small settled bed stepped at `dt`: the largest
@@ -17,6 +17,18 @@ pub fn energy_budget(size: Size, dt: f64) -> (f64, f64) {
 
 /// [`energy_budget`] with grain-grain contacts in `arithmetic`.
 pub fn energy_budget_in(arithmetic: Arithmetic, size: Size, dt: f64) -> (f64, f64) {
+    energy_budget_with(arithmetic, size, dt, None)
+}
+
+/// [`energy_budget_in`] with multirate stepping as `multirate` says, the energy taken
+/// at synchronisation points (every 2^levels steps: only there are the velocities of
+/// every pair those of one instant).
+pub fn energy_budget_with(
+    arithmetic: Arithmetic,
+    size: Size,
+    dt: f64,
+    multirate: Option<Multirate>,
+) -> (f64, f64) {
     let (grains, side, duration) = match size {
         Size::Quick => (300, 0.06, 0.004),
         Size::Full => (1200, 0.10, 0.02),
@@ -52,10 +64,13 @@ pub fn energy_budget_in(arithmetic: Arithmetic, size: Size, dt: f64) -> (f64, f6
         DVec3::new(0.0, 0.0, -40.0),
     );
     w.set_contact_arithmetic(arithmetic);
+    w.set_multirate(multirate)
+        .expect("valid multirate settings, frictionless");
     w.track_energy(true);
     let e0 = w.energy().total();
     let mut worst = 0.0_f64;
-    let every = (2.5e-5 / dt).round() as u64;
+    let block = multirate.map_or(1, |m| 1u64 << m.levels);
+    let every = ((2.5e-5 / dt).round() as u64).div_ceil(block) * block;
     let steps = (duration / dt) as u64;
     for _ in 0..steps / every {
         w.run(every);

@@ -5,7 +5,7 @@
 use super::{Case, Check};
 use crate::model::contact::{Arithmetic, NormalModel};
 use crate::model::{restitution_for_alpha, Params};
-use crate::world::World;
+use crate::world::{Multirate, World};
 use glam::DVec3;
 
 /// Which partner a head-on collision is against.
@@ -68,6 +68,21 @@ pub fn head_on_in(
     damped: bool,
     phase: f64,
 ) -> Collision {
+    head_on_with(arithmetic, normal, partner, v, dt, damped, phase, None)
+}
+
+/// [`head_on_in`] with multirate stepping as `multirate` says.
+#[allow(clippy::too_many_arguments)]
+pub fn head_on_with(
+    arithmetic: Arithmetic,
+    normal: NormalModel,
+    partner: Partner,
+    v: f64,
+    dt: f64,
+    damped: bool,
+    phase: f64,
+    multirate: Option<Multirate>,
+) -> Collision {
     let params = Params {
         gravity: 0.0,
         dt,
@@ -92,6 +107,8 @@ pub fn head_on_in(
     w.set_normal_model(normal).expect("a valid normal law");
     w.set_damping(damped);
     w.set_contact_arithmetic(arithmetic);
+    w.set_multirate(multirate)
+        .expect("valid multirate settings, frictionless");
     let overlap = |w: &World| match partner {
         Partner::Grain => 2.0 * r - (w.position(1) - w.position(0)).length(),
         Partner::Wall => r - w.position(0).z,
