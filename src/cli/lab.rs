@@ -63,6 +63,10 @@ pub struct BenchArgs {
     /// = "mixed"`) beside f64.
     #[arg(long)]
     mixed_contacts: bool,
+    /// Also measure multirate stepping with this slowest class, in [1, 4]
+    /// (`setting[i].multirate_levels`), frictionless only, beside single-rate.
+    #[arg(long)]
+    multirate: Option<u32>,
 }
 
 /// Times the impact phase on each bed and thread count.
@@ -96,21 +100,32 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
     } else {
         &[Arithmetic::F64]
     };
+    if let Some(k) = args.multirate {
+        let levels = ranges::MULTIRATE_LEVELS;
+        levels
+            .check_because("--multirate", k.into(), "the slowest class")
+            .map_err(anyhow::Error::msg)?;
+    }
+    let rates: Vec<u32> = std::iter::once(0).chain(args.multirate).collect();
     let mut rows = Vec::new();
     for (path, b) in &inputs {
-        for &model in &models {
+        for &friction in &models {
             for &t in &args.threads {
-                for &arith in arithmetics {
-                    eprintln!("splash: bench {} on {t} thread(s)", path.display());
-                    rows.push(harness::bench_impact(
-                        b,
-                        model,
-                        arith,
-                        t,
-                        args.steps,
-                        200,
-                        args.repeats,
-                    )?);
+                for &arithmetic in arithmetics {
+                    for &multirate in &rates {
+                        if multirate > 0 && friction.is_some() {
+                            continue;
+                        }
+                        eprintln!("splash: bench {} on {t} thread(s)", path.display());
+                        let scene = harness::SceneOptions {
+                            friction,
+                            arithmetic,
+                            multirate,
+                        };
+                        let row =
+                            harness::bench_impact(b, scene, t, args.steps, 200, args.repeats)?;
+                        rows.push(row?);
+                    }
                 }
             }
         }

@@ -383,6 +383,26 @@ run_on = true
     }
 
     #[test]
+    fn multirate_is_a_setting_in_range_and_frictionless_only() {
+        let text = "[[setting]]\nname = \"mr\"\nmultirate_levels = 3\n";
+        let plan = job(&format!("{BASE}{text}")).unwrap().plan();
+        assert_eq!(plan.shortcuts_of(0).multirate_levels, 3);
+        let e = refusal("[[setting]]\nname = \"a\"\nmultirate_levels = 5\n");
+        assert!(
+            e.contains("`setting[0].multirate_levels` = 5") && e.contains("[1, 4]"),
+            "{e}"
+        );
+        let e = refusal(&format!("[model]\nfriction = 0.3\n{text}"));
+        assert!(
+            e.contains("`setting[0].multirate_levels`") && e.contains("friction"),
+            "{e}"
+        );
+        // The default's shortcuts do not spell it, so their records read as before.
+        let json = serde_json::to_string(&Shortcuts::default_mode()).unwrap();
+        assert!(!json.contains("multirate"), "{json}");
+    }
+
+    #[test]
     fn ke_stop_fraction_is_read_with_a_deprecation_warning_and_not_written_back() {
         let text = format!("{BASE}[impact]\nke_stop_fraction = 1e-3\n");
         let (j, warnings) = Job::parse_with_warnings(&text, Path::new("x.toml")).unwrap();

@@ -4,6 +4,8 @@
 //! compared directly.
 //! With a friction model the same scene runs the frictional force pass, its springs
 //! starting unstretched on the bed's contacts: what the option costs per grain-step.
+//! With multirate levels the same scene steps with rates (`world::multirate`, the
+//! classes resolving their contacts with 40 steps each, the accelerated mode's).
 
 use super::median;
 use crate::bed::Bed;
@@ -11,7 +13,7 @@ use crate::clock::process_cpu_seconds;
 use crate::model::contact::Arithmetic;
 use crate::model::friction::FrictionModel;
 use crate::model::Params;
-use crate::world::{in_pool, PoolError, StageTimes, World};
+use crate::world::{in_pool, Multirate, MultirateError, PoolError, StageTimes, World};
 use glam::DVec3;
 use serde::Serialize;
 use std::time::Instant;
@@ -27,6 +29,10 @@ pub struct BenchRow {
     pub friction: Option<f64>,
     /// The arithmetic of grain-grain contacts.
     pub arithmetic: Arithmetic,
+    /// Multirate stepping's slowest class (0: off).
+    pub multirate: u32,
+    /// Grain force evaluations over grain-steps in the median timing (1 single-rate).
+    pub gathered: f64,
     /// Median wall seconds of one timing of `steps` steps.
     pub wall_s: f64,
     /// The process's CPU seconds in the timing of median wall time: on one thread,
@@ -42,10 +48,32 @@ pub struct BenchRow {
     pub force_kick_s: f64,
 }
 
+/// What a bench row runs the scene with.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneOptions {
+    pub friction: Option<FrictionModel>,
+    pub arithmetic: Arithmetic,
+    /// Multirate stepping's slowest class (0: off).
+    pub multirate: u32,
+}
+
+/// The multirate settings of a bench row of `levels` (None for 0).
+fn bench_rates(levels: u32) -> Option<Multirate> {
+    (levels > 0).then_some(Multirate {
+        levels,
+        steps_per_contact: 40.0,
+    })
+}
+
 /// The impact scene on `bed`: the incident grain 1 mm above contact with the top grain,
-/// over the box centre, moving at 25 m/s straight down; with `friction`, the
-/// frictional contact.
-pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>, arithmetic: Arithmetic) -> World {
+/// over the box centre, moving at 25 m/s straight down; with a friction model, the
+/// frictional contact; with multirate levels, rates.
+pub fn impact_scene(bed: &Bed, scene: SceneOptions) -> Result<World, MultirateError> {
+    let SceneOptions {
+        friction,
+        arithmetic,
+        multirate,
+    } = scene;
     let params = Params {
         dt: 5e-7,
         skin: 1e-3,
@@ -67,7 +95,8 @@ pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>, arithmetic: Arit
         DVec3::new(c, c, top + 2.0 * params.radius + 1e-3),
         DVec3::new(0.0, 0.0, -25.0),
     );
-    world
+    world.set_multirate(bench_rates(multirate))?;
+    Ok(world)
 }
 
 /// Times `steps` steps of the impact scene on `threads` threads after `warmup` steps,
@@ -75,21 +104,22 @@ pub fn impact_scene(bed: &Bed, friction: Option<FrictionModel>, arithmetic: Arit
 /// pool of `threads` workers.
 pub fn bench_impact(
     bed: &Bed,
-    friction: Option<FrictionModel>,
-    arithmetic: Arithmetic,
+    scene: SceneOptions,
     threads: usize,
     steps: u64,
     warmup: u64,
     repeats: usize,
-) -> Result<BenchRow, PoolError> {
+) -> Result<Result<BenchRow, MultirateError>, PoolError> {
     in_pool(threads, || {
-        let mut start = impact_scene(bed, friction, arithmetic);
+        let mut start = impact_scene(bed, scene)?;
         start.run(warmup);
-        let mut timings: Vec<(f64, Option<f64>, u64, StageTimes)> = (0..repeats.max(1))
+        let gathers = |w: &World| w.multirate_gathers().unwrap_or(w.counters().grain_steps);
+        let mut timings: Vec<(f64, Option<f64>, u64, StageTimes, u64)> = (0..repeats.max(1))
             .map(|_| {
                 let mut w = start.clone();
                 let builds0 = w.counters().list_builds;
                 let stages0 = w.stage_times();
+                let gathers0 = gathers(&w);
                 let (t, cpu0) = (Instant::now(), process_cpu_seconds());
                 w.run(steps);
                 (
@@ -97,19 +127,22 @@ pub fn bench_impact(
                     process_cpu_seconds().zip(cpu0).map(|(a, b)| a - b),
                     w.counters().list_builds - builds0,
                     w.stage_times().since(&stages0),
+                    gathers(&w) - gathers0,
                 )
             })
             .collect();
         timings.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (wall_s, cpu_s, list_builds, stages) = timings[timings.len() / 2];
+        let (wall_s, cpu_s, list_builds, stages, gathered) = timings[timings.len() / 2];
         let grains = start.len();
-        BenchRow {
+        Ok(BenchRow {
             grains,
             threads,
             steps,
             repeats: timings.len(),
-            friction: friction.map(|m| m.friction),
-            arithmetic,
+            friction: scene.friction.map(|m| m.friction),
+            arithmetic: scene.arithmetic,
+            multirate: scene.multirate,
+            gathered: gathered as f64 / (grains as f64 * steps as f64),
             wall_s,
             cpu_s,
             grain_steps_per_s: grains as f64 * steps as f64 / wall_s,
@@ -117,20 +150,22 @@ pub fn bench_impact(
             kick_drift_s: stages.kick_drift.as_secs_f64(),
             rebuild_s: stages.rebuild.as_secs_f64(),
             force_kick_s: stages.force_kick.as_secs_f64(),
-        }
+        })
     })
 }
 
 /// The human table, with the median timing's split by stage (seconds).
 pub fn table(rows: &[BenchRow]) -> String {
     let header = format!(
-        "{:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>10} {:>8} {:>18} {:>8} {:>11} {:>8} {:>11}\n",
+        "{:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>5} {:>8} {:>10} {:>8} {:>18} {:>8} {:>11} {:>8} {:>11}\n",
         "grains",
         "threads",
         "steps",
         "repeats",
         "mu",
         "arith",
+        "rates",
+        "gathered",
         "median s",
         "cpu s",
         "grain-steps/s",
@@ -141,13 +176,15 @@ pub fn table(rows: &[BenchRow]) -> String {
     );
     with_lines(header, rows, |r| {
         format!(
-            "{:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>10.3} {:>8} {:>18.3e} {:>8} {:>11.3} {:>8.3} {:>11.3}\n",
+            "{:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>5} {:>8.3} {:>10.3} {:>8} {:>18.3e} {:>8} {:>11.3} {:>8.3} {:>11.3}\n",
             r.grains,
             r.threads,
             r.steps,
             r.repeats,
             r.friction.map_or("-".to_string(), |mu| format!("{mu}")),
             if r.arithmetic.is_f64() { "f64" } else { "mixed" },
+            r.multirate,
+            r.gathered,
             r.wall_s,
             r.cpu_s.map_or("-".to_string(), |c| format!("{c:.3}")),
             r.grain_steps_per_s,
