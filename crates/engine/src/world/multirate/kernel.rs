@@ -3,7 +3,7 @@
 //! the measure alone (after the lists or the statuses changed). The frictionless loop
 //! of `forces::kernel` with a tick filter and weights (friction is refused with rates).
 
-use super::{Criterion, MAX_LEVELS};
+use super::{Criterion, Measure, MAX_LEVELS};
 use crate::model::contact::{Contact, NormalLaw};
 use crate::world::chunks::ChunkBody;
 use crate::world::forces::for_each_wall;
@@ -50,8 +50,8 @@ pub(super) struct RateOut {
 struct SlotOut {
     acc: DVec3,
     fdiss: DVec3,
-    /// The allowed step measured (negative: the slot did not gather).
-    allowed: f64,
+    /// The measure taken (`Measure::NONE`: the slot did not gather).
+    measure: Measure,
     /// Its squared fastest relative speed (0 when it did not gather).
     m2: f64,
 }
@@ -102,7 +102,7 @@ impl<N: NormalLaw> RateCtx<'_, N> {
             return SlotOut {
                 acc: f * self.inv_mass - self.gravity,
                 fdiss: fd,
-                allowed: -1.0,
+                measure: Measure::NONE,
                 m2: 0.0,
             };
         }
@@ -157,32 +157,32 @@ impl<N: NormalLaw> RateCtx<'_, N> {
         SlotOut {
             acc: f * self.inv_mass - self.gravity,
             fdiss: fd,
-            allowed: self.crit.allowed(m2, delta, vi.length_squared()),
+            measure: self.crit.measure(m2, delta, vi.length_squared()),
             m2,
         }
     }
 }
 
-/// One chunk's accelerations, velocities, dissipative forces and allowed steps.
+/// One chunk's accelerations, velocities, dissipative forces and measures.
 type RateParts<'s> = (
     &'s mut [DVec3],
     &'s mut [DVec3],
     &'s mut [DVec3],
-    &'s mut [f64],
+    &'s mut [Measure],
 );
 
 impl<'s, N: NormalLaw> ChunkBody<RateParts<'s>> for RateCtx<'_, N> {
     type Out = RateOut;
 
-    /// Accelerations, dissipative forces when tracked, allowed steps and the half kick
+    /// Accelerations, dissipative forces when tracked, measures and the half kick
     /// (its dissipative work taken as `forces::kernel` takes it).
     #[inline(always)]
-    fn chunk(&self, c: usize, (acc, vel, fdiss, allowed): RateParts<'s>) -> RateOut {
+    fn chunk(&self, c: usize, (acc, vel, fdiss, measures): RateParts<'s>) -> RateOut {
         let mut out = RateOut::default();
         for k in 0..acc.len() {
             let s = c * CHUNK + k;
             let o = self.slot(s);
-            if o.allowed >= 0.0 {
+            if o.measure.need2 >= 0.0 {
                 out.gathered += 1;
                 out.bound2 = out.bound2.max(o.m2);
                 let ks = self.rate[s];
@@ -202,26 +202,26 @@ impl<'s, N: NormalLaw> ChunkBody<RateParts<'s>> for RateCtx<'_, N> {
                 fdiss[k] = o.fdiss;
             }
             acc[k] = o.acc;
-            allowed[k] = o.allowed;
+            measures[k] = o.measure;
         }
         out
     }
 }
 
 /// The measure alone, every active slot over its whole list.
-pub(super) struct Measure<'a> {
+pub(super) struct MeasurePass<'a> {
     pub(super) gather: Gather<'a>,
     pub(super) crit: Criterion,
 }
 
-impl<'s> ChunkBody<&'s mut [f64]> for Measure<'_> {
+impl<'s> ChunkBody<&'s mut [Measure]> for MeasurePass<'_> {
     type Out = ();
 
     #[inline(always)]
-    fn chunk(&self, c: usize, allowed: &'s mut [f64]) {
+    fn chunk(&self, c: usize, measures: &'s mut [Measure]) {
         let g = &self.gather;
         let two_r = 2.0 * g.radius;
-        for (k, a) in allowed.iter_mut().enumerate() {
+        for (k, m) in measures.iter_mut().enumerate() {
             let s = c * CHUNK + k;
             let xi = g.pos[s];
             let d2min = g
@@ -230,9 +230,9 @@ impl<'s> ChunkBody<&'s mut [f64]> for Measure<'_> {
                 .map(|&t| (xi - g.pos[t as usize]).length_squared())
                 .fold(f64::INFINITY, f64::min);
             let delta = walls(g, s, |_, _| {}).max(two_r - d2min.sqrt());
-            *a = self
+            *m = self
                 .crit
-                .allowed(g.bound2(s), delta, g.vpred[s].length_squared());
+                .measure(g.bound2(s), delta, g.vpred[s].length_squared());
         }
     }
 }

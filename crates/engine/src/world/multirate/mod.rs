@@ -67,7 +67,7 @@ use super::{World, CHUNK};
 use crate::model::contact::Laws;
 use crate::model::Params;
 use crate::store::{Decoder, Encoder};
-use kernel::{Measure, RateCtx, RateOut};
+use kernel::{MeasurePass, RateCtx, RateOut};
 use thiserror::Error;
 
 /// The most classes above the base one.
@@ -114,7 +114,7 @@ impl Multirate {
     }
 }
 
-/// The multirate state: each grain's class and allowed step (by grain id, so that
+/// The multirate state: each grain's class and last measure (by grain id, so that
 /// slot moves need not carry them), where the block stands, and the live bound each
 /// class had at its last tick.
 #[derive(Clone, Debug, PartialEq)]
@@ -122,8 +122,8 @@ pub(super) struct Rates {
     config: Multirate,
     /// Class by grain id.
     class: Vec<u8>,
-    /// The longest step each grain's contacts allowed when it last gathered (s).
-    allowed: Vec<f64>,
+    /// Each grain's measure when it last gathered.
+    measure: Vec<Measure>,
     /// Boundaries since the last synchronisation point (0 right after one).
     since_sync: u32,
     /// The squared live bound of each class's grains at its last tick.
@@ -140,67 +140,108 @@ pub(super) struct Rates {
 pub(super) struct RateScratch {
     /// Class by slot, for the pass.
     rate: Vec<u8>,
-    /// Allowed step by slot from the pass (negative: not measured).
-    allowed: Vec<f64>,
+    /// Measure by slot from the pass (`need2` negative: not measured).
+    measure: Vec<Measure>,
     out: Vec<RateOut>,
 }
 
-/// What a grain's measure turns into its allowed step (see the module doc).
+/// What a grain's pass measured: the squared speed its contacts are resolved for
+/// (the margin in it) and its own squared speed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct Measure {
+    pub(super) need2: f64,
+    pub(super) speed2: f64,
+}
+
+impl Measure {
+    /// A grain not yet measured: class 0 (no class admits it).
+    const UNKNOWN: Measure = Measure {
+        need2: f64::INFINITY,
+        speed2: f64::INFINITY,
+    };
+    /// Not measured in this pass.
+    const NONE: Measure = Measure {
+        need2: -1.0,
+        speed2: -1.0,
+    };
+}
+
+/// How a grain's speeds and overlap become its measure (see the module doc).
 #[derive(Clone, Copy)]
 pub(super) struct Criterion {
-    forces: Forces,
-    steps_per_contact: f64,
     /// 4 K / (5 m*) of the grain-grain Hertz law (0 for a law whose contact time does
     /// not depend on the overlap).
     overlap_speed2: f64,
-    half_skin: f64,
 }
 
 impl Criterion {
-    fn new(forces: &Forces, params: &Params, config: &Multirate) -> Criterion {
+    fn new(forces: &Forces) -> Criterion {
         let overlap_speed2 = match forces.laws {
             Laws::HertzTsuji(gg, _) => 4.0 * gg.hertz / (5.0 * gg.reduced_mass),
             Laws::Hooke(..) => 0.0,
         };
-        Criterion {
-            forces: *forces,
-            steps_per_contact: config.steps_per_contact,
-            overlap_speed2,
-            half_skin: 0.5 * params.skin,
-        }
+        Criterion { overlap_speed2 }
     }
 
-    /// The longest step a grain may take whose squared fastest relative speed is `m2`,
-    /// largest overlap `delta` and own squared speed `speed2`.
+    /// The measure of a grain whose squared fastest relative speed is `m2`, largest
+    /// overlap `delta` and own squared speed `speed2`.
     #[inline(always)]
-    pub(super) fn allowed(&self, m2: f64, delta: f64, speed2: f64) -> f64 {
+    pub(super) fn measure(&self, m2: f64, delta: f64, speed2: f64) -> Measure {
         let delta2 = if delta > 0.0 {
             self.overlap_speed2 * delta * delta * delta.sqrt()
         } else {
             0.0
         };
-        let v = SPEED_MARGIN * m2.max(delta2).sqrt();
-        let contact = if v > 0.0 {
-            self.forces.contact_time(v) / self.steps_per_contact
-        } else {
-            f64::INFINITY
-        };
-        let travel = if speed2 > 0.0 {
-            self.half_skin / speed2.sqrt()
-        } else {
-            f64::INFINITY
-        };
-        contact.min(travel)
+        Measure {
+            need2: SPEED_MARGIN * SPEED_MARGIN * m2.max(delta2),
+            speed2,
+        }
     }
 }
 
-/// The largest class k <= `levels` with 2^k h within `allowed`.
-fn class_for(allowed: f64, h: f64, levels: u32) -> u8 {
-    let mut k = 0;
-    while k < levels && f64::from(2u32 << k) * h <= allowed {
-        k += 1;
+/// The squared speeds up to which each class admits a grain at base step `h`: its
+/// contacts (the contact duration at that speed over the steps per contact reaches
+/// 2^k h) and its travel (half the skin in 2^k h).
+#[derive(Clone, Copy, Debug)]
+struct Thresholds {
+    levels: u32,
+    contact2: [f64; MAX_LEVELS as usize + 1],
+    travel2: [f64; MAX_LEVELS as usize + 1],
+}
+
+impl Thresholds {
+    fn new(forces: &Forces, params: &Params, config: &Multirate, h: f64) -> Thresholds {
+        let mut t = Thresholds {
+            levels: config.levels,
+            contact2: [0.0; MAX_LEVELS as usize + 1],
+            travel2: [0.0; MAX_LEVELS as usize + 1],
+        };
+        for k in 0..=config.levels as usize {
+            let step = f64::from(1u32 << k) * h;
+            let duration = step * config.steps_per_contact;
+            t.contact2[k] = match forces.laws {
+                // t_c(v) = t_c(1) v^(-1/5) (hertz_contact_time), so v = (t_c(1)/T)^5.
+                Laws::HertzTsuji(gg, _) => (gg.hertz_contact_time(1.0) / duration).powi(10),
+                Laws::Hooke(..) if forces.contact_time(1.0) >= duration => f64::INFINITY,
+                Laws::Hooke(..) => -1.0,
+            };
+            let travel = 0.5 * params.skin / step;
+            t.travel2[k] = travel * travel;
+        }
+        t
     }
-    k as u8
+
+    /// The largest class that admits a grain of measure `m`.
+    fn class(&self, m: &Measure) -> u8 {
+        let mut k = 0;
+        while k < self.levels as usize
+            && m.need2 <= self.contact2[k + 1]
+            && m.speed2 <= self.travel2[k + 1]
+        {
+            k += 1;
+        }
+        k as u8
+    }
 }
 
 impl Rates {
@@ -208,7 +249,7 @@ impl Rates {
         Rates {
             config,
             class: vec![0; n],
-            allowed: vec![0.0; n],
+            measure: vec![Measure::UNKNOWN; n],
             since_sync: 0,
             class_bound2: [0.0; MAX_LEVELS as usize + 1],
             recheck: true,
@@ -220,22 +261,20 @@ impl Rates {
     fn start_grain(&mut self, id: usize) {
         if id >= self.class.len() {
             self.class.resize(id + 1, 0);
-            self.allowed.resize(id + 1, 0.0);
+            self.measure.resize(id + 1, Measure::UNKNOWN);
         }
         self.class[id] = 0;
-        self.allowed[id] = 0.0;
-        self.recheck = true;
+        self.measure[id] = Measure::UNKNOWN;
     }
 
-    /// Each active slot's class for the coming pass, from its allowed step and the
-    /// base step `h`: either way at a block's start, else only finer.
-    fn assign(&mut self, ids: &[u32], h: f64, rate: &mut Vec<u8>) {
+    /// Each active slot's class for the coming pass, from its measure and the
+    /// classes' thresholds: either way at a block's start, else only finer.
+    fn assign(&mut self, ids: &[u32], thresholds: &Thresholds, rate: &mut Vec<u8>) {
         let start = self.since_sync == 0;
-        let levels = self.config.levels;
         rate.clear();
         for &id in ids {
             let id = id as usize;
-            let want = class_for(self.allowed[id], h, levels);
+            let want = thresholds.class(&self.measure[id]);
             let c = if start {
                 want
             } else {
@@ -246,11 +285,11 @@ impl Rates {
         }
     }
 
-    /// Keeps the allowed steps the pass measured (slot order) by grain id.
-    fn take_allowed(&mut self, ids: &[u32], allowed: &[f64]) {
-        for (&id, &a) in ids.iter().zip(allowed) {
-            if a >= 0.0 {
-                self.allowed[id as usize] = a;
+    /// Keeps the measures the pass took (slot order) by grain id.
+    fn take_measures(&mut self, ids: &[u32], measures: &[Measure]) {
+        for (&id, m) in ids.iter().zip(measures) {
+            if m.need2 >= 0.0 {
+                self.measure[id as usize] = *m;
             }
         }
     }
@@ -263,7 +302,8 @@ impl Rates {
         e.bool(self.recheck);
         e.u64(self.gathers);
         e.bytes(&self.class);
-        e.f64s(&self.allowed);
+        e.f64s(&self.measure.iter().map(|m| m.need2).collect::<Vec<_>>());
+        e.f64s(&self.measure.iter().map(|m| m.speed2).collect::<Vec<_>>());
     }
 
     /// Reads what [`Rates::encode`] wrote for a world of `n` grains.
@@ -281,11 +321,12 @@ impl Rates {
         let recheck = d.bool()?;
         let gathers = d.u64()?;
         let class = d.bytes()?;
-        let allowed = d.f64s()?;
+        let need2 = d.f64s()?;
+        let speed2 = d.f64s()?;
         if since_sync >= 1 << config.levels {
             return bad("block position past the block");
         }
-        if class.len() != n || allowed.len() != n {
+        if class.len() != n || need2.len() != n || speed2.len() != n {
             return bad("arrays of another length than the grains");
         }
         if class.iter().any(|&c| u32::from(c) > config.levels) {
@@ -297,7 +338,11 @@ impl Rates {
         Ok(Rates {
             config,
             class,
-            allowed,
+            measure: need2
+                .into_iter()
+                .zip(speed2)
+                .map(|(need2, speed2)| Measure { need2, speed2 })
+                .collect(),
             since_sync,
             class_bound2,
             recheck,
@@ -355,12 +400,12 @@ impl World {
         self.rates.as_ref().map(|r| r.gathers)
     }
 
-    /// The multirate part of status changes: a woken grain starts in class 0, and
-    /// every grain is measured before the next pass.
+    /// The multirate part of status changes: a woken grain starts in class 0 (its
+    /// pairs then tick every step, so its partners gather and measure; the lists gain
+    /// no other pair, so nothing else needs measuring).
     pub(super) fn rates_after_statuses(&mut self, woken: impl Iterator<Item = usize>) {
         if let Some(r) = self.rates.as_mut() {
             woken.for_each(|id| r.start_grain(id));
-            r.recheck = true;
         }
     }
 
@@ -371,6 +416,7 @@ impl World {
             if r.class.len() < n {
                 r.start_grain(n - 1);
             }
+            // New pairs may be listed.
             r.recheck = true;
         }
     }
@@ -392,14 +438,15 @@ impl World {
         };
         let level = boundary.trailing_zeros().min(levels);
         let na = self.grains.n_active;
-        let crit = Criterion::new(&self.forces, &self.params, &rates.config);
+        let crit = Criterion::new(&self.forces);
         if rates.recheck {
-            self.measure_all(&crit, &mut scratch.allowed);
-            rates.take_allowed(&self.grains.ids[..na], &scratch.allowed);
+            self.measure_all(&crit, &mut scratch.measure);
+            rates.take_measures(&self.grains.ids[..na], &scratch.measure);
             rates.recheck = false;
         }
-        rates.assign(&self.grains.ids[..na], dt, &mut scratch.rate);
-        scratch.allowed.resize(na, -1.0);
+        let thresholds = Thresholds::new(&self.forces, &self.params, &rates.config, dt);
+        rates.assign(&self.grains.ids[..na], &thresholds, &mut scratch.rate);
+        scratch.measure.resize(na, Measure::NONE);
         scratch.out.resize(na.div_ceil(CHUNK), RateOut::default());
         let track = self.books.track_energy;
         crate::with_kernel_laws!(self.forces.laws, self.arithmetic, |gg, gw| {
@@ -427,11 +474,11 @@ impl World {
                 &mut self.grains.acc[..na],
                 &mut self.grains.vel[..na],
                 &mut self.grains.fdiss[..na],
-                &mut scratch.allowed[..na],
+                &mut scratch.measure[..na],
             );
             for_each_chunk(self.isa, na, parts, &mut scratch.out, &ctx);
         });
-        rates.take_allowed(&self.grains.ids[..na], &scratch.allowed);
+        rates.take_measures(&self.grains.ids[..na], &scratch.measure);
         let mut bound2 = 0.0_f64;
         let mut class_max = [0.0_f64; MAX_LEVELS as usize + 1];
         let mut work = 0.0;
@@ -465,18 +512,18 @@ impl World {
         self.scratch.rates = scratch;
     }
 
-    /// Every active slot's allowed step by a pass of its own (after the lists or the
-    /// statuses changed), into `allowed` (slot order).
-    fn measure_all(&self, crit: &Criterion, allowed: &mut Vec<f64>) {
+    /// Every active slot's measure by a pass of its own (after the lists changed),
+    /// into `measures` (slot order).
+    fn measure_all(&self, crit: &Criterion, measures: &mut Vec<Measure>) {
         let na = self.grains.n_active;
-        allowed.clear();
-        allowed.resize(na, 0.0);
-        let body = Measure {
+        measures.clear();
+        measures.resize(na, Measure::NONE);
+        let body = MeasurePass {
             gather: self.gather(),
             crit: *crit,
         };
         let mut out = vec![(); na.div_ceil(CHUNK)];
-        for_each_chunk(self.isa, na, &mut allowed[..], &mut out, &body);
+        for_each_chunk(self.isa, na, &mut measures[..], &mut out, &body);
     }
 }
 
@@ -485,14 +532,41 @@ mod unit {
     use super::*;
 
     #[test]
-    fn a_class_is_the_largest_power_of_two_within_the_allowed_step() {
-        let h = 1e-6;
-        assert_eq!(class_for(0.5e-6, h, 3), 0);
-        assert_eq!(class_for(1.99e-6, h, 3), 0);
-        assert_eq!(class_for(2e-6, h, 3), 1);
-        assert_eq!(class_for(7.9e-6, h, 3), 2);
-        assert_eq!(class_for(1.0, h, 3), 3);
-        assert_eq!(class_for(f64::INFINITY, h, 2), 2);
+    fn a_class_is_the_largest_power_of_two_whose_step_resolves_the_measure() {
+        let p = Params::default();
+        let forces = Forces::new(
+            &p,
+            crate::world::forces::ForceSettings {
+                normal: crate::model::contact::NormalModel::HertzTsuji,
+                damped: true,
+                drag: 0.0,
+            },
+        );
+        let config = Multirate {
+            levels: 3,
+            steps_per_contact: 40.0,
+        };
+        let gg = p.grain_grain();
+        // The base step of a 20 m/s approach.
+        let h = gg.hertz_contact_time(20.0) / 40.0;
+        let t = Thresholds::new(&forces, &p, &config, h);
+        let at = |v: f64| Measure {
+            need2: v * v,
+            speed2: 0.0,
+        };
+        // Class k admits speeds whose contact lasts 40 * 2^k h: 20 m/s / 32^k.
+        assert_eq!(t.class(&at(20.0)), 0);
+        assert_eq!(t.class(&at(20.0 / 32.0 * 1.01)), 0);
+        assert_eq!(t.class(&at(20.0 / 32.0 * 0.99)), 1);
+        assert_eq!(t.class(&at(20.0 / 1024.0 * 0.99)), 2);
+        assert_eq!(t.class(&at(0.0)), 3);
+        assert_eq!(t.class(&Measure::UNKNOWN), 0);
+        // Travel: half the 1 mm skin in 8 h at rest-contacts' speed.
+        let fast = Measure {
+            need2: 0.0,
+            speed2: (0.5e-3 / (8.0 * h) * 1.01).powi(2),
+        };
+        assert_eq!(t.class(&fast), 2);
     }
 
     #[test]
