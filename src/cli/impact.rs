@@ -45,6 +45,10 @@ pub struct ImpactArgs {
     /// "mixed"`).
     #[arg(long)]
     mixed_contacts: bool,
+    /// Multirate stepping with this slowest class, in [1, 4] (as
+    /// `setting[i].multirate_levels`).
+    #[arg(long)]
+    multirate: Option<u32>,
     /// Hard-case checks: energy budget (relative to E_I), largest overlap over r,
     /// grains tunnelled through the floor or a wall (in --json under "audit").
     #[arg(long)]
@@ -134,6 +138,12 @@ fn options(args: &ImpactArgs) -> Result<ImpactOptions> {
             ));
         }
         opts.shortcuts.contact_arithmetic = Arithmetic::Mixed;
+    }
+    if let Some(k) = args.multirate {
+        ranges::MULTIRATE_LEVELS
+            .check_because("--multirate", k.into(), "the slowest class")
+            .map_err(|e| refuse(&e.to_string()))?;
+        opts.shortcuts.multirate_levels = k;
     }
     Ok(opts)
 }

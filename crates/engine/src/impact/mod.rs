@@ -408,8 +408,12 @@ impl<'b> ImpactRun<'b> {
             true => (self.reach.bed, self.reach.flight),
             false => (true, true),
         };
+        let rates = match w.multirate_gathers() {
+            Some(g) => format!(" classes {:?} gathers {g}", w.class_counts()),
+            None => String::new(),
+        };
         eprintln!(
-            "t {:.4} active {} ke/E_I {:.2e} can_reach {} bed {} flight {} dt {:.2e} stages: {}",
+            "t {:.4} active {} ke/E_I {:.2e} can_reach {} bed {} flight {} dt {:.2e} stages: {}{rates}",
             w.time(),
             w.active_len(),
             survey.ke / e_i,

@@ -438,6 +438,17 @@ impl World {
         };
         let level = boundary.trailing_zeros().min(levels);
         let na = self.grains.n_active;
+        // Inside a block with every grain in class 0 no class can change before the
+        // block ends: the single-rate pass gives the same forces (weights 1), and the
+        // measures wait for the synchronisation pass (a pending re-measure for the
+        // next block's start).
+        let ids = &self.grains.ids[..na];
+        let all_fine = rates.since_sync != 0 && ids.iter().all(|&id| rates.class[id as usize] == 0);
+        if all_fine && level < levels {
+            self.rates = Some(rates);
+            self.scratch.rates = scratch;
+            return self.force_kick_fine(dt, kick, level);
+        }
         let crit = Criterion::new(&self.forces);
         if rates.recheck {
             self.measure_all(&crit, &mut scratch.measure);
@@ -510,6 +521,22 @@ impl World {
         }
         self.rates = Some(rates);
         self.scratch.rates = scratch;
+    }
+
+    /// The pass of a boundary `level` inside a block whose grains are all in class 0:
+    /// the single-rate force pass, the class bounds of the classes that tick taken
+    /// from it (the others are empty).
+    fn force_kick_fine(&mut self, dt: f64, kick: bool, level: u32) {
+        let mut rates = self.rates.take().expect("multirate is on");
+        self.force_kick(dt, kick);
+        for k in 0..=level as usize {
+            rates.class_bound2[k] = if k == 0 { self.bound.bound2 } else { 0.0 };
+        }
+        rates.gathers += self.grains.n_active as u64;
+        if kick {
+            rates.since_sync += 1;
+        }
+        self.rates = Some(rates);
     }
 
     /// Every active slot's measure by a pass of its own (after the lists changed),
