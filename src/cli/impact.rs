@@ -142,7 +142,7 @@ fn options(args: &ImpactArgs) -> Result<ImpactOptions> {
     if let Some(k) = args.multirate {
         ranges::MULTIRATE_LEVELS
             .check_because("--multirate", k.into(), "the slowest class")
-            .map_err(|e| refuse(&e.to_string()))?;
+            .map_err(refuse)?;
         opts.shortcuts.multirate_levels = k;
     }
     Ok(opts)

@@ -54,6 +54,15 @@
 //!   so the energy budget still closes.
 //! - The friction option is refused: its tangential springs and spins would need rates
 //!   of their own.
+//! - Inside a block whose grains are all in class 0 no class can change before the
+//!   block ends, so the single-rate pass runs (the same forces: every weight is 1).
+//!
+//! # What it buys
+//! Little in an impact (docs/measurements.md, "Multirate stepping"): the Hertz contact
+//! lasts t_c ~ v^(-1/5), so a class with twice the step needs approaches 32 times
+//! slower than the one the base step follows, and the grains an impact keeps awake are
+//! nearly all in class 0 while the wave runs. A bed integrated whole at a fixed step
+//! (`splash bench --multirate`) gains 1.45x.
 
 mod kernel;
 #[cfg(test)]
