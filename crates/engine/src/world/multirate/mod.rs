@@ -362,8 +362,12 @@ impl Rates {
 
 impl World {
     /// Switches multirate stepping on (see the module doc) or off; forces are evaluated
-    /// at once, a synchronisation point. Refused with the friction option.
+    /// at once, a synchronisation point (off in a single-rate world changes nothing).
+    /// Refused with the friction option.
     pub fn set_multirate(&mut self, config: Option<Multirate>) -> Result<(), MultirateError> {
+        if config.is_none() && self.rates.is_none() {
+            return Ok(());
+        }
         if let Some(c) = &config {
             c.validate()?;
             if self.friction.is_some() {
