@@ -33,11 +33,14 @@
 //! after one starts a block); in between a grain is only promoted (to a finer class),
 //! at the next pass, as soon as its measure asks for it. That catches every
 //! speed-up: a pair's relative velocity changes only when one of its grains takes an
-//! impulse, and a grain that takes one gathers and measures in that pass (gravity
-//! changes no relative velocity). A pair can also appear: after every list rebuild
-//! and status change, every active grain is measured before the pass (and promoted),
-//! so a grain flying into the lists is fine before it touches. A woken or added grain
-//! starts in class 0.
+//! impulse (gravity changes no relative velocity), and a grain that takes one gathers
+//! and measures again at its next tick at the latest; one impulse changes a velocity
+//! by about 1/steps-per-contact of a contact's change, well inside the margin. A pair
+//! can also appear: after every list rebuild every active grain is measured before
+//! the pass (and promoted), so a grain flying into the lists is classed before it
+//! touches (while every grain is in class 0 that waits for the block's end, as no
+//! class can be finer). A woken or added grain starts in class 0: its pairs tick
+//! every step, so its partners measure at once, and a wake lists no other new pair.
 //!
 //! # Interactions
 //! - The adaptive base step follows the live bound as before (the pass takes it from
