@@ -140,13 +140,14 @@ fn speed_vs_error_points_to_its_job() {
         "default-run-on",
         "mixed-contacts",
         "half-skin-rebuilds",
+        "multirate",
     ];
     let want: Vec<String> = ["10", "90"]
         .iter()
         .flat_map(|a| names.iter().map(move |n| format!("rp_v25_a{a}_s-{n}")))
         .collect();
     assert_eq!(ids, want);
-    assert_eq!(plan.impact_count(), 300);
+    assert_eq!(plan.impact_count(), 360);
 }
 
 /// A job that sets the deprecated `impact.ke_stop_fraction` is read, with one warning
