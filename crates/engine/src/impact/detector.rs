@@ -88,7 +88,8 @@ impl Detector {
     }
 
     /// Captures, and detects the first contact, the rebound and the ejections of the
-    /// step just taken.
+    /// step just taken. Only grains within the band below z_th or above the capture
+    /// height can do either, so the chunks of slots wholly below both are passed over.
     pub fn after_step(&mut self, world: &World, step: &Step) {
         let Detector {
             incident,
@@ -98,31 +99,43 @@ impl Detector {
             crossings,
         } = self;
         let (incident, z_th, capture_height) = (*incident, *z_th, *capture_height);
-        let gravity_only = DVec3::new(0.0, 0.0, -world.params().gravity);
         let z_band = z_th - DETECTOR_BAND_RADII * world.params().radius;
-        world.for_each_active(|id, x, v, a| {
+        world.for_each_active_reaching(z_band.min(capture_height), |id, x, v, a| {
+            if id == incident {
+                return;
+            }
             if x.z > capture_height {
                 tracks.captured[id] = true;
             }
-            if x.z < z_band && id != incident {
+            if x.z < z_band {
                 return;
             }
             let (x0, v0, a0) = tracks.start_of_step(id, x, v, a, step);
-            let rising = x0.z < z_th && x.z >= z_th;
-            if id == incident {
-                let c = &mut *crossings;
-                if c.impact_time.is_none() && (a - gravity_only).length() > 1e-9 {
-                    c.impact_time = Some(step.now);
-                }
-                if c.impact_time.is_some() && c.rebound.is_none() && rising {
-                    c.rebound = Some(crossing_in_step(id, x0, v0, a0, step, z_th));
-                }
-            } else if !tracks.ejected[id] && rising {
+            if !tracks.ejected[id] && x0.z < z_th && x.z >= z_th {
                 tracks.ejected[id] = true;
                 let e = crossing_in_step(id, x0, v0, a0, step, z_th);
                 crossings.ejections.push(e);
             }
         });
+        if let Some((x, v, a)) = world.active_state(incident) {
+            self.incident_after_step(world, step, x, v, a);
+        }
+    }
+
+    /// The incident grain's first contact (any force but gravity) and its rebound (its
+    /// first upward crossing of z_th after that), from its state at the end of `step`.
+    fn incident_after_step(&mut self, world: &World, step: &Step, x: DVec3, v: DVec3, a: DVec3) {
+        let id = self.incident;
+        let (x0, v0, a0) = self.tracks.start_of_step(id, x, v, a, step);
+        let c = &mut self.crossings;
+        let gravity_only = DVec3::new(0.0, 0.0, -world.params().gravity);
+        if c.impact_time.is_none() && (a - gravity_only).length() > 1e-9 {
+            c.impact_time = Some(step.now);
+        }
+        let rising = x0.z < self.z_th && x.z >= self.z_th;
+        if c.impact_time.is_some() && c.rebound.is_none() && rising {
+            c.rebound = Some(crossing_in_step(id, x0, v0, a0, step, self.z_th));
+        }
     }
 
     /// Restarts the tracks of grains just woken at rest, after step `step`.

@@ -32,6 +32,7 @@ impl World {
         if changes.is_empty() {
             return;
         }
+        self.forget_tops();
         let (moved, departed) = self.change_statuses(changes);
         let woken = moved.iter().filter(|m| m.2 == Status::Active);
         self.rates_after_statuses(woken.map(|m| m.0));

@@ -10,9 +10,11 @@ use rayon::prelude::*;
 /// One result per chunk of a pass, combined serially in chunk order afterwards.
 #[derive(Clone, Debug, Default)]
 pub(super) struct ChunkResults {
-    /// Kick-drift: largest squared displacement from the build positions, and the work
-    /// of the dissipative forces in the half kick.
-    pub(super) drift: Vec<(f64, f64)>,
+    /// Kick-drift: one [`Drifted`] per chunk.
+    pub(super) drift: Vec<Drifted>,
+    /// Whether `drift` still describes the slots: the drift's tops hold until the next
+    /// change of the slots (a list build or a status change).
+    pub(super) tops_hold: bool,
     /// Force-kick: the work of the dissipative forces in the half kick, and the squared
     /// live bound.
     pub(super) kick: Vec<(f64, f64)>,
@@ -28,7 +30,7 @@ impl World {
         }
         let na = self.grains.n_active;
         let out = &mut self.scratch.chunks.drift;
-        out.resize(na.div_ceil(CHUNK), (0.0, 0.0));
+        out.resize(na.div_ceil(CHUNK), Drifted::default());
         let drift = Drift {
             dt,
             half: 0.5 * dt,
@@ -44,10 +46,62 @@ impl World {
             &self.grains.acc[..na],
         );
         for_each_chunk(self.isa, na, parts, out, &drift);
+        self.scratch.chunks.tops_hold = true;
         if drift.track {
-            self.books.dissipated -= out.iter().map(|&(_, w)| w).sum::<f64>();
+            self.books.dissipated -= out.iter().map(|d| d.work).sum::<f64>();
         }
-        out.iter().fold(0.0, |a, &(m, _)| a.max(m))
+        out.iter().fold(0.0, |a, d| a.max(d.move2))
+    }
+
+    /// Calls `f(id, position, velocity, acceleration)` for the active grains, in slot
+    /// order, skipping chunks of slots whose highest centre the last kick-drift found
+    /// below `z_min`: every grain at or above `z_min` is visited, and some below it.
+    /// Once the slots have changed since that pass, every active grain is visited.
+    pub fn for_each_active_reaching(
+        &self,
+        z_min: f64,
+        mut f: impl FnMut(usize, DVec3, DVec3, DVec3),
+    ) {
+        let g = &self.grains;
+        let na = g.n_active;
+        let chunks = &self.scratch.chunks;
+        let hold = chunks.tops_hold && chunks.drift.len() == na.div_ceil(CHUNK);
+        for c in 0..na.div_ceil(CHUNK) {
+            if hold && chunks.drift[c].top < z_min {
+                continue;
+            }
+            for s in c * CHUNK..((c + 1) * CHUNK).min(na) {
+                f(g.ids[s] as usize, g.pos[s], g.vel[s], g.acc[s]);
+            }
+        }
+    }
+
+    /// The slots have changed (a list build, a status change): the kick-drift's tops
+    /// no longer describe them.
+    pub(super) fn forget_tops(&mut self) {
+        self.scratch.chunks.tops_hold = false;
+    }
+}
+
+/// What the kick-drift pass finds in one chunk.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Drifted {
+    /// The largest squared displacement from the build positions, each scaled to half
+    /// the skin's budget.
+    move2: f64,
+    /// The chunk's share of the dissipative work of the half kick.
+    work: f64,
+    /// The highest centre (z) after the drift.
+    top: f64,
+}
+
+impl Default for Drifted {
+    fn default() -> Drifted {
+        Drifted {
+            move2: 0.0,
+            work: 0.0,
+            top: f64::NEG_INFINITY,
+        }
     }
 }
 
@@ -74,16 +128,15 @@ type DriftParts<'s> = (
 );
 
 impl<'s> ChunkBody<DriftParts<'s>> for Drift<'_> {
-    /// The chunk's largest squared displacement from the build positions (each scaled
-    /// to half the skin's budget) and its share of the dissipative work.
-    type Out = (f64, f64);
+    type Out = Drifted;
 
     /// The kick-drift pass over chunk `c` of the active slots.
     #[inline(always)]
-    fn chunk(&self, c: usize, (pos, vel, vpred, acc): DriftParts<'s>) -> (f64, f64) {
+    fn chunk(&self, c: usize, (pos, vel, vpred, acc): DriftParts<'s>) -> Drifted {
         let (dt, half) = (self.dt, self.half);
         let mut m = 0.0_f64;
         let mut work = 0.0;
+        let mut top = f64::NEG_INFINITY;
         for k in 0..pos.len() {
             let v = vel[k] + half * acc[k];
             if self.track {
@@ -96,8 +149,13 @@ impl<'s> ChunkBody<DriftParts<'s>> for Drift<'_> {
             vpred[k] = v + half * acc[k];
             let i = c * CHUNK + k;
             m = m.max((x - self.anchor[i]).length_squared() * self.scale[i]);
+            top = top.max(x.z);
         }
-        (m, work)
+        Drifted {
+            move2: m,
+            work,
+            top,
+        }
     }
 }
 

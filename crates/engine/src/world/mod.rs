@@ -274,6 +274,11 @@ impl World {
     pub fn acceleration(&self, id: usize) -> DVec3 {
         self.grains.acc[self.slot(id)]
     }
+    /// Position, velocity and acceleration of grain `id` when it is active.
+    pub fn active_state(&self, id: usize) -> Option<(DVec3, DVec3, DVec3)> {
+        let (g, s) = (&self.grains, self.slot(id));
+        (s < g.n_active).then(|| (g.pos[s], g.vel[s], g.acc[s]))
+    }
     pub fn status(&self, id: usize) -> Status {
         self.grains.status[self.slot(id)]
     }
@@ -409,6 +414,7 @@ impl World {
     /// and rebuilds the active grains' neighbour lists (the CPU back-end's stage).
     fn rebuild_lists(&mut self) {
         self.books.counters.list_builds += 1;
+        self.forget_tops();
         let spin = &mut self.spin.moves(&mut self.scratch.spin);
         let (params, isa) = (&self.params, self.isa);
         self.lists

@@ -484,3 +484,57 @@ fn a_hooke_snapshot_names_its_law_and_resumes_bit_for_bit() {
         "the resumed Hooke world drifted"
     );
 }
+
+/// The grains `for_each_active_reaching(z_min)` visits, by id.
+fn reaching(w: &World, z_min: f64) -> Vec<usize> {
+    let mut seen = Vec::new();
+    w.for_each_active_reaching(z_min, |id, _, _, _| seen.push(id));
+    seen
+}
+
+/// The active grains in chunks of slots that hold one at or above `z_min`.
+fn chunks_reaching(w: &World, z_min: f64) -> usize {
+    let (g, na) = (&w.grains, w.grains.n_active);
+    (0..na.div_ceil(CHUNK))
+        .map(|c| c * CHUNK..((c + 1) * CHUNK).min(na))
+        .filter(|slots| slots.clone().any(|s| g.pos[s].z >= z_min))
+        .map(|slots| slots.len())
+        .sum()
+}
+
+/// Over a falling column of 2,000 grains, with sleeps between steps (patches that
+/// move slots), the visit passes over exactly the chunks wholly below z_min; right
+/// after a status change it visits every active grain.
+#[test]
+fn the_reaching_visit_skips_only_chunks_below_its_height() {
+    let p = Params {
+        box_side: 0.1,
+        ..Params::default()
+    };
+    // A loose fill: random placement jams well below close packing.
+    let pos = crate::bed::random_positions(2000, p.box_side, p.radius, 0.2, 11);
+    let z_min = 0.8 * pos.iter().fold(0.0_f64, |m, x| m.max(x.z));
+    let vel = vec![DVec3::ZERO; pos.len()];
+    let mut w = World::new(p, pos, vel).unwrap();
+    let mut skipped = 0;
+    for step in 0..300 {
+        w.step();
+        let seen = reaching(&w, z_min);
+        let mut high = Vec::new();
+        w.for_each_active(|id, x, _, _| {
+            if x.z >= z_min {
+                high.push(id);
+            }
+        });
+        assert!(high.iter().all(|id| seen.contains(id)), "step {step}");
+        assert_eq!(seen.len(), chunks_reaching(&w, z_min), "step {step}");
+        skipped += w.active_len() - seen.len();
+        if step % 50 == 25 {
+            w.set_statuses(&[(step, Status::Asleep)]);
+            assert_eq!(reaching(&w, z_min).len(), w.active_len(), "step {step}");
+        }
+    }
+    // Four chunks of 512 slots sorted by cell (z slowest): the lowest lie wholly below
+    // until sleeps swap high slots into them.
+    assert!(skipped > 300 * CHUNK / 2, "only {skipped} visits skipped");
+}
