@@ -21,15 +21,33 @@ pub mod rolling;
 mod step;
 
 pub use column::{column_cases, resting_column};
-pub use energy::{energy_budget, energy_budget_in, energy_budget_with, energy_cases};
+pub use energy::{energy_budget, energy_cases};
 pub use grazing::{grazing, grazing_cases};
 pub use head_on::{
-    convergence_cases, head_on, head_on_cases, head_on_in, head_on_law, head_on_with, Collision,
-    Partner, ENERGY_STEPS_PER_CONTACT,
+    convergence_cases, head_on_cases, Collision, HeadOn, Partner, ENERGY_STEPS_PER_CONTACT,
 };
 pub use step::step_refusal_cases;
 
+use crate::model::contact::Arithmetic;
+use crate::world::{Multirate, World};
 use serde::Serialize;
+
+/// How a case's world takes its steps: the grain-grain contacts' arithmetic and the
+/// multirate classes. The default is the paper's engine (f64, one rate).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Stepping {
+    pub arithmetic: Arithmetic,
+    pub multirate: Option<Multirate>,
+}
+
+impl Stepping {
+    /// Sets `w` to step this way.
+    fn apply(&self, w: &mut World) {
+        w.set_contact_arithmetic(self.arithmetic);
+        w.set_multirate(self.multirate)
+            .expect("valid multirate settings, frictionless");
+    }
+}
 
 /// How a case compares its measurement with the expected value.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

@@ -1,34 +1,18 @@
 //! The energy budget of an impact on a small settled bed: kinetic + potential + elastic
 //! + dissipated energy held to its initial value.
 
-use super::{Case, Check, Size};
+use super::{Case, Check, Size, Stepping};
 use crate::bed::{self, PourOptions};
-use crate::model::contact::Arithmetic;
 use crate::model::Params;
-use crate::world::{Multirate, World};
+use crate::world::World;
 use glam::DVec3;
 
-/// A 40 m/s head-on impact on a small settled bed stepped at `dt`: the largest
-/// relative drift of kinetic + potential + elastic + dissipated energy from its
-/// initial value E0 (potential m g z of the grain centres above the floor).
-pub fn energy_budget(size: Size, dt: f64) -> (f64, f64) {
-    energy_budget_in(Arithmetic::F64, size, dt)
-}
-
-/// [`energy_budget`] with grain-grain contacts in `arithmetic`.
-pub fn energy_budget_in(arithmetic: Arithmetic, size: Size, dt: f64) -> (f64, f64) {
-    energy_budget_with(arithmetic, size, dt, None)
-}
-
-/// [`energy_budget_in`] with multirate stepping as `multirate` says, the energy taken
-/// at synchronisation points (every 2^levels steps: only there are the velocities of
-/// every pair those of one instant).
-pub fn energy_budget_with(
-    arithmetic: Arithmetic,
-    size: Size,
-    dt: f64,
-    multirate: Option<Multirate>,
-) -> (f64, f64) {
+/// A 40 m/s head-on impact on a small settled bed stepped at `dt` as `stepping` says:
+/// the largest relative drift of kinetic + potential + elastic + dissipated energy from
+/// its initial value E0 (potential m g z of the grain centres above the floor). With
+/// multirate stepping the energy is taken at synchronisation points (every 2^levels
+/// steps: only there are the velocities of every pair those of one instant).
+pub fn energy_budget(size: Size, dt: f64, stepping: Stepping) -> (f64, f64) {
     let (grains, side, duration) = match size {
         Size::Quick => (300, 0.06, 0.004),
         Size::Full => (1200, 0.10, 0.02),
@@ -63,13 +47,11 @@ pub fn energy_budget_with(
         DVec3::new(0.5 * side, 0.5 * side, top + 2.0 * params.radius + 1e-4),
         DVec3::new(0.0, 0.0, -40.0),
     );
-    w.set_contact_arithmetic(arithmetic);
-    w.set_multirate(multirate)
-        .expect("valid multirate settings, frictionless");
+    stepping.apply(&mut w);
     w.track_energy(true);
     let e0 = w.energy().total();
     let mut worst = 0.0_f64;
-    let block = multirate.map_or(1, |m| 1u64 << m.levels);
+    let block = stepping.multirate.map_or(1, |m| 1u64 << m.levels);
     let every = ((2.5e-5 / dt).round() as u64).div_ceil(block) * block;
     let steps = (duration / dt) as u64;
     for _ in 0..steps / every {
@@ -88,7 +70,7 @@ pub fn energy_cases(size: Size) -> Vec<Case> {
     let fine = p.grain_grain().hertz_contact_time(40.0) / 100.0;
     let mut out = Vec::new();
     for (dt, tol) in [(p.dt, 1e-3), (fine, 1e-4)] {
-        let (worst, e0) = energy_budget(size, dt);
+        let (worst, e0) = energy_budget(size, dt, Stepping::default());
         out.push(Case::new(
             format!("energy budget, 40 m/s impact on a small bed, dt {dt:.2e}: max |E - E0| / E0"),
             worst,

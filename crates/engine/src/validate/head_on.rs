@@ -2,10 +2,10 @@
 //! largest overlap and energy of one grain-grain or grain-wall contact, and the order of
 //! convergence of the restitution coefficient with the step.
 
-use super::{Case, Check};
-use crate::model::contact::{Arithmetic, NormalModel};
+use super::{Case, Check, Stepping};
+use crate::model::contact::NormalModel;
 use crate::model::{restitution_for_alpha, Params};
-use crate::world::{Multirate, World};
+use crate::world::World;
 use glam::DVec3;
 
 /// Which partner a head-on collision is against.
@@ -39,112 +39,117 @@ pub struct Collision {
 
 /// A head-on collision at approach speed `v`, without gravity, with or without the
 /// damping of Eq. (4). Grain-grain: two free grains meeting at +-v/2; grain-wall: one
-/// grain moving onto the floor.
-/// `phase` in [0, 1) shifts the start by that fraction of a step's travel, so the
-/// contact begins at another point inside a step.
-pub fn head_on(partner: Partner, v: f64, dt: f64, damped: bool, phase: f64) -> Collision {
-    head_on_law(NormalModel::HertzTsuji, partner, v, dt, damped, phase)
+/// grain moving onto the floor. [`HeadOn::new`] gives the paper's model.
+#[derive(Clone, Copy, Debug)]
+pub struct HeadOn {
+    pub partner: Partner,
+    /// Approach speed (m/s).
+    pub v: f64,
+    /// Step (s).
+    pub dt: f64,
+    /// With the dissipative force of Eq. (4).
+    pub damped: bool,
+    /// In [0, 1): shifts the start by that fraction of a step's travel, so the contact
+    /// begins at another point inside a step.
+    pub phase: f64,
+    pub normal: NormalModel,
+    pub stepping: Stepping,
 }
 
-/// [`head_on`] under the normal law `normal`.
-pub fn head_on_law(
-    normal: NormalModel,
-    partner: Partner,
-    v: f64,
-    dt: f64,
-    damped: bool,
-    phase: f64,
-) -> Collision {
-    head_on_in(Arithmetic::F64, normal, partner, v, dt, damped, phase)
-}
-
-/// [`head_on_law`] with grain-grain contacts in `arithmetic`.
-pub fn head_on_in(
-    arithmetic: Arithmetic,
-    normal: NormalModel,
-    partner: Partner,
-    v: f64,
-    dt: f64,
-    damped: bool,
-    phase: f64,
-) -> Collision {
-    head_on_with(arithmetic, normal, partner, v, dt, damped, phase, None)
-}
-
-/// [`head_on_in`] with multirate stepping as `multirate` says.
-#[allow(clippy::too_many_arguments)]
-pub fn head_on_with(
-    arithmetic: Arithmetic,
-    normal: NormalModel,
-    partner: Partner,
-    v: f64,
-    dt: f64,
-    damped: bool,
-    phase: f64,
-    multirate: Option<Multirate>,
-) -> Collision {
-    let params = Params {
-        gravity: 0.0,
-        dt,
-        ..Params::default()
-    };
-    let r = params.radius;
-    let c = DVec3::splat(0.5 * params.box_side);
-    // Start 1e-3 of a contact duration's travel apart, so the approach is short.
-    let gap = (0.02 * v * 1e-4).max(2.0 * dt * v) + phase * v * dt;
-    let (pos, vel) = match partner {
-        Partner::Grain => (
-            vec![
-                c - DVec3::X * (r + gap / 2.0),
-                c + DVec3::X * (r + gap / 2.0),
-            ],
-            vec![DVec3::X * v / 2.0, -DVec3::X * v / 2.0],
-        ),
-        Partner::Wall => (vec![DVec3::new(c.x, c.y, r + gap)], vec![-DVec3::Z * v]),
-    };
-    let ke0 = 0.5 * params.mass * vel.iter().map(|v| v.length_squared()).sum::<f64>();
-    let mut w = World::new(params.clone(), pos, vel).expect("valid parameters");
-    w.set_normal_model(normal).expect("a valid normal law");
-    w.set_damping(damped);
-    w.set_contact_arithmetic(arithmetic);
-    w.set_multirate(multirate)
-        .expect("valid multirate settings, frictionless");
-    let overlap = |w: &World| match partner {
-        Partner::Grain => 2.0 * r - (w.position(1) - w.position(0)).length(),
-        Partner::Wall => r - w.position(0).z,
-    };
-    let mut prev = overlap(&w);
-    let (mut t_in, mut t_out) = (None, None);
-    let mut max_overlap = 0.0_f64;
-    // The grain-grain contact is the shorter; 20 of them cover the wall's too.
-    let limit = (40.0 * w.contact_time(v) / dt) as u64 + 1000;
-    for _ in 0..limit {
-        w.step();
-        let now = overlap(&w);
-        max_overlap = max_overlap.max(now);
-        // Crossings of zero overlap, interpolated linearly inside the step.
-        let t_cross = w.time() - dt * now / (now - prev);
-        if prev <= 0.0 && now > 0.0 && t_in.is_none() {
-            t_in = Some(t_cross);
+impl HeadOn {
+    /// The paper's damped collision against `partner` at `v`, stepped at `dt`.
+    pub fn new(partner: Partner, v: f64, dt: f64) -> HeadOn {
+        HeadOn {
+            partner,
+            v,
+            dt,
+            damped: true,
+            phase: 0.0,
+            normal: NormalModel::HertzTsuji,
+            stepping: Stepping::default(),
         }
-        if prev > 0.0 && now <= 0.0 && t_in.is_some() {
-            t_out = Some(t_cross);
-            break;
-        }
-        prev = now;
     }
-    let rel = match partner {
-        Partner::Grain => (w.velocity(1) - w.velocity(0)).x,
-        Partner::Wall => w.velocity(0).z,
-    };
-    Collision {
-        restitution: rel / v,
-        contact_time: match (t_in, t_out) {
-            (Some(a), Some(b)) => b - a,
-            _ => f64::NAN,
-        },
-        max_overlap,
-        energy_ratio: w.kinetic_energy() / ke0,
+
+    /// The same collision without damping.
+    pub fn undamped(self) -> HeadOn {
+        HeadOn {
+            damped: false,
+            ..self
+        }
+    }
+
+    /// The world at the start: the grains a short approach apart.
+    fn start(&self) -> World {
+        let HeadOn { v, dt, phase, .. } = *self;
+        let params = Params {
+            gravity: 0.0,
+            dt,
+            ..Params::default()
+        };
+        let r = params.radius;
+        let c = DVec3::splat(0.5 * params.box_side);
+        // Start 1e-3 of a contact duration's travel apart, so the approach is short.
+        let gap = (0.02 * v * 1e-4).max(2.0 * dt * v) + phase * v * dt;
+        let (pos, vel) = match self.partner {
+            Partner::Grain => (
+                vec![
+                    c - DVec3::X * (r + gap / 2.0),
+                    c + DVec3::X * (r + gap / 2.0),
+                ],
+                vec![DVec3::X * v / 2.0, -DVec3::X * v / 2.0],
+            ),
+            Partner::Wall => (vec![DVec3::new(c.x, c.y, r + gap)], vec![-DVec3::Z * v]),
+        };
+        let mut w = World::new(params, pos, vel).expect("valid parameters");
+        w.set_normal_model(self.normal).expect("a valid normal law");
+        w.set_damping(self.damped);
+        self.stepping.apply(&mut w);
+        w
+    }
+
+    /// Runs the collision to separation.
+    pub fn run(&self) -> Collision {
+        let (partner, v, dt) = (self.partner, self.v, self.dt);
+        let mut w = self.start();
+        let ke0 = w.kinetic_energy();
+        let r = w.params().radius;
+        let overlap = |w: &World| match partner {
+            Partner::Grain => 2.0 * r - (w.position(1) - w.position(0)).length(),
+            Partner::Wall => r - w.position(0).z,
+        };
+        let mut prev = overlap(&w);
+        let (mut t_in, mut t_out) = (None, None);
+        let mut max_overlap = 0.0_f64;
+        // The grain-grain contact is the shorter; 20 of them cover the wall's too.
+        let limit = (40.0 * w.contact_time(v) / dt) as u64 + 1000;
+        for _ in 0..limit {
+            w.step();
+            let now = overlap(&w);
+            max_overlap = max_overlap.max(now);
+            // Crossings of zero overlap, interpolated linearly inside the step.
+            let t_cross = w.time() - dt * now / (now - prev);
+            if prev <= 0.0 && now > 0.0 && t_in.is_none() {
+                t_in = Some(t_cross);
+            }
+            if prev > 0.0 && now <= 0.0 && t_in.is_some() {
+                t_out = Some(t_cross);
+                break;
+            }
+            prev = now;
+        }
+        let rel = match partner {
+            Partner::Grain => (w.velocity(1) - w.velocity(0)).x,
+            Partner::Wall => w.velocity(0).z,
+        };
+        Collision {
+            restitution: rel / v,
+            contact_time: match (t_in, t_out) {
+                (Some(a), Some(b)) => b - a,
+                _ => f64::NAN,
+            },
+            max_overlap,
+            energy_ratio: w.kinetic_energy() / ke0,
+        }
     }
 }
 
@@ -162,7 +167,7 @@ pub fn head_on_cases() -> Vec<Case> {
         };
         for v in [0.1, 1.0, 10.0, 40.0] {
             let label = format!("{} {v} m/s", partner.label());
-            let damped = head_on(partner, v, p.dt, true, 0.0);
+            let damped = HeadOn::new(partner, v, p.dt).run();
             out.push(Case::new(
                 format!("restitution {label}"),
                 damped.restitution,
@@ -171,7 +176,7 @@ pub fn head_on_cases() -> Vec<Case> {
                 Check::Within,
                 "e at the default step",
             ));
-            let elastic = head_on(partner, v, p.dt, false, 0.0);
+            let elastic = HeadOn::new(partner, v, p.dt).undamped().run();
             out.push(Case::new(
                 format!("contact time {label} (undamped)"),
                 elastic.contact_time,
@@ -194,7 +199,7 @@ pub fn head_on_cases() -> Vec<Case> {
             // so 1e-5 needs about 128 steps per contact: the case runs there.
             let dt_fine =
                 p.dt.min(law.hertz_contact_time(v) / ENERGY_STEPS_PER_CONTACT);
-            let fine = head_on(partner, v, dt_fine, false, 0.0);
+            let fine = HeadOn::new(partner, v, dt_fine).undamped().run();
             out.push(Case::new(
                 format!("kinetic energy after/before {label} (undamped, dt {dt_fine:.2e})"),
                 fine.energy_ratio,
@@ -223,7 +228,13 @@ pub fn convergence_cases() -> Vec<Case> {
             let dt = coarse / f64::powi(2.0, k);
             let mean = (0..phases)
                 .map(|i| {
-                    head_on(Partner::Grain, 40.0, dt, true, i as f64 / phases as f64).restitution
+                    let phase = i as f64 / phases as f64;
+                    HeadOn {
+                        phase,
+                        ..HeadOn::new(Partner::Grain, 40.0, dt)
+                    }
+                    .run()
+                    .restitution
                 })
                 .sum::<f64>()
                 / phases as f64;

@@ -2,7 +2,7 @@
 //! contact is a damped harmonic oscillator, so a head-on collision lasts pi / omega_d
 //! and returns e times the approach speed whatever the speed.
 
-use super::{head_on_law, Case, Check, Partner};
+use super::{Case, Check, HeadOn, Partner};
 use crate::model::contact::{Hooke, NormalModel};
 use crate::model::Params;
 
@@ -27,7 +27,11 @@ pub fn cases() -> Vec<Case> {
         let mut e_range = (f64::INFINITY, f64::NEG_INFINITY);
         for v in [0.1, 1.0, 10.0, 40.0] {
             let label = format!("Hooke {} {v} m/s", partner.label());
-            let c = head_on_law(normal, partner, v, dt, true, 0.0);
+            let c = HeadOn {
+                normal,
+                ..HeadOn::new(partner, v, dt)
+            }
+            .run();
             e_range = (e_range.0.min(c.restitution), e_range.1.max(c.restitution));
             // The dashpot's force jumps by c v at the contact's start and end, inside a
             // step: an error of at most zeta omega_0 dt = 0.034 pi / 200 ~ 5e-4 in e

@@ -5,8 +5,8 @@
 //! collision of 100-200 steps those errors add up to well under 1e-6 in e (measured
 //! at most 5.3e-8 in e and in the energy ratio on 2026-12-24).
 
-use super::{energy_budget_in, head_on_in, Case, Check, Partner, Size};
-use crate::model::contact::{Arithmetic, NormalModel};
+use super::{energy_budget, Case, Check, HeadOn, Partner, Size, Stepping};
+use crate::model::contact::Arithmetic;
 use crate::model::Params;
 
 /// The cases: per speed, e and the undamped energy ratio of a grain-grain collision
@@ -15,16 +15,17 @@ pub fn cases(size: Size) -> Vec<Case> {
     let p = Params::default();
     let mut out = Vec::new();
     for v in [0.1, 1.0, 10.0, 40.0] {
-        let run = |arith, damped| {
-            head_on_in(
-                arith,
-                NormalModel::HertzTsuji,
-                Partner::Grain,
-                v,
-                p.dt,
+        let run = |arithmetic, damped| {
+            let stepping = Stepping {
+                arithmetic,
+                ..Stepping::default()
+            };
+            HeadOn {
                 damped,
-                0.0,
-            )
+                stepping,
+                ..HeadOn::new(Partner::Grain, v, p.dt)
+            }
+            .run()
         };
         let (e64, e32) = (run(Arithmetic::F64, true), run(Arithmetic::Mixed, true));
         out.push(Case::new(
@@ -48,7 +49,11 @@ pub fn cases(size: Size) -> Vec<Case> {
     // The budget of `energy_cases` at the default step, mixed: held to the same 1e-3
     // as f64 (whose drift is velocity Verlet's O(dt^2) inside damped contacts, far
     // above f32's roundings).
-    let (worst, e0) = energy_budget_in(Arithmetic::Mixed, size, p.dt);
+    let mixed = Stepping {
+        arithmetic: Arithmetic::Mixed,
+        ..Stepping::default()
+    };
+    let (worst, e0) = energy_budget(size, p.dt, mixed);
     out.push(Case::new(
         format!(
             "mixed contacts: energy budget, 40 m/s impact on a small bed, dt {:.2e}",

@@ -9,8 +9,8 @@
 //! e within 5.6e-4 of 0.9 in every case, the budget 6.9e-4 of E0 (single-rate's is
 //! 2.5e-4 at this step).
 
-use super::{energy_budget_with, head_on_with, Case, Check, Partner, Size};
-use crate::model::contact::{Arithmetic, NormalModel};
+use super::{energy_budget, Case, Check, HeadOn, Partner, Size, Stepping};
+use crate::model::contact::Arithmetic;
 use crate::model::Params;
 use crate::world::Multirate;
 
@@ -20,6 +20,12 @@ pub const CASE_RATES: Multirate = Multirate {
     steps_per_contact: 40.0,
 };
 
+/// The cases' stepping: f64 contacts, [`CASE_RATES`].
+const RATES: Stepping = Stepping {
+    arithmetic: Arithmetic::F64,
+    multirate: Some(CASE_RATES),
+};
+
 /// The cases: restitution per pairing and speed within the 0.002 of the single-rate
 /// case, and the impact's energy budget within its 1e-3 of E0.
 pub fn cases(size: Size) -> Vec<Case> {
@@ -27,16 +33,11 @@ pub fn cases(size: Size) -> Vec<Case> {
     let mut out = Vec::new();
     for partner in [Partner::Grain, Partner::Wall] {
         for v in [0.1, 1.0, 10.0, 40.0] {
-            let c = head_on_with(
-                Arithmetic::F64,
-                NormalModel::HertzTsuji,
-                partner,
-                v,
-                p.dt,
-                true,
-                0.0,
-                Some(CASE_RATES),
-            );
+            let c = HeadOn {
+                stepping: RATES,
+                ..HeadOn::new(partner, v, p.dt)
+            }
+            .run();
             out.push(Case::new(
                 format!("multirate: restitution {} {v} m/s", partner.label()),
                 c.restitution,
@@ -47,7 +48,7 @@ pub fn cases(size: Size) -> Vec<Case> {
             ));
         }
     }
-    let (worst, e0) = energy_budget_with(Arithmetic::F64, size, p.dt, Some(CASE_RATES));
+    let (worst, e0) = energy_budget(size, p.dt, RATES);
     out.push(Case::new(
         format!(
             "multirate: energy budget, 40 m/s impact on a small bed, dt {:.2e}",
