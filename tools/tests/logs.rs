@@ -943,12 +943,22 @@ fn report_of_a_partial_run_is_labelled_partial_everywhere() {
         .status()
         .unwrap();
     assert!(copied.success());
-    std::fs::remove_file(&shards(&run_dir)[0]).unwrap();
+    let gone = shards(&run_dir)[0].clone();
+    std::fs::remove_file(&gone).unwrap();
     let out = tmp("partial-out");
     report_into(&run_dir, &out);
     let label = "partial: 6 of 8 planned impacts";
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains(&format!("**This report is {label}.**")), "{md}");
+    let ensemble = gone
+        .parent()
+        .unwrap()
+        .file_name()
+        .unwrap()
+        .to_string_lossy();
+    let line =
+        format!("- Not written yet: 1 shard (2 impacts planned); by ensemble: {ensemble} 1.");
+    assert!(md.contains(&line), "{md}");
     for n in 2..=11 {
         let svg = &figure_files(&out, n, ".svg")[0];
         assert!(

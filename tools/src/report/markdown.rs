@@ -103,16 +103,47 @@ fn summary(s: &mut String, l: &Loaded) {
                     sh.damage.as_deref().unwrap_or("")
                 );
             }
-            ShardState::Missing => {
-                let _ = writeln!(
-                    s,
-                    "- {}: not written yet ({} impacts planned).",
-                    sh.path.display(),
-                    sh.planned.unwrap_or(0)
-                );
-            }
+            // One line for all of them (below): a sweep's first hours leave hundreds.
+            ShardState::Missing => {}
         }
     }
+    not_written(s, l);
+}
+
+/// The shards not written yet, in one line: how many, the impacts they plan, and how
+/// many in each ensemble (the shard's folder).
+fn not_written(s: &mut String, l: &Loaded) {
+    let missing: Vec<_> = l
+        .shards
+        .iter()
+        .filter(|x| x.state == ShardState::Missing)
+        .collect();
+    if missing.is_empty() {
+        return;
+    }
+    let planned: u64 = missing.iter().map(|x| x.planned.unwrap_or(0) as u64).sum();
+    let mut by_ensemble: Vec<(String, usize)> = Vec::new();
+    for sh in &missing {
+        let folder = sh.path.parent().and_then(|p| p.file_name());
+        let name = folder.map_or("?".into(), |f| f.to_string_lossy().into_owned());
+        match by_ensemble.last_mut() {
+            Some((last, n)) if *last == name => *n += 1,
+            _ => by_ensemble.push((name, 1)),
+        }
+    }
+    let each: Vec<String> = by_ensemble
+        .iter()
+        .map(|(name, n)| format!("{name} {n}"))
+        .collect();
+    let shards = match missing.len() {
+        1 => "1 shard".to_string(),
+        n => format!("{n} shards"),
+    };
+    let _ = writeln!(
+        s,
+        "- Not written yet: {shards} ({planned} impacts planned); by ensemble: {}.",
+        each.join(", ")
+    );
 }
 
 /// The grain, the threshold and the units of the normalised values.
