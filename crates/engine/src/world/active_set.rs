@@ -101,19 +101,14 @@ impl World {
     /// Woken grains need their acceleration before the next half kick; the others keep
     /// theirs, so the trajectory is not disturbed.
     fn evaluate_woken(&mut self, moved: &[Move]) {
-        if let Some(model) = self.friction {
-            let woken: Vec<usize> = moved
-                .iter()
-                .filter(|m| m.2 == Status::Active)
-                .map(|&(id, _, _)| self.grains.slot(id))
-                .collect();
-            return self.evaluate_woken_frictional(model, &woken);
-        }
         let woken: Vec<usize> = moved
             .iter()
             .filter(|m| m.2 == Status::Active)
             .map(|&(id, _, _)| self.grains.slot(id))
             .collect();
+        if let Some(model) = self.friction {
+            return self.evaluate_woken_frictional(model, &woken);
+        }
         let updates = crate::with_kernel_laws!(self.forces.laws, self.arithmetic, |gg, gw| {
             evaluate_slots(&self.force_ctx(gg, gw, NoTangential), &woken, |_| ((), ()))
         });
