@@ -117,6 +117,56 @@ fn bad_input_is_named_and_exits_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("junk.bed"));
 }
 
+/// `splash bed rp --normal hooke` settles the bed under the spring law and says so in
+/// the bed's notes; the law's flags out of place or range are refused, exit 2, no file.
+#[test]
+fn a_bed_for_the_hooke_law_is_made_with_its_flags() {
+    let dir = temp_dir("hooke-bed");
+    let bed = dir.join("h.bed");
+    let refused = [
+        (vec!["--normal", "hooke"], "needs --normal-stiffness"),
+        (
+            vec!["--normal-stiffness", "1e6"],
+            "belongs to --normal hooke",
+        ),
+        (
+            vec!["--normal", "hooke", "--normal-stiffness", "1e12"],
+            "outside the allowed range [1, 1000000000] N/m",
+        ),
+    ];
+    for (flags, says) in refused {
+        let out = splash()
+            .args(["bed", "rp", "--grains", "100", "--box", "5", "--out"])
+            .arg(&bed)
+            .args(&flags)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flags:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{flags:?}: {err}");
+        assert!(!bed.exists());
+    }
+    let out = splash()
+        .args([
+            "bed", "rp", "--grains", "100", "--box", "5", "--json", "--out",
+        ])
+        .arg(&bed)
+        .args(["--normal", "hooke", "--normal-stiffness", "1e6"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let notes = json["notes"].as_str().unwrap();
+    assert!(
+        notes.contains("settled last under the Hooke law (k = 1e6 N/m)"),
+        "{notes}"
+    );
+}
+
 /// `splash speed-vs-error` is retired: it refuses (exit 2) with the way to the job that
 /// replaces it, and that job plans the archived table's ensembles.
 #[test]

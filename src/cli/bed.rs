@@ -5,11 +5,12 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use splash::bed::{self, Bed, FccOptions, PourOptions};
+use splash::model::contact::NormalModel;
 use splash::model::Params;
 
 use splash::job::ranges::{self, IntRange};
 
-use super::{box_side, check_int_flag, in_pool, OrBadInput};
+use super::{box_side, check_flag, check_int_flag, in_pool, refuse, OrBadInput};
 
 /// Grains of an RP bed: up to the job files' most (a job file also asks for one layer).
 const RP_GRAINS: IntRange = IntRange::new(1, ranges::MAX_RP_GRAINS);
@@ -28,6 +29,8 @@ pub enum BedCommand {
         box_cm: f64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        #[command(flatten)]
+        normal: NormalFlags,
         #[arg(long)]
         json: bool,
     },
@@ -44,6 +47,8 @@ pub enum BedCommand {
         /// Box side in cm.
         #[arg(long = "box", default_value_t = 35.0)]
         box_cm: f64,
+        #[command(flatten)]
+        normal: NormalFlags,
         #[arg(long)]
         json: bool,
     },
@@ -70,6 +75,38 @@ pub enum BedCommand {
     },
 }
 
+/// The normal law a prepared bed is settled and held with, as a job's `[model]` names
+/// it: a bed for a non-paper law is settled under that law.
+#[derive(clap::Args)]
+pub struct NormalFlags {
+    /// The normal contact law: the paper's or a linear spring (as `model.normal`)
+    #[arg(long, default_value = "hertz-tsuji", value_parser = ["hertz-tsuji", "hooke"])]
+    normal: String,
+    /// The Hooke law's spring constant (N/m), in [1, 1e9] (as `model.normal_stiffness`; required with --normal hooke)
+    #[arg(long)]
+    normal_stiffness: Option<f64>,
+}
+
+impl NormalFlags {
+    /// The law the flags name; a stiffness without the Hooke law, or the Hooke law
+    /// without one, is refused.
+    fn law(&self) -> Result<NormalModel> {
+        match (self.normal.as_str(), self.normal_stiffness) {
+            ("hooke", Some(stiffness)) => {
+                check_flag("--normal-stiffness", &ranges::HOOKE_STIFFNESS, stiffness)?;
+                Ok(NormalModel::Hooke { stiffness })
+            }
+            ("hooke", None) => Err(refuse(
+                "--normal hooke needs --normal-stiffness (the spring constant in N/m, in [1, 1e9])",
+            )),
+            (_, Some(_)) => Err(refuse(
+                "--normal-stiffness belongs to --normal hooke (the paper's law takes k_n from its parameters)",
+            )),
+            (_, None) => Ok(NormalModel::HertzTsuji),
+        }
+    }
+}
+
 /// Runs a `splash bed` command.
 pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
     match cmd {
@@ -78,6 +115,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
             grains,
             box_cm,
             seed,
+            normal,
             json,
         } => {
             check_int_flag("--grains", &RP_GRAINS, grains as u64)?;
@@ -85,6 +123,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
                 grains,
                 params: params_in_box(box_cm)?,
                 seed,
+                normal: normal.law()?,
                 ..PourOptions::default()
             };
             save_prepared(&out, in_pool(None, || bed::pour_rp(&opts))?, json)
@@ -94,6 +133,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
             layers,
             quarter_turns,
             box_cm,
+            normal,
             json,
         } => {
             check_int_flag("--layers", &ranges::FCC_LAYERS, layers as u64)?;
@@ -106,6 +146,7 @@ pub fn bed(cmd: BedCommand) -> Result<ExitCode> {
                 layers,
                 quarter_turns,
                 params: params_in_box(box_cm)?,
+                normal: normal.law()?,
                 ..FccOptions::default()
             };
             save_prepared(&out, in_pool(None, || bed::build_fcc(&opts))?, json)
