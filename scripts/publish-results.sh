@@ -8,12 +8,15 @@
 # report's summary of the paper's claims (summary.md) opens OUT/README.md, between two
 # marker lines that a later publication replaces; the rest of the README stays below.
 #
-# Usage: scripts/publish-results.sh RUN_DIR [OUT]     OUT defaults to results/
+# Usage: scripts/publish-results.sh RUN_DIR [OUT [REPORT_ARG...]]   OUT defaults to results/
+# Each REPORT_ARG goes to every `splash-tools report`, for example
+# `--related results/fcc-paper-grains/report.json` (a published run that measures a cause).
 # Uses target/release/splash and splash-tools (built if missing); prints the run's status.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-run=${1:?usage: scripts/publish-results.sh RUN_DIR [OUT]}
+run=${1:?usage: scripts/publish-results.sh RUN_DIR [OUT [REPORT_ARG...]]}
 out=${2:-$root/results}
+shift $(( $# < 2 ? $# : 2 ))
 [ -f "$run/manifest.json" ] || { echo "publish-results: $run is not a run directory (no manifest.json)" >&2; exit 2; }
 bin=$root/target/release
 [ -x "$bin/splash" ] && [ -x "$bin/splash-tools" ] || (cd "$root" && cargo build --release --quiet --workspace)
@@ -23,10 +26,10 @@ mkdir -p "$out/threshold"
 # The threshold reports go to .part files, moved in place once every command succeeded.
 part() { echo "$out/threshold/report-z-th-${1}m.md.part"; }
 pids=()
-"$tools" report "$run" --out "$out" > /dev/null & pids+=($!)
+"$tools" report "$run" --out "$out" "$@" > /dev/null & pids+=($!)
 "$tools" export "$run" --out "$out" & pids+=($!)
 for h in 0.015 0.02; do
-  "$tools" report "$run" --z-th-above-surface "$h" > "$(part "$h")" & pids+=($!)
+  "$tools" report "$run" --z-th-above-surface "$h" "$@" > "$(part "$h")" & pids+=($!)
 done
 trap 'kill "${pids[@]}" 2> /dev/null; rm -f "$out"/threshold/*.part' EXIT
 for p in "${pids[@]}"; do wait "$p"; done

@@ -58,10 +58,12 @@ enum Cmd {
         /// which the binary carries; same format).
         #[arg(long, value_name = "FILE")]
         claims: Option<PathBuf>,
-        /// Another run directory whose beds measure a cause of a disagreement (the
-        /// paper's FCC grain count, a turned lattice): each claim that differs is
-        /// measured on it too, where its speeds and angles are there. Repeatable.
-        #[arg(long, value_name = "RUN_DIR")]
+        /// Another run whose beds measure a cause of a disagreement (the paper's FCC
+        /// grain count, a turned lattice): each claim that differs is measured on it
+        /// too, where its speeds and angles are there. A run directory, or the
+        /// report.json its report wrote (a published results folder's), whose claims
+        /// are taken as that report measured them. Repeatable.
+        #[arg(long, value_name = "RUN_DIR|REPORT_JSON")]
         related: Vec<PathBuf>,
     },
     /// Write every impact and every ejected grain as CSV tables (impacts.csv.zst,

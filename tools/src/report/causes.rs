@@ -11,7 +11,8 @@ use serde::Serialize;
 
 use super::claims::{Claim, Observable};
 use super::evaluate::ClaimResult;
-use super::measure::{measure, Reading, View};
+use super::measure::View;
+use super::related::Related;
 use super::setup::Setup;
 use crate::analyse::observables::{self, Ensemble, EnsembleStats, Fit};
 
@@ -29,50 +30,6 @@ pub enum Evidence {
 pub struct Cause {
     pub text: String,
     pub evidence: Evidence,
-}
-
-/// Another run whose beds measure a cause (the paper's grain count, a turned lattice).
-pub struct Related {
-    pub setup: Setup,
-    pub loaded: super::load::Loaded,
-    pub observables: crate::analyse::observables::Observables,
-}
-
-impl Related {
-    /// The claim measured on this run's bed of the claim's kind, in the report's own
-    /// reading, where the bed has the claim's speeds and angles.
-    fn measures(&self, c: &Claim) -> Option<String> {
-        let [kind] = c.beds.as_slice() else {
-            return None;
-        };
-        let views = super::views(&self.loaded, &self.observables, &[]);
-        let bed = self.setup.beds.iter().find(|b| &b.kind == kind)?;
-        let r = Reading::primary(c.observable);
-        let text = match super::evaluate::missing_settings(c, &bed.name, &views)
-            .and_then(|()| measure(c, &[bed.name.as_str()], &self.setup, &views, &r))
-        {
-            Ok(m) => format!(
-                "{}{}",
-                super::against::number(m.value, m.stderr),
-                if m.resolution > 0.0 {
-                    format!(" ± {} (bins)", m.resolution)
-                } else {
-                    String::new()
-                }
-            ),
-            Err(why) => format!("not measured there ({why})"),
-        };
-        Some(format!(
-            "{}, bed `{}` ({} grains{}, packing fraction {}): {text}",
-            self.loaded.source,
-            bed.name,
-            bed.grains.map_or("?".into(), |g| g.to_string()),
-            bed.layers
-                .map_or(String::new(), |l| format!(" in {l} layers")),
-            bed.volume_fraction
-                .map_or("?".into(), |v| format!("{v:.3}")),
-        ))
-    }
 }
 
 /// A claim that differs and its causes.

@@ -10,6 +10,7 @@ mod load;
 mod markdown;
 pub mod measure;
 pub mod pictures;
+mod related;
 pub mod setup;
 pub mod threshold;
 pub mod verdict;
@@ -99,22 +100,11 @@ fn claims_of(opts: &ReportOptions) -> Result<Claims, BadInput> {
     Claims::parse(&text).map_err(|e| BadInput(format!("{}: {e}", p.display())))
 }
 
-/// Each related run, read at its logged threshold.
-fn related_of(opts: &ReportOptions) -> Result<Vec<causes::Related>, BadInput> {
+/// Each related run: a run directory read at its logged threshold, or a report.json.
+fn related_of(opts: &ReportOptions) -> Result<Vec<related::Related>, BadInput> {
     opts.related
         .iter()
-        .map(|d| {
-            let load = LoadOptions {
-                salvage: opts.load.salvage,
-                ..LoadOptions::default()
-            };
-            let (loaded, o) = observables_of(&Source::RunDir(d.clone()), &load)?;
-            Ok(causes::Related {
-                setup: Setup::of(&loaded),
-                loaded,
-                observables: o,
-            })
-        })
+        .map(|p| related::Related::read(p, opts.load.salvage))
         .collect()
 }
 

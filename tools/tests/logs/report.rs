@@ -456,6 +456,63 @@ fn report_evaluates_a_claims_file_in_its_scope_and_refuses_a_malformed_one() {
         a["band"]["systematic"].as_f64().is_some() && a["ours"]["stderr"].as_f64().is_some(),
         "{a}"
     );
+    // The related run given by its own report's report.json measures each claim as
+    // its logs do: the same values, the file named as the source.
+    let other_out = work.join("other-report");
+    let (code, _, err) = run(&[
+        "report",
+        other.to_str().unwrap(),
+        "--out",
+        other_out.to_str().unwrap(),
+        "--claims",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let published = other_out.join("report.json");
+    let again = work.join("report-published");
+    let (code, _, err) = run(&[
+        "report",
+        dir.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--claims",
+        file.to_str().unwrap(),
+        "--related",
+        published.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let doc_again: Value =
+        serde_json::from_str(&std::fs::read_to_string(again.join("report.json")).unwrap()).unwrap();
+    let from_logs = related_measures(&doc);
+    let from_report = related_measures(&doc_again);
+    assert!(
+        from_logs.iter().any(|(id, _, _)| id == "smoke-peak"),
+        "{from_logs:?}"
+    );
+    assert_eq!(from_logs.len(), from_report.len(), "{from_report:?}");
+    for (l, r) in from_logs.iter().zip(&from_report) {
+        assert_eq!((&l.0, &l.2), (&r.0, &r.2));
+        assert!(l.1.starts_with(other.to_str().unwrap()), "{l:?}");
+        assert!(
+            r.1.starts_with(&format!(
+                "{} (the report of {}",
+                published.display(),
+                other.display()
+            )),
+            "{r:?}"
+        );
+    }
+    let (code, _, err) = run(&[
+        "report",
+        dir.to_str().unwrap(),
+        "--related",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(file.to_str().unwrap()) && err.contains("not a report.json"),
+        "{err}"
+    );
     // A claim without its precision: bad input naming the file, the claim and the field.
     let bad = work.join("bad.toml");
     std::fs::write(&bad, SMOKE_CLAIMS.replacen("precision = 0.005\n", "", 1)).unwrap();
@@ -473,4 +530,30 @@ fn report_evaluates_a_claims_file_in_its_scope_and_refuses_a_malformed_one() {
         "{err}"
     );
     std::fs::remove_dir_all(&work).unwrap();
+}
+
+/// The related-run cause of each of a report's differences (one related run): claim,
+/// source, and what was measured on which bed.
+fn related_measures(doc: &Value) -> Vec<(String, String, String)> {
+    let mut out = Vec::new();
+    for d in doc["differences"].as_array().expect("differences") {
+        for c in d["causes"].as_array().expect("causes") {
+            if !c["text"]
+                .as_str()
+                .unwrap()
+                .starts_with("The bed: the same claim")
+            {
+                continue;
+            }
+            // One related run: the text is its one measurement.
+            let how = c["evidence"]["how"].as_str().expect("measured, with how");
+            let (source, rest) = how.split_once(", bed `").expect("a bed");
+            out.push((
+                d["claim"].as_str().unwrap().to_string(),
+                source.to_string(),
+                rest.to_string(),
+            ));
+        }
+    }
+    out
 }
