@@ -443,11 +443,16 @@ pub fn markdown(s: &mut String, st: &Setup) {
 }
 
 fn bed_line(s: &mut String, b: &BedSetup) {
-    let h = b.heights.as_ref();
+    let heights = match &b.heights {
+        Some(h) => format!(
+            "over its impacts the surface around the collision is at {:.4} m (median), the ejection threshold z_th {:.4} m above it, the capture height {:.4} m above it",
+            h.surface_m, h.threshold_above_surface_m, h.capture_above_surface_m
+        ),
+        None => "no impact of it read, so no surface, threshold or capture height measured".into(),
+    };
     let _ = writeln!(
         s,
-        "- Bed `{}` ({}): {} grains, {} box, {}; packing fraction {}, surface {} grain diameters above the floor; \
-         over its impacts the surface around the collision is at {} m (median), the ejection threshold z_th {} m above it, the capture height {} m above it.",
+        "- Bed `{}` ({}): {} grains, {} box, {}; packing fraction {}, surface {} grain diameters above the floor; {heights}.",
         b.name,
         b.kind.to_uppercase(),
         b.grains.map_or("?".into(), |g| g.to_string()),
@@ -455,9 +460,6 @@ fn bed_line(s: &mut String, b: &BedSetup) {
         b.how_made(),
         b.volume_fraction.map_or("not recorded".into(), |v| format!("{v:.3}")),
         b.surface_height_d.map_or("not recorded".into(), |v| format!("{v:.2}")),
-        h.map_or("?".into(), |h| format!("{:.4}", h.surface_m)),
-        h.map_or("?".into(), |h| format!("{:.4}", h.threshold_above_surface_m)),
-        h.map_or("?".into(), |h| format!("{:.4}", h.capture_above_surface_m)),
     );
 }
 
@@ -469,5 +471,52 @@ fn pins_text(v: &Value) -> String {
             .map(|(k, v)| format!("{k} = {v}"))
             .collect::<Vec<_>>()
             .join(", "),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bed(heights: Option<BedHeights>) -> BedSetup {
+        BedSetup {
+            name: "fcc".into(),
+            kind: "fcc".into(),
+            grains: Some(32568),
+            layers: Some(24),
+            quarter_turns: None,
+            box_cm: Some(35.0),
+            seed: None,
+            path: None,
+            volume_fraction: Some(0.75),
+            surface_height_d: Some(19.72),
+            heights,
+        }
+    }
+
+    /// A bed none of whose impacts has been read yet (a partial run) says so, where a
+    /// bed with impacts gives the median heights.
+    #[test]
+    fn a_bed_line_says_when_no_impact_of_the_bed_was_read() {
+        let mut s = String::new();
+        bed_line(&mut s, &bed(None));
+        assert!(
+            s.contains(
+                "; no impact of it read, so no surface, threshold or capture height measured."
+            ) && !s.contains('?'),
+            "{s}"
+        );
+        let h = BedHeights {
+            bed: "fcc".into(),
+            surface_m: 0.19687,
+            threshold_above_surface_m: 0.01,
+            capture_above_surface_m: 0.005,
+        };
+        let mut s = String::new();
+        bed_line(&mut s, &bed(Some(h)));
+        assert!(
+            s.contains("the surface around the collision is at 0.1969 m (median), the ejection threshold z_th 0.0100 m above it, the capture height 0.0050 m above it."),
+            "{s}"
+        );
     }
 }
