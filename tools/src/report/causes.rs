@@ -214,7 +214,20 @@ fn few_ejecta(v: &View, ens: &[&Ensemble]) -> Option<Cause> {
 }
 
 /// How the bed was prepared, which sets its packing and surface.
-fn preparation() -> Cause {
+/// How a bed of kind `kind` was made, or (a lattice) how its packing fraction is
+/// counted.
+fn preparation(kind: Option<&str>) -> Cause {
+    if kind == Some("fcc") {
+        return Cause {
+            text: format!(
+                "The count: close packing fills pi / (3 sqrt 2) = {:.4} of space, the paper's 0.74; the report counts grain centres in a slab 2 d inside the walls, the floor and the surface, whose faces cut a layered bed between layers, so it counts whole layers over a height that is not a whole number of layer spacings.",
+                std::f64::consts::PI / (3.0 * 2f64.sqrt())
+            ),
+            evidence: Evidence::Hypothesis(
+                "measurable by the same count in slabs of other heights".into(),
+            ),
+        };
+    }
     Cause {
         text: "The preparation: the paper pours its RP bed by \"free falling\" and relaxes it for \"a sufficient relaxation time\" (Sect. 2.3) with no further protocol; the pour's damping and stages set the packing fraction and the surface.".into(),
         evidence: Evidence::Hypothesis("measurable by beds poured with other protocols (`splash bed`)".into()),
@@ -254,7 +267,9 @@ fn causes_of(
         O::EnergyRatio => vec![exact_sums(v, &ens), walls(v, &ens)],
         O::G1ShareMin => vec![few_ejecta(v, &ens), late(v, &ens), walls(v, &ens)],
         O::SigmaVxFccOverRp | O::SigmaVyFccOverRp => vec![lattice(b, setup)],
-        O::VolumeFraction | O::SurfaceHeightD => vec![Some(preparation())],
+        O::VolumeFraction | O::SurfaceHeightD => {
+            vec![Some(preparation(setup.bed(b).map(|x| x.kind.as_str())))]
+        }
         _ => vec![walls(v, &ens)],
     };
     let elsewhere: Vec<String> = related.iter().filter_map(|x| x.measures(c)).collect();
@@ -317,7 +332,10 @@ pub fn markdown(s: &mut String, results: &[ClaimResult], diffs: &[Difference]) {
             super::against::verdict_text(e)
         );
         if d.causes.is_empty() {
-            let _ = writeln!(s, "\n- No cause of this report's applies; none measured.");
+            let _ = writeln!(
+                s,
+                "- None of the report's causes can move this observable; no cause is measured."
+            );
         }
         for c in &d.causes {
             let how = match &c.evidence {
@@ -326,5 +344,23 @@ pub fn markdown(s: &mut String, results: &[ClaimResult], diffs: &[Difference]) {
             };
             let _ = writeln!(s, "- {} ({how})", c.text);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A lattice's packing fraction is explained by how it is counted (against the
+    /// ideal close packing), a pour's by its protocol.
+    #[test]
+    fn the_preparation_cause_follows_the_beds_kind() {
+        let fcc = preparation(Some("fcc")).text;
+        assert!(
+            fcc.contains("= 0.7405 of space") && !fcc.contains("RP"),
+            "{fcc}"
+        );
+        let rp = preparation(Some("rp")).text;
+        assert!(rp.contains("pours its RP bed by \"free falling\""), "{rp}");
     }
 }
