@@ -216,7 +216,7 @@ pub fn markdown(rows: &[Directions]) -> String {
             s,
             "\nThe FCC bed's geometry: its close-packed (111) layers are stacked A, B, C, each \
              shifted from the one below by (d/2, d sqrt(3)/6), a third of a row spacing along \
-             +y (`fcc_positions` in `crates/engine/src/bed/mod.rs`). Mirrored in x the shift becomes \
+             +y (`fcc_positions` in `crates/engine/src/bed/fcc.rs`). Mirrored in x the shift becomes \
              (-d/2, d sqrt(3)/6), the same shift up to the lattice vector (d, 0), so the \
              stacking keeps the mirror x -> -x; mirrored in y it becomes (d/2, -d sqrt(3)/6), \
              the other stacking, A, C, B: the lattice breaks the mirror y -> -y. A drift along \

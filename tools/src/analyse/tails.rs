@@ -489,7 +489,11 @@ fn form_cell(f: &Option<FormTest>) -> String {
             "{:.3} ({:.1}x){}",
             f.ks_distance,
             f.ks_distance / f.critical_5pc,
-            if f.resolved() { "" } else { " not resolved" }
+            if f.resolved() {
+                " resolved"
+            } else {
+                " not resolved"
+            }
         )
     })
 }
