@@ -12,6 +12,7 @@ mod friction;
 mod impact_small;
 mod job_files;
 mod log_mcap;
+mod repo_paths;
 mod runner_disk_full;
 mod runner_ending;
 mod runner_kill;
