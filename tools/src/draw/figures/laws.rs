@@ -159,10 +159,16 @@ pub(super) fn fig3(o: &Observables) -> Figure {
     kinds.dedup();
     for k in kinds {
         let span = measured(st, |s| s.bed_kind == k, |s| s.speed_m_s);
+        // Dashed in the colour of the bed's fit, so the two beds' laws tell apart.
+        let colour = o
+            .beds
+            .iter()
+            .position(|b| b.bed_kind == k)
+            .map_or(PAPER, |i| PALETTE[(i + 4) % PALETTE.len()]);
         if let (Some((n0, z)), Some(span)) = (paper::ejection_law(&k), span) {
             p.series.push(curve(
                 &format!("paper {}: n0 {n0}, zeta {z}", kind_label(&k)),
-                PAPER,
+                colour,
                 Line::Dashed,
                 span,
                 |v| n0 * (v / (z * sqrt_gd) - 1.0),
