@@ -10,7 +10,7 @@ mod load;
 mod markdown;
 pub mod measure;
 pub mod pictures;
-mod related;
+pub mod related;
 pub mod setup;
 pub mod threshold;
 pub mod verdict;
@@ -86,7 +86,8 @@ pub struct ReportOptions {
     pub json: bool,
     /// A claims file to evaluate instead of the carried `tools/claims.toml`.
     pub claims: Option<PathBuf>,
-    /// Other run directories that measure causes ([`causes::Related`]).
+    /// Other runs that measure causes: run directories or their reports' report.json
+    /// ([`related::Related`]).
     pub related: Vec<PathBuf>,
 }
 
