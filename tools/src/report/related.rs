@@ -9,7 +9,7 @@ use serde::Deserialize;
 
 use super::claims::Claim;
 use super::load::Loaded;
-use super::measure::{measure, Reading};
+use super::measure::{measure, Measured, Reading};
 use super::setup::Setup;
 use crate::analyse::observables::Observables;
 use crate::read::logs::Source;
@@ -73,18 +73,19 @@ struct PublishedId {
 #[derive(Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 enum PublishedOutcome {
-    NotComparable { reason: String },
-    NotCompared { reason: String, ours: Option<Value> },
-    NotMeasured { reason: String },
-    Evaluated { ours: Value },
-}
-
-/// A measured value as `measure::Measured` serialises it.
-#[derive(Clone, Copy, Deserialize)]
-struct Value {
-    value: f64,
-    stderr: Option<f64>,
-    resolution: f64,
+    NotComparable {
+        reason: String,
+    },
+    NotCompared {
+        reason: String,
+        ours: Option<Measured>,
+    },
+    NotMeasured {
+        reason: String,
+    },
+    Evaluated {
+        ours: Measured,
+    },
 }
 
 impl Related {
@@ -175,7 +176,7 @@ impl Related {
     }
 
     /// The claim's value on bed `bed`, or why it has none.
-    fn value_of(&self, c: &Claim, bed: &str) -> Result<Value, String> {
+    fn value_of(&self, c: &Claim, bed: &str) -> Result<Measured, String> {
         match &self.measures {
             Measures::Logs {
                 setup,
@@ -186,11 +187,6 @@ impl Related {
                 let r = Reading::primary(c.observable);
                 super::evaluate::missing_settings(c, bed, &views)
                     .and_then(|()| measure(c, &[bed], setup, &views, &r))
-                    .map(|m| Value {
-                        value: m.value,
-                        stderr: m.stderr,
-                        resolution: m.resolution,
-                    })
             }
             Measures::Published(claims) => {
                 let Some(p) = claims.iter().find(|p| p.claim.id == c.id) else {
@@ -200,7 +196,7 @@ impl Related {
                     PublishedOutcome::Evaluated { ours }
                     | PublishedOutcome::NotCompared {
                         ours: Some(ours), ..
-                    } => Ok(*ours),
+                    } => Ok(ours.clone()),
                     PublishedOutcome::NotCompared { reason, .. }
                     | PublishedOutcome::NotComparable { reason }
                     | PublishedOutcome::NotMeasured { reason } => Err(reason.clone()),

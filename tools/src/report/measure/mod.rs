@@ -15,7 +15,7 @@ mod reading;
 pub use laws::{ejection_fit, energy_ratio, restitution, LawFitted};
 pub use reading::{other_readings, Groups, LawOn, MeanSpeed, Reading};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::claims::{Claim, Observable};
 use super::setup::Setup;
@@ -37,7 +37,7 @@ pub struct View<'a> {
 }
 
 /// What the run gives under one reading.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Measured {
     pub value: f64,
     /// One standard error (statistical), where there is one.
