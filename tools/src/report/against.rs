@@ -177,10 +177,14 @@ fn other_outcomes(s: &mut String, results: &[ClaimResult]) {
 }
 
 /// The one-screen summary: per claim evaluated, ours ± stat ± sys, the paper's, the
-/// verdict; then how many claims were not compared or not comparable.
-pub fn summary(results: &[ClaimResult], source: &str) -> String {
+/// verdict; then how many claims were not compared or not comparable. A partial run's
+/// label (`partial: N of M planned impacts`) comes first, where a reader cannot miss it.
+pub fn summary(results: &[ClaimResult], source: &str, partial: Option<&str>) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "## Summary: the paper's claims against this run\n");
+    if let Some(label) = partial {
+        let _ = writeln!(s, "**This summary is {label}.** The run continues.\n");
+    }
     if !any_comparable(results) {
         let why = reasons(results);
         let _ = writeln!(

@@ -158,10 +158,7 @@ pub fn report(source: &Source, opts: &ReportOptions) -> Result<ReportOutput, Too
     files.extend(drawn.into_iter().flat_map(|p| p.files));
     let mut json_text = serde_json::to_string_pretty(&doc).expect("JSON serialises");
     json_text.push('\n');
-    let mut summary_text = summary(&results, &loaded.source);
-    if let Some(label) = loaded.partial_label() {
-        summary_text.push_str(&format!("\n**This summary is {label}.**\n"));
-    }
+    let summary_text = summary(&results, &loaded.source, loaded.partial_label().as_deref());
     if let Some(dir) = &opts.out {
         for (name, text) in [
             ("report.md", &md),

@@ -139,8 +139,9 @@ fn report_gives_the_law_at_other_thresholds_as_reports_there_do() {
     assert_eq!(doc["thresholds"].as_array().unwrap().len(), 0);
 }
 
-/// A run with a shard not yet written says so at the top of its report, in every
-/// figure's title and in the JSON: 6 of the smoke job's 8 impacts (4 shards of 2).
+/// A run with a shard not yet written says so at the top of its report and of its
+/// summary, in every figure's title and in the JSON: 6 of the smoke job's 8 impacts
+/// (4 shards of 2).
 #[test]
 fn report_of_a_partial_run_is_labelled_partial_everywhere() {
     let run_dir = tmp("partial-run");
@@ -158,6 +159,17 @@ fn report_of_a_partial_run_is_labelled_partial_everywhere() {
     let label = "partial: 6 of 8 planned impacts";
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains(&format!("**This report is {label}.**")), "{md}");
+    // The summary a reader sees first (results/README.md) says so under its heading.
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    let first = summary
+        .lines()
+        .filter(|l| !l.is_empty())
+        .nth(1)
+        .unwrap_or("");
+    assert!(
+        first.starts_with(&format!("**This summary is {label}.**")),
+        "{summary}"
+    );
     let ensemble = gone
         .parent()
         .unwrap()
