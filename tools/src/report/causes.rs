@@ -9,11 +9,12 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use super::claims::{Claim, Observable};
-use super::evaluate::ClaimResult;
-use super::measure::View;
+use super::claims::{Claim, Observable, PaperBed, PaperSetup};
+use super::evaluate::{ClaimResult, Evaluation};
+use super::measure::{measure, Reading, View};
 use super::related::Related;
-use super::setup::Setup;
+use super::setup::{BedSetup, Setup};
+use crate::analyse::impact::{ImpactAnalysis, FAR_FROM_COLLISION_M};
 use crate::analyse::observables::{self, Ensemble, EnsembleStats, Fit};
 
 /// How a cause stands.
@@ -88,34 +89,65 @@ fn trapped(ens: &[&Ensemble], o: Observable) -> Option<Cause> {
     })
 }
 
-/// Ejecta and rebounds that reach the box's walls: at grazing incidence only, and only
-/// where this run has any.
-fn walls(v: &View, ens: &[&Ensemble]) -> Option<Cause> {
-    let lowest = ens
+/// An impact the box's walls can reach: an ejectum crossed z_th beyond
+/// [`FAR_FROM_COLLISION_M`] of the collision, or the incident grain landed again.
+fn wall_touched(a: &ImpactAnalysis) -> bool {
+    a.ejected_far > 0 || a.incident_lands_again_s.is_some()
+}
+
+/// Ejecta and rebounds that reach the box's walls, measured by the claim itself without
+/// the impacts they touch; left out where the claim's scope has no such impact.
+fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: f64) -> Option<Cause> {
+    let scope: Vec<&Ensemble> = beds.iter().flat_map(|b| scoped(c, b, v)).collect();
+    let all: usize = scope.iter().map(|e| e.impacts.len()).sum();
+    let touched = scope
         .iter()
-        .map(|e| e.angle_deg)
-        .fold(f64::INFINITY, f64::min);
-    let rows: Vec<String> = ens
+        .flat_map(|e| &e.impacts)
+        .filter(|a| wall_touched(a))
+        .count();
+    if touched == 0 {
+        return None;
+    }
+    let kept: Vec<Ensemble> = scope
         .iter()
-        .filter(|e| e.angle_deg == lowest)
-        .filter_map(|e| {
-            let s = stats(v, e)?;
-            (s.ejected_far + s.late.incident_lands_again > 0).then(|| {
-                format!(
-                    "{}: {} of {} ejecta beyond {} cm of the collision, {} impacts whose incident grain lands again",
-                    s.id,
-                    s.ejected_far,
-                    s.ejected_total,
-                    crate::analyse::impact::FAR_FROM_COLLISION_M * 100.0,
-                    s.late.incident_lands_again
-                )
-            })
+        .map(|e| {
+            let mut e = (*e).clone();
+            e.impacts.retain(|a| !wall_touched(a));
+            e
         })
         .collect();
-    (!rows.is_empty()).then(|| Cause {
-        text: format!("At theta_I = {lowest} deg the rebound and the forward ejecta travel far along x; those that reach a wall are turned back into the scene and splash again."),
-        evidence: Evidence::Measured(format!("{} (tables \"Ejections far from the collision\" and \"Late ejections\")", rows.join("; "))),
+    let stats: Vec<EnsembleStats> = kept
+        .iter()
+        .map(|e| observables::ensemble_stats(e, &v.physics, &v.scales))
+        .collect();
+    let without = View {
+        height_m: v.height_m,
+        ensembles: &kept,
+        stats: &stats,
+        physics: v.physics,
+        scales: v.scales,
+    };
+    let value = match measure(c, beds, setup, &[without], &Reading::primary(c.observable)) {
+        Ok(m) => format!("the claim gives {} (ours {})", sig(m.value), sig(ours)),
+        Err(why) => format!("the claim cannot be measured ({why})"),
+    };
+    Some(Cause {
+        text: "The box's walls: ejecta and rebounds that reach them are turned back into the scene and may splash again.".into(),
+        evidence: Evidence::Measured(format!(
+            "without the {touched} of {all} impacts in the claim's scope with an ejectum beyond {} cm of the collision or an incident grain that lands again, {value} (tables \"Ejections far from the collision\" and \"Late ejections\")",
+            FAR_FROM_COLLISION_M * 100.0
+        )),
     })
+}
+
+/// Four significant digits, enough to tell a shift from the value.
+fn sig(x: f64) -> String {
+    let magnitude = if x == 0.0 {
+        0
+    } else {
+        x.abs().log10().floor() as i32
+    };
+    format!("{x:.*}", (3 - magnitude).max(0) as usize)
 }
 
 /// Ejections late in the record, which the stop rule or the time cap could cut off.
@@ -136,14 +168,28 @@ fn late(v: &View, ens: &[&Ensemble]) -> Option<Cause> {
     })
 }
 
-/// The bed itself: its size and packing against the paper's, from the metadata.
-fn bed(setup: &Setup, bed: &str, claims_paper: &super::claims::PaperSetup) -> Option<Cause> {
+/// The run's bed `bed` and the paper's bed of its kind, where their grain counts
+/// differ: a bed of the paper's own grain count is not a cause.
+fn other_count<'a, 'p>(
+    setup: &'a Setup,
+    bed: &str,
+    paper: &'p PaperSetup,
+) -> Option<(&'a BedSetup, &'p PaperBed)> {
     let b = setup.bed(bed)?;
-    let pb = claims_paper.bed.iter().find(|p| p.kind == b.kind)?;
-    // A bed of the paper's own grain count is not a cause.
-    if b.grains.is_some_and(|g| pb.grains.contains(&g)) {
-        return None;
-    }
+    let pb = paper.bed.iter().find(|p| p.kind == b.kind)?;
+    (!b.grains.is_some_and(|g| pb.grains.contains(&g))).then_some((b, pb))
+}
+
+/// The bed itself: its size and packing against the paper's, from the metadata;
+/// measured where a related run on a bed of the paper's grain count gives the claim
+/// (`at_paper_count`), a hypothesis otherwise.
+fn bed(
+    setup: &Setup,
+    bed: &str,
+    claims_paper: &PaperSetup,
+    at_paper_count: &[String],
+) -> Option<Cause> {
+    let (b, pb) = other_count(setup, bed, claims_paper)?;
     let mut text =
         format!(
         "The bed: `{}` holds {} grains{} (packing fraction {}); the paper's {} bed: \"{}\" ({}).",
@@ -168,12 +214,17 @@ fn bed(setup: &Setup, bed: &str, claims_paper: &super::claims::PaperSetup) -> Op
     } else {
         format!("a {} bed's", b.kind.to_uppercase())
     };
-    Some(Cause {
-        text,
-        evidence: Evidence::Hypothesis(format!(
+    let evidence = if at_paper_count.is_empty() {
+        Evidence::Hypothesis(format!(
             "measurable on {run} run of the paper's grain count, `splash-tools report RUN_DIR --related OTHER_RUN_DIR`"
-        )),
-    })
+        ))
+    } else {
+        Evidence::Measured(format!(
+            "the paper's grain count, the report's own reading: {}",
+            at_paper_count.join("; ")
+        ))
+    };
+    Some(Cause { text, evidence })
 }
 
 /// Exact kinetic-energy sums against the paper's formula for E_E.
@@ -207,7 +258,7 @@ fn few_ejecta(v: &View, ens: &[&Ensemble]) -> Option<Cause> {
             s.id,
             s.g1_energy_share.unwrap_or(0.0),
             s.n_mean,
-            crate::analyse::impact::FAR_FROM_COLLISION_M * 100.0,
+            FAR_FROM_COLLISION_M * 100.0,
             s.g1_energy_share_near.map_or("-".into(), |x| format!("{x:.2}"))
         )),
     })
@@ -244,42 +295,52 @@ fn lattice(b: &str, setup: &Setup) -> Option<Cause> {
 /// The causes of a claim that differs, in the order: measured, then hypotheses.
 fn causes_of(
     r: &ClaimResult,
-    beds: &[String],
+    e: &Evaluation,
     setup: &Setup,
     v: &View,
-    paper: &super::claims::PaperSetup,
+    paper: &PaperSetup,
     related: &[Related],
 ) -> Vec<Cause> {
     use Observable as O;
     let c = &r.claim;
-    let b = beds.last().map(String::as_str).unwrap_or("");
-    let ens = scoped(c, beds.first().map(String::as_str).unwrap_or(""), v);
+    let beds: Vec<&str> = e.beds.iter().map(String::as_str).collect();
+    let b = beds.last().copied().unwrap_or("");
+    let ens = scoped(c, beds.first().copied().unwrap_or(""), v);
+    let walls = || walls(c, &beds, setup, v, e.ours.value);
     let mut out: Vec<Option<Cause>> = match c.observable {
         O::RestitutionA
         | O::RestitutionB
         | O::RestitutionChangeWithSpeed
-        | O::RestitutionFccMinusRp => {
-            vec![trapped(&ens, c.observable), walls(v, &ens)]
-        }
+        | O::RestitutionFccMinusRp => vec![trapped(&ens, c.observable), walls()],
         O::EjectionN0 | O::EjectionZeta | O::EjectionNumberRpOverFcc => {
-            vec![late(v, &ens), walls(v, &ens)]
+            vec![late(v, &ens), walls()]
         }
-        O::EnergyRatio => vec![exact_sums(v, &ens), walls(v, &ens)],
-        O::G1ShareMin => vec![few_ejecta(v, &ens), late(v, &ens), walls(v, &ens)],
+        O::EnergyRatio => vec![exact_sums(v, &ens), walls()],
+        O::G1ShareMin => vec![few_ejecta(v, &ens), late(v, &ens), walls()],
         O::SigmaVxFccOverRp | O::SigmaVyFccOverRp => vec![lattice(b, setup)],
         O::VolumeFraction | O::SurfaceHeightD => {
             vec![Some(preparation(setup.bed(b).map(|x| x.kind.as_str())))]
         }
-        _ => vec![walls(v, &ens)],
+        _ => vec![walls()],
     };
-    let elsewhere: Vec<String> = related.iter().filter_map(|x| x.measures(c)).collect();
+    // A related run on a bed of the paper's grain count measures the bed cause itself,
+    // where this run's bed has another count.
+    let paper_bed = other_count(setup, b, paper).map(|(_, p)| p);
+    let (of_paper_count, others): (Vec<&Related>, Vec<&Related>) = related
+        .iter()
+        .partition(|x| paper_bed.is_some_and(|p| x.has_bed_of(&p.kind, &p.grains)));
+    let elsewhere: Vec<String> = others.iter().filter_map(|x| x.measures(c)).collect();
     if !elsewhere.is_empty() {
         out.push(Some(Cause {
             text: "The bed: the same claim on the beds of other runs (`--related`), the report's own reading.".into(),
             evidence: Evidence::Measured(elsewhere.join("; ")),
         }));
     }
-    out.push(bed(setup, b, paper));
+    let at_paper_count: Vec<String> = of_paper_count
+        .iter()
+        .filter_map(|x| x.measures(c))
+        .collect();
+    out.push(bed(setup, b, paper, &at_paper_count));
     out.into_iter().flatten().collect()
 }
 
@@ -288,7 +349,7 @@ pub fn differences(
     results: &[ClaimResult],
     setup: &Setup,
     v: &View,
-    paper: &super::claims::PaperSetup,
+    paper: &PaperSetup,
     related: &[Related],
 ) -> Vec<Difference> {
     results
@@ -297,7 +358,7 @@ pub fn differences(
             let e = r.evaluation().filter(|e| e.verdict.differs())?;
             Some(Difference {
                 claim: r.claim.id.clone(),
-                causes: causes_of(r, &e.beds, setup, v, paper, related),
+                causes: causes_of(r, e, setup, v, paper, related),
             })
         })
         .collect()
@@ -350,6 +411,77 @@ pub fn markdown(s: &mut String, results: &[ClaimResult], diffs: &[Difference]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analyse::observables::test_support::P;
+    use crate::analyse::observables::Scales;
+    use crate::report::claims::Claims;
+    use crate::report::evaluate::tests::{paper_like, paper_setup};
+
+    /// The walls' cause is the claim measured without the impacts they touch: marking
+    /// every impact of e_R = law + 0.02 as touched leaves those of law - 0.02, so
+    /// Eq. (7)'s A falls from 0.86 to 0.84 exactly; with none touched there is no cause.
+    #[test]
+    fn the_walls_cause_remeasures_the_claim_without_the_impacts_they_touch() {
+        let mut ens = paper_like(&[25.0]);
+        let setup = paper_setup(32768, 35.0);
+        let claims = Claims::carried();
+        let claim = claims.get("rp-restitution-a").unwrap();
+        let sc = Scales::new(&P, 0.01);
+        let view = |ens: &[Ensemble], stats: &[EnsembleStats]| {
+            let v = View {
+                height_m: 0.01,
+                ensembles: ens,
+                stats,
+                physics: P,
+                scales: sc,
+            };
+            walls(claim, &["rp"], &setup, &v, 0.86)
+        };
+        let stats = |ens: &[Ensemble]| observables::observables(ens, &P, &sc).ensembles;
+        assert_eq!(view(&ens, &stats(&ens)), None);
+        for a in ens.iter_mut().flat_map(|e| &mut e.impacts) {
+            if a.impact_index % 2 == 0 {
+                a.ejected_far = 1;
+            }
+        }
+        let cause = view(&ens, &stats(&ens)).expect("touched impacts");
+        let Evidence::Measured(how) = &cause.evidence else {
+            panic!("{cause:?}")
+        };
+        assert!(
+            how.contains("without the 16 of 32 impacts")
+                && how.contains("the claim gives 0.8400 (ours 0.8600)"),
+            "{how}"
+        );
+    }
+
+    /// The bed's cause is measured by a related run on a bed of the paper's grain
+    /// count, and a hypothesis without one.
+    #[test]
+    fn the_bed_cause_is_measured_by_a_run_of_the_papers_grain_count() {
+        let mut setup = paper_setup(32568, 35.0);
+        setup.beds[0].kind = "fcc".into();
+        setup.beds[0].layers = Some(24);
+        let paper = Claims::carried().paper;
+        let cause = bed(&setup, "rp", &paper, &[]).expect("not the paper's count");
+        assert!(
+            matches!(cause.evidence, Evidence::Hypothesis(_)),
+            "{cause:?}"
+        );
+        assert!(
+            cause.text.contains("are 27.0 such layers"),
+            "{}",
+            cause.text
+        );
+        let there = ["run B, bed `fcc` (36639 grains in 27 layers): 0.745".to_string()];
+        let cause = bed(&setup, "rp", &paper, &there).unwrap();
+        assert_eq!(
+            cause.evidence,
+            Evidence::Measured(format!(
+                "the paper's grain count, the report's own reading: {}",
+                there[0]
+            ))
+        );
+    }
 
     /// A lattice's packing fraction is explained by how it is counted (against the
     /// ideal close packing), a pour's by its protocol.

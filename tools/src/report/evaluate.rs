@@ -259,13 +259,14 @@ pub fn any_comparable(results: &[ClaimResult]) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::analyse::observables::test_support::{fake, P};
     use crate::analyse::observables::{ensembles, observables, Scales};
     use crate::report::setup::{BedSetup, FrictionSetup, ModelSetup, NormalSetup};
 
-    fn paper_setup(grains: u64, box_cm: f64) -> Setup {
+    /// A run's set-up with the paper's model and one RP bed of `grains` in `box_cm`.
+    pub(crate) fn paper_setup(grains: u64, box_cm: f64) -> Setup {
         Setup {
             job: Some("t".into()),
             fingerprint: None,
@@ -311,7 +312,7 @@ mod tests {
     /// The paper's RP laws made exactly: e_R = 0.86 - 0.60 sin theta_I (two impacts
     /// 0.02 either side) and n = 43 (1 - e_R^2)(V_I / (26 sqrt(g d)) - 1) rounded to
     /// whole grains (eight impacts a count apart), at `speeds` and the four angles.
-    fn paper_like(speeds: &[f64]) -> Vec<crate::analyse::observables::Ensemble> {
+    pub(crate) fn paper_like(speeds: &[f64]) -> Vec<crate::analyse::observables::Ensemble> {
         let sqrt_gd = (10.0f64 * 0.01).sqrt();
         let mut a = Vec::new();
         for &v in speeds {

@@ -143,6 +143,13 @@ impl Related {
         })
     }
 
+    /// Whether this run has a bed of `kind` holding one of `grains` grains.
+    pub fn has_bed_of(&self, kind: &str, grains: &[u64]) -> bool {
+        self.beds
+            .iter()
+            .any(|b| b.kind == kind && b.grains.is_some_and(|g| grains.contains(&g)))
+    }
+
     /// The claim measured on this run's bed of the claim's kind, in the report's own
     /// reading, where the bed has the claim's speeds and angles; `None` for a claim on
     /// two kinds of bed or on a kind this run lacks.
