@@ -15,6 +15,13 @@ fn small_fcc_bed(dir: &Path, name: &str) -> std::path::PathBuf {
     bed
 }
 
+/// The JSON document a successful command printed; its stderr if it failed.
+fn json_stdout(out: &std::process::Output) -> serde_json::Value {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {err}"))
+}
+
 /// A closed pipe on stdout ends the command by SIGPIPE, as it ends `cat`, not with a
 /// panic's backtrace on stderr.
 #[test]
@@ -38,12 +45,7 @@ fn validate_json_lists_cases() {
         .args(["validate", "--quick", "--json"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let doc = json_stdout(&out);
     let cases = doc["cases"].as_array().unwrap();
     assert!(cases.len() >= 40);
     for c in cases {
@@ -67,12 +69,7 @@ fn small_bed_round_trips_through_a_bed_file_and_lammps() {
         .arg(&bed)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let doc = json_stdout(&out);
     assert!(doc["stats"]["grains"].as_u64().unwrap() > 100);
     let data = dir.join("small.data");
     assert!(splash()
@@ -154,12 +151,7 @@ fn a_bed_for_the_hooke_law_is_made_with_its_flags() {
         .args(["--normal", "hooke", "--normal-stiffness", "1e6"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = json_stdout(&out);
     let notes = json["notes"].as_str().unwrap();
     assert!(
         notes.contains("settled last under the Hooke law (k = 1e6 N/m)"),
@@ -387,8 +379,7 @@ fn impact_and_bench_report_their_peak_memory_and_impact_its_threads_agree() {
         ])
         .output()
         .unwrap();
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_stdout(&out);
     assert_eq!(v["rows"].as_array().map(Vec::len), Some(1), "{v}");
     if cfg!(target_os = "linux") {
         assert!(peak_of(&v).is_some_and(|b| b > 0), "{v}");
@@ -405,8 +396,7 @@ fn impact_and_bench_report_their_peak_memory_and_impact_its_threads_agree() {
             .unwrap()
     };
     let out = bench("0.5");
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_stdout(&out);
     let mus: Vec<_> = v["rows"]
         .as_array()
         .unwrap()
