@@ -21,7 +21,7 @@ fn reasons(results: &[ClaimResult]) -> String {
 
 /// Decimals for a value of this size and error: two significant digits of the error,
 /// or three of the value without one.
-fn digits(x: f64, err: f64) -> usize {
+pub(super) fn digits(x: f64, err: f64) -> usize {
     let (scale, sig) = if err > 0.0 {
         (err, 2.0)
     } else {

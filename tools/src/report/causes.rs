@@ -9,9 +9,10 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use super::against::digits;
 use super::claims::{Claim, Observable, PaperBed, PaperSetup};
 use super::evaluate::{ClaimResult, Evaluation};
-use super::measure::{measure, Reading, View};
+use super::measure::{measure, Measured, Reading, View};
 use super::related::Related;
 use super::setup::{BedSetup, Setup};
 use crate::analyse::impact::{ImpactAnalysis, FAR_FROM_COLLISION_M};
@@ -97,7 +98,7 @@ fn wall_touched(a: &ImpactAnalysis) -> bool {
 
 /// Ejecta and rebounds that reach the box's walls, measured by the claim itself without
 /// the impacts they touch; left out where the claim's scope has no such impact.
-fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: f64) -> Option<Cause> {
+fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: &Measured) -> Option<Cause> {
     let scope: Vec<&Ensemble> = beds.iter().flat_map(|b| scoped(c, b, v)).collect();
     let all: usize = scope.iter().map(|e| e.impacts.len()).sum();
     let touched = scope
@@ -128,7 +129,11 @@ fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: f64) -> Option
         scales: v.scales,
     };
     let value = match measure(c, beds, setup, &[without], &Reading::primary(c.observable)) {
-        Ok(m) => format!("the claim gives {} (ours {})", sig(m.value), sig(ours)),
+        Ok(m) => {
+            // Both to the decimals of ours as the report prints it, so a shift shows.
+            let d = digits(ours.value, ours.stderr.unwrap_or(0.0));
+            format!("the claim gives {:.d$} (ours {:.d$})", m.value, ours.value)
+        }
         Err(why) => format!("the claim cannot be measured ({why})"),
     };
     Some(Cause {
@@ -138,16 +143,6 @@ fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: f64) -> Option
             FAR_FROM_COLLISION_M * 100.0
         )),
     })
-}
-
-/// Four significant digits, enough to tell a shift from the value.
-fn sig(x: f64) -> String {
-    let magnitude = if x == 0.0 {
-        0
-    } else {
-        x.abs().log10().floor() as i32
-    };
-    format!("{x:.*}", (3 - magnitude).max(0) as usize)
 }
 
 /// Ejections late in the record, which the stop rule or the time cap could cut off.
@@ -306,7 +301,7 @@ fn causes_of(
     let beds: Vec<&str> = e.beds.iter().map(String::as_str).collect();
     let b = beds.last().copied().unwrap_or("");
     let ens = scoped(c, beds.first().copied().unwrap_or(""), v);
-    let walls = || walls(c, &beds, setup, v, e.ours.value);
+    let walls = || walls(c, &beds, setup, v, &e.ours);
     let mut out: Vec<Option<Cause>> = match c.observable {
         O::RestitutionA
         | O::RestitutionB
@@ -434,7 +429,14 @@ mod tests {
                 physics: P,
                 scales: sc,
             };
-            walls(claim, &["rp"], &setup, &v, 0.86)
+            let ours = Measured {
+                value: 0.86,
+                stderr: Some(0.005),
+                resolution: 0.0,
+                chi2_dof: None,
+                detail: String::new(),
+            };
+            walls(claim, &["rp"], &setup, &v, &ours)
         };
         let stats = |ens: &[Ensemble]| observables::observables(ens, &P, &sc).ensembles;
         assert_eq!(view(&ens, &stats(&ens)), None);
