@@ -109,6 +109,8 @@ fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: &Measured) -> 
     if touched == 0 {
         return None;
     }
+    // An ensemble the walls touch in every impact leaves the scope (the claim may then
+    // not be measurable, which is said).
     let kept: Vec<Ensemble> = scope
         .iter()
         .map(|e| {
@@ -116,6 +118,7 @@ fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: &Measured) -> 
             e.impacts.retain(|a| !wall_touched(a));
             e
         })
+        .filter(|e| !e.impacts.is_empty())
         .collect();
     let stats: Vec<EnsembleStats> = kept
         .iter()
@@ -182,7 +185,7 @@ fn bed(
     setup: &Setup,
     bed: &str,
     claims_paper: &PaperSetup,
-    at_paper_count: &[String],
+    at_paper_count: &[Result<String, String>],
 ) -> Option<Cause> {
     let (b, pb) = other_count(setup, bed, claims_paper)?;
     let mut text =
@@ -209,14 +212,30 @@ fn bed(
     } else {
         format!("a {} bed's", b.kind.to_uppercase())
     };
-    let evidence = if at_paper_count.is_empty() {
-        Evidence::Hypothesis(format!(
-            "measurable on {run} run of the paper's grain count, `splash-tools report RUN_DIR --related OTHER_RUN_DIR`"
-        ))
-    } else {
+    let (measured, unmeasured): (Vec<&String>, Vec<&String>) = (
+        at_paper_count
+            .iter()
+            .filter_map(|m| m.as_ref().ok())
+            .collect(),
+        at_paper_count
+            .iter()
+            .filter_map(|m| m.as_ref().err())
+            .collect(),
+    );
+    let list = |v: &[&String]| v.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("; ");
+    let evidence = if !measured.is_empty() {
         Evidence::Measured(format!(
             "the paper's grain count, the report's own reading: {}",
-            at_paper_count.join("; ")
+            list(&measured)
+        ))
+    } else if !unmeasured.is_empty() {
+        Evidence::Hypothesis(format!(
+            "measurable on {run} run of the paper's grain count at the claim's speeds and angles; the related run cannot: {}",
+            list(&unmeasured)
+        ))
+    } else {
+        Evidence::Hypothesis(format!(
+            "measurable on {run} run of the paper's grain count, `splash-tools report RUN_DIR --related OTHER_RUN_DIR`"
         ))
     };
     Some(Cause { text, evidence })
@@ -324,14 +343,15 @@ fn causes_of(
     let (of_paper_count, others): (Vec<&Related>, Vec<&Related>) = related
         .iter()
         .partition(|x| paper_bed.is_some_and(|p| x.has_bed_of(&p.kind, &p.grains)));
-    let elsewhere: Vec<String> = others.iter().filter_map(|x| x.measures(c)).collect();
+    // A run that cannot measure the claim says nothing about another bed.
+    let elsewhere: Vec<String> = others.iter().filter_map(|x| x.measures(c)?.ok()).collect();
     if !elsewhere.is_empty() {
         out.push(Some(Cause {
             text: "The bed: the same claim on the beds of other runs (`--related`), the report's own reading.".into(),
             evidence: Evidence::Measured(elsewhere.join("; ")),
         }));
     }
-    let at_paper_count: Vec<String> = of_paper_count
+    let at_paper_count: Vec<Result<String, String>> = of_paper_count
         .iter()
         .filter_map(|x| x.measures(c))
         .collect();
@@ -454,10 +474,19 @@ mod tests {
                 && how.contains("the claim gives 0.8400 (ours 0.8600)"),
             "{how}"
         );
+        // An ensemble touched in every impact leaves the scope rather than failing it.
+        for a in &mut ens[0].impacts {
+            a.ejected_far = 1;
+        }
+        let cause = view(&ens, &stats(&ens)).expect("touched impacts");
+        let Evidence::Measured(how) = &cause.evidence else {
+            panic!("{cause:?}")
+        };
+        assert!(how.contains("without the 20 of 32 impacts"), "{how}");
     }
 
     /// The bed's cause is measured by a related run on a bed of the paper's grain
-    /// count, and a hypothesis without one.
+    /// count, and a hypothesis without one or where that run cannot measure the claim.
     #[test]
     fn the_bed_cause_is_measured_by_a_run_of_the_papers_grain_count() {
         let mut setup = paper_setup(32568, 35.0);
@@ -474,14 +503,28 @@ mod tests {
             "{}",
             cause.text
         );
-        let there = ["run B, bed `fcc` (36639 grains in 27 layers): 0.745".to_string()];
-        let cause = bed(&setup, "rp", &paper, &there).unwrap();
+        let there = "run B, bed `fcc` (36639 grains in 27 layers): 0.745".to_string();
+        let not_there = "run C, bed `fcc`: not measured there (run at 25 m/s)".to_string();
+        let cause = bed(
+            &setup,
+            "rp",
+            &paper,
+            &[Err(not_there.clone()), Ok(there.clone())],
+        );
         assert_eq!(
-            cause.evidence,
+            cause.unwrap().evidence,
             Evidence::Measured(format!(
-                "the paper's grain count, the report's own reading: {}",
-                there[0]
+                "the paper's grain count, the report's own reading: {there}"
             ))
+        );
+        // A run of the paper's count that cannot measure the claim leaves it a hypothesis.
+        let cause = bed(&setup, "rp", &paper, &[Err(not_there.clone())]).unwrap();
+        let Evidence::Hypothesis(how) = &cause.evidence else {
+            panic!("{cause:?}")
+        };
+        assert!(
+            how.ends_with(&format!("the related run cannot: {not_there}")),
+            "{how}"
         );
     }
 

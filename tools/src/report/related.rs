@@ -151,15 +151,16 @@ impl Related {
     }
 
     /// The claim measured on this run's bed of the claim's kind, in the report's own
-    /// reading, where the bed has the claim's speeds and angles; `None` for a claim on
-    /// two kinds of bed or on a kind this run lacks.
-    pub fn measures(&self, c: &Claim) -> Option<String> {
+    /// reading: `Ok` with the value where the bed has the claim's speeds and angles,
+    /// `Err` saying why not otherwise (each naming the run and its bed); `None` for a
+    /// claim on two kinds of bed or on a kind this run lacks.
+    pub fn measures(&self, c: &Claim) -> Option<Result<String, String>> {
         let [kind] = c.beds.as_slice() else {
             return None;
         };
         let bed = self.beds.iter().find(|b| &b.kind == kind)?;
-        let text = match self.value_of(c, &bed.name) {
-            Ok(m) => format!(
+        let value = self.value_of(c, &bed.name).map(|m| {
+            format!(
                 "{}{}",
                 super::against::number(m.value, m.stderr),
                 if m.resolution > 0.0 {
@@ -167,19 +168,24 @@ impl Related {
                 } else {
                     String::new()
                 }
-            ),
-            Err(why) => format!("not measured there ({why})"),
+            )
+        });
+        let text = |what: &str| {
+            format!(
+                "{}, bed `{}` ({} grains{}, packing fraction {}): {what}",
+                self.source,
+                bed.name,
+                bed.grains.map_or("?".into(), |g| g.to_string()),
+                bed.layers
+                    .map_or(String::new(), |l| format!(" in {l} layers")),
+                bed.volume_fraction
+                    .map_or("?".into(), |v| format!("{v:.3}")),
+            )
         };
-        Some(format!(
-            "{}, bed `{}` ({} grains{}, packing fraction {}): {text}",
-            self.source,
-            bed.name,
-            bed.grains.map_or("?".into(), |g| g.to_string()),
-            bed.layers
-                .map_or(String::new(), |l| format!(" in {l} layers")),
-            bed.volume_fraction
-                .map_or("?".into(), |v| format!("{v:.3}")),
-        ))
+        Some(match value {
+            Ok(v) => Ok(text(&v)),
+            Err(why) => Err(text(&format!("not measured there ({why})"))),
+        })
     }
 
     /// The claim's value on bed `bed`, or why it has none.
