@@ -109,17 +109,20 @@ fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: &Measured) -> 
     if touched == 0 {
         return None;
     }
-    // An ensemble the walls touch in every impact leaves the scope (the claim may then
-    // not be measurable, which is said).
-    let kept: Vec<Ensemble> = scope
+    // An ensemble the walls touch in every impact leaves the scope, which is said (the
+    // claim may then not be measurable).
+    let (kept, emptied): (Vec<Ensemble>, Vec<Ensemble>) = scope
         .iter()
         .map(|e| {
             let mut e = (*e).clone();
             e.impacts.retain(|a| !wall_touched(a));
             e
         })
-        .filter(|e| !e.impacts.is_empty())
-        .collect();
+        .partition(|e| !e.impacts.is_empty());
+    let emptied = match emptied.iter().map(Ensemble::id).collect::<Vec<_>>() {
+        ids if ids.is_empty() => String::new(),
+        ids => format!(" ({} with none left)", ids.join(", ")),
+    };
     let stats: Vec<EnsembleStats> = kept
         .iter()
         .map(|e| observables::ensemble_stats(e, &v.physics, &v.scales))
@@ -140,9 +143,9 @@ fn walls(c: &Claim, beds: &[&str], setup: &Setup, v: &View, ours: &Measured) -> 
         Err(why) => format!("the claim cannot be measured ({why})"),
     };
     Some(Cause {
-        text: "The box's walls: ejecta and rebounds that reach them are turned back into the scene and may splash again.".into(),
+        text: "The box's walls: ejecta and rebounds that reach them are turned back into the scene and may splash again, and the impact's wave lifts grains beside them.".into(),
         evidence: Evidence::Measured(format!(
-            "without the {touched} of {all} impacts in the claim's scope with an ejectum beyond {} cm of the collision or an incident grain that lands again, {value} (tables \"Ejections far from the collision\" and \"Late ejections\")",
+            "without the {touched} of {all} impacts in the claim's scope with an ejectum beyond {} cm of the collision or an incident grain that lands again{emptied}, {value} (tables \"Ejections far from the collision\" and \"Late ejections\")",
             FAR_FROM_COLLISION_M * 100.0
         )),
     })
@@ -482,7 +485,11 @@ mod tests {
         let Evidence::Measured(how) = &cause.evidence else {
             panic!("{cause:?}")
         };
-        assert!(how.contains("without the 20 of 32 impacts"), "{how}");
+        assert!(
+            how.contains("without the 20 of 32 impacts")
+                && how.contains("(rp_v25_a10 with none left)"),
+            "{how}"
+        );
     }
 
     /// The bed's cause is measured by a related run on a bed of the paper's grain
