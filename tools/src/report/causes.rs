@@ -215,26 +215,23 @@ fn bed(
     } else {
         format!("a {} bed's", b.kind.to_uppercase())
     };
-    let (measured, unmeasured): (Vec<&String>, Vec<&String>) = (
-        at_paper_count
-            .iter()
-            .filter_map(|m| m.as_ref().ok())
-            .collect(),
-        at_paper_count
-            .iter()
-            .filter_map(|m| m.as_ref().err())
-            .collect(),
-    );
-    let list = |v: &[&String]| v.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("; ");
+    let measured: Vec<&str> = at_paper_count
+        .iter()
+        .filter_map(|m| m.as_deref().ok())
+        .collect();
+    let unmeasured: Vec<&str> = at_paper_count
+        .iter()
+        .filter_map(|m| m.as_ref().err().map(String::as_str))
+        .collect();
     let evidence = if !measured.is_empty() {
         Evidence::Measured(format!(
             "the paper's grain count, the report's own reading: {}",
-            list(&measured)
+            measured.join("; ")
         ))
     } else if !unmeasured.is_empty() {
         Evidence::Hypothesis(format!(
             "measurable on {run} run of the paper's grain count at the claim's speeds and angles; the related run cannot: {}",
-            list(&unmeasured)
+            unmeasured.join("; ")
         ))
     } else {
         Evidence::Hypothesis(format!(
