@@ -294,6 +294,27 @@ fn a_bad_flag_exits_2_and_an_unwritable_output_exits_1() {
         );
         assert_eq!(err.matches("splash: error:").count(), 1, "{err}");
     }
+    // `--multirate` out of its range is bad input to `impact` and `bench` alike.
+    for (command, flags) in [
+        (
+            "impact",
+            &["--speed", "25", "--angle", "90", "--multirate", "9"][..],
+        ),
+        ("bench", &["--multirate", "9"]),
+    ] {
+        let out = splash()
+            .args([command, "--bed"])
+            .arg(&bed)
+            .args(flags)
+            .output()
+            .unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{command}: {err}");
+        assert!(
+            err.contains("`--multirate` = 9") && err.contains("[1, 4]"),
+            "{command}: {err}"
+        );
+    }
     // A folder that was never prepared is bad input to `crosscheck run`.
     let out = splash()
         .args(["crosscheck", "run"])
@@ -354,9 +375,12 @@ fn impact_and_bench_report_their_peak_memory_and_impact_its_threads_agree() {
     let mut one: serde_json::Value = one.unwrap_or_else(|| panic!("exit {code:?}, no JSON"));
     let (_, two) = impact("2");
     let mut two: serde_json::Value = two.unwrap();
-    if cfg!(target_os = "linux") {
-        assert!(peak_of(&one).is_some_and(|b| b > 0), "{one}");
-    }
+    // Linux gives the peak (/proc/self/status); elsewhere it is reported unavailable.
+    assert_eq!(
+        peak_of(&one).is_some_and(|b| b > 0),
+        cfg!(target_os = "linux"),
+        "{one}"
+    );
     for v in [&mut one, &mut two] {
         let o = v.as_object_mut().unwrap();
         o.remove("wall_seconds");
@@ -381,9 +405,12 @@ fn impact_and_bench_report_their_peak_memory_and_impact_its_threads_agree() {
         .unwrap();
     let v = json_stdout(&out);
     assert_eq!(v["rows"].as_array().map(Vec::len), Some(1), "{v}");
-    if cfg!(target_os = "linux") {
-        assert!(peak_of(&v).is_some_and(|b| b > 0), "{v}");
-    }
+    // Linux gives the peak (/proc/self/status); elsewhere it is reported unavailable.
+    assert_eq!(
+        peak_of(&v).is_some_and(|b| b > 0),
+        cfg!(target_os = "linux"),
+        "{v}"
+    );
     // With --friction: the frictionless row, then one row per coefficient.
     let bench = |mu: &str| {
         splash()

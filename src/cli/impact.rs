@@ -10,7 +10,7 @@ use splash::job::ranges;
 use splash::lab::memory;
 use splash::model::contact::Arithmetic;
 
-use super::{check_flag, refuse, OrBadInput};
+use super::{check_flag, check_multirate_flag, refuse, OrBadInput};
 
 /// `splash impact`.
 #[derive(clap::Args)]
@@ -140,9 +140,7 @@ fn options(args: &ImpactArgs) -> Result<ImpactOptions> {
         opts.shortcuts.contact_arithmetic = Arithmetic::Mixed;
     }
     if let Some(k) = args.multirate {
-        ranges::MULTIRATE_LEVELS
-            .check_because("--multirate", k.into(), "the slowest class")
-            .map_err(refuse)?;
+        check_multirate_flag(k)?;
         opts.shortcuts.multirate_levels = k;
     }
     Ok(opts)

@@ -13,7 +13,7 @@ use splash::model::friction::FrictionModel;
 
 use splash::job::ranges::{self, End, Range};
 
-use super::{check_flag, check_threads, refuse, OrBadInput};
+use super::{check_flag, check_multirate_flag, check_threads, refuse, OrBadInput};
 
 /// `splash speed-vs-error`, retired: any arguments are taken and refused with the
 /// way to the job that replaces it.
@@ -101,10 +101,7 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
         &[Arithmetic::F64]
     };
     if let Some(k) = args.multirate {
-        let levels = ranges::MULTIRATE_LEVELS;
-        levels
-            .check_because("--multirate", k.into(), "the slowest class")
-            .map_err(anyhow::Error::msg)?;
+        check_multirate_flag(k)?;
     }
     let rates: Vec<u32> = std::iter::once(0).chain(args.multirate).collect();
     let mut rows = Vec::new();

@@ -176,6 +176,13 @@ fn check_int_flag(flag: &str, range: &IntRange, value: u64) -> Result<()> {
         .map_err(|e| refuse_flag(flag, &e, ""))
 }
 
+/// Refuses `--multirate K` outside the job field's range (`setting[i].multirate_levels`).
+fn check_multirate_flag(k: u32) -> Result<()> {
+    ranges::MULTIRATE_LEVELS
+        .check_because("--multirate", k.into(), "the slowest class")
+        .map_err(refuse)
+}
+
 fn refuse_flag(flag: &str, e: &OutOfRange, unit: &str) -> anyhow::Error {
     let unit = if unit.is_empty() {
         String::new()

@@ -59,7 +59,7 @@ impl JobFile {
             format!(
                 "{}: field `impact.ke_stop_fraction` is deprecated and will be refused: \
                  neither mode reads it (only a setting's `stop_rule = \"kinetic-energy\"` \
-                 does, at the default 1e-3); remove it",
+                 does); remove it to use the default 1e-3",
                 source.display()
             )
         });

@@ -41,7 +41,7 @@ enum Cmd {
         #[arg(long)]
         salvage: bool,
         /// With --json: include the trajectory frames.
-        #[arg(long)]
+        #[arg(long, requires = "json")]
         frames: bool,
     },
     /// Observables, fits and the paper's values for a run directory (or MCAP files).

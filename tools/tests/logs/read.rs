@@ -98,11 +98,17 @@ fn replay_lists_and_dumps_what_the_runner_logged() {
     assert!(err.contains("impacts/s") && err.contains("MB/s"), "{err}");
     // One impact as JSON: same crossings as the log, groups from timing_groups, shares
     // summing to one.
-    let k = logged[1].record.setup.impact_index;
+    // The shard's impact with the most ejecta, so that the groups' shares exist.
+    let rec = &logged
+        .iter()
+        .max_by_key(|li| li.record.ejections.len())
+        .unwrap()
+        .record;
+    assert!(!rec.ejections.is_empty());
+    let k = rec.setup.impact_index;
     let (code, out, _) = run(&["replay", f, "--impact", &k.to_string(), "--json"]);
     assert_eq!(code, 0);
     let v: Value = serde_json::from_str(&out).unwrap();
-    let rec = &logged[1].record;
     let ejecta = v["analysis"]["ejecta"].as_array().unwrap();
     assert_eq!(ejecta.len(), rec.ejections.len());
     let groups = splash::impact::timing_groups(rec);
@@ -111,13 +117,16 @@ fn replay_lists_and_dumps_what_the_runner_logged() {
         assert_eq!(e["time_s"].as_f64(), Some(c.time));
         assert_eq!(e["group"].as_u64(), Some(*g as u64 + 1));
     }
-    if !rec.ejections.is_empty() {
-        let sum: f64 = (0..3)
-            .filter_map(|i| v["analysis"]["groups"][i]["energy_share"].as_f64())
-            .sum();
-        assert!((sum - 1.0).abs() < 1e-12);
-    }
+    let sum: f64 = (0..3)
+        .filter_map(|i| v["analysis"]["groups"][i]["energy_share"].as_f64())
+        .sum();
+    // Three shares of one sum: only the rounding of their divisions.
+    assert!((sum - 1.0).abs() < 1e-12, "{sum}");
     assert_eq!(v["setup"]["seed"].as_u64(), Some(rec.setup.seed));
+    // The frames come only with the JSON: --frames alone is refused.
+    let (code, _, err) = run(&["replay", f, "--frames"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--json"), "{err}");
     // An impact the file does not hold: bad input, naming the file.
     let (code, _, err) = run(&["replay", f, "--impact", "999"]);
     assert_eq!(code, 2);
