@@ -19,6 +19,8 @@ fn launch_follows_the_paper() {
     let v0 = DVec3::from(s.start_velocity);
     let x0 = DVec3::from(s.start_position);
     let x = x0 + v0 * s.t_c + 0.5 * DVec3::new(0.0, 0.0, -g) * s.t_c * s.t_c;
+    // The launch is solved backwards from these formulas: positions of 0.1 m agree to
+    // rounding (an ulp is 1.4e-17 m), and 1e-12 m leaves the solver's steps room.
     assert!((x.x - s.collision_point[0]).abs() < 1e-12);
     assert!((x.z - s.z_b).abs() < 1e-12, "{} vs {}", x.z, s.z_b);
     assert!((s.z_th - s.surface - 2.0 * r).abs() < 1e-15);

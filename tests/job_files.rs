@@ -125,7 +125,9 @@ fn shipped_jobs_document_every_field() {
 
 #[test]
 fn good_jobs_load() {
-    for path in toml_files(&root().join("tests/jobs/good")) {
+    let files = toml_files(&root().join("tests/jobs/good"));
+    assert!(files.len() >= 7, "tests/jobs/good holds 7 jobs: {files:?}");
+    for path in files {
         let job = Job::load(&path).unwrap_or_else(|e| panic!("{e}"));
         // The normalised form parses back to the same job.
         let again = Job::parse(&job.to_toml(), &path).unwrap_or_else(|e| panic!("{e}"));

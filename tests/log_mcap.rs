@@ -573,6 +573,8 @@ fn realistic_impact_size_and_write_speed() {
             bytes as f64 / f64::from(n)
         );
     }
+    // A regression guard: 400 kB is 1.28 x the raw states, room for the viewer's
+    // channel and the framing; synthetic noise compresses little.
     assert!(per_impact < 400_000.0, "{per_impact} bytes per impact");
 }
 

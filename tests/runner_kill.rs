@@ -153,6 +153,9 @@ fn sigterm_checkpoints_and_exits_3_within_5_s_then_resumes() {
     let took = sent.elapsed();
     let err = reader.join().unwrap();
     assert_eq!(status.code(), Some(3), "{err}");
+    // The step loop reads the signal flag every step and this bed's state saves in
+    // milliseconds; SLURM's warning comes 120 s before the kill, so 5 s is a deadline
+    // with margin for a loaded machine, not a timing.
     assert!(took < Duration::from_secs(5), "exit took {took:?}");
     assert!(err.contains("SIGTERM") && err.contains("resume"), "{err}");
     resume_to_completion(&job, &dir);

@@ -222,6 +222,8 @@ fn kills_mid_impact_resume_from_the_saved_state_bit_for_bit() {
     let took = sent.elapsed();
     let err = std::fs::read_to_string(&log).unwrap();
     assert_eq!(status.code(), Some(3), "{err}");
+    // A deadline, not a timing: the saved state is small, and a pre-empted task has
+    // SLURM's 120 s (as in runner_kill.rs).
     assert!(took < Duration::from_secs(5), "took {took:?}");
     assert!(err.contains("saved at t ="), "{err}");
     let out = spawn(&job, &dir, &log).wait().unwrap();

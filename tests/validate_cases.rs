@@ -4,6 +4,7 @@
 use splash::validate::{self, Case, Size};
 
 fn assert_all_pass(cases: &[Case]) {
+    assert!(!cases.is_empty(), "no case ran");
     let failed: Vec<String> = cases
         .iter()
         .filter(|c| !c.pass)

@@ -45,10 +45,12 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(
+        not(target_os = "linux"),
+        ignore = "reads /proc/self/status, which only Linux has"
+    )]
     fn this_process_has_a_peak_on_linux() {
-        if cfg!(target_os = "linux") {
-            assert!(peak_rss_bytes().is_some_and(|b| b > 0));
-        }
+        assert!(peak_rss_bytes().is_some_and(|b| b > 0));
     }
 
     #[test]

@@ -375,6 +375,7 @@ mod tests {
             ensemble(100, 100, 100, 360.0), // finished
         ]);
         assert_eq!(c.impacts_costed, 130);
+        // Sums and quotients of a few exact values: rounding only.
         assert!((c.cpu_hours_costed - (36.0 + 1440.0 + 360.0) / 3600.0).abs() < 1e-12);
         assert_eq!(c.impacts_left, 200);
         assert!((c.cpu_hours_left - 4500.0 / 3600.0).abs() < 1e-12);

@@ -109,15 +109,16 @@ fn compare_pairs_the_settings_of_a_resumed_run() {
     assert_eq!(c.partial, None);
     // The same impacts under the same model: bit-identical records, so every
     // difference and its paired error are exactly 0 and the work is exactly the same.
+    // (`base` against itself checks the table's form; `same` is the test.)
     for name in ["base", "same"] {
         let l = c.lines.iter().find(|l| l.setting == name).unwrap();
         assert_eq!(l.pairs, 3);
         assert_eq!(l.speedup_work, Some(1.0));
-        for r in &l.observables {
-            if let Some(d) = r.difference {
-                assert_eq!(d.value, 0.0, "{name} {}", r.observable);
-                assert_eq!(d.stderr, Some(0.0), "{name} {}", r.observable);
-            }
+        let differences: Vec<_> = l.observables.iter().filter_map(|r| r.difference).collect();
+        assert!(!differences.is_empty(), "{name}: no difference is defined");
+        for d in differences {
+            assert_eq!(d.value, 0.0, "{name}");
+            assert_eq!(d.stderr, Some(0.0), "{name}");
         }
         assert!(l.missed.is_none());
     }

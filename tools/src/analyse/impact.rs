@@ -337,7 +337,7 @@ mod tests {
         let [g1, g2, g3] = &a.groups;
         assert_eq!((g1.count, g2.count, g3.count), (2, 1, 2));
         // G1: speeds 2 and 4: paper 0.5 m 2 3^2 = 9 m; exact 0.5 m (4 + 16) = 10 m.
-        let tol = 1e-15; // a few ulps of the J-scale values
+        let tol = 1e-18; // about ten ulps of these 1e-3 J values (an ulp is 1.1e-19 J)
         assert!((g1.energy_paper_j - 9.0 * m).abs() < tol);
         assert!((g1.energy_exact_j - 10.0 * m).abs() < tol);
         // G2: speed 1: both 0.5 m.

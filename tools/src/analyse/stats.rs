@@ -671,8 +671,10 @@ mod tests {
             .collect();
         let (r, se) = fit_proportional(&x, &y).unwrap();
         let se = se.unwrap();
+        // Four standard errors: a 6e-5 chance of a false failure.
         assert!((r - 0.12).abs() < 4.0 * se, "r {r} se {se}");
-        assert!(se < 1e-3);
+        // The error itself: sigma / sqrt(sum x^2) = 0.1 / sqrt(42925) = 4.8e-4.
+        assert!(se > 3e-4 && se < 1e-3, "se {se}");
     }
 
     #[test]
@@ -680,6 +682,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let g: Vec<f64> = (0..20000).map(|_| 0.3 + 1.2 * normal(&mut rng)).collect();
         let f = fit_gaussian(&g).unwrap();
+        // Four standard errors each: a 6e-5 chance of a false failure.
         assert!((f.mean - 0.3).abs() < 4.0 * f.mean_stderr);
         assert!((f.sigma - 1.2).abs() < 4.0 * f.sigma_stderr);
         // KS distance of a correct model at n = 20000: ~ 1/sqrt(n) scale, well below 0.02.
@@ -691,10 +694,19 @@ mod tests {
         assert!((f.mu - 0.5).abs() < 4.0 * f.mu_stderr);
         assert!((f.sigma - 0.4).abs() < 4.0 * f.sigma_stderr);
         assert!(f.ks_distance < 0.02);
-        // A Gaussian sample is not log-normal: its log-normal KS distance is large.
+        // A Gaussian far from zero is nearly log-normal (the fitted log-normal's skewness
+        // is about 3 sigma = 0.35), yet at n = 20000 the right model still fits closer.
         let shifted: Vec<f64> = g.iter().map(|v| v + 10.0).collect();
-        let wrong = fit_lognormal(&shifted).unwrap();
-        assert!(wrong.ks_distance < 0.05); // near-symmetric at large offset: a weak test
+        let (right, wrong) = (
+            fit_gaussian(&shifted).unwrap(),
+            fit_lognormal(&shifted).unwrap(),
+        );
+        assert!(
+            right.ks_distance < wrong.ks_distance,
+            "gaussian {} against log-normal {}",
+            right.ks_distance,
+            wrong.ks_distance
+        );
         let skewed: Vec<f64> = (0..5000).map(|_| normal(&mut rng).abs()).collect();
         assert!(fit_gaussian(&skewed).unwrap().ks_distance > 0.05);
     }

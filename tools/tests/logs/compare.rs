@@ -68,14 +68,18 @@ fn compare_pairs_the_impacts_of_two_runs_and_refuses_runs_of_other_seeds() {
             "{e}"
         );
         // A run against itself: every difference is zero, with no spread.
-        for r in e["rows"].as_array().unwrap() {
-            if r["difference"].is_object() {
-                assert_eq!(r["difference"]["value"], 0.0, "{r}");
-                assert!(
-                    r["difference"]["stderr"].as_f64().is_none_or(|s| s == 0.0),
-                    "{r}"
-                );
-            }
+        let rows = e["rows"].as_array().unwrap();
+        let differences: Vec<_> = rows
+            .iter()
+            .filter(|r| r["difference"].is_object())
+            .collect();
+        assert!(!differences.is_empty(), "{e}");
+        for r in differences {
+            assert_eq!(r["difference"]["value"], 0.0, "{r}");
+            assert!(
+                r["difference"]["stderr"].as_f64().is_none_or(|s| s == 0.0),
+                "{r}"
+            );
         }
     }
     assert!(std::fs::read_to_string(out.join("compare.md"))

@@ -21,6 +21,7 @@ fn report_json_matches_an_independent_reading_of_the_logs() {
     assert_eq!(ens.len(), 2);
     assert_eq!(v["impacts"].as_u64(), Some(8));
     // Recompute mean n and mean e_R per ensemble straight from the records.
+    let mut with_ejecta = 0;
     for e in ens {
         let id = e["id"].as_str().unwrap();
         let angle = e["angle_deg"].as_f64().unwrap();
@@ -44,12 +45,12 @@ fn report_json_matches_an_independent_reading_of_the_logs() {
             (e["n_mean"].as_f64().unwrap() - mean(&n)).abs() < 1e-12,
             "{id}"
         );
-        if !er.is_empty() {
-            assert!(
-                (e["e_r_mean"].as_f64().unwrap() - mean(&er)).abs() < 1e-12,
-                "{id}"
-            );
-        }
+        // Both ensembles rebound (the e_R fit below is made from their two angles).
+        assert!(!er.is_empty(), "{id} has no rebound");
+        assert!(
+            (e["e_r_mean"].as_f64().unwrap() - mean(&er)).abs() < 1e-12,
+            "{id}"
+        );
         assert_eq!(e["trapped"].as_u64(), Some((n.len() - er.len()) as u64));
         for key in [
             "theta_e_mean_deg",
@@ -64,9 +65,12 @@ fn report_json_matches_an_independent_reading_of_the_logs() {
             .filter_map(|k| e[k].as_f64())
             .sum();
         if e["ejected_total"].as_u64().unwrap() > 0 {
-            assert!((shares - 1.0).abs() < 1e-12);
+            // Three shares of one sum: only the rounding of their divisions.
+            assert!((shares - 1.0).abs() < 1e-12, "{id}: {shares}");
+            with_ejecta += 1;
         }
     }
+    assert!(with_ejecta > 0, "no ensemble of the smoke run has ejecta");
     // Fits report their uncertainty or why they were not made: the smoke job has one
     // speed, so the ejection law cannot be fitted; two angles give the e_R fit.
     let bed = &v["beds"][0];

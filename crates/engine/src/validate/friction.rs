@@ -267,14 +267,18 @@ mod tests {
 
     #[test]
     fn a_sliding_sphere_rolls_at_five_sevenths() {
-        for c in rolling_cases() {
+        let cases = rolling_cases();
+        assert!(!cases.is_empty());
+        for c in cases {
             assert!(c.pass, "{c:?}");
         }
     }
 
     #[test]
     fn oblique_impacts_follow_the_coulomb_impulse_theory() {
-        for c in oblique_cases() {
+        let cases = oblique_cases();
+        assert!(!cases.is_empty());
+        for c in cases {
             assert!(c.pass, "{c:?}");
         }
     }

@@ -70,6 +70,9 @@ mod tests {
     #[test]
     fn the_multirate_cases_pass_at_the_quick_size() {
         let cases = cases(Size::Quick);
-        assert!(cases.iter().all(|c| c.pass));
+        assert!(!cases.is_empty());
+        for c in &cases {
+            assert!(c.pass, "{c:?}");
+        }
     }
 }

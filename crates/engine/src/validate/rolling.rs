@@ -197,7 +197,9 @@ mod tests {
 
     #[test]
     fn a_rolling_sphere_stops_where_the_rolling_torque_says() {
-        for c in cases(Size::Quick) {
+        let cases = cases(Size::Quick);
+        assert!(!cases.is_empty());
+        for c in cases {
             assert!(c.pass, "{c:?}");
         }
     }

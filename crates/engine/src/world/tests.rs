@@ -177,12 +177,16 @@ fn the_force_pass_takes_the_live_bound_a_pass_of_its_own_gives() {
 
 /// The force passes' two compilations (`cpu::Isa`) give the same bits, frictionless
 /// and frictional, over 1,500 steps of a busy world with wakes and sleeps.
+/// It needs a CPU with x86-64-v3, which a test cannot ask for at compile time, so it is
+/// ignored; `.ci/run` runs it where `/proc/cpuinfo` lists the features.
 #[test]
+#[ignore = "needs an x86-64-v3 CPU (avx2, fma, bmi1, bmi2, lzcnt, popcnt); run with --ignored on one"]
 fn both_compilations_of_the_force_passes_give_the_same_bits() {
-    if Isa::detect() != Isa::V3 {
-        eprintln!("skipped: this CPU has no x86-64-v3, so only one compilation runs");
-        return;
-    }
+    assert_eq!(
+        Isa::detect(),
+        Isa::V3,
+        "this CPU has no x86-64-v3: only one compilation can run"
+    );
     for friction in [None, Some(FrictionModel::with_friction(0.5))] {
         let [baseline, v3] = [Isa::Baseline, Isa::V3].map(|isa| {
             let mut w = busy_world();

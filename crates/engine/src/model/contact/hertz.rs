@@ -243,9 +243,12 @@ mod tests {
         let p = Params::default();
         let w = p.grain_wall();
         let big = HertzTsuji::new(&p, 1e12, 1e12);
+        // A partner of radius R = 1e12 m leaves an O(r / R) = 5e-15 relative difference
+        // and one of mass 1e12 kg an O(m / M) = 1e-16 one: 1e-9 leaves room for both.
         assert!((w.hertz - big.hertz).abs() / w.hertz < 1e-9);
         assert!((w.damping - big.damping).abs() / w.damping < 1e-9);
         assert_eq!(w.reduced_radius, p.radius);
+        // m m / (m + m) against m / 2: an ulp of 5e-5 kg is 6.8e-21.
         assert!((p.grain_grain().reduced_mass - p.mass / 2.0).abs() < 1e-18);
     }
 

@@ -219,7 +219,9 @@ mod tests {
 
     #[test]
     fn a_stack_stands_above_the_critical_friction_and_falls_below_it() {
-        for c in stack_cases() {
+        let cases = stack_cases();
+        assert!(!cases.is_empty());
+        for c in cases {
             assert!(c.pass, "{c:?}");
         }
     }
@@ -227,7 +229,9 @@ mod tests {
     #[test]
     fn a_column_in_a_tube_hangs_on_its_walls() {
         // 60 grains, 2.6 widths tall: the walls already carry some 18%.
-        for c in column_cases_of(60) {
+        let cases = column_cases_of(60);
+        assert!(!cases.is_empty());
+        for c in cases {
             assert!(c.pass, "{c:?}");
         }
     }
@@ -238,7 +242,9 @@ mod tests {
         let bounds = settle::rest_bounds(&pile::soft_params());
         let fr = pile::pile(120, Some(0.5), 0.02);
         let smooth = pile::pile(120, None, 0.02);
-        for c in rest_rows(&|w| format!("pile of 120: {w}"), fr.rest, bounds) {
+        let cases = rest_rows(&|w| format!("pile of 120: {w}"), fr.rest, bounds);
+        assert!(!cases.is_empty());
+        for c in cases {
             assert!(c.pass, "{c:?}");
         }
         // Measured: apexes 2.0 d and 1.3 d high (the rough floor's layer is 0.5 d).

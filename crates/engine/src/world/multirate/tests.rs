@@ -136,7 +136,8 @@ fn a_struck_column_matches_the_single_rate_run() {
     let (dv, dz) = worst(&single, &multi);
     assert!(dv <= 3.0 * dv_step + 1e-6, "velocities off by {dv:.3e} m/s");
     assert!(dz <= 3.0 * dz_step + 1e-9, "heights off by {dz:.3e} m");
-    // The incident grain has rebounded, and its speed is the single-rate one.
+    // The incident grain has rebounded (its velocity is within the bound above, as
+    // every grain's).
     assert!(multi.0[n].z > 0.0);
 }
 
