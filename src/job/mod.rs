@@ -61,13 +61,16 @@
 //! | `model.tangential_damping_ratio` | float | [0, 2] | 1 |
 //! | `model.normal` | string | `hertz-tsuji`, `hooke` | `hertz-tsuji` (the paper's) |
 //! | `model.normal_stiffness` | float | with `hooke`, required: [1, 1e9] N/m | - |
+//! | `model.rolling_friction` | float | (0, 1]; all three rolling fields or none, with `friction` | no rolling resistance |
+//! | `model.rolling_stiffness` | float | (0, 1e6] N/m | - |
+//! | `model.rolling_damping` | float | [0, 10] N s/m | - |
 //!
 //! The `[model]` section switches on the tangential contact with rotation of
 //! [`crate::model::friction`] for grain-grain and grain-wall contacts, and chooses the
 //! normal contact law ([`crate::model::contact::NormalModel`]): `hooke` is a linear
 //! spring-dashpot of spring constant `normal_stiffness`, its damping set from
-//! `params.restitution` exactly. The bed is poured under the paper's law whatever the
-//! section says; an impact under another law starts from it.
+//! `params.restitution` exactly. A bed of a job under another law is settled last under
+//! that law (its cache key names the law), so the impact starts from its overlaps.
 //!
 //! `[[setting]]` tables ([`Setting`]) make speed against error a sweep: each is the
 //! `[impact]` mode with its overrides, every cell of the sweep runs once per setting as

@@ -255,8 +255,8 @@ impl Job {
         )
     }
 
-    /// The `[impact]` section: the stop rule, and the accelerated mode's pins (the
-    /// settings `splash speed-vs-error` measures) only in that mode.
+    /// The `[impact]` section: the stop rule, and the accelerated mode's pins (settings a
+    /// speed-vs-error job measures) only in that mode.
     fn check_impact(&self, c: &Check) -> Result<(), JobError> {
         c.range(
             &ranges::MAX_TIME_S,
