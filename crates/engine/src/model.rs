@@ -12,7 +12,7 @@ pub use contact::hertz::{alpha_antypov, alpha_for_restitution, restitution_for_a
 
 /// Smallest restitution coefficient accepted. The damped Hertz law of Eq. (4) cannot
 /// give much less: e = 0.002 needs alpha = 2, and from alpha of about 2.1 the grains
-/// never separate, so the alpha of a smaller e is not defined (e = 0.01 is alpha = 1.7).
+/// never separate, so the alpha of a smaller e is not defined (e = 0.01 is alpha = 1.85).
 pub const MIN_RESTITUTION: f64 = 0.01;
 pub use contact::HertzTsuji;
 

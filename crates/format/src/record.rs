@@ -133,7 +133,7 @@ pub struct ImpactCost {
 }
 
 /// Timing group (0, 1, 2 for G1, G2, G3) of each ejection: thirds of the ejection
-/// period, from the impact to the last ejection (paper, Sect. 3).
+/// period, from the impact to the last ejection (paper, Sect. 3.3).
 pub fn timing_groups(record: &ImpactRecord) -> Vec<usize> {
     let t0 = record.impact_time.unwrap_or(0.0);
     let t1 = record.ejections.iter().map(|e| e.time).fold(t0, f64::max);

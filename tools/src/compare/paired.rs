@@ -34,12 +34,16 @@ pub(crate) const OBSERVABLES: [(&str, Term); 10] = [
             a.ejecta.len() as f64,
         )
     }),
-    // r = E_E / E_I (Sect. 3), E_E as the paper sums it (m n mean|V_E|^2 / 2).
-    ("r, paper's E_E", |a, e_i| (a.energy_paper_j / e_i, 1.0)),
-    ("r, translational (sum m V_E^2 / 2)", |a, e_i| {
+    // E_E / E_I, E_E as the paper sums it (m n mean|V_E|^2 / 2). Not the paper's r
+    // (E_E / E_b, Sect. 3.5), whose E_b needs an ensemble's mean e_R: this ratio is
+    // defined impact by impact, so it pairs.
+    ("E_E / E_I, paper's E_E", |a, e_i| {
+        (a.energy_paper_j / e_i, 1.0)
+    }),
+    ("E_E / E_I, translational (sum m V_E^2 / 2)", |a, e_i| {
         (a.energy_exact_j / e_i, 1.0)
     }),
-    ("r, translational + rotational", |a, e_i| {
+    ("E_E / E_I, translational + rotational", |a, e_i| {
         (total_energy(a) / e_i, 1.0)
     }),
     ("rotational share of the ejecta's energy", |a, _| {

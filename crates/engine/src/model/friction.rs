@@ -1,5 +1,5 @@
 //! The tangential part of the contact law, an option beyond the paper (which neglects
-//! grain rotation, Sect. 2): a linear-history spring of Mindlin stiffness with viscous
+//! grain rotation, Sect. 2.1): a linear-history spring of Mindlin stiffness with viscous
 //! damping and a Coulomb limit (Mindlin 1949 for the stiffness; Cundall & Strack 1979
 //! for the incremental history spring), the stiffness of LAMMPS `pair granular ...
 //! tangential mindlin`.

@@ -1,7 +1,7 @@
 //! The paper's observables per ensemble (bed, V_I, theta_I) and the fits across
 //! ensembles, from per-impact analyses.
 //!
-//! Conventions (`docs/model.md`, "Observables and the paper's numbers"):
+//! Conventions (`docs/model.md`, "Observables, as splash-tools computes them"):
 //! - e_R = |V_R| / V_I per impact; trapped impacts (no rebound) are left out of every
 //!   e_R statistic and counted (`trapped`); E_b uses the mean over the others.
 //! - mean n counts every impact, trapped or not.

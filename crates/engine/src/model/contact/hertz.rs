@@ -195,7 +195,7 @@ pub const STICKING_TIME: f64 = 50.0;
 
 /// alpha of Eq. (4) giving restitution `e`, solved from the collision ODE by a secant
 /// iteration started at the Antypov-Elliott closed form. e = 1 gives alpha = 0.
-/// For e = 0.9: alpha = 0.07495 (the closed form gives 0.07497).
+/// For e = 0.9: alpha = 0.07495, as the closed form gives (0.0749495).
 pub fn alpha_for_restitution(e: f64) -> f64 {
     if e >= 1.0 {
         return 0.0;
@@ -224,9 +224,11 @@ mod tests {
         let alpha = alpha_for_restitution(0.9);
         // The ODE solve is accurate to ~1e-9; the secant stops at 1e-12 in e.
         assert!((restitution_for_alpha(alpha) - 0.9).abs() < 1e-8);
-        // LAMMPS's peer README quotes 0.07495 (ODE) and 0.07497 (closed form).
-        assert!((alpha - 0.07495).abs() < 5e-5, "alpha = {alpha}");
-        assert!((alpha_antypov(0.9) - 0.07497).abs() < 5e-5);
+        // At e = 0.9 the ODE's alpha and the closed form sqrt(5) (-ln e) / sqrt(pi^2 +
+        // ln^2 e) = 0.0749495 agree to a few 1e-7 (an RK4 solve of the ODE at alpha =
+        // 0.07495 gives e = 0.8999994).
+        assert!((alpha - 0.07495).abs() < 1e-6, "alpha = {alpha}");
+        assert!((alpha_antypov(0.9) - 0.0749495).abs() < 1e-7);
     }
 
     #[test]
