@@ -113,7 +113,7 @@ pub fn markdown(s: &mut String, results: &[ClaimResult]) {
         s,
         "Each claim of Tanabe et al. that `tools/claims.toml` lists, measured only in its own scope (the paper's bed, speeds and angles) and only on a bed of this run that matches the paper's. \
          Ours is the report's own reading (`docs/model.md`) with one standard error (stat) and the systematic spread (sys): the largest distance of another reading of what the paper leaves open (the threshold's height, the fit of Eq. (8), the timing groups, the mean |V_E|) from ours; every reading is listed. \
-         A claim **agrees** when the paper's value lies within 2 stat ⊕ sys ⊕ the bins' resolution ⊕ the paper's own precision (the band) of ours; otherwise it **differs** by (ours - the paper's), in units of the band, and the reading closest to the paper is named. \
+         A claim **agrees** when the paper's value lies within 2 stat ⊕ 2 stat_paper ⊕ sys ⊕ the bins' resolution ⊕ the paper's own precision (the band; ⊕ adds in quadrature) of ours, where stat_paper, the standard error of a value the paper estimated from its own ensembles (`[paper] impacts_per_ensemble` of the claims file: 100 impacts), is ours scaled to them (the paper gives none; a bound or a sign has none); otherwise it **differs** by (ours - the paper's), in units of the band, and the reading closest to the paper is named. \
          A sign claim is undecided while the change lies inside the band. chi^2/dof is that of the fitted law with the ensembles' standard errors.\n"
     );
     let _ = writeln!(

@@ -30,6 +30,10 @@ pub struct PaperSetup {
     pub k_n: f64,
     pub restitution: f64,
     pub box_cm: f64,
+    /// Impacts per (V_I, theta_I) the paper's values come from (Sect. 2.4: 100), for
+    /// their standard errors; absent, the paper's values are taken as exact.
+    #[serde(default)]
+    pub impacts_per_ensemble: Option<u64>,
     pub bed: Vec<PaperBed>,
 }
 

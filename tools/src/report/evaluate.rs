@@ -4,10 +4,10 @@
 
 use serde::Serialize;
 
-use super::claims::{Claim, ClaimKind, Claims};
+use super::claims::{Claim, ClaimKind, Claims, PaperSetup};
 use super::measure::{measure, other_readings, Measured, Reading, View};
 use super::setup::{paper_bed, BedSetup, Setup};
-use super::verdict::{verdict, Band, Verdict};
+use super::verdict::{self, verdict, Band, Verdict};
 use crate::analyse::observables::Ensemble;
 
 /// One reading's value, or why it has none.
@@ -176,14 +176,14 @@ pub fn evaluate(claims: &Claims, setup: &Setup, views: &[View]) -> Vec<ClaimResu
                 },
                 None => match beds_for(c, claims, setup, views) {
                     Err(reason) => Outcome::NotComparable { reason },
-                    Ok(beds) => outcome(c, &beds, setup, views),
+                    Ok(beds) => outcome(c, &claims.paper, &beds, setup, views),
                 },
             },
         })
         .collect()
 }
 
-fn outcome(c: &Claim, beds: &[&str], setup: &Setup, views: &[View]) -> Outcome {
+fn outcome(c: &Claim, paper: &PaperSetup, beds: &[&str], setup: &Setup, views: &[View]) -> Outcome {
     let primary = Reading::primary(c.observable);
     let ours = measure(c, beds, setup, views, &primary);
     match c.kind {
@@ -226,8 +226,16 @@ fn outcome(c: &Claim, beds: &[&str], setup: &Setup, views: &[View]) -> Outcome {
         .filter_map(|r| r.value)
         .map(|x| (x - ours.value).abs())
         .fold(0.0, f64::max);
+    let stderr = ours.stderr.unwrap_or(0.0);
+    // A value is the paper's estimate from its ensembles; a bound or a sign is its
+    // statement, with no error of its own.
+    let paper_stderr = match (c.kind, paper.impacts_per_ensemble) {
+        (ClaimKind::Value, Some(n)) => verdict::paper_stderr(stderr, setup.impacts_per_ensemble, n),
+        _ => 0.0,
+    };
     let band = Band {
-        stderr: ours.stderr.unwrap_or(0.0),
+        stderr,
+        paper_stderr,
         systematic,
         resolution: ours.resolution,
         precision: c.precision.unwrap_or(0.0),
@@ -381,6 +389,25 @@ pub(crate) mod tests {
         assert!(
             matches!(outcome_of(&r, "rp-theta-e-weak-in-speed"), Outcome::NotCompared { reason, .. } if reason == "the paper gives no value")
         );
+    }
+
+    /// A value's band carries the paper's standard error, ours scaled to the paper's 100
+    /// impacts per ensemble; a bed's figure, which has no error of ours, carries none.
+    #[test]
+    fn a_values_band_carries_the_papers_error_scaled_to_its_ensembles() {
+        let mut setup = paper_setup(32768, 35.0);
+        setup.impacts_per_ensemble = Some(25);
+        let r = results_of(&setup, &[10.0, 25.0, 40.0]);
+        let Outcome::Evaluated(a) = outcome_of(&r, "rp-restitution-a") else {
+            panic!("rp-restitution-a is evaluated")
+        };
+        assert!(a.band.stderr > 0.0, "{a:?}");
+        // sqrt(25 / 100) = 0.5 exactly.
+        assert_eq!(a.band.paper_stderr, 0.5 * a.band.stderr);
+        let Outcome::Evaluated(v) = outcome_of(&r, "rp-volume-fraction") else {
+            panic!("rp-volume-fraction is evaluated")
+        };
+        assert_eq!(v.band.paper_stderr, 0.0);
     }
 
     /// A claim is compared only where the run matches its set-up, else it says why.

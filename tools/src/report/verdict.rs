@@ -1,6 +1,7 @@
 //! The verdict on one claim: the paper's value against ours inside a band that adds,
-//! in quadrature, our statistical error (two standard errors, about 95 %), our
-//! systematic spread over the readings the paper leaves open, our measurement's
+//! in quadrature, our statistical error and the paper's (two standard errors each,
+//! about 95 %: a value the paper read off its own ensembles is itself an estimate),
+//! our systematic spread over the readings the paper leaves open, our measurement's
 //! resolution (a histogram's bin) and the paper's own precision ("≈ 0.86": ±0.005).
 
 use serde::Serialize;
@@ -12,6 +13,9 @@ use super::claims::ClaimKind;
 pub struct Band {
     /// One standard error of our value.
     pub stderr: f64,
+    /// One standard error of the paper's value, where it is an estimate from its
+    /// ensembles: not stated by the paper, so estimated from ours (`paper_stderr`).
+    pub paper_stderr: f64,
     /// The largest distance of another reading's value from ours.
     pub systematic: f64,
     /// Half the resolution of the measurement (a peak read off 5-degree bins: 2.5).
@@ -21,10 +25,13 @@ pub struct Band {
 }
 
 impl Band {
-    /// sqrt((2 stderr)^2 + systematic^2 + resolution^2 + precision^2).
+    /// sqrt((2 stderr)^2 + (2 paper_stderr)^2 + systematic^2 + resolution^2 +
+    /// precision^2).
     pub fn half_width(&self) -> f64 {
         let s = 2.0 * self.stderr;
+        let p = 2.0 * self.paper_stderr;
         (s * s
+            + p * p
             + self.systematic * self.systematic
             + self.resolution * self.resolution
             + self.precision * self.precision)
@@ -110,6 +117,15 @@ pub fn verdict(kind: ClaimKind, ours: f64, paper: Option<f64>, band: &Band) -> O
     })
 }
 
+/// The standard error of a value the paper estimated from its ensembles, from ours:
+/// the same model, so the same spread per impact, over `paper_impacts` impacts per
+/// ensemble against our `ours_impacts` (the paper's 100 against ours: equal on
+/// `jobs/paper.toml`). Unknown ensemble sizes are taken as equal.
+pub fn paper_stderr(ours_stderr: f64, ours_impacts: Option<u64>, paper_impacts: u64) -> f64 {
+    let ratio = ours_impacts.map_or(1.0, |n| n as f64 / paper_impacts as f64);
+    ours_stderr * ratio.sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -117,6 +133,7 @@ mod tests {
     fn band(stderr: f64, systematic: f64, precision: f64) -> Band {
         Band {
             stderr,
+            paper_stderr: 0.0,
             systematic,
             resolution: 0.0,
             precision,
@@ -129,6 +146,21 @@ mod tests {
     fn the_band_adds_its_parts_in_quadrature() {
         assert!((band(1.5, 4.0, 0.0).half_width() - 5.0).abs() < 1e-12);
         assert!((band(0.0, 0.0, 0.5).half_width() - 0.5).abs() < 1e-12);
+    }
+
+    /// The paper's error widens the band as ours does: two equal errors make sqrt(2)
+    /// times one; it scales as one over the root of the paper's ensemble size.
+    #[test]
+    fn the_papers_error_is_ours_scaled_to_its_ensembles() {
+        let b = Band {
+            paper_stderr: 1.5,
+            ..band(1.5, 0.0, 0.0)
+        };
+        // Exact inputs: rounding only.
+        assert!((b.half_width() - 3.0 * 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(paper_stderr(0.02, Some(100), 100), 0.02);
+        assert_eq!(paper_stderr(0.02, Some(25), 100), 0.01);
+        assert_eq!(paper_stderr(0.02, None, 100), 0.02);
     }
 
     /// A value agrees up to the band's edge and differs just beyond it, both ways; the
