@@ -221,8 +221,9 @@ pub fn markdown(rows: &[Directions]) -> String {
              stacking keeps the mirror x -> -x; mirrored in y it becomes (d/2, -d sqrt(3)/6), \
              the other stacking, A, C, B: the lattice breaks the mirror y -> -y. A drift along \
              y in an FCC bed, and none along x at 90 deg, is what that geometry allows. That \
-             the stacking causes the drift is a hypothesis until the same bed turned 90 \
-             degrees about z is run: the drift must then turn with the lattice, to x."
+             the stacking causes the drift is tested by the same bed turned 90 degrees \
+             about z (`quarter_turns = 1`, `jobs/fcc-turned.toml`): the drift must then \
+             turn with the lattice, to x."
         );
     }
     s

@@ -278,19 +278,26 @@ fn few_ejecta(v: &View, ens: &[&Ensemble]) -> Option<Cause> {
     })
 }
 
-/// How the bed was prepared, which sets its packing and surface.
 /// How a bed of kind `kind` was made, or (a lattice) how its packing fraction is
-/// counted.
-fn preparation(kind: Option<&str>) -> Cause {
+/// counted: measured where ours, `fraction`, is above close packing, which no packing
+/// of equal spheres can be, so the excess is the count's.
+fn preparation(kind: Option<&str>, fraction: Option<f64>) -> Cause {
     if kind == Some("fcc") {
-        return Cause {
-            text: format!(
-                "The count: close packing fills pi / (3 sqrt 2) = {:.4} of space, the paper's 0.74; the report counts grain centres in a slab 2 d inside the walls, the floor and the surface, whose faces cut a layered bed between layers, so it counts whole layers over a height that is not a whole number of layer spacings.",
-                std::f64::consts::PI / (3.0 * 2f64.sqrt())
-            ),
-            evidence: Evidence::Hypothesis(
+        let close = std::f64::consts::PI / (3.0 * 2f64.sqrt());
+        let evidence = match fraction.filter(|&f| f > close) {
+            Some(f) => Evidence::Measured(format!(
+                "ours, {f:.4}, is above close packing's {close:.4}, which no packing of equal spheres can be: at least {:.4} of it is the count's",
+                f - close
+            )),
+            None => Evidence::Hypothesis(
                 "measurable by the same count in slabs of other heights".into(),
             ),
+        };
+        return Cause {
+            text: format!(
+                "The count: close packing fills pi / (3 sqrt 2) = {close:.4} of space, the paper's 0.74; the report counts grain centres in a slab 2 d inside the walls, the floor and the surface, whose faces cut a layered bed between layers, so it counts whole layers over a height that is not a whole number of layer spacings."
+            ),
+            evidence,
         };
     }
     Cause {
@@ -333,7 +340,11 @@ fn causes_of(
         O::G1ShareMin => vec![few_ejecta(v, &ens), late(v, &ens), walls()],
         O::SigmaVxFccOverRp | O::SigmaVyFccOverRp => vec![lattice(b, setup)],
         O::VolumeFraction | O::SurfaceHeightD => {
-            vec![Some(preparation(setup.bed(b).map(|x| x.kind.as_str())))]
+            let fraction = (c.observable == O::VolumeFraction).then_some(e.ours.value);
+            vec![Some(preparation(
+                setup.bed(b).map(|x| x.kind.as_str()),
+                fraction,
+            ))]
         }
         _ => vec![walls()],
     };
@@ -533,15 +544,25 @@ mod tests {
     }
 
     /// A lattice's packing fraction is explained by how it is counted (against the
-    /// ideal close packing), a pour's by its protocol.
+    /// ideal close packing), measured above it; a pour's by its protocol.
     #[test]
     fn the_preparation_cause_follows_the_beds_kind() {
-        let fcc = preparation(Some("fcc")).text;
+        let fcc = preparation(Some("fcc"), Some(0.7400));
         assert!(
-            fcc.contains("= 0.7405 of space") && !fcc.contains("RP"),
-            "{fcc}"
+            fcc.text.contains("= 0.7405 of space") && !fcc.text.contains("RP"),
+            "{}",
+            fcc.text
         );
-        let rp = preparation(Some("rp")).text;
+        assert!(matches!(fcc.evidence, Evidence::Hypothesis(_)));
+        // Above close packing the count is measured: 0.7497 - 0.7405 = 0.0092.
+        let Evidence::Measured(how) = preparation(Some("fcc"), Some(0.7497)).evidence else {
+            panic!("a fraction above close packing measures the count")
+        };
+        assert!(
+            how.contains("at least 0.0092 of it is the count's"),
+            "{how}"
+        );
+        let rp = preparation(Some("rp"), Some(0.6532)).text;
         assert!(rp.contains("pours its RP bed by \"free falling\""), "{rp}");
     }
 }
