@@ -263,44 +263,33 @@ fn a_bad_flag_exits_2_and_an_unwritable_output_exits_1() {
     let dir = temp_dir("exit");
     let bed = small_fcc_bed(&dir, "small.bed");
     let stderr = |out: &std::process::Output| String::from_utf8_lossy(&out.stderr).to_string();
-    for (flags, want) in [
-        (&["--speed", "0", "--angle", "90"][..], "--speed 0 m/s"),
-        (&["--speed", "25", "--angle", "91"], "--angle 91 deg"),
-        (
+    let impact = |flags: &'static [&'static str], want| ("impact", flags, want);
+    for (command, flags, want) in [
+        impact(&["--speed", "0", "--angle", "90"], "--speed 0 m/s"),
+        impact(&["--speed", "25", "--angle", "91"], "--angle 91 deg"),
+        impact(
             &["--speed", "25", "--angle", "90", "--steps-per-contact", "5"],
             "--steps-per-contact 5",
         ),
         // The job files' ranges: `impact.max_time_s` (0, 10] s, `sleep_speed_m_s` (0, 1].
-        (
+        impact(
             &["--speed", "25", "--angle", "90", "--max-time", "20"],
             "--max-time 20 s is outside the allowed range (0, 10] s",
         ),
-        (
+        impact(
             &["--speed", "25", "--angle", "90", "--sleep-speed", "2"],
             "--sleep-speed 2 m/s is outside the allowed range (0, 1] m/s",
         ),
-    ] {
-        let out = splash()
-            .args(["impact", "--bed"])
-            .arg(&bed)
-            .args(flags)
-            .output()
-            .unwrap();
-        let err = stderr(&out);
-        assert_eq!(out.status.code(), Some(2), "{flags:?}: {err}");
-        assert!(
-            err.contains(want) && err.contains("allowed range"),
-            "{flags:?}: {err}"
-        );
-        assert_eq!(err.matches("splash: error:").count(), 1, "{err}");
-    }
-    // `--multirate` out of its range is bad input to `impact` and `bench` alike.
-    for (command, flags) in [
-        (
-            "impact",
-            &["--speed", "25", "--angle", "90", "--multirate", "9"][..],
+        // `--multirate` out of its range is bad input to `impact` and `bench` alike.
+        impact(
+            &["--speed", "25", "--angle", "90", "--multirate", "9"],
+            "`--multirate` = 9 is outside the allowed range [1, 4]",
         ),
-        ("bench", &["--multirate", "9"]),
+        (
+            "bench",
+            &["--multirate", "9"],
+            "`--multirate` = 9 is outside the allowed range [1, 4]",
+        ),
     ] {
         let out = splash()
             .args([command, "--bed"])
@@ -309,11 +298,12 @@ fn a_bad_flag_exits_2_and_an_unwritable_output_exits_1() {
             .output()
             .unwrap();
         let err = stderr(&out);
-        assert_eq!(out.status.code(), Some(2), "{command}: {err}");
+        assert_eq!(out.status.code(), Some(2), "{command} {flags:?}: {err}");
         assert!(
-            err.contains("`--multirate` = 9") && err.contains("[1, 4]"),
-            "{command}: {err}"
+            err.contains(want) && err.contains("allowed range"),
+            "{command} {flags:?}: {err}"
         );
+        assert_eq!(err.matches("splash: error:").count(), 1, "{err}");
     }
     // A folder that was never prepared is bad input to `crosscheck run`.
     let out = splash()
